@@ -1,0 +1,74 @@
+"""Air-flow components: lift fans and smoothed orifice leakage (DESIGN section 3.3).
+
+All flows are volume flows [m^3/s] of air at ambient density; pressures are excess pressures over
+ambient [Pa].
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+
+class Fan(eqx.Module):
+    """Linearised steady fan characteristic Q = flow0 + slope (p - pressure0) (DESIGN 3.3).
+
+    flow0 [m^3/s] is the flow at the operating pressure pressure0 [Pa]; slope dQ/dp [m^3/(s Pa)] < 0.
+    lag [s] is the time constant of an optional first-order fan lag dq/dt = (Q_static(p) - q)/lag;
+    `dynamic` (static flag) switches the lag state on. With dynamic = False the lag is unused.
+    """
+
+    flow0: jax.Array
+    pressure0: jax.Array
+    slope: jax.Array
+    lag: jax.Array
+    dynamic: bool = eqx.field(static=True, default=False)
+
+    def static_flow(self, p):
+        """Q_static(p) [m^3/s] for excess pressure p [Pa]."""
+        return self.flow0 + self.slope * (p - self.pressure0)
+
+    def lag_rate(self, q, p):
+        """dq/dt [m^3/s^2] of the first-order fan lag."""
+        return (self.static_flow(p) - q) / self.lag
+
+
+class Leakage(eqx.Module):
+    """Orifice leakage under the seals and from the bag into the cushion (DESIGN 3.3).
+
+    Q = c A sqrt(2 dp / rho_a),  A = B_c h_gap for the seals, A = bag_orifice_area for the bag feed.
+    Fields: bow_coefficient, stern_coefficient, bag_orifice_coefficient [-] (discharge coefficients),
+    bag_orifice_area [m^2] (total area of the holes from bag to cushion), gap_smoothing eps [m],
+    pressure_smoothing delta [Pa] (widths of the smooth gap and of the smooth signed square root).
+    """
+
+    bow_coefficient: jax.Array
+    stern_coefficient: jax.Array
+    bag_orifice_coefficient: jax.Array
+    bag_orifice_area: jax.Array
+    gap_smoothing: jax.Array
+    pressure_smoothing: jax.Array
+
+
+def smooth_gap(clearance, eps):
+    """h_gap = eps softplus(h / eps) [m] (DESIGN 3.3).
+
+    A smooth version of max(h, 0): the gap is zero while the seal touches the water (h < 0) and grows
+    linearly once it lifts; the error against max(h, 0) is at most eps ln 2 (at h = 0).
+    """
+    return eps * jax.nn.softplus(clearance / eps)
+
+
+def smooth_signed_sqrt(dp, delta):
+    """dp / (dp^2 + delta^2)^(1/4) [Pa^(1/2)]: a smooth odd replacement of sign(dp) sqrt|dp| (DESIGN 3.3).
+
+    Relative error against sign(dp) sqrt|dp| is below delta^2 / (4 dp^2) for |dp| >> delta; the slope
+    at dp = 0 is finite (1/sqrt(delta)), so the flow is differentiable through a zero pressure jump.
+    """
+    return dp / (dp**2 + delta**2) ** 0.25
+
+
+def orifice_flow(coefficient, area, dp, rho_air, delta):
+    """Q = c A sqrt(2 dp / rho_a) [m^3/s] with the smooth signed root (paper eq. (3), DESIGN 3.3)."""
+    return coefficient * area * jnp.sqrt(2.0 / rho_air) * smooth_signed_sqrt(dp, delta)
