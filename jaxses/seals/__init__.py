@@ -1,0 +1,14 @@
+"""Seal models of a Surface Effect Ship (DESIGN.md section 3.4; paper sections 2.5-2.6).
+
+* :class:`BowFingerSeal` / :func:`bow_seal_response`: finger bow seal as a flat plate.
+* :class:`SternBagSeal` / :func:`stern_bag_response`: bag stern seal with one internal web
+  (inextensible, tension-only membrane of circular arcs; Newton solve with implicit differentiation).
+
+All 2-D in the longitudinal x-z plane, multiplied by the cushion beam. Conventions: DESIGN section 2
+(x forward, z up, heave up +, pitch bow down +, excess pressures, forces on the vessel).
+"""
+
+from .bow_finger import BowFingerSeal as BowFingerSeal
+from .bow_finger import BowSealResponse as BowSealResponse
+from .bow_finger import body_to_earth as body_to_earth
+from .bow_finger import bow_seal_response as bow_seal_response
