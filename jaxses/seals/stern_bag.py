@@ -1,0 +1,599 @@
+"""Bag-type stern seal with one internal web (DESIGN.md section 3.4; paper section 2.5; Moulijn 1997).
+
+Model
+-----
+The bag is an inextensible membrane without bending stiffness (tension only); its weight and inertia
+are neglected (paper section 2.5). It is attached to the hull at the forward point A = (x_front,
+z_front) on the wet deck (cushion side) and at the aft point C = (x_aft, z_aft) on the hull. One
+internal web runs from the hull point W = (x_web, z_web) to the junction J on the membrane. The
+membrane consists of two free spans:
+
+* front span A -> J, length ``length_front``: p_s inside, p_c outside (cushion);
+* aft span J -> C, length ``length_aft``: p_s inside, ambient (0 excess) outside.
+
+Under a uniform pressure jump dp = p_inside - p_outside, a span with tension T [N/m] is a circular
+arc of curvature kappa = dp / T [1/m] bulging outward (away from the bag) for dp > 0 and concave for
+dp < 0 (p_c > p_s on the front span); dp = 0 gives a straight span. We carry kappa AND T as unknowns
+with the equation T kappa = dp, which is regular through dp = 0. The web has p_s on both sides and is
+a straight tension-only line of length ``length_web``: either taut (|J - W| = length_web, T_web >= 0)
+or slack (T_web = 0, |J - W| <= length_web), expressed as min(T_web, length_web - |J - W|) = 0.
+
+Water contact (exact, no penalty): when the free aft span would dip below the water line
+z_w(x) = water_height + water_slope (x - x_front) (earth frame, x_ref = x_front), the membrane lies
+flat on the water line over a contact length l >= 0; there the water pressure equals p_s, so the flat
+part carries no normal load, keeps the tension T_aft, and joins the two arcs tangentially. Removing
+the flat part and shifting the aft piece by +l e_w (e_w the unit vector along the water line, forward)
+leaves one circular arc J -> C + l e_w of length length_aft - l whose lowest point (relative to the
+water line) is where the flat part is inserted. The complementarity min(l, h_min) = 0 (h_min: the
+lowest height of that arc above the water) switches contact on and off continuously (the contact
+length grows from zero at lift-off). LIMITATION: contact is modelled on the aft span only (the bag
+lobe between the web junction and the aft attachment, which is the lowest part of the membrane for the
+geometries recommended in the module docs / report); if the front span or J would go below the water,
+``converged`` stays True but ``clearance`` reports the (negative) penetration of those parts.
+
+Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l) (8, scaled): front and aft chord-length
+constraints chord = L sinc(kappa L / 2), the web condition, force balance at J (2), T kappa = dp
+(2), contact complementarity. Solved by a damped Newton method with a fixed iteration count and
+backtracking (a few trial step lengths, best residual kept) from a geometric initial guess, wrapped in
+``jax.lax.custom_root`` so that derivatives come from the implicit function theorem (no unrolled
+iterations).
+
+Conventions (DESIGN section 2): body axes x forward, z up, origin on the calm-water plane vertically
+through the CG; heave eta3 up +, pitch eta5 bow down +; body points are mapped to the earth
+(translating) frame with the small-angle map x = xb + zb eta5, z = zb + eta3 - xb eta5. Pressures are
+excess pressures [Pa]. Forces are on the VESSEL [N] for the cushion beam ``beam`` [m]; moments My
+[N m] about the earth-frame origin, right-handed about +y: My = z Fx - x Fz. Membrane traversal is
+A -> J -> C; the bag interior is on its right-hand side (clockwise in the x-z plane, x right, z up).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from .bow_finger import _check, _is_concrete, body_to_earth
+
+__all__ = [
+    "SternBagSeal",
+    "SternBagResponse",
+    "stern_bag_response",
+    "stern_bag_shape",
+]
+
+_N_NEWTON = 40
+_STEPS = (1.0, 0.5, 0.25, 0.1, 0.03)
+
+
+# ----------------------------------------------------------------------------------------------
+# Geometry helpers (plain 2-vectors as (x, z) tuples of arrays)
+# ----------------------------------------------------------------------------------------------
+
+
+def _rot(v, a):
+    """Rotate the 2-vector v = (x, z) counter-clockwise (x towards z) by the angle a [rad]."""
+    c, s = jnp.cos(a), jnp.sin(a)
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1])
+
+
+def _sinc(x):
+    """sin(x)/x, smooth (with derivatives) through x = 0."""
+    return jnp.sinc(x / jnp.pi)
+
+
+def _seg_coef(x):
+    """(x - sin x) / x**2, odd and smooth through 0 (series for |x| < 1e-2)."""
+    small = jnp.abs(x) < 1e-2
+    xs = jnp.where(small, 1.0, x)
+    exact = (xs - jnp.sin(xs)) / xs**2
+    series = x / 6.0 - x**3 / 120.0 + x**5 / 5040.0
+    return jnp.where(small, series, exact)
+
+
+def _segment_area(length, kappa):
+    """Area [m^2] between a circular arc and its chord (Moulijn 1997 bag model, DESIGN 3.4).
+
+    For an arc of length L and curvature kappa (bulging to the LEFT of the traversal, i.e. outward
+    of the bag, for kappa > 0): A = (phi - sin phi) / (2 kappa^2) = L^2 (x - sin x)/(2 x^2), x = kappa L.
+    Odd in kappa (negative for a concave span) and in L.
+    """
+    return 0.5 * length**2 * _seg_coef(kappa * length)
+
+
+def _norm(v):
+    return jnp.sqrt(v[0] ** 2 + v[1] ** 2)
+
+
+def _arc_point(p0, e, length, kappa, s):
+    """Point at arc length s along a circular arc from p0 (Moulijn 1997; DESIGN 3.4).
+
+    The arc has total length ``length``, chord direction e (unit), curvature kappa > 0 turning
+    clockwise (bulge to the left of the traversal). Tangent t(sigma) = R(kappa L/2 - kappa sigma) e,
+    hence P(s) = p0 + s sinc(kappa s/2) R(kappa (L - s)/2) e. Regular through kappa = 0.
+    """
+    d = _rot(e, 0.5 * kappa * (length - s))
+    f = s * _sinc(0.5 * kappa * s)
+    return (p0[0] + f * d[0], p0[1] + f * d[1])
+
+
+def _arc_lowest_s(e, length, kappa, slope):
+    """Arc length in [0, L] of the lowest point of the arc relative to a line of slope ``slope``.
+
+    The tangent angle is alpha(sigma) = alpha0 - kappa sigma, alpha0 = angle(e) + kappa L / 2. The
+    height above the line is stationary-minimum where the tangent is -e_w (kappa > 0, moving aft
+    along the bottom) or +e_w (kappa < 0). The first such sigma >= 0 is clipped to [0, L] (then the
+    minimum over the arc is the min over this point and the two ends).
+    """
+    beta = jnp.arctan2(slope, 1.0)
+    alpha0 = jnp.arctan2(e[1], e[0]) + 0.5 * kappa * length
+    pos = kappa >= 0
+    target = jnp.where(pos, beta + jnp.pi, beta)
+    sgn = jnp.where(pos, 1.0, -1.0)
+    dangle = jnp.mod(sgn * (alpha0 - target), 2 * jnp.pi)
+    kabs = jnp.maximum(jnp.abs(kappa), 1e-12)
+    return jnp.clip(dangle / kabs, 0.0, length)
+
+
+# ----------------------------------------------------------------------------------------------
+# Seal geometry
+# ----------------------------------------------------------------------------------------------
+
+
+def _lens_distance(w, a, ra, c, rc, n=4000):
+    """Distance from w to the lens {|p - a| <= ra} & {|p - c| <= rc} (numpy, concrete values)."""
+    def inside(p):
+        return (np.hypot(p[..., 0] - a[0], p[..., 1] - a[1]) <= ra * (1 + 1e-12)) & (
+            np.hypot(p[..., 0] - c[0], p[..., 1] - c[1]) <= rc * (1 + 1e-12))
+
+    if inside(np.asarray(w)):
+        return 0.0
+    t = np.linspace(0, 2 * np.pi, n)
+    pts = np.concatenate(
+        [np.stack([a[0] + ra * np.cos(t), a[1] + ra * np.sin(t)], -1),
+         np.stack([c[0] + rc * np.cos(t), c[1] + rc * np.sin(t)], -1)])
+    pts = pts[inside(pts)]
+    if pts.size == 0:
+        return np.inf
+    return float(np.min(np.hypot(pts[:, 0] - w[0], pts[:, 1] - w[1])))
+
+
+class SternBagSeal(eqx.Module):
+    """Geometry of a bag stern seal with one internal web (DESIGN 3.4; paper 2.5). Body frame [m].
+
+    Attributes:
+        x_front, z_front: forward attachment A on the wet deck (cushion side).
+        x_aft, z_aft: aft attachment C on the hull (x_aft < x_front).
+        x_web, z_web: hull root W of the internal web.
+        length_front: membrane length A -> J (cushion-facing span) [m], > 0.
+        length_aft: membrane length J -> C (aft lobe, the part that touches the water) [m], > 0.
+        length_web: web length W -> J [m], > 0.
+
+    The hull boundary inside the bag is taken as the straight segments A -> W -> C.
+    Validation (concrete values only; skipped for tracers): finite values, positive lengths,
+    length_front + length_aft > |A - C| (the membrane must be able to close with slack), x_aft <
+    x_front, W distinct from A and C, and the web able to reach some admissible junction (a point
+    within length_front of A and length_aft of C).
+    """
+
+    x_front: Float[ArrayLike, ""]
+    z_front: Float[ArrayLike, ""]
+    x_aft: Float[ArrayLike, ""]
+    z_aft: Float[ArrayLike, ""]
+    x_web: Float[ArrayLike, ""]
+    z_web: Float[ArrayLike, ""]
+    length_front: Float[ArrayLike, ""]
+    length_aft: Float[ArrayLike, ""]
+    length_web: Float[ArrayLike, ""]
+
+    def __check_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending field (concrete values only)."""
+        for name in ("x_front", "z_front", "x_aft", "z_aft", "x_web", "z_web"):
+            _check(name, getattr(self, name), lambda v: True, "a real number [m]")
+        for name in ("length_front", "length_aft", "length_web"):
+            _check(name, getattr(self, name), lambda v: v > 0.0, "> 0 [m]")
+        vals = [getattr(self, f) for f in self.__dataclass_fields__]
+        if not all(_is_concrete(v) for v in vals):
+            return
+        if any(np.ndim(v) != 0 for v in vals):
+            return  # batched geometry: per-element closure checks are the caller's business
+        xa, za, xc, zc, xw, zw, lf, la, lw = (float(v) for v in vals)
+        if not xc < xa:
+            raise ValueError(f"x_aft={xc} must be < x_front={xa} (the aft attachment is aft of A).")
+        chord = np.hypot(xa - xc, za - zc)
+        if not lf + la > chord * (1 + 1e-9):
+            raise ValueError(
+                f"length_front + length_aft = {lf + la} must exceed |A - C| = {chord} (the membrane"
+                " cannot close between the attachments); increase length_front or length_aft.")
+        if np.hypot(xw - xa, zw - za) < 1e-9 * chord or np.hypot(xw - xc, zw - zc) < 1e-9 * chord:
+            raise ValueError("x_web/z_web: the web root W must differ from the attachments A and C.")
+        dist = _lens_distance((xw, zw), (xa, za), lf, (xc, zc), la)
+        if not lw >= dist:
+            raise ValueError(
+                f"length_web={lw} is too short: the nearest admissible junction is {dist} from the"
+                " web root W; increase length_web or move x_web/z_web.")
+
+
+# ----------------------------------------------------------------------------------------------
+# Response
+# ----------------------------------------------------------------------------------------------
+
+
+class SternBagResponse(eqx.Module):
+    """Response of the stern bag (DESIGN 3.4; paper 2.5). Earth frame; forces on the vessel.
+
+    Attributes:
+        clearance: min height of the membrane above the water line [m] (vertical); in contact it is
+            -contact_length (<= 0), so it is continuous through lift-off and decreases monotonically
+            with the immersion; use softplus-smoothed max(clearance, 0) as the leakage gap.
+        contact_length: length of membrane lying flat on the water [m] (>= 0).
+        volume: bag air volume [m^3] between the hull boundary A-W-C, membrane and water, x beam.
+        cushion_area: x-z area [m^2] enclosed between the front span and the earth vertical through A
+            (closed horizontally at the height of J), positive where the bag bulges FORWARD of that
+            vertical into the cushion prism (area to subtract from the prism ending at x = x_A).
+        Fx_connection, Fz_connection, My_connection: sum of the membrane tensions at A and C and the
+            web tension at W, acting on the vessel [N], [N], [N m] (the seal dynamometer of eq. (6)).
+        Fx, Fz, My: total bag force on the vessel: connection forces plus p_s on the hull boundary
+            A -> W -> C inside the bag [N], [N], [N m].
+        tension_front, tension_aft, tension_web: [N/m] (per unit beam).
+        kappa_front, kappa_aft: span curvatures [1/m], > 0 bulging outward of the bag.
+        x_J, z_J: junction (earth) [m]. x_A, z_A, x_C, z_C, x_W, z_W: attachments (earth) [m].
+        s_bottom: arc length from J along the aft arc to the start of the flat/lowest point [m].
+        water_height, water_slope, x_ref: the water line used [m], [-], [m].
+        residual: max-norm of the scaled residual at the solution [-]. converged: residual < 1e-9 and
+            both membrane tensions positive (bool).
+    """
+
+    clearance: Array
+    contact_length: Array
+    volume: Array
+    cushion_area: Array
+    Fx_connection: Array
+    Fz_connection: Array
+    My_connection: Array
+    Fx: Array
+    Fz: Array
+    My: Array
+    tension_front: Array
+    tension_aft: Array
+    tension_web: Array
+    kappa_front: Array
+    kappa_aft: Array
+    x_J: Array
+    z_J: Array
+    x_A: Array
+    z_A: Array
+    x_C: Array
+    z_C: Array
+    x_W: Array
+    z_W: Array
+    s_bottom: Array
+    water_height: Array
+    water_slope: Array
+    x_ref: Array
+    residual: Array
+    converged: Array
+
+
+class _Params(NamedTuple):
+    a: tuple
+    c: tuple
+    w: tuple
+    lf: Array
+    la: Array
+    lw: Array
+    dpf: Array
+    dpa: Array
+    h: Array
+    slope: Array
+    xref: Array
+    ls: Array  # length scale [m]
+    pr: Array  # pressure scale [Pa]
+
+
+def _height(p, prm: _Params):
+    """Vertical height of the point p above the water line z_w(x) = h + slope (x - x_ref)."""
+    return p[1] - (prm.h + prm.slope * (p[0] - prm.xref))
+
+
+def _unpack(u, prm: _Params):
+    ts = prm.pr * prm.ls
+    j = (prm.a[0] + u[0] * prm.ls, prm.a[1] + u[1] * prm.ls)
+    return j, u[2] / prm.ls, u[3] / prm.ls, u[4] * ts, u[5] * ts, u[6] * ts, u[7] * prm.ls
+
+
+def _geometry(u, prm: _Params):
+    """All derived geometry of a state u (used by the residual and the outputs)."""
+    j, kf, ka, tf, ta, tw, l = _unpack(u, prm)
+    a, c, w = prm.a, prm.c, prm.w
+    nrm = jnp.sqrt(1.0 + prm.slope**2)
+    e_w = (1.0 / nrm, prm.slope / nrm)
+    # Front span A -> J.
+    vf = (j[0] - a[0], j[1] - a[1])
+    cf = _norm(vf)
+    ef = (vf[0] / cf, vf[1] / cf)
+    # Reduced aft arc J -> C' = C + l e_w of length L_a - l (flat part removed).
+    lr = prm.la - l
+    cp = (c[0] + l * e_w[0], c[1] + l * e_w[1])
+    va = (cp[0] - j[0], cp[1] - j[1])
+    ca = _norm(va)
+    ea = (va[0] / ca, va[1] / ca)
+    s1 = _arc_lowest_s(ea, lr, ka, prm.slope)
+    t1 = _arc_point(j, ea, lr, ka, s1)
+    t2 = (t1[0] - l * e_w[0], t1[1] - l * e_w[1])
+    # Web.
+    vw = (w[0] - j[0], w[1] - j[1])
+    dw = _norm(vw)
+    uw = (vw[0] / dw, vw[1] / dw)
+    return dict(j=j, kf=kf, ka=ka, tf=tf, ta=ta, tw=tw, l=l, cf=cf, ef=ef, lr=lr, cp=cp, ca=ca,
+                ea=ea, s1=s1, t1=t1, t2=t2, dw=dw, uw=uw, e_w=e_w)
+
+
+def _residual(u, prm: _Params):
+    g = _geometry(u, prm)
+    ts = prm.pr * prm.ls
+    r_front = (g["cf"] - prm.lf * _sinc(0.5 * g["kf"] * prm.lf)) / prm.ls
+    r_aft = (g["ca"] - g["lr"] * _sinc(0.5 * g["ka"] * g["lr"])) / prm.ls
+    r_web = jnp.minimum(g["tw"] / ts, (prm.lw - g["dw"]) / prm.ls)
+    tfj = _rot(g["ef"], -0.5 * g["kf"] * prm.lf)  # front tangent at J (traversal direction)
+    taj = _rot(g["ea"], 0.5 * g["ka"] * g["lr"])  # aft tangent at J
+    fx = -g["tf"] * tfj[0] + g["ta"] * taj[0] + g["tw"] * g["uw"][0]
+    fz = -g["tf"] * tfj[1] + g["ta"] * taj[1] + g["tw"] * g["uw"][1]
+    r_tf = (g["tf"] * g["kf"] - prm.dpf) / prm.pr
+    r_ta = (g["ta"] * g["ka"] - prm.dpa) / prm.pr
+    hmin = _height(g["t1"], prm)
+    r_contact = jnp.minimum(g["l"], hmin) / prm.ls
+    return jnp.stack([r_front, r_aft, r_web, fx / ts, fz / ts, r_tf, r_ta, r_contact])
+
+
+def _inv_sinc(r):
+    """x in [0, pi) with sin(x)/x = r, for r in (0, 1) (bisection, 60 fixed steps)."""
+    r = jnp.clip(r, 1e-6, 1.0 - 1e-12)
+
+    def body(_, lohi):
+        lo, hi = lohi
+        mid = 0.5 * (lo + hi)
+        big = _sinc(mid) > r  # sinc decreasing on [0, pi]
+        return jnp.where(big, mid, lo), jnp.where(big, hi, mid)
+
+    lo, hi = jax.lax.fori_loop(0, 60, body, (jnp.zeros_like(r), jnp.full_like(r, jnp.pi)))
+    return 0.5 * (lo + hi)
+
+
+def _initial_guess(prm: _Params):
+    """Geometric initial guess (works from calm to fully immersed; see module docstring).
+
+    J: the lower intersection of the circle of radius 0.97 length_front about A with the circle of
+    radius length_web about W (taut web, nearly straight front span); the aft arc through J and C is
+    then fixed by its length, T_a = p_s / kappa_a, and T_f, T_w follow from the force balance at J
+    with a straight front span. If the aft arc dips below the water, the contact length is guessed
+    from the depth of its lowest point.
+    """
+    a, w, c = prm.a, prm.w, prm.c
+    r1, r2 = 0.97 * prm.lf, prm.lw
+    d = jnp.maximum(_norm((w[0] - a[0], w[1] - a[1])), 1e-12)
+    e = ((w[0] - a[0]) / d, (w[1] - a[1]) / d)
+    along = (d**2 + r1**2 - r2**2) / (2 * d)
+    along = jnp.clip(along, -r1, r1)
+    perp = jnp.sqrt(jnp.maximum(r1**2 - along**2, 1e-6 * r1**2))
+    n = (-e[1], e[0])
+    n = jax.tree.map(lambda q: jnp.where(n[1] > 0, -q, q), n)  # downward
+    j = (a[0] + along * e[0] + perp * n[0], a[1] + along * e[1] + perp * n[1])
+    vac = (c[0] - j[0], c[1] - j[1])
+    cac = jnp.maximum(_norm(vac), 1e-12)
+    x = _inv_sinc(cac / prm.la)
+    ka = 2 * x / prm.la
+    ta = prm.dpa / ka
+    ea = (vac[0] / cac, vac[1] / cac)
+    taj = _rot(ea, x)
+    # -T_f e_f + T_a t_a + T_w u_w = 0 with e_f = (J - A)/|J - A| (straight front span).
+    vf = (j[0] - a[0], j[1] - a[1])
+    cf = _norm(vf)
+    ef = (vf[0] / cf, vf[1] / cf)
+    vw = (w[0] - j[0], w[1] - j[1])
+    dw = _norm(vw)
+    uw = (vw[0] / dw, vw[1] / dw)
+    det = -ef[0] * uw[1] + ef[1] * uw[0]
+    rhs = (-ta * taj[0], -ta * taj[1])
+    det = jnp.where(jnp.abs(det) < 1e-6, 1e-6, det)
+    tf = (rhs[0] * uw[1] - rhs[1] * uw[0]) / det
+    tw = (-ef[0] * rhs[1] + ef[1] * rhs[0]) / det
+    tf = jnp.maximum(tf, 0.2 * ta)
+    tw = jnp.maximum(tw, 0.0)
+    kf = prm.dpf / tf
+    # Contact guess: chord of the aft circle at the depth of its lowest point.
+    s1 = _arc_lowest_s(ea, prm.la, ka, prm.slope)
+    hlow = _height(_arc_point(j, ea, prm.la, ka, s1), prm)
+    depth = jnp.maximum(-hlow, 0.0)
+    l0 = jnp.minimum(2.0 * jnp.sqrt(jnp.maximum(2.0 * depth / ka - depth**2, 0.0)), 0.8 * prm.la)
+    ts = prm.pr * prm.ls
+    return jnp.stack([(j[0] - a[0]) / prm.ls, (j[1] - a[1]) / prm.ls, kf * prm.ls, ka * prm.ls,
+                      tf / ts, ta / ts, tw / ts, l0 / prm.ls])
+
+
+def _newton_solve(fun, u0):
+    """Damped Newton, fixed iteration count, best of a few trial steps (no unrolled gradients)."""
+    steps = jnp.asarray(_STEPS)
+
+    def body(_, u):
+        r = fun(u)
+        jac = jax.jacfwd(fun)(u)
+        du = jnp.linalg.solve(jac, -r)
+        du = jnp.where(jnp.all(jnp.isfinite(du)), du, jnp.zeros_like(du))
+        big = jnp.max(jnp.abs(du))
+        du = du * jnp.minimum(1.0, 0.5 / jnp.maximum(big, 1e-300))  # trust region in scaled units
+        cand = u[None, :] + steps[:, None] * du[None, :]
+        norms = jax.vmap(lambda v: jnp.max(jnp.abs(fun(v))))(cand)
+        norms = jnp.where(jnp.isfinite(norms), norms, jnp.inf)
+        best = jnp.argmin(norms)
+        return jnp.where(norms[best] < jnp.max(jnp.abs(r)) * (1 + 1e-12) + 1e-300, cand[best],
+                         u + 0.03 * du)
+
+    return jax.lax.fori_loop(0, _N_NEWTON, body, u0)
+
+
+def _tangent_solve(g, y):
+    return jnp.linalg.solve(jax.jacfwd(g)(y), y)
+
+
+def _params(seal, heave, pitch, p_c, p_s, water_height, water_slope):
+    f64 = lambda v: jnp.asarray(v, dtype=jnp.float64)  # noqa: E731
+    heave, pitch, p_c, p_s, h, slope = map(f64, (heave, pitch, p_c, p_s, water_height, water_slope))
+    a = body_to_earth(seal.x_front, seal.z_front, heave, pitch)
+    c = body_to_earth(seal.x_aft, seal.z_aft, heave, pitch)
+    w = body_to_earth(seal.x_web, seal.z_web, heave, pitch)
+    lf, la, lw = map(f64, (seal.length_front, seal.length_aft, seal.length_web))
+    return _Params(a=a, c=c, w=w, lf=lf, la=la, lw=lw, dpf=p_s - p_c, dpa=p_s, h=h, slope=slope,
+                   xref=f64(seal.x_front), ls=lf + la,
+                   pr=jnp.maximum(jnp.maximum(jnp.abs(p_s), jnp.abs(p_c)), 1.0))
+
+
+def _solve(prm: _Params):
+    u0 = jax.lax.stop_gradient(_initial_guess(prm))
+    return jax.lax.custom_root(lambda u: _residual(u, prm), u0, _newton_solve, _tangent_solve)
+
+
+def _polygon_area(pts):
+    """Shoelace signed area (counter-clockwise positive) of a closed polygon of (x, z) points."""
+    s = 0.0
+    for (x0, z0), (x1, z1) in zip(pts, pts[1:] + pts[:1]):
+        s = s + x0 * z1 - x1 * z0
+    return 0.5 * s
+
+
+def stern_bag_response(
+    seal: SternBagSeal,
+    heave: ArrayLike,
+    pitch: ArrayLike,
+    p_c: ArrayLike,
+    p_s: ArrayLike,
+    water_height: ArrayLike,
+    water_slope: ArrayLike,
+    beam: ArrayLike,
+) -> SternBagResponse:
+    """Solve the stern bag shape and return its gap, volume and forces (DESIGN 3.4; paper 2.5).
+
+    Args:
+        seal: bag geometry (body frame).
+        heave: eta3 [m], up +. pitch: eta5 [rad], bow down +.
+        p_c: cushion excess pressure [Pa] (outside of the front span).
+        p_s: bag excess pressure [Pa] (> 0; inside of both spans).
+        water_height: mean water height at the seal [m] (earth z of the water line at x = x_front).
+        water_slope: mean water slope dz_w/dx at the seal [-].
+        beam: cushion beam [m] (the bag spans it).
+
+    Returns:
+        SternBagResponse; ``converged`` flags a failed solve (do not trust the outputs then).
+
+    Closed forms (given the solved state): volume = beam [area of the polygon A, J, T1, T2, C, W
+    + circular segments (phi - sin phi)/(2 kappa^2) of the front arc and of the two aft arc pieces];
+    connection forces: T_f t_f(A) at A, -T_a t_a(C) at C, T_w (J - W)/|J - W| at W, times beam;
+    hull pressure on a segment P -> Q of the loop C -> W -> A: p_s (-(Q - P)_z, (Q - P)_x) beam at
+    its midpoint (pressure pushes the hull away from the bag).
+    """
+    prm = _params(seal, heave, pitch, p_c, p_s, water_height, water_slope)
+    beam = jnp.asarray(beam, dtype=jnp.float64)
+    u = _solve(prm)
+    res = jnp.max(jnp.abs(_residual(u, prm)))
+    g = _geometry(u, prm)
+    a, c, w, j = prm.a, prm.c, prm.w, g["j"]
+    kf, ka, tf, ta, tw, l = g["kf"], g["ka"], g["tf"], g["ta"], g["tw"], g["l"]
+    lf, lr, s1 = prm.lf, g["lr"], g["s1"]
+    t1, t2 = g["t1"], g["t2"]
+
+    # Volume: the region is on the right of A -> J -> T1 -> T2 -> C -> W -> A (clockwise).
+    area = -_polygon_area([a, j, t1, t2, c, w])
+    area = area + _segment_area(lf, kf) + _segment_area(s1, ka) + _segment_area(lr - s1, ka)
+    # Cushion area between the front span and the vertical through A, closed at z_J.
+    p_corner = (a[0], j[1])
+    cushion_area = _segment_area(lf, kf) - _polygon_area([a, j, p_corner])
+
+    # Connection forces on the vessel (per unit beam first).
+    tfa = _rot(g["ef"], 0.5 * kf * lf)  # front tangent at A
+    tac = _rot(g["ea"], -0.5 * ka * lr)  # aft tangent at C
+    forces = [
+        (a, (tf * tfa[0], tf * tfa[1])),
+        (c, (-ta * tac[0], -ta * tac[1])),
+        (w, (-tw * g["uw"][0], -tw * g["uw"][1])),
+    ]
+    fxc = sum(f[0] for _, f in forces) * beam
+    fzc = sum(f[1] for _, f in forces) * beam
+    myc = sum(p[1] * f[0] - p[0] * f[1] for p, f in forces) * beam
+    # p_s on the hull boundary C -> W -> A.
+    fxh = fzh = myh = 0.0
+    p_s64 = jnp.asarray(p_s, dtype=jnp.float64)
+    for p, q in ((c, w), (w, a)):
+        fx = -p_s64 * (q[1] - p[1]) * beam
+        fz = p_s64 * (q[0] - p[0]) * beam
+        xm, zm = 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])
+        fxh, fzh, myh = fxh + fx, fzh + fz, myh + zm * fx - xm * fz
+
+    # Clearance: min height over the membrane (front arc, aft arc), -contact_length in contact.
+    sf = _arc_lowest_s(g["ef"], lf, kf, prm.slope)
+    h_front = _height(_arc_point(a, g["ef"], lf, kf, sf), prm)
+    h_aft = jnp.minimum(_height(t1, prm), jnp.minimum(_height(j, prm), _height(c, prm)))
+    h_min = jnp.minimum(jnp.minimum(h_front, h_aft), _height(a, prm))
+    clearance = h_min - l
+
+    converged = (res < 1e-9) & (tf > 0) & (ta > 0) & jnp.isfinite(res)
+    return SternBagResponse(
+        clearance=clearance, contact_length=l, volume=area * beam, cushion_area=cushion_area,
+        Fx_connection=fxc, Fz_connection=fzc, My_connection=myc,
+        Fx=fxc + fxh, Fz=fzc + fzh, My=myc + myh,
+        tension_front=tf, tension_aft=ta, tension_web=tw, kappa_front=kf, kappa_aft=ka,
+        x_J=j[0], z_J=j[1], x_A=a[0], z_A=a[1], x_C=c[0], z_C=c[1], x_W=w[0], z_W=w[1],
+        s_bottom=s1, water_height=prm.h, water_slope=prm.slope, x_ref=prm.xref,
+        residual=res, converged=converged,
+    )
+
+
+def stern_bag_shape(seal: SternBagSeal, response_or_inputs, n: int = 200):
+    """Membrane and web points for plotting and checks (earth frame) [m].
+
+    Args:
+        seal: the geometry (used to re-solve when inputs are given).
+        response_or_inputs: a SternBagResponse, or a tuple
+            (heave, pitch, p_c, p_s, water_height, water_slope, beam) passed to stern_bag_response.
+        n: points per arc piece (static).
+
+    Returns:
+        dict of arrays: ``membrane`` [3n, 2] from A through J, the contact flat and C
+        (front arc n points, aft arc piece 1 n points, the flat as its two ends, aft piece 2 n
+        points); ``web`` [2, 2] from W to J; ``front``, ``aft1``, ``aft2`` the arc pieces;
+        ``hull`` [3, 2] the points C, W, A closing the bag.
+    """
+    r = response_or_inputs
+    if not isinstance(r, SternBagResponse):
+        r = stern_bag_response(seal, *r)
+    lf = jnp.asarray(seal.length_front, dtype=jnp.float64)
+    la = jnp.asarray(seal.length_aft, dtype=jnp.float64)
+    nrm = jnp.sqrt(1.0 + r.water_slope**2)
+    e_w = (1.0 / nrm, r.water_slope / nrm)
+    a, c, j = (r.x_A, r.z_A), (r.x_C, r.z_C), (r.x_J, r.z_J)
+    l = r.contact_length
+    lr = la - l
+    vf = (j[0] - a[0], j[1] - a[1])
+    ef = (vf[0] / _norm(vf), vf[1] / _norm(vf))
+    cp = (c[0] + l * e_w[0], c[1] + l * e_w[1])
+    va = (cp[0] - j[0], cp[1] - j[1])
+    ea = (va[0] / _norm(va), va[1] / _norm(va))
+    t = jnp.linspace(0.0, 1.0, n)
+
+    def arc(p0, e, length, kappa, s):
+        x, z = _arc_point(p0, e, length, kappa, s)
+        return jnp.stack([x, z], -1)
+
+    front = arc(a, ef, lf, r.kappa_front, t * lf)
+    aft1 = arc(j, ea, lr, r.kappa_aft, t * r.s_bottom)
+    s2 = r.s_bottom + t * (lr - r.s_bottom)
+    aft2 = arc(j, ea, lr, r.kappa_aft, s2) - l * jnp.stack(e_w)
+    membrane = jnp.concatenate([front, aft1, aft2], 0)
+    web = jnp.stack([jnp.stack([r.x_W, r.z_W]), jnp.stack(j)])
+    hull = jnp.stack([jnp.stack(c), jnp.stack([r.x_W, r.z_W]), jnp.stack(a)])
+    return dict(membrane=membrane, web=web, front=front, aft1=aft1, aft2=aft2, hull=hull)
