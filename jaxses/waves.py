@@ -23,10 +23,6 @@ HEADINGS = {"head": 1.0, "following": -1.0}
 MICHE_COEFFICIENT = 0.142
 
 
-def _deep_or_finite_tanh(kh):
-    return jnp.tanh(kh)
-
-
 @jax.custom_jvp
 def wavenumber(omega, depth, g=9.81):
     """Wavenumber k [rad/m] solving omega^2 = g k tanh(k h) (DESIGN 2).
