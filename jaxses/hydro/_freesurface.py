@@ -1,0 +1,226 @@
+"""Free-surface panel grids around hulls (DESIGN section 3.5).
+
+The grid covers the half plane y >= 0 (the solver uses port/starboard symmetry), lies on
+z = 0 with normals +z, conforms to the hull waterline (its inner edges are the hull's
+waterline edges) and extends ``n_wavelengths`` wavelengths beyond the hull, the outer
+``beach_wavelengths`` being the damping zone ("numerical beach"; Nakos 1990).
+Panels are ordered in rows along x so that upwind (Dawson 1977) differences can be formed:
+``upstream[i] = (i+1, i+2, i+3)`` are the neighbours ahead (larger x) in the same row, -1
+where absent.
+
+Lengths in m, frequencies in rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._mesh import Mesh
+
+
+class FreeSurface(eqx.Module):
+    """A free-surface grid: panel corners (m, 4, 3) [m]; ``beach`` (m,) damping-zone weight
+    in [0, 1] (0 outside the zone, 1 at the outer edge); ``cushion`` (m,) 1.0 inside the
+    cushion footprint else 0.0; ``row_next`` (m, 3) int indices of the next panels
+    downstream-of-flow i.e. ahead in +x in the same row (-1 if none); ``dx`` (m,) panel
+    length along x [m]."""
+
+    vertices: jax.Array
+    beach: jax.Array
+    cushion: jax.Array
+    row_next: np.ndarray = eqx.field(static=False)
+    reach: float = eqx.field(static=True, default=0.0)
+
+    @property
+    def mesh(self) -> Mesh:
+        return Mesh(self.vertices)
+
+    @property
+    def n_panels(self) -> int:
+        return self.vertices.shape[0]
+
+
+def wavenumber_np(omega: float, depth: float, g: float = 9.81) -> float:
+    """Wavenumber k [1/m] of omega^2 = g k tanh(k h) (DESIGN section 2), Newton in float64."""
+    k = omega**2 / g
+    if math.isinf(depth):
+        return k
+    k = max(k, omega / math.sqrt(g * depth))
+    for _ in range(100):
+        t = math.tanh(k * depth)
+        f = g * k * t - omega**2
+        df = g * t + g * k * depth * (1 - t * t)
+        dk = f / df
+        k -= dk
+        if abs(dk) < 1e-15 * k:
+            break
+    return k
+
+
+def _stretched(length: float, h0: float, hmax: float, q: float = 1.15) -> np.ndarray:
+    """Nodes 0..length, first spacing h0, growing by q up to hmax, then uniform."""
+    h0 = min(h0, hmax)
+    nodes = [0.0]
+    h = h0
+    while nodes[-1] + h < length - 0.5 * h:
+        nodes.append(nodes[-1] + h)
+        h = min(h * q, hmax)
+    nodes.append(length)
+    return np.asarray(nodes)
+
+
+def _beach_weight(d_edge, beach_len):
+    w = np.clip((beach_len - d_edge) / beach_len, 0.0, 1.0)
+    return w**2
+
+
+def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: float = 9.81,
+                      panels_per_wavelength: float = 10.0, n_wavelengths: float = 3.0,
+                      beach_wavelengths: float = 1.5, min_extent: float = 2.0,
+                      growth: float = 1.15, cushion=None) -> FreeSurface:
+    """Build a conforming free-surface grid for ``hull`` at frequency ``omega`` [rad/s].
+
+    The extent beyond the waterline is max(n_wavelengths * lambda, min_extent * hull length);
+    the spacing grows geometrically (ratio ``growth``) from the hull waterline spacing up to
+    lambda / panels_per_wavelength. Requires ``hull.waterplane`` (the parametric shapes set it).
+    """
+    wp = hull.waterplane
+    if wp is None:
+        raise ValueError("this hull has no waterplane description; pass free_surface= built by"
+                         " free_surface_grid from a parametric hull, or use a parametric shape")
+    if not omega > 0:
+        raise ValueError(f"omega must be > 0 rad/s, got {omega}")
+    k = wavenumber_np(float(omega), depth, g)
+    lam = 2 * math.pi / k
+    hmax = lam / panels_per_wavelength
+    if wp.kind == "polar":
+        R = wp.radius
+        phi = np.asarray(wp.phi)
+        h0 = R * (phi[1] - phi[0])
+        ext = max(n_wavelengths * lam, min_extent * 2 * R)
+        r = R + _stretched(ext, h0, hmax, growth)
+        Rg, Pg = np.meshgrid(r, phi, indexing="ij")
+        P = np.stack([Rg * np.cos(Pg), Rg * np.sin(Pg), np.zeros_like(Rg)], axis=-1)
+        v = np.stack([P[:-1, :-1], P[1:, :-1], P[1:, 1:], P[:-1, 1:]], axis=2).reshape(-1, 4, 3)
+        rc = 0.5 * (Rg[:-1, :-1] + Rg[1:, :-1]).reshape(-1)
+        beach = _beach_weight(r[-1] - rc, beach_wavelengths * lam)
+        nxt = -np.ones((v.shape[0], 3), int)
+        cush = np.zeros(v.shape[0])
+        return FreeSurface(jnp.asarray(v), jnp.asarray(beach), jnp.asarray(cush), nxt, float(r[-1]))
+    # ---- strips (H-grid)
+    xh = np.asarray(wp.x_hull)
+    curves = [np.asarray(c) for c in wp.curves]
+    Lh = xh[-1] - xh[0]
+    ext = max(n_wavelengths * lam, min_extent * Lh)
+    hx_b = xh[-1] - xh[-2]
+    hx_s = xh[1] - xh[0]
+    xf = xh[-1] + _stretched(ext, hx_b, hmax, growth)[1:]
+    xa = xh[0] - _stretched(ext, hx_s, hmax, growth)[1:][::-1]
+    X = np.concatenate([xa, xh, xf])
+    ia, ib = len(xa), len(xa) + len(xh) - 1          # hull range X[ia..ib]
+    inside = np.zeros(len(X), bool)
+    inside[ia:ib + 1] = True
+
+    def curve_on_X(c):
+        out = np.empty(len(X))
+        out[ia:ib + 1] = c
+        out[:ia] = c[0]
+        out[ib + 1:] = c[-1]
+        return out
+
+    cX = [curve_on_X(c) for c in curves]
+    ymax_hull = max(c.max() for c in cX)
+    Y = ymax_hull + ext
+    bounds = [np.zeros(len(X))] + cX + [np.full(len(X), Y)]
+    solid_flags = [False]
+    # strips alternate: strip m lies between bounds[m] and bounds[m+1]
+    # wp.solid[i] tells whether the strip *below* curve i+1 ... build explicit list:
+    strip_solid = []
+    strip_nodes = []
+    # strip 0: [0, c0]; for a centred hull it is solid (c0 = half breadth)
+    for i in range(len(curves)):
+        strip_solid.append(wp.solid[i])
+        strip_nodes.append(wp.y_nodes[i])
+    strip_solid.append(False)
+    strip_nodes.append(None)
+    del solid_flags
+    panels, beachw, cush, rows = [], [], [], []
+    hy0 = min(hx_b, hx_s)
+    for m in range(len(bounds) - 1):
+        lo, hi = bounds[m], bounds[m + 1]
+        width = hi - lo
+        if m == len(bounds) - 2:
+            t = _stretched(Y - ymax_hull, hy0, hmax, growth)
+            t = t / t[-1]
+        elif strip_nodes[m] is not None:
+            yn = np.asarray(strip_nodes[m])
+            t = (yn - yn[0]) / (yn[-1] - yn[0])
+        else:
+            wmax = float(width.max())
+            if wmax <= 0:
+                continue
+            nn = max(2, int(math.ceil(wmax / min(hy0, hmax))))
+            t = np.linspace(0.0, 1.0, nn + 1)
+        for j in range(len(t) - 1):
+            row = []
+            for i in range(len(X) - 1):
+                cell_inside = inside[i] and inside[i + 1]
+                if strip_solid[m] and cell_inside:
+                    row.append(None)
+                    continue
+                y00 = lo[i] + width[i] * t[j]; y01 = lo[i] + width[i] * t[j + 1]
+                y10 = lo[i + 1] + width[i + 1] * t[j]; y11 = lo[i + 1] + width[i + 1] * t[j + 1]
+                quad = np.array([[X[i], y00, 0.0], [X[i + 1], y10, 0.0], [X[i + 1], y11, 0.0], [X[i], y01, 0.0]])
+                a = 0.5 * abs(np.cross(quad[2] - quad[0], quad[3] - quad[1])[2])
+                if a <= 1e-12 * max(Lh, 1.0) ** 2:
+                    row.append(None)
+                    continue
+                quad = _dedupe(quad)
+                row.append(len(panels))
+                panels.append(quad)
+                xc, yc = quad[:, 0].mean(), quad[:, 1].mean()
+                d_edge = min(X[-1] - xc, xc - X[0], Y - yc)
+                beachw.append(float(_beach_weight(d_edge, beach_wavelengths * lam)))
+                c = wp.cushion if cushion is None else cushion
+                cush.append(1.0 if (c is not None and c[0] < xc < c[1] and yc < c[2]) else 0.0)
+            rows.append(row)
+    nxt = -np.ones((len(panels), 3), int)
+    for row in rows:
+        for i, p in enumerate(row):
+            if p is None:
+                continue
+            for s in range(3):
+                q = i + 1 + s
+                if q < len(row) and row[q] is not None and all(row[r] is not None for r in range(i + 1, q + 1)):
+                    nxt[p, s] = row[q]
+    v = np.asarray(panels)
+    return FreeSurface(jnp.asarray(v), jnp.asarray(np.asarray(beachw)), jnp.asarray(np.asarray(cush)),
+                       nxt, float(Y))
+
+
+def _dedupe(q):
+    """Quads with two coincident consecutive corners become triangles repeating the last one."""
+    d = np.linalg.norm(q - np.roll(q, -1, axis=0), axis=1)
+    k = np.nonzero(d < 1e-12)[0]
+    if k.size == 1:
+        r = [q[(k[0] + 1 + j) % 4] for j in range(3)]
+        return np.array(r + [r[-1]])
+    return q
+
+
+def check_encloses(hull: Mesh, fs: FreeSurface) -> None:
+    """ValueError if the free-surface grid does not reach around the hull waterline."""
+    hv = np.asarray(hull.vertices)
+    wl = hv[np.abs(hv[:, :, 2]) < 1e-9][:, :2]
+    fv = np.asarray(fs.vertices)[:, :, :2].reshape(-1, 2)
+    if wl.size == 0:
+        return
+    if (fv[:, 0].max() <= wl[:, 0].max() or fv[:, 0].min() >= wl[:, 0].min()
+            or fv[:, 1].max() <= np.abs(wl[:, 1]).max()):
+        raise ValueError("the free-surface grid does not enclose the hull waterline; extend it"
+                         " beyond the hull in x and y")

@@ -1,0 +1,179 @@
+"""Rankine source panel method in the frequency domain (DESIGN section 3.5).
+
+Conventions (DESIGN section 2): x forward, y port, z up, origin on the calm water plane;
+modes heave (eta3, up +) and pitch (eta5, bow down +, right-handed about +y); complex
+amplitudes a(t) = Re{a e^{+i omega t}} with omega the encounter frequency [rad/s]; the ship
+advances at U [m/s] along +x, so in the ship frame the water streams at -U x.
+
+Unknowns: constant source strengths sigma [m/s] on the half hull (y > 0) and the half
+free-surface grid; the port/starboard images, and for finite depth h the bottom images
+(z -> -2h - z), are added to every influence coefficient.
+
+* Hull (Neumann, with the uniform-stream m-terms of Ogilvie & Tuck / Newman 1978):
+      d phi_j / dn = i omega n_j + U m_j,   n3 = n_z,  n5 = z n_x - x n_z,  m3 = 0,  m5 = n_z
+  (m5 from -n.(W.grad)alpha with W = -U x and alpha = eta5 (z, 0, -x)).
+* Free surface z = 0 (Kelvin condition with cushion term, DESIGN 3.5), in the damping zone
+  with the Rayleigh beach coefficient nu (Nakos 1990 style numerical beach):
+      (i omega + nu - U d/dx)^2 phi + g d phi/dz = -(i omega - U d/dx) p_c H / rho
+  d/dx by the upwind (upstream = +x) Lagrange differences of Dawson (1977) along grid rows.
+* Pressure p = -rho (i omega - U d/dx) phi; force on the body F_k = -int p n_k dS
+  (n into the fluid); radiation F_kj = (omega^2 A_kj - i omega B_kj) eta_j.
+* Incident wave (head seas, beta = pi): zeta = A cos(omega_e t + k x); potential
+  phi_I = (i g A / omega_0) cosh k(z+h)/cosh kh e^{i k x}; omega_e = omega_0 + k U.
+  Following seas (beta = 0): zeta = A cos(omega_e t - k x), omega_e = omega_0 - k U.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+from ._influence import panel_integrals
+
+_INV4PI = 1.0 / (4.0 * math.pi)
+
+
+def _images(verts, depth):
+    """Source panel images: identity, port/starboard mirror, and for finite depth the bottom
+    images of both (Newman 1986 for the panels; the image z -> -2h - z gives dphi/dz = 0 at z = -h)."""
+    my = jnp.array([1.0, -1.0, 1.0])
+    out = [verts, verts * my]
+    if depth is not None and not math.isinf(depth):
+        def bottom(v):
+            return v.at[..., 2].set(-2.0 * depth - v[..., 2])
+        out += [bottom(verts), bottom(verts * my)]
+    return out
+
+
+def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, batch_size=32):
+    """Influence matrices of unit sources on collocation points.
+
+    col_pts (Nc,3) [m], col_nrm (Nc,3) direction of the derivative, side (Nc,) +1 when the
+    point is approached from the side its own panel normal points to (hull), -1 from the
+    opposite side (free surface seen from the water); the first Nc source panels are the
+    collocation panels themselves (self terms). Returns S (Nc,Ns) [m] potential per unit
+    sigma, Dn (Nc,Ns) [-] derivative along col_nrm, and Dx (Nc,Ns) [-] the x-derivative.
+    Self term: +-1/2 from the solid angle +-2 pi (Hess & Smith 1964).
+    """
+    imgs = _images(src_verts, depth)
+    ns = src_verts.shape[0]
+    # own-panel normals for the self term
+    d1 = src_verts[:, 2] - src_verts[:, 0]
+    d2 = src_verts[:, 3] - src_verts[:, 1]
+    nrm = jnp.cross(d1, d2)
+    nrm = nrm / jnp.linalg.norm(nrm, axis=-1, keepdims=True)
+    jidx = jnp.arange(ns)
+
+    def row(args):
+        P, nP, i, sd = args
+        S = jnp.zeros(ns)
+        G = jnp.zeros((ns, 3))
+        for k, V in enumerate(imgs):
+            I, g, om = panel_integrals(P, V)
+            if k == 0:
+                om_fix = jnp.where(jidx == i, 2.0 * jnp.pi * sd, om)
+                g = g + ((om - om_fix) * (jidx == i))[:, None] * nrm
+            S = S - _INV4PI * I
+            G = G - _INV4PI * g
+        return S, G @ nP, G[:, 0]
+
+    nc = col_pts.shape[0]
+    idx = jnp.arange(nc)
+    S, Dn, Dx = lax.map(row, (col_pts, col_nrm, idx, side), batch_size=batch_size)
+    return S, Dn, Dx
+
+
+def dispersion_k(omega, depth, g):
+    """Wavenumber [1/m] from omega^2 = g k tanh(k h) (DESIGN 2): Newton iterations without
+    gradient, then one differentiable Newton step, which gives the exact implicit derivative."""
+    if depth is None or math.isinf(depth):
+        return omega**2 / g
+    w0 = lax.stop_gradient(omega)
+    k = jnp.maximum(w0**2 / g, w0 / jnp.sqrt(g * depth))
+
+    def body(_, k):
+        t = jnp.tanh(k * depth)
+        return k - (g * k * t - w0**2) / (g * t + g * k * depth * (1 - t * t))
+
+    k = lax.fori_loop(0, 60, body, k)
+    k = lax.stop_gradient(k)
+    t = jnp.tanh(k * depth)
+    return k - (g * k * t - omega**2) / (g * t + g * k * depth * (1 - t * t))
+
+
+def upwind_dx(fs_vertices, row_next, sign):
+    """Sparse upwind x-derivative on free-surface rows (Dawson 1977): for a stream at -U x
+    (sign = +1, U > 0) the upstream neighbours are ahead (+x). Returns (cols (m,3), coef (m,4))
+    with d/dx f_i = coef[:,0] f_i + sum_s coef[:,s+1] f_{cols[:,s]}; second-order Lagrange on
+    (i, i+1, i+2), first order at the row ends, zero at the last panel. [1/m]
+    """
+    xc = np.asarray(fs_vertices)[:, :, 0].mean(axis=1)
+    m = xc.shape[0]
+    nxt = np.asarray(row_next)
+    cols = np.where(nxt >= 0, nxt, 0)
+    coef = np.zeros((m, 4))
+    have2 = (nxt[:, 0] >= 0) & (nxt[:, 1] >= 0)
+    have1 = (nxt[:, 0] >= 0) & ~have2
+    x0 = xc
+    x1 = xc[cols[:, 0]]
+    x2 = xc[cols[:, 1]]
+    h1 = x1 - x0
+    h2 = x2 - x0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c0 = -(h1 + h2) / (h1 * h2)
+        c1 = h2 / (h1 * (h2 - h1))
+        c2 = -h1 / (h2 * (h2 - h1))
+    coef[have2, 0] = c0[have2]; coef[have2, 1] = c1[have2]; coef[have2, 2] = c2[have2]
+    coef[have1, 0] = -1.0 / h1[have1]; coef[have1, 1] = 1.0 / h1[have1]
+    if sign < 0:
+        raise NotImplementedError("negative speed: mirror the hull in x instead")
+    return jnp.asarray(cols), jnp.asarray(coef)
+
+
+def apply_dx(cols, coef, F):
+    """Apply the sparse upwind derivative to F (m, ...)."""
+    out = coef[:, 0].reshape((-1,) + (1,) * (F.ndim - 1)) * F
+    for s in range(3):
+        out = out + coef[:, s + 1].reshape((-1,) + (1,) * (F.ndim - 1)) * F[cols[:, s]]
+    return out
+
+
+def lu_solve_implicit(A, B):
+    """Solve A X = B with an LU factorisation, differentiated implicitly through
+    lax.custom_linear_solve (the factorisation itself carries no gradient)."""
+    lu, piv = jax.scipy.linalg.lu_factor(lax.stop_gradient(A))
+
+    def mv(x):
+        return A @ x
+
+    def solve(_, b):
+        return jax.scipy.linalg.lu_solve((lu, piv), b)
+
+    def tsolve(_, b):
+        return jax.scipy.linalg.lu_solve((lu, piv), b, trans=1)
+
+    X = lax.custom_linear_solve(mv, B, solve=solve, transpose_solve=tsolve)
+    return X, (lu, piv)
+
+
+def condition_estimate(A, lu_piv, iters=4):
+    """Lower-bound estimate of the 1-norm condition number ||A||_1 ||A^-1||_1
+    (Hager 1984 / Higham 1988 power-type estimator using the LU factors)."""
+    A = lax.stop_gradient(A)
+    n = A.shape[0]
+    lu, piv = lax.stop_gradient(lu_piv[0]), lax.stop_gradient(lu_piv[1])
+    x = jnp.ones(n, A.dtype) / n
+    est = jnp.array(0.0)
+    for _ in range(iters):
+        y = jax.scipy.linalg.lu_solve((lu, piv), x)
+        est = jnp.maximum(est, jnp.sum(jnp.abs(y)))
+        xi = jnp.where(jnp.abs(y) > 0, y / jnp.where(jnp.abs(y) > 0, jnp.abs(y), 1.0), 1.0)
+        z = jax.scipy.linalg.lu_solve((lu, piv), xi, trans=2)
+        j = jnp.argmax(jnp.abs(z))
+        x = jnp.zeros(n, A.dtype).at[j].set(1.0)
+    return est * jnp.max(jnp.sum(jnp.abs(A), axis=0))

@@ -1,0 +1,285 @@
+"""Frequency-domain radiation, diffraction and cushion-pressure problems (DESIGN section 3.5).
+
+`solve` is the public entry; `hydro_core` is the pure, differentiable kernel (jax.grad with
+respect to omega, speed and hull vertices works through it; the linear solve is
+differentiated implicitly by lax.custom_linear_solve).
+
+Conventions (DESIGN section 2): e^{+i omega t}; omega is the encounter frequency [rad/s];
+heave up +, pitch bow-down + (n5 = z n_x - x n_z); forces on the body per unit motion
+amplitude F_kj = omega^2 A_kj - i omega B_kj [N/m, N/rad, N m/m, N m/rad]; excitation per unit
+wave amplitude [N/m, N m/m] with the incident wave zeta = A cos(omega t + k x) in head seas
+(wave_direction = pi) and A cos(omega t - k x) in following seas (wave_direction = 0).
+Capytaine's e^{-i omega t} results are the complex conjugates of these.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+
+from ._freesurface import FreeSurface, check_encloses, free_surface_grid, wavenumber_np
+from ._mesh import Mesh
+from ._rankine import (apply_dx, assemble, condition_estimate, dispersion_k, lu_solve_implicit,
+                       upwind_dx)
+
+_DOFS = ("heave", "pitch")
+_COND_LIMIT = 1e7
+
+
+def _gen_normals(c, n, dofs):
+    """Generalised normals n_j (DESIGN 2): heave n_z; pitch (r x n)_y = z n_x - x n_z."""
+    out = []
+    for d in dofs:
+        if d == "heave":
+            out.append(n[:, 2])
+        elif d == "pitch":
+            out.append(c[:, 2] * n[:, 0] - c[:, 0] * n[:, 2])
+        else:
+            raise ValueError(f"unknown dof {d!r}; supported: heave, pitch")
+    return jnp.stack(out, axis=1)
+
+
+def _m_terms(n, dofs):
+    """Uniform-stream m-terms (Ogilvie & Tuck 1969): m3 = 0, m5 = n_z (W = -U x)."""
+    return jnp.stack([jnp.zeros_like(n[:, 2]) if d == "heave" else n[:, 2] for d in dofs], axis=1)
+
+
+def omega0_from_encounter(omega_e, speed, depth, g, heading):
+    """Absolute wave frequency omega_0 [rad/s] giving encounter omega_e (DESIGN 2):
+    head seas omega_e = omega_0 + k U, following omega_e = omega_0 - k U (the root with
+    omega_0 < g/(2U) in deep water; NaN where none exists, tau = U omega_e/g > 1/4)."""
+    s = 1.0 if heading == "head" else -1.0
+    if isinstance(speed, (int, float)) and speed == 0.0:
+        return omega_e
+    if depth is None or math.isinf(depth):
+        disc = 1.0 + 4.0 * s * speed * omega_e / g
+        root = (-1.0 + jnp.sqrt(jnp.where(disc >= 0, disc, jnp.nan))) * g / (2.0 * s * speed)
+        return root
+    w = omega_e
+    for _ in range(40):
+        f = lambda w_: w_ + s * dispersion_k(w_, depth, g) * speed - omega_e
+        fw, dfw = jax.jvp(f, (w,), (jnp.ones_like(w),))
+        w = w - fw / dfw
+    return w
+
+
+def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf,
+               rho=1025.0, g=9.81, dofs=_DOFS, beach_strength=1.0, headings=("head", "following")):
+    """All problems at one encounter frequency on fixed meshes (pure function).
+
+    hull_v (nb,4,3) half hull y>0 [m]; fs_v (nf,4,3) half free-surface grid [m]; beach (nf,)
+    damping-zone weight; cushion (nf,) indicator H. Returns a dict of complex arrays:
+    F_rad (ndof, ndof) [radiating, influenced] force per unit motion; X, FK (nhead, ndof)
+    per unit wave amplitude; F_cush (ndof,) hull force per unit cushion pressure [N/Pa, N m/Pa];
+    zeta (ndof+1, nf) free-surface elevation per unit mode (last: cushion) [m per unit];
+    zeta_D (nhead, nf) diffracted elevation per unit wave amplitude; cond (condition estimate).
+    """
+    nb, nf = hull_v.shape[0], fs_v.shape[0]
+    hull = Mesh(hull_v)
+    fsm = Mesh(fs_v)
+    ch, nh, ah = hull.centers, hull.normals, hull.areas
+    cf, af = fsm.centers, fsm.areas
+    ez = jnp.tile(jnp.array([0.0, 0.0, 1.0]), (nf, 1))
+    verts = jnp.concatenate([hull_v, fs_v], axis=0)
+    col = jnp.concatenate([ch, cf], axis=0)
+    cn = jnp.concatenate([nh, ez], axis=0)
+    side = jnp.concatenate([jnp.ones(nb), -jnp.ones(nf)])
+    S, Dn, Dx = assemble(col, cn, side, verts, depth)
+    iw = 1j * omega
+    U = speed
+    nu = beach_strength * omega * beach
+    a = (iw + nu)[:, None]
+    Sf = S[nb:]
+    rows_f = a**2 * Sf + g * Dn[nb:]
+    DxS = apply_dx(cols, coef, Sf)
+    DxxS = apply_dx(cols, coef, DxS)
+    rows_f = rows_f - 2.0 * U * a * DxS + U**2 * DxxS
+    A = jnp.concatenate([Dn[:nb].astype(rows_f.dtype), rows_f], axis=0)
+
+    ndof = len(dofs)
+    nj = _gen_normals(ch, nh, dofs)               # (nb, ndof)
+    mj = _m_terms(nh, dofs)
+    rhs = [jnp.concatenate([iw * nj[:, j] + U * mj[:, j], jnp.zeros(nf)]) for j in range(ndof)]
+    dxH = apply_dx(cols, coef, cushion)
+    rhs.append(jnp.concatenate([jnp.zeros(nb, complex), -(iw * cushion - U * dxH) / rho]))
+    k = dispersion_k(omega, depth, g) if (isinstance(U, (int, float)) and U == 0.0) else None
+    inc = []
+    for hd in headings:
+        w0 = omega0_from_encounter(omega, U, depth, g, hd)
+        kk = dispersion_k(w0, depth, g)
+        kx = 1.0 if hd == "head" else -1.0          # e^{i kx k x}
+        if depth is None or math.isinf(depth):
+            fz = jnp.exp(kk * ch[:, 2])
+            dfz = kk * fz
+        else:
+            fz = jnp.cosh(kk * (ch[:, 2] + depth)) / jnp.cosh(kk * depth)
+            dfz = kk * jnp.sinh(kk * (ch[:, 2] + depth)) / jnp.cosh(kk * depth)
+        e = jnp.exp(1j * kx * kk * ch[:, 0])
+        phiI = 1j * g / w0 * fz * e
+        gradI = jnp.stack([1j * kx * kk * phiI, jnp.zeros_like(phiI), 1j * g / w0 * dfz * e], axis=1)
+        dndI = jnp.sum(gradI * nh, axis=1)
+        inc.append((phiI, gradI[:, 0]))
+        rhs.append(jnp.concatenate([-dndI, jnp.zeros(nf, complex)]))
+    del k
+    B = jnp.stack(rhs, axis=1)
+    sig, lu = lu_solve_implicit(A, B)
+    cond = condition_estimate(A, lu)
+    phi_h = S[:nb] @ sig
+    phix_h = Dx[:nb] @ sig
+    phi_f = S[nb:] @ sig
+    phix_f = Dx[nb:] @ sig
+
+    def force(phi, phix):
+        # F_k = -int p n_k dS, p = -rho (i w - U d/dx) phi; factor 2: both halves
+        return 2.0 * rho * jnp.sum(((iw * phi - U * phix) * ah)[:, None] * nj, axis=0)
+
+    F_rad = jnp.stack([force(phi_h[:, j], phix_h[:, j]) for j in range(ndof)], axis=0)
+    F_cush = force(phi_h[:, ndof], phix_h[:, ndof])
+    X, FK = [], []
+    for h, (phiI, phixI) in enumerate(inc):
+        jcol = ndof + 1 + h
+        FK.append(force(phiI, phixI))
+        X.append(force(phiI + phi_h[:, jcol], phixI + phix_h[:, jcol]))
+    X = jnp.stack(X)
+    FK = jnp.stack(FK)
+    # free-surface elevation zeta = -[(i w - U d/dx) phi + p H / rho] / g (DESIGN 3.5)
+    zeta = -(iw * phi_f - U * phix_f) / g
+    zeta = zeta.at[:, ndof].add(-cushion / (rho * g))
+    return dict(F_rad=F_rad, X=X, FK=FK, F_cush=F_cush, zeta=zeta[:, :ndof + 1].T,
+                zeta_D=zeta[:, ndof + 1:].T, cond=cond, cushion_area=af)
+
+
+def _check_symmetric(mesh: Mesh):
+    c = np.asarray(mesh.centers)
+    key = lambda a: np.round(a * 1e7).astype(np.int64)
+    A = {tuple(r) for r in key(c)}
+    Bm = {tuple(r) for r in key(c * np.array([1, -1, 1]))}
+    if A != Bm:
+        raise ValueError("the hull mesh must be symmetric about y = 0 (port/starboard); the solver"
+                         " uses that symmetry for heave, pitch and head/following seas")
+    if np.any(np.abs(c[:, 1]) < 1e-12):
+        raise ValueError("a hull panel straddles y = 0; use an even number of panels across the beam")
+
+
+def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
+          dofs: Sequence[str] = _DOFS, *, rho: float = 1025.0, g: float = 9.81,
+          free_surface: FreeSurface | None = None, panels_per_wavelength: float = 10.0,
+          n_wavelengths: float = 3.0, beach_wavelengths: float = 1.5, beach_strength: float = 1.0,
+          cushion=None, wave_directions=("head", "following")) -> xr.Dataset:
+    """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
+    problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
+
+    Builds a free-surface grid per frequency (``free_surface_grid``) unless ``free_surface``
+    is given. Returns an xarray Dataset (Capytaine-like names, DESIGN 3.5) with units
+    attributes; complex values in the e^{+i omega t} convention.
+    """
+    om = np.atleast_1d(np.asarray(omega, dtype=float))
+    if np.any(~np.isfinite(om)) or np.any(om <= 0):
+        raise ValueError(f"omega must be finite and > 0 rad/s; got {om[~(om > 0)][:3]}")
+    hv = np.asarray(mesh.vertices)
+    draft = -hv[:, :, 2].min()
+    if not (depth > draft):
+        raise ValueError(f"depth ({depth} m) must exceed the draft ({draft:.4g} m)")
+    if not np.isfinite(speed):
+        raise ValueError("speed must be finite")
+    if speed < 0:
+        raise ValueError("speed must be >= 0 (U > 0 ahead); for astern motion mirror the hull in x")
+    for d in dofs:
+        if d not in _DOFS:
+            raise ValueError(f"unknown dof {d!r}; supported: heave, pitch")
+    _check_symmetric(mesh)
+    half = mesh.half()
+    dofs = tuple(dofs)
+    headings = tuple(wave_directions)
+    core = jax.jit(hydro_core, static_argnames=("depth", "rho", "g", "dofs", "headings"))
+    res = []
+    fs_used = None
+    for w in om:
+        fs = free_surface
+        if fs is None:
+            fs = free_surface_grid(mesh, float(w), depth=depth, g=g,
+                                   panels_per_wavelength=panels_per_wavelength,
+                                   n_wavelengths=n_wavelengths, beach_wavelengths=beach_wavelengths,
+                                   cushion=cushion)
+        check_encloses(mesh, fs)
+        cols, coef = upwind_dx(fs.vertices, fs.row_next, +1)
+        out = core(half.vertices, fs.vertices, fs.beach, fs.cushion, cols, coef, float(w),
+                   float(speed), depth=float(depth), rho=rho, g=g, dofs=dofs,
+                   beach_strength=beach_strength, headings=headings)
+        out = jax.tree_util.tree_map(np.asarray, out)
+        out["H"] = np.asarray(fs.cushion)
+        res.append(out)
+        fs_used = fs
+        c = float(out["cond"])
+        if c > _COND_LIMIT or not np.isfinite(c):
+            warnings.warn(
+                f"omega = {w:.4g} rad/s: the panel system is near-singular (condition estimate"
+                f" {c:.3g}); this is probably an irregular frequency of the hull, results there"
+                " are unreliable", RuntimeWarning, stacklevel=2)
+    return _to_dataset(om, res, dofs, headings, speed, depth, rho, g, fs_used)
+
+
+def _to_dataset(om, res, dofs, headings, speed, depth, rho, g, fs):
+    F = np.stack([r["F_rad"] for r in res])          # (nw, rad, inf)
+    w = om[:, None, None]
+    A = F.real / w**2
+    Bd = -F.imag / w
+    X = np.stack([r["X"] for r in res])              # (nw, head, dof)
+    FK = np.stack([r["FK"] for r in res])
+    units_f = {"heave": "N/m", "pitch": "N m/m"}
+    dirs = np.array([math.pi if h == "head" else 0.0 for h in headings])
+    ds = xr.Dataset(
+        coords=dict(omega=("omega", om, {"units": "rad/s", "long_name": "encounter frequency"}),
+                    radiating_dof=("radiating_dof", list(dofs)),
+                    influenced_dof=("influenced_dof", list(dofs)),
+                    wave_direction=("wave_direction", dirs,
+                                    {"units": "rad", "long_name": "pi = head seas (waves toward -x)"}),
+                    wave_heading=("wave_direction", list(headings))))
+    ds["added_mass"] = (("omega", "radiating_dof", "influenced_dof"), A,
+                        {"units": "kg, kg m, kg m^2 (heave-heave, heave-pitch, pitch-pitch)"})
+    ds["radiation_damping"] = (("omega", "radiating_dof", "influenced_dof"), Bd,
+                               {"units": "kg/s, kg m/s, kg m^2/s"})
+    ds["excitation_force"] = (("omega", "wave_direction", "influenced_dof"), X,
+                              {"units": "N/m (heave), N m/m (pitch) per unit wave amplitude",
+                               "convention": "e^{+i omega t}, zeta = A cos(omega t + k x) head seas"})
+    ds["Froude_Krylov_force"] = (("omega", "wave_direction", "influenced_dof"), FK,
+                                 {"units": ds["excitation_force"].attrs["units"]})
+    ds["diffraction_force"] = (("omega", "wave_direction", "influenced_dof"), X - FK,
+                               {"units": ds["excitation_force"].attrs["units"]})
+    ds["condition_estimate"] = (("omega",), np.array([float(r["cond"]) for r in res]),
+                                {"units": "1", "long_name": "1-norm condition estimate of the panel system"})
+    H = res[-1]["H"]
+    if np.any(H > 0) and all(r["H"].shape == H.shape for r in res):
+        idx = np.nonzero(H > 0)[0]
+        Fc = np.stack([r["F_cush"] for r in res])
+        ds["cushion_force"] = (("omega", "influenced_dof"), Fc,
+                               {"units": "N/Pa (heave), N m/Pa (pitch) per unit cushion pressure",
+                                "convention": "e^{+i omega t}"})
+        modes = list(dofs) + ["cushion"]
+        zc = np.stack([r["zeta"][:, idx] for r in res])              # (nw, mode, panel)
+        areas = np.asarray(Mesh(fs.vertices).areas)[idx]
+        cen = np.asarray(Mesh(fs.vertices).centers)[idx]
+        ds = ds.assign_coords(cushion_mode=("cushion_mode", modes),
+                              cushion_panel=("cushion_panel", np.arange(idx.size)),
+                              cushion_x=("cushion_panel", cen[:, 0], {"units": "m"}),
+                              cushion_y=("cushion_panel", cen[:, 1], {"units": "m"}),
+                              cushion_area=("cushion_panel", areas, {"units": "m^2"}))
+        ds["cushion_elevation"] = (("omega", "cushion_mode", "cushion_panel"), zc,
+                                   {"units": "m/m (heave), m/rad (pitch), m/Pa (cushion)",
+                                    "long_name": "free-surface elevation per unit mode, y >= 0 half"})
+        ds["cushion_volume"] = (("omega", "cushion_mode"), 2.0 * np.sum(zc * areas, axis=-1),
+                                {"units": "m^3/m, m^3/rad, m^3/Pa",
+                                 "long_name": "integral of the elevation over the whole cushion"})
+        zd = np.stack([r["zeta_D"][:, idx] for r in res])
+        ds["cushion_volume_diffraction"] = (("omega", "wave_direction"), 2.0 * np.sum(zd * areas, axis=-1),
+                                            {"units": "m^3/m", "long_name": "diffracted-wave volume per unit wave amplitude"})
+    ds.attrs.update(forward_speed=float(speed), water_depth=float(depth), rho=float(rho), g=float(g),
+                    convention="x forward, y port, z up; e^{+i omega t}; pitch bow-down positive",
+                    solver="jaxses.hydro Rankine panel method")
+    return ds
