@@ -1,0 +1,22 @@
+"""calibration: fit SES model parameters (leakage, fans, seals, ...) to towing-tank data by gradients.
+
+The inverse problem on top of the `jaxses` simulator: a tank-data format with validating loaders
+(`tankdata`), parameters by dotted name with bound-enforcing transforms (`parameters`), the weighted
+least-squares problem whose loss and gradient are one jit-compiled function over the data set (`problem`),
+optax Adam / L-BFGS and Levenberg-Marquardt fits with several starts and resumable checkpoints (`fit`),
+Gauss-Newton standard errors and identifiability warnings (`uncertainty`), reports and plots (`report`) and
+the `jaxses calibrate` command line (`cli`). Conventions and units: DESIGN.md section 2 (SI units;
+a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0).
+"""
+
+from .fit import FitOptions as FitOptions, FitResult as FitResult, fit as fit
+from .parameters import ParameterSpec as ParameterSpec, get_parameter as get_parameter
+from .parameters import set_parameters as set_parameters
+from .problem import Problem as Problem, frequency_range as frequency_range, loss as loss
+from .problem import loss_and_grad as loss_and_grad, make_problem as make_problem, predict as predict
+from .problem import residuals as residuals
+from .tankdata import QUANTITIES as QUANTITIES, TankData as TankData, TankDataError as TankDataError
+from .tankdata import load as load_data, load_csv as load_csv, load_netcdf as load_netcdf
+from .tankdata import save_csv as save_csv, save_netcdf as save_netcdf
+from .uncertainty import NonIdentifiableWarning as NonIdentifiableWarning, Uncertainty as Uncertainty
+from .uncertainty import gauss_newton as gauss_newton

@@ -1,0 +1,182 @@
+"""`jaxses calibrate`: fit vessel parameters to tank data from the command line.
+
+    jaxses calibrate DATA --vessel VESSEL --params NAME[=LO:HI] ... [--optimizer lbfgs|adam|lm]
+                     [--max-iter N] [--starts N] [--checkpoint PATH] [--resume] [--out DIR]
+
+Writes into --out: <vessel>_fitted.toml (the vessel file with the fitted values), report.txt (parameter
+table with standard errors and true values where the data file documents them, correlations, warnings),
+report.json, parameters.csv and fit_<experiment>_<quantity>.png (data vs fitted model). Exit status: 0
+converged, 3 finished without meeting the stopping tolerances (results still written), 1 bad input, 130
+interrupted (a checkpoint is kept; rerun with --resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import os
+import sys
+import time
+import warnings
+
+__all__ = ["main", "build_parser"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="jaxses calibrate",
+        description="Fit SES model parameters (leakage coefficients, fan slopes, seal geometry, ...) to "
+                    "towing-tank data by gradient-based weighted least squares (see calibration/tankdata.py "
+                    "for the data format).")
+    p.add_argument("data", metavar="DATA", help="tank-data file (.csv with optional .json sidecar, or .nc)")
+    p.add_argument("--vessel", required=True, help="shipped vessel name (DUTSES, HYDROSES) or a vessel TOML path")
+    p.add_argument("--params", nargs="+", required=True, metavar="NAME[=LO:HI]",
+                   help="dotted parameter names to fit, e.g. leakage.bow_coefficient fan_cushion.slope; "
+                        "optional bounds NAME=LO:HI, NAME=LO:, NAME=:HI or NAME=free (default: keep the sign "
+                        "of the initial value, by a log transform)")
+    p.add_argument("--initial", nargs="*", default=[], metavar="NAME=VALUE",
+                   help="start values (default: the vessel file's values)")
+    p.add_argument("--optimizer", choices=("lbfgs", "adam", "lm"), default="lbfgs",
+                   help="optax L-BFGS (default), optax Adam, or Levenberg-Marquardt on the residuals")
+    p.add_argument("--max-iter", type=int, default=100, help="iterations per start (default 100)")
+    p.add_argument("--starts", type=int, default=1, help="number of starts (default 1; extra starts are "
+                                                         "random perturbations of the initial values)")
+    p.add_argument("--spread", type=float, default=0.5,
+                   help="std of the random start perturbation in transformed units (default 0.5)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the start perturbations (default 0)")
+    p.add_argument("--learning-rate", type=float, default=0.05, help="Adam step size (default 0.05)")
+    p.add_argument("--gtol", type=float, default=1e-6, help="stop when max |dL/dz| <= GTOL (default 1e-6)")
+    p.add_argument("--ftol", type=float, default=1e-12,
+                   help="stop when |dL| <= FTOL*max(L,1) for 3 iterations (default 1e-12)")
+    p.add_argument("--amplitude-only", action="store_true", help="ignore measured phases (fit amplitudes only)")
+    p.add_argument("--scale-by-chi2", action="store_true",
+                   help="scale the covariance by the reduced chi^2 (default: trust the stated uncertainties)")
+    p.add_argument("--n-periods", type=int, default=None,
+                   help="encounter periods analysed per simulation (default: the data file's settings, else "
+                        "jaxses' default)")
+    p.add_argument("--n-transient", type=int, default=None, help="encounter periods discarded per simulation")
+    p.add_argument("--checkpoint", default=None,
+                   help="checkpoint file (default OUT/checkpoint.npz); written every --checkpoint-every iterations")
+    p.add_argument("--checkpoint-every", type=int, default=5, help="iterations between checkpoints (default 5)")
+    p.add_argument("--no-checkpoint", action="store_true", help="do not write checkpoints")
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoint of an interrupted run")
+    p.add_argument("--out", default="calibration_out", help="output folder (default ./calibration_out)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _settings(data, args):
+    import jaxses
+
+    kw = dict(data.metadata.get("settings", {}))
+    if args.n_periods is not None:
+        kw["n_periods"] = args.n_periods
+    if args.n_transient is not None:
+        kw["n_transient"] = args.n_transient
+    return jaxses.Settings(**kw) if kw else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run `jaxses calibrate` with argv (without the program and subcommand names); returns the exit status."""
+    args = build_parser().parse_args(argv)
+    from tqdm import tqdm
+
+    import jaxses
+
+    from .fit import CheckpointMismatch, FitOptions, fit
+    from .parameters import get_parameter
+    from .problem import frequency_range, make_problem
+    from .report import plot_fit, report_dict, save_fitted_vessel, write_report, write_text_atomic
+    from .tankdata import TankDataError, load
+    from .uncertainty import NonIdentifiableWarning, gauss_newton
+
+    def fail(msg):
+        print(f"jaxses calibrate: error: {msg}", file=sys.stderr)
+        return 1
+
+    try:
+        vessel = jaxses.load_vessel(args.vessel)
+        env = vessel.environment
+        data = load(args.data, vessel_name=vessel.name, omega_range=frequency_range(vessel),
+                    depth=float(env.depth), g=float(env.g))
+        initial = {}
+        for item in args.initial:
+            if "=" not in item:
+                return fail(f"--initial {item!r}: expected NAME=VALUE")
+            k, v = item.split("=", 1)
+            initial[k.strip()] = float(v)
+        settings = _settings(data, args)
+        problem = make_problem(data, vessel, args.params, settings=settings,
+                               use_phase=not args.amplitude_only, initial=initial or None)
+        os.makedirs(args.out, exist_ok=True)
+        ck = None if args.no_checkpoint else (args.checkpoint or os.path.join(args.out, "checkpoint.npz"))
+        options = FitOptions(optimizer=args.optimizer, max_iter=args.max_iter, gtol=args.gtol, ftol=args.ftol,
+                             learning_rate=args.learning_rate, starts=args.starts, spread=args.spread,
+                             seed=args.seed, checkpoint=ck, checkpoint_every=args.checkpoint_every,
+                             resume=args.resume)
+    except (TankDataError, KeyError, ValueError, FileNotFoundError) as e:
+        return fail(str(e).strip("'\""))
+
+    init_values = {s.name: float(get_parameter(problem.vessel, s.name)) for s in problem.specs}
+    if not args.quiet:
+        print(f"fitting {', '.join(problem.names)} to {len(data)} rows of {args.data} ({args.optimizer}, "
+              f"{args.starts} start(s))", file=sys.stderr)
+    bar = None if args.quiet else tqdm(total=args.max_iter * args.starts, unit="it", desc="calibrate",
+                                       file=sys.stderr)
+
+    def callback(info):
+        if bar is not None:
+            bar.n = info["start"] * args.max_iter + info["iteration"]
+            bar.set_postfix(start=info["start"], loss=f"{info['loss']:.6g}", grad=f"{info['grad_norm']:.2e}")
+            bar.refresh()
+
+    try:
+        result = fit(problem, options, callback=callback)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        print(f"\ninterrupted; checkpoint kept in {ck}: rerun with --resume to continue" if ck else
+              "\ninterrupted", file=sys.stderr)
+        return 130
+    except CheckpointMismatch as e:
+        if bar is not None:
+            bar.close()
+        return fail(str(e))
+    if bar is not None:
+        bar.close()
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NonIdentifiableWarning)
+        unc = gauss_newton(problem, result.z, scale_by_chi2=args.scale_by_chi2)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    true = data.true_parameters
+    name = vessel.name.lower()
+    header = (f"jaxses calibrate {time.strftime('%Y-%m-%d %H:%M:%S')}: vessel {args.vessel}, "
+              f"parameters {' '.join(args.params)}")
+    text = write_report(os.path.join(args.out, "report.txt"), problem, data, result, unc, init_values, true,
+                        header=header)
+    rep = report_dict(problem, data, result, unc, init_values, true)
+    write_text_atomic(os.path.join(args.out, "report.json"), json.dumps(rep, indent=1, default=float) + "\n")
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rep["parameters"][0]), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rep["parameters"])
+    write_text_atomic(os.path.join(args.out, "parameters.csv"), buf.getvalue())
+    vessel_path = save_fitted_vessel(args.vessel, result.values, os.path.join(args.out, f"{name}_fitted.toml"),
+                                     source=f"fitted by jaxses calibrate to {os.path.basename(args.data)}")
+    plots = [] if args.no_plots else plot_fit(problem, data, result.z, args.out, z_initial=problem.z0)
+    print(text)
+    print(f"wrote {vessel_path}, {os.path.join(args.out, 'report.txt')}, report.json, parameters.csv"
+          + (f" and {len(plots)} plots" if plots else ""))
+    if not result.converged:
+        print(f"warning: not converged ({result.best.reason})", file=sys.stderr)
+        return 3
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,342 @@
+"""Gradient-based fitting of a `Problem`: optax Adam, optax L-BFGS, or Levenberg-Marquardt; several starts;
+stopping on gradient norm and loss change; checkpoints that make a resumed fit identical to an uninterrupted one.
+
+Optimisers (all work on the unconstrained vector z of `calibration.parameters`, loss L = chi^2/2):
+
+* "lbfgs": optax.lbfgs (memory 10, zoom line search satisfying the strong Wolfe conditions);
+* "adam":  optax.adam(learning_rate) -- robust far from the optimum, slow to polish;
+* "lm":    Levenberg-Marquardt on the residual vector: (J^T J + lam diag(J^T J)) dz = -J^T r with J = dr/dz
+           by forward-mode jacfwd; lam /= 3 on success, *= 4 on failure (not an optax optimiser; the
+           classical choice for least squares and a useful reference).
+
+Stopping (checked after every iteration k on the iterate z_k): converged when ||dL/dz||_inf <= gtol, or when
+|L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations; otherwise stop at max_iter.
+
+Starts: start 0 is the initial vector z0; start j > 0 is z0 + spread * N(0, I) drawn from
+numpy.random.default_rng(seed) (reproducible). The best start (lowest final loss) is the result.
+
+Checkpoints (`checkpoint=path`): every `checkpoint_every` iterations, at the end of every start and on
+KeyboardInterrupt, the whole fit state (current start, iterate, optimiser state leaves, stopping counters,
+history, finished starts) is written to `path + ".tmp"` and renamed to `path` with os.replace, so a
+checkpoint file is always complete. `resume=True` loads it (after checking it belongs to the same problem
+and options) and continues; because every step is the same compiled function of the same float64 state, the
+resumed fit is bit-for-bit the uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from typing import Callable, Optional
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from .problem import Problem, loss, loss_and_grad, residuals
+
+__all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch"]
+
+OPTIMIZERS = ("lbfgs", "adam", "lm")
+CHECKPOINT_VERSION = 1
+
+
+class CheckpointMismatch(ValueError):
+    """The checkpoint on disk was written by a different problem or different options."""
+
+
+@dataclasses.dataclass(frozen=True)
+class FitOptions:
+    """Optimiser and stopping options (see module docstring). learning_rate is Adam's step in z."""
+
+    optimizer: str = "lbfgs"
+    max_iter: int = 100
+    gtol: float = 1e-6
+    ftol: float = 1e-12
+    patience: int = 3
+    learning_rate: float = 0.05
+    starts: int = 1
+    spread: float = 0.5
+    seed: int = 0
+    checkpoint: Optional[str] = None
+    checkpoint_every: int = 10
+    resume: bool = False
+
+    def __post_init__(self):
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
+        for name in ("max_iter", "starts", "checkpoint_every", "patience"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("gtol", "ftol", "learning_rate", "spread"):
+            if not (getattr(self, name) >= 0):
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+    def fingerprint(self) -> dict:
+        """The options that determine the iterates (checkpoint/resume excluded)."""
+        d = dataclasses.asdict(self)
+        for k in ("checkpoint", "resume", "checkpoint_every"):
+            d.pop(k)
+        return d
+
+
+@dataclasses.dataclass
+class StartResult:
+    """One start: initial and final z, final loss and gradient norm, iterations, stop reason, history
+    (loss and ||grad||_inf per iteration, iterate k = 0 first)."""
+
+    z_initial: np.ndarray
+    z: np.ndarray
+    loss: float
+    grad_norm: float
+    iterations: int
+    converged: bool
+    reason: str
+    loss_history: list
+    grad_history: list
+
+
+@dataclasses.dataclass
+class FitResult:
+    """The best start's parameters (values: {name: x}), its StartResult, all starts, wall time [s]."""
+
+    names: list
+    values: dict
+    z: np.ndarray
+    loss: float
+    best: StartResult
+    starts: list
+    wall_time: float
+    options: FitOptions
+
+    @property
+    def converged(self):
+        return self.best.converged
+
+    @property
+    def iterations(self):
+        return self.best.iterations
+
+
+# ----------------------------------------------------------------------------------------------------
+# optimiser steps: (z, state, problem) -> (z_new, state_new, loss(z), grad(z))  -- jit compiled
+
+
+def _make_optax(options):
+    if options.optimizer == "adam":
+        return optax.adam(options.learning_rate)
+    return optax.lbfgs()
+
+
+@eqx.filter_jit
+def _adam_step(z, state, problem, lr):
+    value, grad = jax.value_and_grad(loss)(z, problem)
+    updates, state = optax.adam(lr).update(grad, state, z)
+    return optax.apply_updates(z, updates), state, value, grad
+
+
+@eqx.filter_jit
+def _lbfgs_step(z, state, problem):
+    opt = optax.lbfgs()
+    f = lambda zz: loss(zz, problem)  # noqa: E731
+    value, grad = optax.value_and_grad_from_state(f)(z, state=state)
+    updates, state = opt.update(grad, state, z, value=value, grad=grad, value_fn=f)
+    return optax.apply_updates(z, updates), state, value, grad
+
+
+@eqx.filter_jit
+def _lm_step(z, state, problem):
+    lam = state["lam"]
+    r = residuals(z, problem)
+    jac = jax.jacfwd(residuals)(z, problem)
+    value = 0.5 * jnp.sum(r**2)
+    grad = jac.T @ r
+    h = jac.T @ jac
+    d = jnp.diag(h)
+    dz = -jnp.linalg.solve(h + lam * jnp.diag(d + 1e-12 * jnp.max(d) + 1e-300), grad)
+    new = 0.5 * jnp.sum(residuals(z + dz, problem) ** 2)
+    ok = jnp.isfinite(new) & (new < value)
+    z_new = jnp.where(ok, z + dz, z)
+    lam = jnp.where(ok, jnp.maximum(lam / 3.0, 1e-12), jnp.minimum(lam * 4.0, 1e12))
+    return z_new, {"lam": lam}, value, grad
+
+
+def _init_state(options, z):
+    if options.optimizer == "lm":
+        return {"lam": jnp.asarray(1e-3)}
+    return _make_optax(options).init(z)
+
+
+def _step(options, z, state, problem):
+    if options.optimizer == "adam":
+        return _adam_step(z, state, problem, options.learning_rate)
+    if options.optimizer == "lbfgs":
+        return _lbfgs_step(z, state, problem)
+    return _lm_step(z, state, problem)
+
+
+# ----------------------------------------------------------------------------------------------------
+# checkpoints
+
+
+def _problem_fingerprint(problem: Problem, options: FitOptions) -> str:
+    h = hashlib.sha256()
+    h.update(json.dumps({"names": problem.names, "specs": [dataclasses.astuple(s) for s in problem.specs],
+                         "options": options.fingerprint(), "version": CHECKPOINT_VERSION},
+                        sort_keys=True, default=str).encode())
+    for a in (problem.measured_re, problem.measured_im, problem.sigma, problem.mode, problem.z0):
+        h.update(np.ascontiguousarray(np.asarray(a)).tobytes())
+    for g in problem.groups:
+        h.update(np.asarray(g.omega).tobytes() + np.asarray(g.amplitude).tobytes())
+        h.update(repr((g.experiment, g.speed, g.columns)).encode())
+    return h.hexdigest()
+
+
+def _start_to_json(s: StartResult) -> dict:
+    d = dataclasses.asdict(s)
+    d["z_initial"] = [float(v) for v in s.z_initial]
+    d["z"] = [float(v) for v in s.z]
+    return d
+
+
+def _start_from_json(d) -> StartResult:
+    d = dict(d)
+    d["z_initial"] = np.asarray(d["z_initial"], dtype=float)
+    d["z"] = np.asarray(d["z"], dtype=float)
+    return StartResult(**d)
+
+
+def _save_checkpoint(path, fingerprint, start, iteration, z, state, counters, history, finished, fresh):
+    leaves = jax.tree_util.tree_leaves(state)
+    meta = {"version": CHECKPOINT_VERSION, "fingerprint": fingerprint, "start": start, "iteration": iteration,
+            "fresh": bool(fresh),
+            "counters": counters, "history": history, "finished": [_start_to_json(s) for s in finished]}
+    arrays = {f"state_{i}": np.asarray(leaf) for i, leaf in enumerate(leaves)}
+    tmp = path + ".tmp"
+    with open(tmp, "wb") as f:
+        np.savez(f, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), z=np.asarray(z), **arrays)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _load_checkpoint(path, fingerprint, state_template):
+    with np.load(path) as f:
+        meta = json.loads(f["meta"].tobytes().decode())
+        if meta.get("version") != CHECKPOINT_VERSION or meta.get("fingerprint") != fingerprint:
+            raise CheckpointMismatch(
+                f"checkpoint {path} was written for a different data set, parameter list or optimiser "
+                "options; remove it or run without --resume")
+        leaves, treedef = jax.tree_util.tree_flatten(state_template)
+        new = []
+        for i, leaf in enumerate(leaves):
+            a = f[f"state_{i}"]
+            new.append(jnp.asarray(a, dtype=jnp.asarray(leaf).dtype).reshape(jnp.shape(leaf)))
+        state = jax.tree_util.tree_unflatten(treedef, new)
+        z = np.array(f["z"])
+    meta["finished"] = [_start_from_json(s) for s in meta["finished"]]
+    return meta, z, state
+
+
+# ----------------------------------------------------------------------------------------------------
+
+
+def start_points(problem: Problem, options: FitOptions) -> np.ndarray:
+    """[starts, p] unconstrained start vectors (module docstring)."""
+    z0 = np.asarray(problem.z0, dtype=float)
+    rng = np.random.default_rng(options.seed)
+    pts = [z0]
+    for _ in range(options.starts - 1):
+        pts.append(z0 + options.spread * rng.standard_normal(z0.shape))
+    return np.stack(pts)
+
+
+def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional[Callable] = None) -> FitResult:
+    """Minimise L(z) = chi^2/2 from every start; return the best.
+
+    callback(info) is called after every iteration with a dict (start, iteration, loss, grad_norm, z);
+    it may raise to stop the fit (KeyboardInterrupt writes a checkpoint first, if enabled).
+    """
+    t0 = time.perf_counter()
+    zs = start_points(problem, options)
+    ck = options.checkpoint
+    fp = _problem_fingerprint(problem, options) if ck else ""
+    finished: list[StartResult] = []
+    # `snap` is the consistent state between iterations: (start, iteration, z, optimiser state, counters,
+    # history); z None means "begin this start afresh".
+    snap = {"start": 0, "it": 0, "z": None, "state": None, "counters": {"small": 0, "prev": None},
+            "history": {"loss": [], "grad": []}}
+    if ck and options.resume and os.path.exists(ck):
+        template = _init_state(options, jnp.asarray(zs[0]))
+        meta, z_ck, state = _load_checkpoint(ck, fp, template)
+        finished = meta["finished"]
+        snap = {"start": meta["start"], "it": meta["iteration"], "z": None if meta["fresh"] else jnp.asarray(z_ck),
+                "state": None if meta["fresh"] else state, "counters": meta["counters"],
+                "history": meta["history"]}
+
+    def save():
+        if ck:
+            fresh = snap["z"] is None
+            z_ = jnp.asarray(zs[min(snap["start"], options.starts - 1)]) if fresh else snap["z"]
+            st = _init_state(options, z_) if fresh else snap["state"]
+            _save_checkpoint(ck, fp, snap["start"], snap["it"], z_, st, snap["counters"], snap["history"],
+                             finished, fresh)
+
+    try:
+        while snap["start"] < options.starts:
+            start = snap["start"]
+            if snap["z"] is None:
+                z0 = jnp.asarray(zs[start])
+                snap = dict(snap, it=0, z=z0, state=_init_state(options, z0), counters={"small": 0, "prev": None},
+                            history={"loss": [], "grad": []})
+            reason, converged = f"reached max_iter = {options.max_iter}", False
+            while True:
+                it, z, state = snap["it"], snap["z"], snap["state"]
+                counters = dict(snap["counters"])
+                history = {k: list(v) for k, v in snap["history"].items()}
+                z_new, state_new, value, grad = _step(options, z, state, problem)
+                value, gnorm = float(value), float(jnp.max(jnp.abs(grad)))
+                history["loss"].append(value)
+                history["grad"].append(gnorm)
+                if not np.isfinite(value) or not np.isfinite(gnorm):
+                    reason = f"loss or gradient is not finite at iteration {it}: check the bounds and the data"
+                    break
+                if gnorm <= options.gtol:
+                    reason, converged = f"gradient norm {gnorm:.3g} <= gtol {options.gtol:g}", True
+                    break
+                prev = counters["prev"]
+                small = prev is not None and abs(prev - value) <= options.ftol * max(value, 1.0)
+                counters = {"small": counters["small"] + 1 if small else 0, "prev": value}
+                if counters["small"] >= options.patience:
+                    reason = f"loss change <= ftol {options.ftol:g} for {options.patience} iterations"
+                    converged = True
+                    break
+                if it >= options.max_iter:
+                    break
+                snap = dict(snap, it=it + 1, z=z_new, state=state_new, counters=counters, history=history)
+                if callback is not None:
+                    callback({"start": start, "iteration": it + 1, "loss": value, "grad_norm": gnorm,
+                              "z": np.asarray(z_new)})
+                if ck and (it + 1) % options.checkpoint_every == 0:
+                    save()
+            finished.append(StartResult(z_initial=np.asarray(zs[start]), z=np.asarray(z, dtype=float),
+                                        loss=value, grad_norm=gnorm, iterations=it, converged=converged,
+                                        reason=reason, loss_history=history["loss"],
+                                        grad_history=history["grad"]))
+            snap = {"start": start + 1, "it": 0, "z": None, "state": None, "counters": {"small": 0, "prev": None},
+                    "history": {"loss": [], "grad": []}}
+            save()
+    except KeyboardInterrupt:
+        save()
+        raise
+    ok = [s for s in finished if np.isfinite(s.loss)]
+    if not ok:
+        raise RuntimeError("every start ended with a non-finite loss: " + "; ".join(s.reason for s in finished))
+    best = min(ok, key=lambda s: s.loss)
+    return FitResult(names=problem.names, values=problem.physical(best.z), z=best.z, loss=best.loss, best=best,
+                     starts=finished, wall_time=time.perf_counter() - t0, options=options)

@@ -1,0 +1,308 @@
+"""The calibration problem: tank data + vessel + model -> weighted residuals, loss and its gradient.
+
+The model is any function with the signature of `jaxses.response`,
+
+    model(vessel, omega, amplitude[, settings]) -> Response
+
+for ONE regular-wave condition (wave frequency omega [rad/s], amplitude A [m]; the experiment is the static
+field vessel.experiment), returning an object whose fields are the first-harmonic complex amplitudes
+(a(t) = Re{a exp(+i omega_e t)}, phase referenced to the incident crest at x = 0) and real mean values named
+in `calibration.tankdata.QUANTITIES`, plus the wave number k [rad/m].
+
+Rows are grouped by (experiment, speed); within a group the model is vmapped over the distinct (omega, A)
+conditions, each response is computed once and every row picks its quantity from it. For row i with
+measurement m_i, standard deviation sigma_i and model prediction p_i(x) (normalised as the quantity says,
+e.g. heave_rao = heave / A), the residual pair is
+
+    with a phase:        r_i = (Re(p_i - m_i) / sigma_i,  Im(p_i - m_i) / sigma_i),  m_i = value e^{i phase}
+    amplitude only:      r_i = ((|p_i| - value_i) / sigma_i,  0)
+    mean quantity:       r_i = ((p_i - value_i) / sigma_i,   0)
+
+and the loss is L(z) = 1/2 sum r^2 = chi^2 / 2 with x = x(z) the transformed parameters
+(`calibration.parameters`). `loss_and_grad` is ONE jit-compiled function of z over the whole data set.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from typing import Any, Callable, Optional
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .parameters import ParameterSpec, get_parameter, make_specs, set_parameters, to_physical, to_unconstrained
+from .tankdata import QUANTITIES, TankData, _wavenumber_np
+
+__all__ = ["Problem", "make_problem", "residuals", "loss", "loss_and_grad", "residual_jacobian", "predict",
+           "frequency_range", "default_model"]
+
+
+def default_model():
+    """(model, prepare) for the jaxses simulator: model(vessel, omega, A, settings, eq) = jaxses.response with
+    the calm-water equilibrium eq = prepare(vessel) = jaxses.equilibrium(vessel) solved ONCE per group (outside
+    the vmap over conditions) instead of once per condition. Imported lazily."""
+    import jaxses
+
+    def model(vessel, omega, amplitude, settings, eq):
+        return jaxses.response(vessel, omega, amplitude, settings, eq=eq)
+
+    return model, jaxses.equilibrium
+
+
+def _env(vessel, name, default):
+    try:
+        return float(get_parameter(vessel, f"environment.{name}"))
+    except (KeyError, TypeError):
+        return default
+
+
+def _depth(vessel):
+    env = getattr(vessel, "environment", None)
+    return float(getattr(env, "depth", math.inf)) if env is not None else math.inf
+
+
+def frequency_range(vessel) -> tuple[float, float]:
+    """Range of wave frequencies [rad/s] accepted in tank data for this vessel.
+
+    If the vessel provides `frequency_range()` (e.g. the span of its hydrodynamic coefficients) that is used.
+    Otherwise the range of wave lengths lambda in [L_c / 10, 100 L_c] (L_c the cushion length, or 1 m if the
+    vessel has none): shorter waves are below the seal and station resolution, longer ones are quasi-static.
+    omega = sqrt(2 pi g / lambda) in deep water.
+    """
+    if hasattr(vessel, "frequency_range"):
+        lo, hi = vessel.frequency_range()
+        return float(lo), float(hi)
+    try:
+        length = float(vessel.cushion_length)
+    except Exception:  # noqa: BLE001 - stand-in vessels without a cushion
+        length = 1.0
+    g = _env(vessel, "g", 9.81)
+    return math.sqrt(2 * math.pi * g / (100 * length)), math.sqrt(2 * math.pi * g / (0.1 * length))
+
+
+class _Group(eqx.Module):
+    """Rows with one (experiment, speed): conditions omega_c, amplitude_c [n_c], and per row the condition
+    index, the column in the group's quantity table, normalisation code and residual kind."""
+
+    omega: jax.Array
+    amplitude: jax.Array
+    row_condition: jax.Array
+    row_column: jax.Array
+    experiment: str = eqx.field(static=True)
+    speed: float = eqx.field(static=True)
+    columns: tuple = eqx.field(static=True)  # Response attribute per column
+    row_norm: tuple = eqx.field(static=True)  # normalisation code per row ('none', 'A', 'kA', ...)
+
+
+class Problem(eqx.Module):
+    """Everything the loss needs, as a pytree: base vessel, parameter specs (static), model (static),
+    groups, and per row (in the order of `rows`, a permutation of the data rows): measured real and
+    imaginary parts, sigma, mode (0 complex, 1 amplitude only, 2 mean)."""
+
+    vessel: Any
+    groups: tuple
+    measured_re: jax.Array
+    measured_im: jax.Array
+    sigma: jax.Array
+    mode: jax.Array
+    order: jax.Array  # order[j] = data row of the j-th residual pair
+    z0: jax.Array
+    specs: tuple = eqx.field(static=True)
+    model: Callable = eqx.field(static=True)
+    prepare: Optional[Callable] = eqx.field(static=True, default=None)
+    settings: Any = None
+
+    @property
+    def names(self):
+        return [s.name for s in self.specs]
+
+    @property
+    def n_rows(self):
+        return int(self.sigma.shape[0])
+
+    @property
+    def n_residuals(self):
+        """Number of informative real residual components: 2 per row with a phase, 1 per other row."""
+        return int(np.sum(np.where(np.asarray(self.mode) == 0, 2, 1)))
+
+    def physical(self, z) -> dict:
+        """{name: value} (floats) for an unconstrained vector z."""
+        x = np.asarray(to_physical(self.specs, jnp.asarray(z)))
+        return {s.name: float(v) for s, v in zip(self.specs, x)}
+
+    def unconstrained(self, values) -> np.ndarray:
+        return to_unconstrained(self.specs, values)
+
+    def vessel_at(self, z):
+        """The vessel with the fitted parameters x(z)."""
+        x = to_physical(self.specs, jnp.asarray(z))
+        return set_parameters(self.vessel, {s.name: x[i] for i, s in enumerate(self.specs)})
+
+
+def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = None, settings=None,
+                 prepare: Optional[Callable] = None, use_phase: bool = True,
+                 initial: Optional[dict] = None) -> Problem:
+    """Build the Problem.
+
+    params: names or 'NAME=LO:HI' strings or ParameterSpecs (calibration.parameters). model: a function
+    model(vessel, omega, A[, settings]) -> Response; or, with prepare given, model(vessel, omega, A, settings,
+    prepare(vessel)) where prepare runs once per (experiment, speed) group. Default: jaxses.response with
+    prepare = jaxses.equilibrium (`default_model`). use_phase False fits amplitudes only even where phases
+    were measured. initial: start values {name: x} (default: the vessel's values).
+    """
+    if model is None:
+        model, prepare = default_model()
+    specs = make_specs(vessel, params)
+    if initial:
+        unknown = set(initial) - {s.name for s in specs}
+        if unknown:
+            raise ValueError(f"initial values for parameters that are not fitted: {sorted(unknown)}")
+        vessel = set_parameters(vessel, {k: float(v) for k, v in initial.items()})
+    z0 = to_unconstrained(specs, [float(get_parameter(vessel, s.name)) for s in specs])
+    g, depth = _env(vessel, "g", 9.81), _depth(vessel)
+    n = len(data)
+    amp = np.array(data.amplitude, dtype=float)
+    for i in range(n):
+        if not np.isfinite(amp[i]):
+            amp[i] = data.steepness[i] / _wavenumber_np(float(data.omega[i]), depth, g)
+    mode = np.where([QUANTITIES[q].kind == "mean" for q in data.quantity], 2,
+                    np.where(np.isfinite(data.phase) & use_phase, 0, 1))
+    phase = np.where(mode == 0, data.phase, 0.0)
+    m_re = np.where(mode == 0, data.value * np.cos(phase), data.value)
+    m_im = np.where(mode == 0, data.value * np.sin(phase), 0.0)
+
+    groups, order = [], []
+    keys = sorted({(str(e), float(s)) for e, s in zip(data.experiment, data.speed)})
+    for exp, speed in keys:
+        rows = np.nonzero((data.experiment == exp) & (data.speed == speed))[0]
+        conds, cond_index = {}, []
+        for i in rows:
+            key = (float(data.omega[i]), float(amp[i]))
+            cond_index.append(conds.setdefault(key, len(conds)))
+        columns = tuple(sorted({QUANTITIES[data.quantity[i]].attribute for i in rows}))
+        c = np.array(list(conds))
+        groups.append(_Group(
+            omega=jnp.asarray(c[:, 0]), amplitude=jnp.asarray(c[:, 1]),
+            row_condition=jnp.asarray(cond_index, dtype=int),
+            row_column=jnp.asarray([columns.index(QUANTITIES[data.quantity[i]].attribute) for i in rows],
+                                   dtype=int),
+            experiment=exp, speed=speed, columns=columns,
+            row_norm=tuple(QUANTITIES[data.quantity[i]].normalisation for i in rows)))
+        order.extend(rows.tolist())
+    order = np.asarray(order, dtype=int)
+    try:
+        u0 = float(get_parameter(vessel, "speed"))
+    except KeyError:
+        u0 = None
+    if u0 is not None and getattr(getattr(vessel, "hulls", None), "radiation", None) is not None:
+        for _, speed in keys:
+            if abs(speed - u0) > 0.01 * max(u0, 1e-9):
+                warnings.warn(f"data at speed {speed:g} m/s but the vessel's hydrodynamic coefficients are for "
+                              f"{u0:g} m/s; the rows are simulated at the data speed with those coefficients",
+                              stacklevel=2)
+    return Problem(vessel=vessel, groups=tuple(groups), measured_re=jnp.asarray(m_re[order]),
+                   measured_im=jnp.asarray(m_im[order]), sigma=jnp.asarray(data.uncertainty[order]),
+                   mode=jnp.asarray(mode[order]), order=jnp.asarray(order), z0=jnp.asarray(z0),
+                   specs=specs, model=model, prepare=prepare, settings=settings)
+
+
+def _group_vessel(vessel, group):
+    v = vessel
+    if getattr(v, "experiment", group.experiment) != group.experiment:
+        v = dataclasses.replace(v, experiment=group.experiment)
+    try:
+        current = float(get_parameter(v, "speed"))
+    except (KeyError, TypeError, jax.errors.ConcretizationTypeError):
+        current = None
+    if current is None or current != group.speed:
+        v = set_parameters(v, {"speed": group.speed})
+    return v
+
+
+def _group_predictions(problem: Problem, vessel, group: _Group):
+    """Complex predictions for the group's rows (normalised as each row's quantity says)."""
+    v = _group_vessel(vessel, group)
+    settings = problem.settings
+    aux = problem.prepare(v) if problem.prepare is not None else None
+
+    def one(w, a):
+        if problem.prepare is not None:
+            r = problem.model(v, w, a, settings, aux)
+        else:
+            r = problem.model(v, w, a) if settings is None else problem.model(v, w, a, settings)
+        cols = jnp.stack([jnp.asarray(getattr(r, c)).astype(complex) for c in group.columns])
+        return cols, jnp.asarray(r.k, dtype=float)
+
+    table, k = jax.vmap(one)(group.omega, group.amplitude)
+    p = table[group.row_condition, group.row_column]
+    a = group.amplitude[group.row_condition]
+    kk = k[group.row_condition]
+    norms = []
+    rho_g = None
+    for j, code in enumerate(group.row_norm):
+        if code == "none":
+            norms.append(jnp.ones(()))
+        elif code == "A":
+            norms.append(a[j])
+        elif code == "A2":
+            norms.append(a[j] ** 2)
+        elif code == "kA":
+            norms.append(kk[j] * a[j])
+        elif code == "rho_g_A":
+            if rho_g is None:
+                rho_g = get_parameter(vessel, "environment.rho_water") * get_parameter(vessel, "environment.g")
+            norms.append(rho_g * a[j])
+        else:  # pragma: no cover - QUANTITIES is closed
+            raise ValueError(f"unknown normalisation {code!r}")
+    return p / jnp.stack(norms)
+
+
+def _predict_sorted(z, problem: Problem):
+    vessel = problem.vessel_at(z)
+    return jnp.concatenate([_group_predictions(problem, vessel, g) for g in problem.groups])
+
+
+def residuals(z, problem: Problem):
+    """Weighted residual vector r(z) of length 2 n (module docstring; zeros pad the unused components)."""
+    p = _predict_sorted(z, problem)
+    re, im = jnp.real(p), jnp.imag(p)
+    amp = jnp.sqrt(re**2 + im**2 + 1e-300)  # |p|, gradient-safe at p = 0
+    r1 = jnp.where(problem.mode == 0, re - problem.measured_re,
+                   jnp.where(problem.mode == 1, amp - problem.measured_re, re - problem.measured_re))
+    r2 = jnp.where(problem.mode == 0, im - problem.measured_im, 0.0)
+    return jnp.concatenate([r1, r2]) / jnp.concatenate([problem.sigma, problem.sigma])
+
+
+def loss(z, problem: Problem):
+    """L(z) = 1/2 sum r(z)^2 (= chi^2 / 2, dimensionless)."""
+    r = residuals(z, problem)
+    return 0.5 * jnp.sum(r**2)
+
+
+@eqx.filter_jit
+def loss_and_grad(z, problem: Problem):
+    """(L(z), dL/dz) over the whole data set: ONE jit-compiled function (reverse mode)."""
+    return jax.value_and_grad(loss)(z, problem)
+
+
+@eqx.filter_jit
+def residual_jacobian(z, problem: Problem):
+    """dr/dz [2n, p] by forward mode (p tangent directions through the model)."""
+    return jax.jacfwd(residuals)(z, problem)
+
+
+@eqx.filter_jit
+def _predict_jit(z, problem):
+    return _predict_sorted(z, problem)
+
+
+def predict(problem: Problem, z) -> np.ndarray:
+    """Model predictions (complex, normalised like the data) in the ORIGINAL data-row order."""
+    p = np.asarray(_predict_jit(jnp.asarray(z), problem))
+    out = np.empty_like(p)
+    out[np.asarray(problem.order)] = p
+    return out

@@ -1,0 +1,130 @@
+"""Parameter uncertainty at the optimum from the Gauss-Newton approximation, and identifiability warnings.
+
+With weighted residuals r = (model - data)/sigma (calibration.problem) and J = dr/dx the Jacobian with
+respect to the PHYSICAL parameters x (J = dr/dz diag(dz/dx)), the Gauss-Newton (Fisher) covariance is
+
+    C = s^2 (J^T W J)^{-1},   W = I here because the weights 1/sigma are already inside r,
+
+with s^2 = 1 when the stated uncertainties are trusted (default), or s^2 = chi^2 / (m - p) (the reduced
+chi-square; m informative residual components, p parameters) when `scale_by_chi2=True`. Standard errors are
+sqrt(diag C), correlations C_ij / sqrt(C_ii C_jj).
+
+The inverse is taken by an SVD of the column-equilibrated Jacobian J D (D = diag(1/||J_:,j||)), so the
+condition number kappa = s_max / s_min measures identifiability independently of the parameters' units.
+A parameter is reported NOT identifiable (NonIdentifiableWarning) when its column of J is zero (the data do
+not depend on it), when kappa > max_condition (some combination is undetermined: the parameters with the
+largest weights in the weakest singular vector are named), or when its relative standard error exceeds
+max_relative_error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+
+from .parameters import physical_jacobian_diag
+from .problem import Problem, residual_jacobian, residuals
+
+__all__ = ["Uncertainty", "NonIdentifiableWarning", "gauss_newton"]
+
+
+class NonIdentifiableWarning(UserWarning):
+    """A fitted parameter (or a combination) is not determined by the data."""
+
+
+@dataclasses.dataclass
+class Uncertainty:
+    """names; values x; std_error [units of x]; correlation [p, p]; covariance [p, p]; condition number of
+    the equilibrated Jacobian; chi2 = sum r^2; dof = m - p; identifiable flags; messages (the warnings)."""
+
+    names: list
+    values: np.ndarray
+    std_error: np.ndarray
+    covariance: np.ndarray
+    correlation: np.ndarray
+    condition: float
+    chi2: float
+    dof: int
+    identifiable: np.ndarray
+    messages: list
+
+    @property
+    def relative_error(self):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.std_error / np.abs(self.values)
+
+    def as_dict(self):
+        return {n: {"value": float(v), "std_error": float(e)} for n, v, e in
+                zip(self.names, self.values, self.std_error)}
+
+
+def gauss_newton(problem: Problem, z, *, scale_by_chi2: bool = False, max_condition: float = 1e8,
+                 max_relative_error: float = 1.0, warn: bool = True) -> Uncertainty:
+    """Standard errors and correlations at z (module docstring). Warns NonIdentifiableWarning if needed."""
+    z = np.asarray(z, dtype=float)
+    jz = np.asarray(residual_jacobian(z, problem))
+    r = np.asarray(residuals(z, problem))
+    dxdz = physical_jacobian_diag(problem.specs, z)
+    jx = jz / dxdz[None, :]
+    x = np.array(list(problem.physical(z).values()))
+    names = problem.names
+    p = len(names)
+    m = problem.n_residuals
+    chi2 = float(r @ r)
+    dof = m - p
+    s2 = chi2 / dof if (scale_by_chi2 and dof > 0) else 1.0
+
+    col = np.linalg.norm(jx, axis=0)
+    zero = col == 0
+    scale = np.where(zero, 1.0, 1.0 / np.where(zero, 1.0, col))
+    u, s, vt = np.linalg.svd(jx * scale[None, :], full_matrices=False)
+    smax = s.max() if s.size else 0.0
+    cond = float(smax / s.min()) if s.min() > 0 else np.inf
+    tol = smax * 1e-14
+    inv_s2 = np.where(s > tol, 1.0 / np.where(s > tol, s, 1.0) ** 2, np.inf)
+    with np.errstate(invalid="ignore"):
+        cov_scaled = (vt.T * inv_s2[None, :]) @ vt if np.all(np.isfinite(inv_s2)) else None
+    if cov_scaled is None:
+        # singular: the undetermined directions get infinite variance
+        finite = np.isfinite(inv_s2)
+        cov_scaled = (vt[finite].T * inv_s2[finite][None, :]) @ vt[finite]
+        bad = np.any(np.abs(vt[~finite]) > 1e-8, axis=0)
+        cov_scaled[bad, :] = np.inf
+        cov_scaled[:, bad] = np.inf
+    cov = s2 * cov_scaled * scale[:, None] * scale[None, :]
+    cov[zero, :] = np.inf
+    cov[:, zero] = np.inf
+    std = np.sqrt(np.diag(cov))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(std, std)
+    corr[~np.isfinite(corr)] = np.nan
+    np.fill_diagonal(corr, 1.0)
+
+    ok = np.ones(p, dtype=bool)
+    msgs = []
+    for j in np.nonzero(zero)[0]:
+        ok[j] = False
+        msgs.append(f"{names[j]}: the data do not depend on it (zero sensitivity); it is not identifiable")
+    if cond > max_condition and s.size:
+        weak = np.abs(vt[-1])
+        involved = [names[j] for j in np.argsort(-weak) if weak[j] > 0.3]
+        for n in involved:
+            ok[names.index(n)] = False
+        combo = " + ".join(f"{vt[-1][j]:+.2f}*d{names[j]}" for j in np.argsort(-weak) if weak[j] > 0.1)
+        msgs.append(f"the Gauss-Newton matrix is near-singular (condition number {cond:.3g} > {max_condition:g}):"
+                    f" the combination {combo} (relative changes) is not determined by the data; "
+                    f"not identifiable: {', '.join(involved)}")
+    rel = std / np.abs(np.where(x == 0, np.nan, x))
+    for j in range(p):
+        if ok[j] and not zero[j] and (not np.isfinite(std[j]) or (np.isfinite(rel[j]) and
+                                                                 rel[j] > max_relative_error)):
+            ok[j] = False
+            msgs.append(f"{names[j]}: standard error {std[j]:.3g} is {rel[j]:.0%} of its value "
+                        f"{x[j]:.4g}; it is not identifiable from these data")
+    if warn:
+        for msg in msgs:
+            warnings.warn(msg, NonIdentifiableWarning, stacklevel=2)
+    return Uncertainty(names=list(names), values=x, std_error=std, covariance=cov, correlation=corr,
+                       condition=cond, chi2=chi2, dof=dof, identifiable=ok, messages=msgs)
