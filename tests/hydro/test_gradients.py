@@ -1,0 +1,55 @@
+"""jax.grad of coefficients vs central finite differences (DESIGN 5.4; issue 3 item 5).
+
+The free-surface grid is held fixed (built once) so the discrete problem is a smooth
+function of omega, speed and draft; the linear solve is differentiated implicitly.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import jaxses.hydro as H
+from jaxses.hydro._rankine import upwind_dx
+
+L, B = 2.0, 1.0
+
+
+def _setup():
+    m0 = H.barge(L, B, 0.5, nx=4, ny=2, nz=2)
+    idx = np.nonzero(np.asarray(m0.centers)[:, 1] > 0)[0]
+    fs = H.free_surface_grid(m0, 3.0, panels_per_wavelength=4, n_wavelengths=1.2, beach_wavelengths=1.0,
+                             min_extent=1.0)
+    cols, coef = upwind_dx(fs.vertices, fs.row_next, +1)
+    return idx, fs, cols, coef
+
+
+def _a33(draft, omega, speed, idx, fs, cols, coef, part="A"):
+    hv = H.barge(L, B, draft, nx=4, ny=2, nz=2).vertices[idx]
+    out = H.hydro_core(hv, fs.vertices, fs.beach, fs.cushion, cols, coef, omega, speed,
+                       dofs=("heave", "pitch"), headings=("head",))
+    F = out["F_rad"]
+    if part == "A":
+        return jnp.real(F[0, 0]) / omega**2
+    if part == "B":
+        return -jnp.imag(F[1, 1]) / omega
+    return jnp.abs(out["X"][0, 0])
+
+
+def _check(f, x, h):
+    g = jax.grad(f)(x)
+    fd = (f(x + h) - f(x - h)) / (2 * h)
+    print("grad", float(g), "fd", float(fd), "rel", abs(float(g) / float(fd) - 1))
+    assert abs(float(g) / float(fd) - 1) <= 1e-5, (float(g), float(fd))
+    return float(g), float(fd)
+
+
+def test_grad_omega_and_draft():
+    idx, fs, cols, coef = _setup()
+    _check(lambda w: _a33(0.5, w, 0.0, idx, fs, cols, coef, "A"), 3.0, 1e-4)
+    _check(lambda d: _a33(d, 3.0, 0.0, idx, fs, cols, coef, "A"), 0.5, 1e-5)
+    _check(lambda d: _a33(d, 3.0, 0.0, idx, fs, cols, coef, "X"), 0.5, 1e-5)
+
+
+def test_grad_speed():
+    idx, fs, cols, coef = _setup()
+    _check(lambda u: _a33(0.5, 3.0, u, idx, fs, cols, coef, "B"), 0.5, 1e-5)
