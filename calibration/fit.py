@@ -3,11 +3,13 @@ stopping on gradient norm and loss change; checkpoints that make a resumed fit i
 
 Optimisers (all work on the unconstrained vector z of `calibration.parameters`, loss L = chi^2/2):
 
-* "lbfgs": optax.lbfgs (memory 10, zoom line search satisfying the strong Wolfe conditions);
+* "lbfgs": optax.lbfgs (memory 10, zoom line search satisfying the strong Wolfe conditions), with a trust
+           region: a step with max|dz| > max_step is shortened to max_step (then the loss and gradient are
+           re-evaluated there), so a first step cannot jump over a resonance into another basin;
 * "adam":  optax.adam(learning_rate) -- robust far from the optimum, slow to polish;
 * "lm":    Levenberg-Marquardt on the residual vector: (J^T J + lam diag(J^T J)) dz = -J^T r with J = dr/dz
-           by forward-mode jacfwd; lam /= 3 on success, *= 4 on failure (not an optax optimiser; the
-           classical choice for least squares and a useful reference).
+           by forward-mode jacfwd, dz shortened to max|dz| <= max_step; lam /= 3 on success, *= 4 on failure
+           (not an optax optimiser; the classical choice for least squares and a useful reference).
 
 Stopping (checked after every iteration k on the iterate z_k): converged when ||dL/dz||_inf <= gtol, or when
 |L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations; otherwise stop at max_iter.
@@ -60,6 +62,7 @@ class FitOptions:
     ftol: float = 1e-12
     patience: int = 3
     learning_rate: float = 0.05
+    max_step: float = 0.5
     starts: int = 1
     spread: float = 0.5
     seed: int = 0
@@ -73,6 +76,8 @@ class FitOptions:
         for name in ("max_iter", "starts", "checkpoint_every", "patience"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not (self.max_step > 0):
+            raise ValueError(f"max_step must be > 0, got {self.max_step}")
         for name in ("gtol", "ftol", "learning_rate", "spread"):
             if not (getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -141,16 +146,27 @@ def _adam_step(z, state, problem, lr):
 
 
 @eqx.filter_jit
-def _lbfgs_step(z, state, problem):
+def _lbfgs_step(z, state, problem, max_step):
     opt = optax.lbfgs()
     f = lambda zz: loss(zz, problem)  # noqa: E731
     value, grad = optax.value_and_grad_from_state(f)(z, state=state)
     updates, state = opt.update(grad, state, z, value=value, grad=grad, value_fn=f)
-    return optax.apply_updates(z, updates), state, value, grad
+    # trust region: a step longer than max_step (inf-norm in z) is shortened; the line search's stored value
+    # and gradient (reused by value_and_grad_from_state) are then recomputed at the shortened step.
+    scale = jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(updates)), 1e-300))
+
+    def shortened(_):
+        zn = z + scale * updates
+        v, g = jax.value_and_grad(f)(zn)
+        ls = state[-1]._replace(value=v.astype(state[-1].value.dtype), grad=g.astype(state[-1].grad.dtype))
+        return zn, state[:-1] + (ls,)
+
+    z_new, state = jax.lax.cond(scale < 1.0, shortened, lambda _: (z + updates, state), None)
+    return z_new, state, value, grad
 
 
 @eqx.filter_jit
-def _lm_step(z, state, problem):
+def _lm_step(z, state, problem, max_step):
     lam = state["lam"]
     r = residuals(z, problem)
     jac = jax.jacfwd(residuals)(z, problem)
@@ -159,6 +175,7 @@ def _lm_step(z, state, problem):
     h = jac.T @ jac
     d = jnp.diag(h)
     dz = -jnp.linalg.solve(h + lam * jnp.diag(d + 1e-12 * jnp.max(d) + 1e-300), grad)
+    dz = dz * jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(dz)), 1e-300))
     new = 0.5 * jnp.sum(residuals(z + dz, problem) ** 2)
     ok = jnp.isfinite(new) & (new < value)
     z_new = jnp.where(ok, z + dz, z)
@@ -176,8 +193,8 @@ def _step(options, z, state, problem):
     if options.optimizer == "adam":
         return _adam_step(z, state, problem, options.learning_rate)
     if options.optimizer == "lbfgs":
-        return _lbfgs_step(z, state, problem)
-    return _lm_step(z, state, problem)
+        return _lbfgs_step(z, state, problem, options.max_step)
+    return _lm_step(z, state, problem, options.max_step)
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -156,12 +156,13 @@ def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = 
     """
     if model is None:
         model, prepare = default_model()
-    specs = make_specs(vessel, params)
     if initial:
-        unknown = set(initial) - {s.name for s in specs}
+        names = {p.name if isinstance(p, ParameterSpec) else p.split("=", 1)[0].strip() for p in params}
+        unknown = set(initial) - names
         if unknown:
             raise ValueError(f"initial values for parameters that are not fitted: {sorted(unknown)}")
         vessel = set_parameters(vessel, {k: float(v) for k, v in initial.items()})
+    specs = make_specs(vessel, params)
     z0 = to_unconstrained(specs, [float(get_parameter(vessel, s.name)) for s in specs])
     g, depth = _env(vessel, "g", 9.81), _depth(vessel)
     n = len(data)

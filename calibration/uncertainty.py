@@ -77,25 +77,21 @@ def gauss_newton(problem: Problem, z, *, scale_by_chi2: bool = False, max_condit
     s2 = chi2 / dof if (scale_by_chi2 and dof > 0) else 1.0
 
     col = np.linalg.norm(jx, axis=0)
-    zero = col == 0
-    scale = np.where(zero, 1.0, 1.0 / np.where(zero, 1.0, col))
-    u, s, vt = np.linalg.svd(jx * scale[None, :], full_matrices=False)
-    smax = s.max() if s.size else 0.0
-    cond = float(smax / s.min()) if s.min() > 0 else np.inf
-    tol = smax * 1e-14
-    inv_s2 = np.where(s > tol, 1.0 / np.where(s > tol, s, 1.0) ** 2, np.inf)
-    with np.errstate(invalid="ignore"):
-        cov_scaled = (vt.T * inv_s2[None, :]) @ vt if np.all(np.isfinite(inv_s2)) else None
-    if cov_scaled is None:
-        # singular: the undetermined directions get infinite variance
-        finite = np.isfinite(inv_s2)
-        cov_scaled = (vt[finite].T * inv_s2[finite][None, :]) @ vt[finite]
-        bad = np.any(np.abs(vt[~finite]) > 1e-8, axis=0)
-        cov_scaled[bad, :] = np.inf
-        cov_scaled[:, bad] = np.inf
-    cov = s2 * cov_scaled * scale[:, None] * scale[None, :]
-    cov[zero, :] = np.inf
-    cov[:, zero] = np.inf
+    zero = ~(col > 0)
+    live = np.nonzero(~zero)[0]
+    cov = np.full((p, p), np.inf)
+    cond, s, vt = 1.0, np.zeros(0), np.zeros((0, len(live)))
+    if live.size:
+        scale = 1.0 / col[live]
+        _, s, vt = np.linalg.svd(jx[:, live] * scale[None, :], full_matrices=False)
+        cond = float(s.max() / s.min()) if s.min() > 0 else np.inf
+        good = s > s.max() * 1e-14
+        cov_l = (vt[good].T / s[good][None, :] ** 2) @ vt[good]
+        if not good.all():  # exactly singular: the undetermined directions have infinite variance
+            bad = np.any(np.abs(vt[~good]) > 1e-8, axis=0)
+            cov_l[bad, :] = np.inf
+            cov_l[:, bad] = np.inf
+        cov[np.ix_(live, live)] = s2 * cov_l * scale[:, None] * scale[None, :]
     std = np.sqrt(np.diag(cov))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(std, std)
@@ -109,10 +105,10 @@ def gauss_newton(problem: Problem, z, *, scale_by_chi2: bool = False, max_condit
         msgs.append(f"{names[j]}: the data do not depend on it (zero sensitivity); it is not identifiable")
     if cond > max_condition and s.size:
         weak = np.abs(vt[-1])
-        involved = [names[j] for j in np.argsort(-weak) if weak[j] > 0.3]
+        involved = [names[live[j]] for j in np.argsort(-weak) if weak[j] > 0.3]
         for n in involved:
             ok[names.index(n)] = False
-        combo = " + ".join(f"{vt[-1][j]:+.2f}*d{names[j]}" for j in np.argsort(-weak) if weak[j] > 0.1)
+        combo = " + ".join(f"{vt[-1][j]:+.2f}*d{names[live[j]]}" for j in np.argsort(-weak) if weak[j] > 0.1)
         msgs.append(f"the Gauss-Newton matrix is near-singular (condition number {cond:.3g} > {max_condition:g}):"
                     f" the combination {combo} (relative changes) is not determined by the data; "
                     f"not identifiable: {', '.join(involved)}")

@@ -1,0 +1,301 @@
+"""The generic fitting machinery, exercised on an analytic stand-in model (test-only; it is NOT jaxses).
+
+The stand-in is a 1-DOF heave oscillator in regular head waves with the same call signature as
+jaxses.response: (M (i w_e)^2 + B i w_e + C) eta3 = C A, w_e = w + k U, k = w^2/g, plus a "cushion pressure"
+p = rho g A (1 + i w_e tau) / (1 + w_e tau) with tau = leak * gain, and a mean "added resistance"
+R = B w_e^2 |eta3|^2. Twin experiments, gradients, uncertainty and checkpoint/resume are tested on it, so
+that these tests are fast and independent of the simulator; tests/test_calibration_jaxses.py repeats the
+essential ones with the real simulator.
+"""
+
+import dataclasses
+import math
+import warnings
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from calibration.fit import CheckpointMismatch, FitOptions, fit
+from calibration.parameters import ParameterSpec, get_parameter, make_specs, parse_parameter, set_parameters
+from calibration.problem import loss, loss_and_grad, make_problem, predict, residual_jacobian, residuals
+from calibration.tankdata import TankData
+from calibration.uncertainty import NonIdentifiableWarning, gauss_newton
+
+
+class Env(eqx.Module):
+    g: jax.Array
+    rho_water: jax.Array
+
+
+class Body(eqx.Module):
+    mass: jax.Array
+    damping: jax.Array
+    stiffness: jax.Array
+
+
+class Toy(eqx.Module):
+    speed: jax.Array
+    environment: Env
+    body: Body
+    leak: jax.Array
+    gain: jax.Array
+    unused: jax.Array
+    experiment: str = eqx.field(static=True, default="free")
+    name: str = eqx.field(static=True, default="TOY")
+
+
+class ToyResponse(eqx.Module):
+    heave: jax.Array
+    cushion_pressure: jax.Array
+    heave_force: jax.Array
+    added_resistance: jax.Array
+    k: jax.Array
+    omega_e: jax.Array
+
+
+def toy_vessel(**kw):
+    f = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
+    p = dict(mass=100.0, damping=40.0, stiffness=4000.0, leak=0.5, gain=1.0, unused=3.0)
+    p.update(kw)
+    return Toy(f(2.0), Env(f(9.81), f(1025.0)), Body(f(p["mass"]), f(p["damping"]), f(p["stiffness"])),
+               f(p["leak"]), f(p["gain"]), f(p["unused"]))
+
+
+def toy_response(v, omega, amplitude, settings=None):
+    g = v.environment.g
+    k = omega**2 / g
+    we = omega + k * v.speed
+    b = v.body
+    heave = b.stiffness * amplitude / (-b.mass * we**2 + 1j * b.damping * we + b.stiffness)
+    force = b.stiffness * amplitude * (1.0 + 0.1j * we)
+    if v.experiment == "captive":
+        heave = 0.0 * heave
+    tau = v.leak * v.gain
+    p = v.environment.rho_water * g * amplitude * (1 + 1j * we * tau) / (1 + we * tau)
+    r_add = b.damping * we**2 * jnp.abs(heave) ** 2
+    return ToyResponse(heave, p, force, r_add, k, we)
+
+
+TRUE = {"body.damping": 40.0, "body.mass": 100.0, "leak": 0.5}
+START = {"body.damping": 55.0, "body.mass": 90.0, "leak": 0.35}
+
+
+def synthetic(vessel, noise=0.0, seed=1, rel_sigma=0.02):
+    """Data with the analytic model: free heave (complex) + cushion-pressure RAO (amplitude only) + added
+    resistance at 2 amplitudes x 8 frequencies, and captive heave force; sigma = rel_sigma * |value|."""
+    rows = []
+    for exp, qs in (("free", ("heave", "cushion_pressure_rao", "added_resistance")), ("captive", ("heave_force",))):
+        for w in np.linspace(3.0, 9.0, 8):
+            for a in (0.01, 0.02):
+                for q in qs:
+                    rows.append(dict(vessel="TOY", experiment=exp, speed=2.0, omega=w, amplitude=a, quantity=q,
+                                     value=1.0, phase=0.0 if q in ("heave", "heave_force") else None,
+                                     uncertainty=1.0))
+    d = TankData.from_rows(rows, metadata={"true_parameters": TRUE})
+    pr = make_problem(d, vessel, list(TRUE), model=toy_response)
+    p = predict(pr, pr.z0)
+    mean = np.array([q == "added_resistance" for q in d.quantity])
+    sigma = rel_sigma * np.maximum(np.abs(p), 1e-3 * np.max(np.abs(p[mean]))) if noise else \
+        rel_sigma * np.maximum(np.abs(p), 1e-8)
+    rng = np.random.default_rng(seed)
+    pn = p + noise * sigma * (rng.standard_normal(len(p)) + 1j * rng.standard_normal(len(p)))
+    has_phase = np.isfinite(d.phase)
+    value = np.where(mean, p.real + noise * sigma * rng.standard_normal(len(p)),
+                     np.where(has_phase, np.abs(pn), np.abs(p) + noise * sigma * rng.standard_normal(len(p))))
+    phase = np.where(has_phase, np.angle(pn), np.nan)
+    return dataclasses.replace(d, value=value, phase=phase, uncertainty=sigma)
+
+
+@pytest.fixture(scope="module")
+def clean():
+    return synthetic(toy_vessel())
+
+
+@pytest.fixture(scope="module")
+def noisy():
+    return synthetic(toy_vessel(), noise=1.0, seed=2)
+
+
+def test_parameters_transforms_and_paths():
+    v = toy_vessel()
+    s = parse_parameter("leak=0.1:2", 0.5)
+    assert s.transform == "logit"
+    z = s.unconstrained(0.5)
+    assert abs(float(s.physical(z)) - 0.5) < 1e-14
+    assert 0.1 < float(s.physical(40.0)) <= 2.0 and 0.1 <= float(s.physical(-40.0)) < 2.0
+    assert parse_parameter("body.mass", 100.0).transform == "log"
+    assert parse_parameter("fan.slope", -0.2).transform == "neglog"
+    assert parse_parameter("x=free", 0.0).transform == "identity"
+    with pytest.raises(ValueError, match="not strictly inside"):
+        make_specs(v, ["leak=0.6:1"])
+    with pytest.raises(KeyError, match="no field 'nope'"):
+        make_specs(v, ["body.nope"])
+    with pytest.raises(ValueError, match="bad parameter bounds"):
+        parse_parameter("leak=0.1-2", 0.5)
+    w = set_parameters(v, {"body.mass": 7.0, "leak": 0.2})
+    assert float(get_parameter(w, "body.mass")) == 7.0 and float(get_parameter(v, "body.mass")) == 100.0
+    # set_parameters under grad
+    g = jax.grad(lambda m: get_parameter(set_parameters(v, {"body.mass": m}), "body.mass") ** 2)(3.0)
+    assert float(g) == 6.0
+
+
+def test_loss_is_zero_at_truth_and_layout(clean):
+    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response)
+    assert float(loss(pr.z0, pr)) < 1e-20
+    assert len(pr.groups) == 2  # (captive, 2.0) and (free, 2.0)
+    assert residuals(pr.z0, pr).shape == (2 * len(clean),)
+    # heave and heave_force rows carry a phase (2 components), the others 1
+    assert pr.n_residuals == len(clean) + int(np.sum(np.isfinite(clean.phase)))
+
+
+@pytest.mark.parametrize("optimizer", ["lbfgs", "lm"])
+def test_twin_noise_free_recovers_parameters(clean, optimizer):
+    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    res = fit(pr, FitOptions(optimizer=optimizer, max_iter=200, gtol=1e-9))
+    assert res.converged, res.best.reason
+    for n, t in TRUE.items():
+        assert abs(res.values[n] - t) / t < 1e-4, (n, res.values[n])
+    assert res.iterations <= 100
+
+
+def test_adam_gets_close(clean):
+    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    res = fit(pr, FitOptions(optimizer="adam", learning_rate=0.02, max_iter=600, gtol=1e-7))
+    for n, t in TRUE.items():
+        assert abs(res.values[n] - t) / t < 1e-3, (n, res.values[n])
+
+
+def test_multistart_escapes_a_local_minimum(clean):
+    # from mass 80, damping 60 the first start falls into a local minimum of the resonance fit
+    init = {"body.damping": 60.0, "body.mass": 80.0, "leak": 0.3}
+    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=init)
+    one = fit(pr, FitOptions(optimizer="lm", max_iter=100, starts=1))
+    many = fit(pr, FitOptions(optimizer="lm", max_iter=100, starts=4, seed=0))
+    assert one.loss > 1.0
+    assert many.loss < 1e-12 and len(many.starts) == 4
+    assert abs(many.values["body.mass"] - 100.0) < 1e-6
+
+
+def test_twin_noisy_within_two_standard_errors(noisy):
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100))
+    assert res.converged
+    unc = gauss_newton(pr, res.z)
+    for j, (n, t) in enumerate(TRUE.items()):
+        assert abs(res.values[n] - t) <= 2 * unc.std_error[j], (n, res.values[n], unc.std_error[j])
+    assert 0.5 < unc.chi2 / unc.dof < 1.6
+    assert np.allclose(np.diag(unc.correlation), 1.0) and np.all(np.abs(unc.correlation) <= 1 + 1e-12)
+
+
+def test_gauss_newton_std_errors_match_monte_carlo():
+    """The spread of fits over noise realisations agrees with the Gauss-Newton standard errors (+-35%)."""
+    v = toy_vessel()
+    fits, devs = [], []
+    for seed in range(24):
+        d = synthetic(v, noise=1.0, seed=100 + seed)
+        pr = make_problem(d, v, list(TRUE), model=toy_response)
+        res = fit(pr, FitOptions(optimizer="lm", max_iter=50))
+        fits.append([res.values[n] for n in TRUE])
+        se_j = gauss_newton(pr, res.z, warn=False).std_error
+        devs.append([(res.values[n] - t) / se_j[j] for j, (n, t) in enumerate(TRUE.items())])
+    se = gauss_newton(pr, pr.z0, warn=False).std_error
+    spread = np.std(np.array(fits), axis=0, ddof=1)
+    np.testing.assert_allclose(spread, se, rtol=0.35)
+    # coverage: about 95% of the fits lie within two standard errors of the truth
+    assert np.mean(np.abs(np.array(devs)) <= 2.0) >= 0.85
+
+
+def test_gradient_equals_central_differences(noisy):
+    pr = make_problem(noisy, toy_vessel(), list(TRUE) + ["gain=0.2:5"], model=toy_response, initial=START)
+    z = jnp.asarray(pr.z0) + 0.05
+    value, grad = loss_and_grad(z, pr)
+    for i in range(len(z)):
+        h = 1e-5
+        e = jnp.zeros_like(z).at[i].set(h)
+        fd = (loss(z + e, pr) - loss(z - e, pr)) / (2 * h)
+        assert abs(float(grad[i]) - float(fd)) <= 1e-6 * max(abs(float(fd)), 1e-3 * float(value)), i
+    # the Jacobian used by Gauss-Newton and LM agrees with the reverse-mode gradient
+    jac = residual_jacobian(z, pr)
+    np.testing.assert_allclose(np.asarray(jac.T @ residuals(z, pr)), np.asarray(grad), rtol=1e-10)
+
+
+def test_amplitude_only_ignores_phases(noisy):
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, use_phase=False)
+    assert pr.n_residuals == len(noisy)
+    res = fit(pr, FitOptions(optimizer="lm"))
+    assert res.converged
+
+
+def test_not_identifiable_is_reported(clean):
+    v = toy_vessel()
+    # `unused` does not enter the model at all
+    pr = make_problem(clean, v, list(TRUE) + ["unused"], model=toy_response)
+    with pytest.warns(NonIdentifiableWarning, match="unused.*zero sensitivity"):
+        unc = gauss_newton(pr, pr.z0)
+    assert not unc.identifiable[-1] and np.isinf(unc.std_error[-1]) and unc.identifiable[:3].all()
+    # leak and gain enter only as their product: a singular combination
+    pr = make_problem(clean, v, list(TRUE) + ["gain"], model=toy_response)
+    with pytest.warns(NonIdentifiableWarning, match="near-singular.*leak.*gain|near-singular.*gain.*leak"):
+        unc = gauss_newton(pr, pr.z0)
+    assert not unc.identifiable[2] and not unc.identifiable[3] and unc.identifiable[:2].all()
+
+
+class _Stop(Exception):
+    pass
+
+
+@pytest.mark.parametrize("optimizer", ["lbfgs", "adam", "lm"])
+def test_resume_equals_uninterrupted(tmp_path, noisy, optimizer):
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    kw = dict(optimizer=optimizer, max_iter=25, starts=2, gtol=1e-12, ftol=0.0, learning_rate=0.05,
+              checkpoint_every=4)
+    first, second = (11, 10) if optimizer != "lm" else (3, 2)
+    ref = fit(pr, FitOptions(**kw))
+
+    ck = str(tmp_path / f"{optimizer}.npz")
+
+    def interrupt_at(start, iteration, exc):
+        def cb(info):
+            if info["start"] == start and info["iteration"] == iteration:
+                raise exc
+        return cb
+
+    # Ctrl-C in the first start: the checkpoint is written on the way out
+    with pytest.raises(KeyboardInterrupt):
+        fit(pr, FitOptions(**kw, checkpoint=ck), callback=interrupt_at(0, first, KeyboardInterrupt()))
+    # a hard failure in the second start: only the last periodic (or start-of-run) checkpoint survives
+    with pytest.raises(_Stop):
+        fit(pr, FitOptions(**kw, checkpoint=ck, resume=True), callback=interrupt_at(1, second, _Stop()))
+    assert not (tmp_path / f"{optimizer}.npz.tmp").exists()
+    res = fit(pr, FitOptions(**kw, checkpoint=ck, resume=True))
+    assert len(res.starts) == 2
+    for a, b in zip(ref.starts, res.starts):
+        np.testing.assert_array_equal(a.z, b.z)
+        assert a.loss == b.loss and a.iterations == b.iterations
+        assert a.loss_history == b.loss_history
+    # a finished checkpoint resumes to the same result at once
+    again = fit(pr, FitOptions(**kw, checkpoint=ck, resume=True))
+    np.testing.assert_array_equal(again.z, ref.z)
+
+
+def test_checkpoint_of_another_problem_is_refused(tmp_path, noisy):
+    ck = str(tmp_path / "c.npz")
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    fit(pr, FitOptions(optimizer="lm", max_iter=3, checkpoint=ck, checkpoint_every=1))
+    other = make_problem(noisy, toy_vessel(), ["body.mass", "leak"], model=toy_response)
+    with pytest.raises(CheckpointMismatch, match="different"):
+        fit(other, FitOptions(optimizer="lm", max_iter=3, checkpoint=ck, resume=True))
+    with pytest.raises(CheckpointMismatch):
+        fit(pr, FitOptions(optimizer="lm", max_iter=4, checkpoint=ck, resume=True))
+
+
+def test_bounds_hold_during_fit(clean):
+    # an upper bound below the truth: the fit ends on the bound side, never beyond it
+    pr = make_problem(clean, toy_vessel(), ["body.damping=1:35", "body.mass", "leak"], model=toy_response,
+                      initial={"body.damping": 30.0})
+    res = fit(pr, FitOptions(optimizer="lbfgs", max_iter=60))
+    assert 1.0 < res.values["body.damping"] < 35.0
+    assert res.values["body.damping"] > 34.0
