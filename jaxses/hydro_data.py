@@ -171,8 +171,8 @@ def validate_hydro_dataset(ds: xr.Dataset, symmetry_rtol: float = 1e-2) -> xr.Da
     if "omega" not in ds.dims:
         raise ValueError("hydro dataset: 'omega' must be a dimension (encounter frequency [rad/s])")
     omega = np.asarray(ds["omega"].values, float)
-    if omega.ndim != 1 or omega.size < 2:
-        raise ValueError("hydro dataset: 'omega' must be 1-D with at least 2 frequencies")
+    if omega.ndim != 1 or omega.size < 1:
+        raise ValueError("hydro dataset: 'omega' must be 1-D with at least 1 frequency")
     if not np.all(np.isfinite(omega)) or np.any(omega <= 0):
         raise ValueError(f"hydro dataset: 'omega' must be finite and > 0 (min {np.min(omega)!r})")
     if np.any(np.diff(omega) <= 0):
@@ -406,6 +406,9 @@ def save_hydro_dataset(ds: xr.Dataset, path) -> None:
     try:
         encoding = {v: {"zlib": True, "complevel": 4} for v in out.data_vars}
         out.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file the usual permissions
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

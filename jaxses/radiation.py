@@ -31,7 +31,8 @@ Numerical choices (stated here once, tested in tests/test_radiation.py):
 
 * Frequency integrals (B -> K) and time integrals (K -> A, B) are done *exactly* for a piecewise-linear
   integrand (a Filon-type rule), so the coarse frequency grid of a panel code does not alias cos(w t) at
-  large t. The tabulated B(w) is first interpolated by a (not-a-knot) cubic spline onto a fine grid.
+  large t. The tabulated B(w) is first interpolated onto a fine grid: a not-a-knot cubic spline by default,
+  or monotone PCHIP / linear (``interpolation=``), which do not overshoot at sharp resonances.
 * Low frequencies 0 <= w < w_min: B is extended linearly to B(0) = 0 (``low="zero"``, the zero-speed
   deep-water limit of a 3-D body) or held constant (``low="constant"``).
 * High-frequency tail w > w_max (``tail="power"``, default): B(w) - B_inf = (B(w_max) - B_inf) (w_max/w)^n
@@ -162,6 +163,7 @@ def retardation_kernel(
     taper: float = 0.0,
     n_tail_fit: int = 5,
     n_fine: int = 4000,
+    interpolation: str = "spline",
     return_tail_exponents: bool = False,
 ):
     """Retardation kernel K(t) = (2/pi) int_0^inf (B(w) - B_inf) cos(w t) dw (Ogilvie 1964; DESIGN 3.1).
@@ -175,7 +177,9 @@ def retardation_kernel(
             clipped to [2, 10]) or "none" (B - B_inf = 0 beyond w_max). See the module docstring.
         low: "zero" (B(0) = 0, linear from w_min) or "constant" (B(w) = B(w_min) for w < w_min).
         taper: fraction of [0, t[-1]] at its end over which a half-cosine taper brings K to 0 (0: none).
-        n_fine: number of points of the fine spline grid on [w_min, w_max].
+        n_fine: number of points of the fine interpolation grid on [w_min, w_max] (plus the table nodes).
+        interpolation: B between the tabulated frequencies: "spline" (not-a-knot cubic), "pchip"
+            (monotone cubic, no overshoot at sharp resonances) or "linear".
         return_tail_exponents: also return the fitted exponents n (shape damping.shape[1:]).
     Returns:
         K: (n_t, ...) [kg/s^2, kg m/s^2, kg m^2/s^2] (and the exponents if asked).
@@ -192,10 +196,19 @@ def retardation_kernel(
     else:
         binf = np.broadcast_to(np.asarray(damping_inf, float), shape).reshape(-1)
     dB = B - binf[None, :]
-    spline = scipy.interpolate.CubicSpline(omega, dB, axis=0, bc_type="not-a-knot")
-    w_fine = np.linspace(omega[0], omega[-1], n_fine)
+    if interpolation == "linear":
+        w_fine, f_fine = omega, dB
+    else:
+        if interpolation == "spline":
+            interp = scipy.interpolate.CubicSpline(omega, dB, axis=0, bc_type="not-a-knot")
+        elif interpolation == "pchip":
+            interp = scipy.interpolate.PchipInterpolator(omega, dB, axis=0)
+        else:
+            raise ValueError(f"interpolation must be 'spline', 'pchip' or 'linear', got {interpolation!r}")
+        w_fine = np.union1d(np.linspace(omega[0], omega[-1], n_fine), omega)
+        f_fine = interp(w_fine)
     pieces_w = [w_fine]
-    pieces_f = [spline(w_fine)]
+    pieces_f = [f_fine]
     # Low-frequency extension [0, w_min]
     if low == "zero":
         pieces_w.insert(0, np.array([0.0]))
@@ -322,7 +335,7 @@ def _basis(t, real, cplx):
     return np.concatenate(cols, axis=1)
 
 
-def fit_state_space(t, K, order=8, n_fit_samples=400, min_rel_damping=1e-3, rel_skip=1e-8):
+def fit_state_space(t, K, order=8, n_fit_samples=400, max_fit_dt=0.25, min_rel_damping=1e-3, rel_skip=1e-8):
     """Real state-space realisation of the kernel: x' = Ar x + Br v, F_mem = Cr x ~ int_0^t K(t-s) v(s) ds.
 
     Cummins (1962) memory term, DESIGN 3.1. Each entry K_ij(t) (i influenced, j radiating) is fitted by
@@ -334,7 +347,8 @@ def fit_state_space(t, K, order=8, n_fit_samples=400, min_rel_damping=1e-3, rel_
 
     Args:
         t: (n_t,) uniform times from 0 [s]; K: (n_t, 2, 2) [kg/s^2 ...]; order: terms per entry.
-        n_fit_samples: the pencil runs on K decimated to about this many samples.
+        n_fit_samples, max_fit_dt: the pencil runs on K decimated to about n_fit_samples samples, but with
+            a sample step of at most max_fit_dt [s] (Nyquist pi/max_fit_dt above the kernel's frequencies).
     Returns:
         (Ar (n_s, n_s) [1/s], Br (n_s, 2) [1], Cr (2, n_s) [kg/s^2 ...]) as float64 NumPy arrays.
     """
@@ -344,7 +358,7 @@ def fit_state_space(t, K, order=8, n_fit_samples=400, min_rel_damping=1e-3, rel_
     if K.shape != (t.size, nd, nd):
         raise ValueError(f"K must have shape (n_t, n, n) matching t, got {K.shape}")
     dt = t[1] - t[0]
-    step = max(1, int(round(t.size / n_fit_samples)))
+    step = max(1, min(int(round(t.size / n_fit_samples)), int(math.floor(max_fit_dt / dt + 1e-9))))
     scale = np.array([np.max(np.abs(K[:, i, i])) for i in range(nd)])
     blocks_A, cols_B, rows_C = [], [], []
     for i in range(nd):
