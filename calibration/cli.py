@@ -31,7 +31,12 @@ def build_parser() -> argparse.ArgumentParser:
                     "towing-tank data by gradient-based weighted least squares (see calibration/tankdata.py "
                     "for the data format).")
     p.add_argument("data", metavar="DATA", help="tank-data file (.csv with optional .json sidecar, or .nc)")
-    p.add_argument("--vessel", required=True, help="shipped vessel name (DUTSES, HYDROSES) or a vessel TOML path")
+    p.add_argument("--vessel", required=True,
+                   help="shipped vessel name (DUTSES, HYDROSES), a vessel TOML path, or MODULE:FUNCTION returning "
+                        "a vessel pytree (with --model)")
+    p.add_argument("--model", default="jaxses",
+                   help="the forward model: 'jaxses' (jaxses.response, the nonlinear time-domain simulation; "
+                        "default) or MODULE:FUNCTION with the signature of jaxses.response")
     p.add_argument("--params", nargs="+", required=True, metavar="NAME[=LO:HI]",
                    help="dotted parameter names to fit, e.g. leakage.bow_coefficient fan_cushion.slope; "
                         "optional bounds NAME=LO:HI, NAME=LO:, NAME=:HI or NAME=free (default: keep the sign "
@@ -79,12 +84,35 @@ def _settings(data, args):
     return jaxses.Settings(**kw) if kw else None
 
 
+def _import(spec):
+    import importlib
+
+    mod, _, attr = spec.partition(":")
+    return getattr(importlib.import_module(mod), attr)
+
+
+def _load_vessel(spec):
+    import jaxses
+
+    if ":" in spec and not os.path.exists(spec):
+        return _import(spec)()
+    return jaxses.load_vessel(spec)
+
+
+def _model(spec):
+    from .problem import default_model
+
+    if spec == "jaxses":
+        return default_model()
+    if ":" not in spec:
+        raise ValueError(f"--model {spec!r}: use 'jaxses' or MODULE:FUNCTION")
+    return _import(spec), None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run `jaxses calibrate` with argv (without the program and subcommand names); returns the exit status."""
     args = build_parser().parse_args(argv)
     from tqdm import tqdm
-
-    import jaxses
 
     from .fit import CheckpointMismatch, FitOptions, fit
     from .parameters import get_parameter
@@ -98,18 +126,19 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
     try:
-        vessel = jaxses.load_vessel(args.vessel)
+        vessel = _load_vessel(args.vessel)
+        model, prepare = _model(args.model)
         env = vessel.environment
         data = load(args.data, vessel_name=vessel.name, omega_range=frequency_range(vessel),
-                    depth=float(env.depth), g=float(env.g))
+                    depth=float(getattr(env, "depth", float("inf"))), g=float(env.g))
         initial = {}
         for item in args.initial:
             if "=" not in item:
                 return fail(f"--initial {item!r}: expected NAME=VALUE")
             k, v = item.split("=", 1)
             initial[k.strip()] = float(v)
-        settings = _settings(data, args)
-        problem = make_problem(data, vessel, args.params, settings=settings,
+        settings = _settings(data, args) if args.model == "jaxses" else None
+        problem = make_problem(data, vessel, args.params, settings=settings, model=model, prepare=prepare,
                                use_phase=not args.amplitude_only, initial=initial or None)
         os.makedirs(args.out, exist_ok=True)
         ck = None if args.no_checkpoint else (args.checkpoint or os.path.join(args.out, "checkpoint.npz"))
@@ -117,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
                              learning_rate=args.learning_rate, starts=args.starts, spread=args.spread,
                              seed=args.seed, checkpoint=ck, checkpoint_every=args.checkpoint_every,
                              resume=args.resume)
-    except (TankDataError, KeyError, ValueError, FileNotFoundError) as e:
+    except (TankDataError, KeyError, ValueError, FileNotFoundError, ImportError, AttributeError) as e:
         return fail(str(e).strip("'\""))
 
     init_values = {s.name: float(get_parameter(problem.vessel, s.name)) for s in problem.specs}

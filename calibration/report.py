@@ -173,12 +173,23 @@ def plot_fit(problem: Problem, data: TankData, z, folder, *, z_initial=None, pre
 
 
 def save_fitted_vessel(vessel_name_or_path, values: dict, path, source: str) -> str:
-    """Write the vessel file with the fitted values replaced (jaxses.vessel_io: every other field, unit and
-    source kept; the fitted fields get `source`). Returns the path. Fields that are not vessel-file
-    fields (derived quantities) are listed in a comment."""
-    from jaxses import vessel_io
+    """Write the vessel file with the fitted values replaced and return its path.
 
-    data = vessel_io.read_vessel_dict(vessel_name_or_path)
+    For a jaxses vessel (a shipped name or a TOML path) the original file is rewritten through
+    jaxses.vessel_io (every other field, unit and source kept; the fitted fields get `source`), so the
+    result loads with jaxses.load_vessel. Fitted names that are not vessel-file fields are listed in a
+    leading comment. For anything else (e.g. a test stand-in) a small TOML of the fitted values is written:
+    a [fitted] table of "dotted.name" = value.
+    """
+    try:
+        from jaxses import vessel_io
+
+        data = vessel_io.read_vessel_dict(vessel_name_or_path)
+    except (ImportError, AttributeError, ValueError, FileNotFoundError, OSError):
+        lines = [f"# {source}", f"# base vessel: {vessel_name_or_path}", "[fitted]"]
+        lines += [f'"{k}" = {float(v)!r}' for k, v in values.items()]
+        write_text_atomic(path, "\n".join(lines) + "\n")
+        return os.fspath(path)
     file_values, other = {}, {}
     for k, v in values.items():
         name = "vessel.speed" if k == "speed" else k
@@ -187,7 +198,8 @@ def save_fitted_vessel(vessel_name_or_path, values: dict, path, source: str) -> 
     new = vessel_io.updated_vessel_dict(data, file_values, source)
     vessel_io.save_vessel_dict(new, path)
     if other:
-        text = open(path).read()
+        with open(path) as f:
+            text = f.read()
         write_text_atomic(path, "# fitted values of derived fields (not vessel-file fields): "
                           + json.dumps(other) + "\n" + text)
     return os.fspath(path)

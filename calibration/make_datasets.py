@@ -1,0 +1,217 @@
+"""Make the SYNTHETIC tank-data sets shipped in calibration/data/ (they are simulator output, not measurements).
+
+    python -m calibration.make_datasets [--only NAME ...] [--out calibration/data]
+
+Each set is simulated by `jaxses.response` for a vessel whose calibratable parameters are set to documented
+"true" values (the shipped vessel file's assumed values times stated factors), on a test matrix laid out like
+the paper's (Moulijn 1998, section 3): DUTSES captive wave-force tests at 3.72 m/s with wave amplitudes
+0.01-0.04 m and omega 2-7 rad/s; DUTSES free sailing at 3.72 m/s; HYDROSES free sailing at steepness
+kA = 0.01-0.15 and omega 0.2-1.4 rad/s. The matrices are thinned (fewer frequencies and levels than the paper)
+so that a fit runs in minutes on two cores.
+
+Noise model ("realistic" tank scatter): for every row the standard deviation is
+    sigma = rel * |a| + floor * max_rows_of_that_quantity |a|
+(rel = 3 %, floor = 1 %; added resistance 10 % and 3 %), and the measured value is drawn as
+    harmonic with phase:  a_meas = a + sigma (n1 + i n2)   (circular Gaussian; value = |a_meas|,
+                                                             phase = arg a_meas)
+    harmonic, no phase:   value = |a| + sigma n1
+    mean:                 value = a + sigma n1
+with n1, n2 ~ N(0, 1) from numpy.random.default_rng(seed). The stated uncertainty is sigma. The JSON sidecar
+of every CSV records the true parameters, the start values (the vessel file's), the parameters meant to be
+fitted, the simulation settings, the noise model and the seed, so the set can be regenerated exactly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["DATASETS", "DatasetSpec", "synthesize", "make_all", "main"]
+
+
+@dataclasses.dataclass(frozen=True)
+class DatasetSpec:
+    """A synthetic test matrix. levels are amplitudes [m] (by="amplitude") or steepnesses kA (by="steepness");
+    factors: true value = factor * vessel-file value for each fitted parameter; units: display unit per
+    quantity in the file; phases: quantities given with a phase; settings: jaxses.Settings keywords."""
+
+    name: str
+    vessel: str
+    experiment: str
+    omega: tuple
+    levels: tuple
+    by: str
+    quantities: tuple
+    factors: dict
+    units: dict
+    phases: tuple
+    settings: dict
+    rel: float = 0.03
+    floor: float = 0.01
+    rel_mean: float = 0.10
+    floor_mean: float = 0.03
+    seed: int = 0
+    description: str = ""
+
+    @property
+    def params(self):
+        return list(self.factors)
+
+
+DATASETS = {
+    s.name: s
+    for s in (
+        DatasetSpec(
+            name="dutses_captive", vessel="DUTSES", experiment="captive",
+            omega=(2.0, 3.0, 4.0, 5.0, 6.0, 7.0), levels=(0.01, 0.04), by="amplitude",
+            quantities=("heave_force", "pitch_moment", "cushion_pressure", "bag_pressure"),
+            factors={"leakage.bow_coefficient": 1.25, "leakage.stern_coefficient": 0.8, "fan_cushion.slope": 1.2},
+            units={"heave_force": "N", "pitch_moment": "N m", "cushion_pressure": "Pa", "bag_pressure": "Pa"},
+            phases=("heave_force", "pitch_moment", "cushion_pressure", "bag_pressure"),
+            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=1,
+            description="DUTSES captive wave-force tests (motions held at zero) at 3.72 m/s: heave force, pitch "
+                        "moment, cushion and bag pressure amplitudes and phases; amplitudes 0.01 and 0.04 m "
+                        "(the paper's range), omega 2-7 rad/s."),
+        DatasetSpec(
+            name="dutses_free", vessel="DUTSES", experiment="free",
+            omega=(2.5, 3.5, 4.5, 5.5, 6.5), levels=(0.02,), by="amplitude",
+            quantities=("heave", "pitch", "cushion_pressure", "added_resistance"),
+            factors={"leakage.bow_coefficient": 1.25, "leakage.stern_coefficient": 0.8},
+            units={"heave": "mm", "pitch": "deg", "cushion_pressure": "Pa", "added_resistance": "N"},
+            phases=("heave", "pitch", "cushion_pressure"),
+            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=2,
+            description="DUTSES free sailing at 3.72 m/s, amplitude 0.02 m: heave, pitch, cushion pressure "
+                        "(amplitude and phase) and added resistance."),
+        DatasetSpec(
+            name="hydroses_free", vessel="HYDROSES", experiment="free",
+            omega=(0.3, 0.5, 0.7, 0.9, 1.1, 1.3), levels=(0.01, 0.10), by="steepness",
+            quantities=("heave_rao", "pitch_rao", "cushion_pressure_rao", "added_resistance"),
+            factors={"leakage.stern_coefficient": 0.8, "fan_cushion.slope": 1.2},
+            units={"heave_rao": "m/m", "pitch_rao": "rad/rad", "cushion_pressure_rao": "-", "added_resistance": "kN"},
+            phases=(),
+            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=3,
+            description="HYDROSES (full scale) free sailing at 45 kn: heave, pitch and cushion-pressure RAO "
+                        "amplitudes and added resistance at steepness kA = 0.01 and 0.10 (the paper: 0.01-0.15), "
+                        "omega 0.3-1.3 rad/s (the paper: 0.2-1.4)."),
+    )
+}
+
+
+def _template_rows(spec: DatasetSpec, speed: float):
+    rows = []
+    for lev in spec.levels:
+        for w in spec.omega:
+            for q in spec.quantities:
+                r = dict(vessel=spec.vessel, experiment=spec.experiment, speed=speed, omega=float(w), quantity=q,
+                         value=1.0, phase=0.0 if q in spec.phases else None, uncertainty=1.0,
+                         unit=spec.units.get(q), run=f"{spec.name}-{len(rows) // len(spec.quantities) + 1:03d}")
+                r["amplitude" if spec.by == "amplitude" else "steepness"] = float(lev)
+                rows.append(r)
+    return rows
+
+
+def true_values(spec: DatasetSpec, vessel) -> dict:
+    """{name: factor * vessel-file value}."""
+    from .parameters import get_parameter
+
+    return {n: f * float(get_parameter(vessel, n)) for n, f in spec.factors.items()}
+
+
+def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict | None = None):
+    """Simulate the test matrix of `spec` at the true parameters (or `values`) and return TankData (SI units
+    inside, display units per row). noise=False gives the exact model output (twin experiments) with the same
+    sigma. Returns (data, vessel)."""
+    import jaxses
+
+    from .problem import make_problem, predict
+    from .tankdata import QUANTITIES, TankData
+
+    vessel = jaxses.load_vessel(spec.vessel)
+    truth = true_values(spec, vessel) if values is None else dict(values)
+    start = {n: float(np.asarray(getattr_path(vessel, n))) for n in spec.params}
+    template = TankData.from_rows(_template_rows(spec, float(vessel.speed)))
+    settings = jaxses.Settings(**spec.settings)
+    pr = make_problem(template, vessel, spec.params, settings=settings, initial=truth)
+    p = predict(pr, pr.z0)
+    q = template.quantity
+    mean = np.array([QUANTITIES[x].kind == "mean" for x in q])
+    size = np.where(mean, np.abs(p.real), np.abs(p))
+    sigma = np.empty(len(p))
+    for name in np.unique(q):
+        m = q == name
+        rel, floor = (spec.rel_mean, spec.floor_mean) if QUANTITIES[name].kind == "mean" else (spec.rel, spec.floor)
+        sigma[m] = rel * size[m] + floor * max(size[m].max(), 1e-300)
+    rng = np.random.default_rng(spec.seed if seed is None else seed)
+    n1, n2 = rng.standard_normal(len(p)), rng.standard_normal(len(p))
+    k = 1.0 if noise else 0.0
+    has_phase = np.isfinite(template.phase)
+    pm = p + k * sigma * (n1 + 1j * n2)
+    value = np.where(mean, p.real + k * sigma * n1, np.where(has_phase, np.abs(pm), np.abs(p) + k * sigma * n1))
+    phase = np.where(has_phase, np.angle(pm), np.nan)
+    metadata = {
+        "synthetic": True,
+        "description": spec.description + " SYNTHETIC: made by calibration/make_datasets.py with jaxses, "
+                                          "not measured.",
+        "true_parameters": truth,
+        "start_parameters": start,
+        "fit_parameters": spec.params,
+        "settings": dict(spec.settings),
+        "noise": {"model": "sigma = rel*|a| + floor*max|a| per quantity; circular Gaussian for phased rows",
+                  "rel": spec.rel, "floor": spec.floor, "rel_mean": spec.rel_mean, "floor_mean": spec.floor_mean,
+                  "seed": spec.seed if seed is None else seed, "applied": bool(noise)},
+    }
+    data = dataclasses.replace(template, value=value, phase=phase, uncertainty=sigma, metadata=metadata,
+                               source=f"synthetic:{spec.name}")
+    return data, vessel
+
+
+def getattr_path(obj, name):
+    for part in name.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def write_dataset(data, folder, name) -> list[str]:
+    """CSV (+ JSON sidecar with units and metadata) and netCDF copies, written atomically."""
+    from .report import write_text_atomic
+    from .tankdata import save_csv, save_netcdf
+
+    csv_path = os.path.join(folder, f"{name}.csv")
+    save_csv(data, csv_path)
+    side = {"units": {"speed": "m/s", "omega": "rad/s", "amplitude": "m", "phase": "rad"},
+            "metadata": {k: v for k, v in data.metadata.items() if k != "units"}}
+    write_text_atomic(os.path.join(folder, f"{name}.json"), json.dumps(side, indent=1) + "\n")
+    nc_path = os.path.join(folder, f"{name}.nc")
+    save_netcdf(data, nc_path)
+    return [csv_path, nc_path]
+
+
+def make_all(names=None, folder=None) -> dict:
+    folder = folder or os.path.join(os.path.dirname(__file__), "data")
+    os.makedirs(folder, exist_ok=True)
+    out = {}
+    for name in names or list(DATASETS):
+        t0 = time.perf_counter()
+        data, _ = synthesize(DATASETS[name])
+        out[name] = write_dataset(data, folder, name)
+        print(f"{name}: {len(data)} rows in {time.perf_counter() - t0:.1f} s -> {', '.join(out[name])}")
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description="Make the synthetic tank-data sets of calibration/data/.")
+    p.add_argument("--only", nargs="*", choices=list(DATASETS), help="make only these sets")
+    p.add_argument("--out", default=None, help="output folder (default: calibration/data)")
+    a = p.parse_args(argv)
+    make_all(a.only, a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,69 @@
+"""`jaxses calibrate` (calibration.cli.main) end to end, on the analytic stand-in model of
+test_calibration_fit (plugged in with --vessel/--model MODULE:FUNCTION), so it runs in seconds."""
+
+import csv
+import json
+import os
+
+import numpy as np
+
+from calibration.cli import main
+from calibration.tankdata import save_csv
+from test_calibration_fit import START, TRUE, synthetic, toy_vessel
+
+TOY = ["--vessel", "test_calibration_fit:toy_vessel", "--model", "test_calibration_fit:toy_response"]
+
+
+def test_cli_fit_writes_results(tmp_path, capsys):
+    data = tmp_path / "toy.csv"
+    save_csv(synthetic(toy_vessel(), noise=1.0, seed=2), data)
+    out = tmp_path / "out"
+    rc = main([str(data), *TOY, "--params", *TRUE, "--initial", *[f"{k}={v}" for k, v in START.items()],
+               "--optimizer", "lm", "--out", str(out), "--quiet"])
+    assert rc == 0
+    for f in ("report.txt", "report.json", "parameters.csv", "toy_fitted.toml", "fit_free_heave.png",
+              "fit_captive_heave_force.png", "fit_free_added_resistance.png", "checkpoint.npz"):
+        assert (out / f).exists(), f
+    assert not [f for f in os.listdir(out) if f.endswith(".tmp")]
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["converged"]
+    for row in rep["parameters"]:
+        assert row["true"] == TRUE[row["name"]]
+        assert abs(row["deviation"]) <= 2.0
+    with open(out / "parameters.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["name"] for r in rows] == list(TRUE)
+    text = (out / "report.txt").read_text()
+    assert "std error" in text and "body.mass" in text
+    assert "fitted" in (out / "toy_fitted.toml").read_text()
+    printed = capsys.readouterr().out
+    assert "body.damping" in printed
+
+
+def test_cli_resume_gives_same_result(tmp_path):
+    data = tmp_path / "toy.csv"
+    save_csv(synthetic(toy_vessel(), noise=1.0, seed=2), data)
+    args = [str(data), *TOY, "--params", *TRUE, "--initial", *[f"{k}={v}" for k, v in START.items()],
+            "--optimizer", "lbfgs", "--quiet", "--no-plots", "--checkpoint-every", "2"]
+    assert main(args + ["--out", str(tmp_path / "a"), "--max-iter", "6"]) in (0, 3)
+    # continue the same run for more iterations is a different problem definition -> refused
+    assert main(args + ["--out", str(tmp_path / "a"), "--max-iter", "9", "--resume"]) == 1
+    ref = main(args + ["--out", str(tmp_path / "b"), "--max-iter", "6"])
+    a = json.loads((tmp_path / "a" / "report.json").read_text())
+    b = json.loads((tmp_path / "b" / "report.json").read_text())
+    assert ref in (0, 3)
+    assert [r["value"] for r in a["parameters"]] == [r["value"] for r in b["parameters"]]
+
+
+def test_cli_bad_data_names_line_and_column(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("vessel,experiment,speed,omega,amplitude,quantity,value,uncertainty\n"
+                   "TOY,free,2.0,4.0,0.01,heave,0.01,0.001\n"
+                   "TOY,free,2.0,5.0,0.01,heave,0.01,-0.001\n")
+    rc = main([str(bad), *TOY, "--params", "body.mass", "--out", str(tmp_path / "o"), "--quiet"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "line 3" in err and "'uncertainty'" in err
+    assert not (tmp_path / "o" / "report.txt").exists()
+    rc = main([str(bad), *TOY, "--params", "body.nothing", "--out", str(tmp_path / "o"), "--quiet"])
+    assert rc == 1
