@@ -58,9 +58,9 @@ def omega0_from_encounter(omega_e, speed, depth, g, heading):
     if isinstance(speed, (int, float)) and speed == 0.0:
         return omega_e
     if depth is None or math.isinf(depth):
+        # omega_0 = 2 omega_e / (1 + sqrt(1 + 4 s U omega_e / g)): regular at U = 0
         disc = 1.0 + 4.0 * s * speed * omega_e / g
-        root = (-1.0 + jnp.sqrt(jnp.where(disc >= 0, disc, jnp.nan))) * g / (2.0 * s * speed)
-        return root
+        return 2.0 * omega_e / (1.0 + jnp.sqrt(jnp.where(disc >= 0, disc, jnp.nan)))
     w = omega_e
     for _ in range(40):
         f = lambda w_: w_ + s * dispersion_k(w_, depth, g) * speed - omega_e

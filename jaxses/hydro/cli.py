@@ -1,0 +1,96 @@
+"""`jaxses hydro` command: coefficients of a hull over a frequency range (issue 3 item 6).
+
+    jaxses hydro MESH_OR_SHAPE [--shape hemisphere|barge|catamaran|wigley] --speed U --depth H
+                 --omega-min W0 --omega-max W1 --n-omega N --out DIR
+
+Writes DIR/hydro.nc (complex split into real/imag, read back with jaxses.hydro.load) and
+DIR/added_mass.png, DIR/damping.png, DIR/excitation.png. Units: SI (rad/s, m/s, m).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+
+import numpy as np
+
+_SHAPES = ("hemisphere", "barge", "catamaran", "wigley")
+
+
+def _build_mesh(args):
+    from . import _mesh as M
+
+    name = args.shape or args.vessel
+    if name in _SHAPES:
+        if name == "hemisphere":
+            return M.hemisphere(1.0, 8, 24)
+        if name == "barge":
+            return M.barge(2.0, 1.0, 0.5, nx=8, ny=4, nz=3)
+        if name == "catamaran":
+            return M.catamaran(1.2, "barge", length=2.0, beam=0.3, draft=0.25, nx=8, ny=2, nz=3)
+        return M.wigley(2.0, 0.2, 0.125, nx=16, nz=4)
+    if name is None:
+        raise ValueError("give a mesh file or --shape")
+    if not os.path.exists(name):
+        raise ValueError(f"{name!r} is neither a mesh file nor one of the shapes {_SHAPES}")
+    return M.Mesh.read(name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status (0 on success, 2 on bad input)."""
+    p = argparse.ArgumentParser(prog="jaxses hydro", description=__doc__.splitlines()[0])
+    p.add_argument("vessel", nargs="?", help="mesh file (meshio) or a shape name")
+    p.add_argument("--shape", choices=_SHAPES)
+    p.add_argument("--speed", type=float, default=0.0, help="forward speed U [m/s]")
+    p.add_argument("--depth", type=float, default=math.inf, help="water depth [m] (inf: deep)")
+    p.add_argument("--omega-min", type=float, default=1.0, help="[rad/s]")
+    p.add_argument("--omega-max", type=float, default=6.0, help="[rad/s]")
+    p.add_argument("--n-omega", type=int, default=6)
+    p.add_argument("--panels-per-wavelength", type=float, default=8.0)
+    p.add_argument("--out", default="hydro_out")
+    args = p.parse_args(argv)
+    from . import save, solve
+
+    try:
+        mesh = _build_mesh(args)
+        om = np.linspace(args.omega_min, args.omega_max, args.n_omega)
+        ds = solve(mesh, om, speed=args.speed, depth=args.depth,
+                   panels_per_wavelength=args.panels_per_wavelength, n_wavelengths=2.0,
+                   beach_wavelengths=1.0)
+    except ValueError as e:
+        print(f"jaxses hydro: error: {e}")
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    save(ds, os.path.join(args.out, "hydro.nc"))
+    _plots(ds, args.out)
+    print(f"wrote {args.out}/hydro.nc and plots ({len(om)} frequencies)")
+    return 0
+
+
+def _plots(ds, out):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = ds.omega.values
+    for var, fname, ylab in [("added_mass", "added_mass.png", "A"),
+                             ("radiation_damping", "damping.png", "B")]:
+        fig, ax = plt.subplots()
+        for r in ds.radiating_dof.values:
+            for i in ds.influenced_dof.values:
+                ax.plot(w, ds[var].sel(radiating_dof=r, influenced_dof=i), "o-", label=f"{r}-{i}")
+        ax.set_xlabel("omega [rad/s]"); ax.set_ylabel(f"{ylab} [{ds[var].attrs['units']}]")
+        ax.legend(); fig.savefig(os.path.join(out, fname), dpi=100); plt.close(fig)
+    fig, ax = plt.subplots()
+    for d in ds.wave_direction.values:
+        for i in ds.influenced_dof.values:
+            ax.plot(w, np.abs(ds.excitation_force.sel(wave_direction=d, influenced_dof=i)), "o-",
+                    label=f"{i}, beta={d:.2f}")
+    ax.set_xlabel("omega [rad/s]"); ax.set_ylabel("|X| [N/m, N m/m]")
+    ax.legend(); fig.savefig(os.path.join(out, "excitation.png"), dpi=100); plt.close(fig)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,69 @@
+"""Cushion-pressure mode and forward speed (DESIGN 3.5; issue 3 verification)."""
+
+import numpy as np
+import pytest
+
+import jaxses.hydro as H
+
+RHO, G = 1025.0, 9.81
+
+
+def _cat():
+    return H.catamaran(1.2, "barge", length=2.0, beam=0.3, draft=0.25, nx=8, ny=2, nz=2)
+
+
+def test_cushion_static_depression():
+    """omega -> 0: the free surface under the cushion sinks by p_c/(rho g) (DESIGN 3.2)."""
+    cat = _cat()
+    fs = H.free_surface_grid(cat, 3.0, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
+    ds = H.solve(cat, [0.05], free_surface=fs, wave_directions=("head",))
+    z = ds.cushion_elevation.sel(cushion_mode="cushion")[0].values
+    area = ds.cushion_area.values
+    mean = np.sum(z * area) / np.sum(area)
+    print("mean zeta * rho g / p_c =", (mean * RHO * G).real)
+    assert abs(mean * RHO * G + 1.0) < 0.01
+    vol = complex(ds.cushion_volume.sel(cushion_mode="cushion")[0])
+    assert abs(vol * RHO * G / (2 * np.sum(area)) + 1.0) < 0.01
+
+
+def test_netcdf_roundtrip(tmp_path):
+    cat = _cat()
+    fs = H.free_surface_grid(cat, 3.0, panels_per_wavelength=5, n_wavelengths=1.2, beach_wavelengths=1.0)
+    ds = H.solve(cat, [3.0], free_surface=fs)
+    p = tmp_path / "h.nc"
+    H.save(ds, str(p))
+    ds2 = H.load(str(p))
+    np.testing.assert_allclose(ds2.excitation_force.values, ds.excitation_force.values)
+    np.testing.assert_allclose(ds2.cushion_elevation.values, ds.cushion_elevation.values)
+    for v in ds2.data_vars:
+        assert "units" in ds2[v].attrs
+    assert ds2.attrs["forward_speed"] == 0.0 and np.isinf(ds2.attrs["water_depth"])
+
+
+def _barge_speed(U, w=3.0):
+    m = H.barge(2.0, 1.0, 0.5, nx=6, ny=2, nz=2)
+    fs = H.free_surface_grid(m, w, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
+    return H.solve(m, [w], speed=U, free_surface=fs, wave_directions=("head",))
+
+
+def test_forward_speed_limit_and_symmetry():
+    d0 = _barge_speed(0.0)
+    d1 = _barge_speed(1e-3)
+    a0, a1 = d0.added_mass.values, d1.added_mass.values
+    # U -> 0 joins the zero-speed solution
+    assert np.max(np.abs(a1 - a0)) / np.max(np.abs(a0)) < 1e-3
+    du = _barge_speed(0.5)
+    A = du.added_mass.sel(omega=3.0).values
+    B = du.radiation_damping.sel(omega=3.0).values
+    # Timman-Newman for a fore-aft symmetric hull: A35(U) = A53(-U) = -A53(U)
+    print("A35, A53 =", A[0, 1], A[1, 0], " B35, B53 =", B[0, 1], B[1, 0])
+    assert abs(A[0, 1]) > 1e-3 * abs(A[0, 0])
+    assert abs(A[0, 1] + A[1, 0]) < 0.1 * abs(A[0, 1])
+    assert abs(B[0, 1] + B[1, 0]) < 0.1 * abs(B[0, 1])
+
+
+def test_tau_quarter_finite():
+    w = 3.0
+    U = 0.25 * G / w          # tau = U omega / g = 1/4
+    ds = _barge_speed(U, w)
+    assert np.all(np.isfinite(ds.added_mass.values)) and np.all(np.isfinite(ds.radiation_damping.values))
