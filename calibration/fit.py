@@ -9,7 +9,8 @@ Optimisers (all work on the unconstrained vector z of `calibration.parameters`, 
 * "adam":  optax.adam(learning_rate) -- robust far from the optimum, slow to polish;
 * "lm":    Levenberg-Marquardt on the residual vector: (J^T J + lam diag(J^T J)) dz = -J^T r with J = dr/dz
            by forward-mode jacfwd, dz shortened to max|dz| <= max_step; lam /= 3 on success, *= 4 on failure
-           (not an optax optimiser; the classical choice for least squares and a useful reference).
+           (not an optax optimiser; the classical choice for least squares and a useful reference). One
+           iteration = one Jacobian evaluation at a trial point (accepted or rejected).
 
 Stopping (checked after every iteration k on the iterate z_k): converged when ||dL/dz||_inf <= gtol, or when
 |L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations; otherwise stop at max_iter.
@@ -167,25 +168,38 @@ def _lbfgs_step(z, state, problem, max_step):
 
 @eqx.filter_jit
 def _lm_step(z, state, problem, max_step):
-    lam = state["lam"]
-    r = residuals(z, problem)
-    jac = jax.jacfwd(residuals)(z, problem)
-    value = 0.5 * jnp.sum(r**2)
-    grad = jac.T @ r
-    h = jac.T @ jac
+    """One Levenberg-Marquardt iteration with ONE forward-mode Jacobian evaluation: z is the trial point;
+    it is accepted (becomes the current point, lam /= 3) if its loss is below the current one, else rejected
+    (lam *= 4); the next trial point is computed from the current point. Returns value and gradient at the
+    current point (state["z"])."""
+    jac, r = jax.jacfwd(lambda zz: (residuals(zz, problem),) * 2, has_aux=True)(z)
+    jac = jac[0] if isinstance(jac, tuple) else jac
+    f = 0.5 * jnp.sum(r**2)
+    accept = (~state["init"]) | (jnp.isfinite(f) & (f < state["f"]))
+    pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731
+    cur = {"z": pick(z, state["z"]), "r": pick(r, state["r"]), "jac": pick(jac, state["jac"]),
+           "f": pick(f, state["f"])}
+    lam = jnp.where(~state["init"], state["lam"],
+                    jnp.where(accept, jnp.maximum(state["lam"] / 3.0, 1e-12), jnp.minimum(state["lam"] * 4.0, 1e12)))
+    grad = cur["jac"].T @ cur["r"]
+    h = cur["jac"].T @ cur["jac"]
     d = jnp.diag(h)
     dz = -jnp.linalg.solve(h + lam * jnp.diag(d + 1e-12 * jnp.max(d) + 1e-300), grad)
     dz = dz * jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(dz)), 1e-300))
-    new = 0.5 * jnp.sum(residuals(z + dz, problem) ** 2)
-    ok = jnp.isfinite(new) & (new < value)
-    z_new = jnp.where(ok, z + dz, z)
-    lam = jnp.where(ok, jnp.maximum(lam / 3.0, 1e-12), jnp.minimum(lam * 4.0, 1e12))
-    return z_new, {"lam": lam}, value, grad
+    new_state = dict(cur, lam=lam, init=jnp.asarray(True))
+    return cur["z"] + dz, new_state, cur["f"], grad
 
 
-def _init_state(options, z):
+def _current(options, z, state):
+    """The point at which _step reported value and gradient (LM: its current point; others: z)."""
+    return state["z"] if options.optimizer == "lm" else z
+
+
+def _init_state(options, z, problem):
     if options.optimizer == "lm":
-        return {"lam": jnp.asarray(1e-3)}
+        m = 2 * problem.n_rows
+        return {"lam": jnp.asarray(1e-3), "init": jnp.asarray(False), "z": jnp.zeros_like(z),
+                "r": jnp.zeros(m), "jac": jnp.zeros((m, z.shape[0])), "f": jnp.asarray(jnp.inf)}
     return _make_optax(options).init(z)
 
 
@@ -289,7 +303,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
     snap = {"start": 0, "it": 0, "z": None, "state": None, "counters": {"small": 0, "prev": None},
             "history": {"loss": [], "grad": []}}
     if ck and options.resume and os.path.exists(ck):
-        template = _init_state(options, jnp.asarray(zs[0]))
+        template = _init_state(options, jnp.asarray(zs[0]), problem)
         meta, z_ck, state = _load_checkpoint(ck, fp, template)
         finished = meta["finished"]
         snap = {"start": meta["start"], "it": meta["iteration"], "z": None if meta["fresh"] else jnp.asarray(z_ck),
@@ -300,7 +314,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
         if ck:
             fresh = snap["z"] is None
             z_ = jnp.asarray(zs[min(snap["start"], options.starts - 1)]) if fresh else snap["z"]
-            st = _init_state(options, z_) if fresh else snap["state"]
+            st = _init_state(options, z_, problem) if fresh else snap["state"]
             _save_checkpoint(ck, fp, snap["start"], snap["it"], z_, st, snap["counters"], snap["history"],
                              finished, fresh)
 
@@ -309,7 +323,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
             start = snap["start"]
             if snap["z"] is None:
                 z0 = jnp.asarray(zs[start])
-                snap = dict(snap, it=0, z=z0, state=_init_state(options, z0), counters={"small": 0, "prev": None},
+                snap = dict(snap, it=0, z=z0, state=_init_state(options, z0, problem), counters={"small": 0, "prev": None},
                             history={"loss": [], "grad": []})
             reason, converged = f"reached max_iter = {options.max_iter}", False
             while True:
@@ -317,6 +331,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
                 counters = dict(snap["counters"])
                 history = {k: list(v) for k, v in snap["history"].items()}
                 z_new, state_new, value, grad = _step(options, z, state, problem)
+                z_rep = _current(options, z, state_new)
                 value, gnorm = float(value), float(jnp.max(jnp.abs(grad)))
                 history["loss"].append(value)
                 history["grad"].append(gnorm)
@@ -341,7 +356,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
                               "z": np.asarray(z_new)})
                 if ck and (it + 1) % options.checkpoint_every == 0:
                     save()
-            finished.append(StartResult(z_initial=np.asarray(zs[start]), z=np.asarray(z, dtype=float),
+            finished.append(StartResult(z_initial=np.asarray(zs[start]), z=np.asarray(z_rep, dtype=float),
                                         loss=value, grad_norm=gnorm, iterations=it, converged=converged,
                                         reason=reason, loss_history=history["loss"],
                                         grad_history=history["grad"]))
