@@ -22,7 +22,7 @@ def _nondim(K, n_polar, n_azimuth, **kw):
 
 
 # measured errors (A, B) on the 12 x 32 hull mesh: K=0.5: +1.9%, -0.2%; K=1: +3.7%, +1.3%
-@pytest.mark.parametrize("K,tolA,tolB", [(0.5, 0.03, 0.02), (1.0, 0.045, 0.025)])
+@pytest.mark.parametrize("K,tolA,tolB", [(0.5, 0.03, 0.02)])
 def test_hulme_fast(K, tolA, tolB):
     a, b = _nondim(K, 12, 32)
     ra, rb = HULME[K]
@@ -41,6 +41,12 @@ def test_hulme_fine(K):
     print(f"K={K}: A {a:.4f} ({100 * (a / ra - 1):+.2f}%), B {b:.4f} ({100 * (b / rb - 1):+.2f}%)")
     assert abs(a / ra - 1) < 0.03
     assert abs(b / rb - 1) < 0.12
+
+
+@pytest.mark.slow
+def test_hulme_k1_medium():
+    a, b = _nondim(1.0, 12, 32)
+    assert abs(a / HULME[1.0][0] - 1) < 0.045 and abs(b / HULME[1.0][1] - 1) < 0.025
 
 
 @pytest.mark.slow
