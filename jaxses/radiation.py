@@ -473,6 +473,8 @@ def radiation_model_from_dataset(
     tail: str = "power",
     taper: float = 0.0,
     damping_inf=None,
+    interpolation: str = "spline",
+    n_tail_fit: int = 5,
 ) -> RadiationModel:
     """Build a `RadiationModel` from a hydro Dataset (jaxses.hydro_data conventions); DESIGN 3.1.
 
@@ -484,6 +486,7 @@ def radiation_model_from_dataset(
         ds: xarray Dataset (see jaxses.hydro_data.validate_hydro_dataset).
         dt: kernel time step [s]; t_max: kernel length [s]; order: exponentials per kernel entry.
         wave_direction: "head", "following" or radians (pi = head) for the excitation table.
+        tail, taper, interpolation, n_tail_fit: passed to `retardation_kernel`.
     """
     from jaxses import hydro_data
 
@@ -499,7 +502,8 @@ def radiation_model_from_dataset(
     damping_inf = np.asarray(damping_inf, float)
     n_k = int(round(t_max / dt)) + 1
     t = dt * np.arange(n_k)
-    K = retardation_kernel(omega, B, t, damping_inf=damping_inf, tail=tail, taper=taper)
+    K = retardation_kernel(omega, B, t, damping_inf=damping_inf, tail=tail, taper=taper,
+                           interpolation=interpolation, n_tail_fit=n_tail_fit)
     A_inf = added_mass_infinity(omega, A, t, K)
     Ar, Br, Cr = fit_state_space(t, K, order=order)
     beta = hydro_data.wave_direction_to_radians(wave_direction)
