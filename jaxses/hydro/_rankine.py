@@ -16,7 +16,8 @@ free-surface grid; the port/starboard images, and for finite depth h the bottom 
   with the Rayleigh beach coefficient nu (Nakos 1990 style numerical beach):
       (i omega + nu - U d/dx)^2 phi + g d phi/dz = -(i omega - U d/dx) p_c H / rho
   d/dx by the upwind (upstream = +x) Lagrange differences of Dawson (1977) along grid rows.
-* Pressure p = -rho (i omega - U d/dx) phi; force on the body F_k = -int p n_k dS
+* Pressure p = -rho (i omega - U d/dx) phi; force on the body F_k = -int p n_k dS, by default
+  in the Tuck-theorem form F_k = rho int phi (i omega n_k - U m_k) dS (see `solve`)
   (n into the fluid); radiation F_kj = (omega^2 A_kj - i omega B_kj) eta_j.
 * Incident wave (head seas, beta = pi): zeta = A cos(omega_e t + k x); potential
   phi_I = (i g A / omega_0) cosh k(z+h)/cosh kh e^{i k x}; omega_e = omega_0 + k U.
@@ -132,6 +133,36 @@ def upwind_dx(fs_vertices, row_next, sign):
     coef[have1, 0] = -1.0 / h1[have1]; coef[have1, 1] = 1.0 / h1[have1]
     if sign < 0:
         raise NotImplementedError("negative speed: mirror the hull in x instead")
+    return jnp.asarray(cols), jnp.asarray(coef)
+
+
+def central_dx(fs_vertices, row_next):
+    """Centred second-order x-derivative along free-surface rows (non-uniform Lagrange on
+    (i-1, i, i+1)); one-sided first order at the row ends. Same (cols, coef) format as
+    `upwind_dx`. Used where tau = U omega/g < 1/4 (the damping zone provides the radiation
+    condition there, DESIGN 3.5). [1/m]"""
+    xc = np.asarray(fs_vertices)[:, :, 0].mean(axis=1)
+    m = xc.shape[0]
+    nxt = np.asarray(row_next)[:, 0]
+    prv = -np.ones(m, int)
+    ok = nxt >= 0
+    prv[nxt[ok]] = np.nonzero(ok)[0]
+    cols = np.zeros((m, 3), int)
+    coef = np.zeros((m, 4))
+    both = (nxt >= 0) & (prv >= 0)
+    onlyn = (nxt >= 0) & (prv < 0)
+    onlyp = (nxt < 0) & (prv >= 0)
+    cols[:, 0] = np.where(prv >= 0, prv, 0)
+    cols[:, 1] = np.where(nxt >= 0, nxt, 0)
+    hm = xc - xc[cols[:, 0]]
+    hp = xc[cols[:, 1]] - xc
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cm = -hp / (hm * (hm + hp))
+        cp = hm / (hp * (hm + hp))
+        c0 = (hp - hm) / (hm * hp)
+    coef[both, 0] = c0[both]; coef[both, 1] = cm[both]; coef[both, 2] = cp[both]
+    coef[onlyn, 0] = -1.0 / hp[onlyn]; coef[onlyn, 2] = 1.0 / hp[onlyn]
+    coef[onlyp, 0] = 1.0 / hm[onlyp]; coef[onlyp, 1] = -1.0 / hm[onlyp]
     return jnp.asarray(cols), jnp.asarray(coef)
 
 

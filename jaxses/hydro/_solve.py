@@ -25,8 +25,8 @@ import xarray as xr
 
 from ._freesurface import FreeSurface, check_encloses, free_surface_grid, wavenumber_np
 from ._mesh import Mesh
-from ._rankine import (apply_dx, assemble, condition_estimate, dispersion_k, lu_solve_implicit,
-                       upwind_dx)
+from ._rankine import (apply_dx, assemble, central_dx, condition_estimate, dispersion_k,
+                       lu_solve_implicit, upwind_dx)
 
 _DOFS = ("heave", "pitch")
 _COND_LIMIT = 1e7
@@ -70,7 +70,8 @@ def omega0_from_encounter(omega_e, speed, depth, g, heading):
 
 
 def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf,
-               rho=1025.0, g=9.81, dofs=_DOFS, beach_strength=1.0, headings=("head", "following")):
+               rho=1025.0, g=9.81, dofs=_DOFS, beach_strength=1.0, headings=("head", "following"),
+               force_form="tuck"):
     """All problems at one encounter frequency on fixed meshes (pure function).
 
     hull_v (nb,4,3) half hull y>0 [m]; fs_v (nf,4,3) half free-surface grid [m]; beach (nf,)
@@ -139,13 +140,27 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
         # F_k = -int p n_k dS, p = -rho (i w - U d/dx) phi; factor 2: both halves
         return 2.0 * rho * jnp.sum(((iw * phi - U * phix) * ah)[:, None] * nj, axis=0)
 
-    F_rad = jnp.stack([force(phi_h[:, j], phix_h[:, j]) for j in range(ndof)], axis=0)
-    F_cush = force(phi_h[:, ndof], phix_h[:, ndof])
+    def force_tuck(phi):
+        # Tuck's theorem form (Ogilvie & Tuck 1969): F_k = rho int phi (i w n_k - U m_k) dS
+        return 2.0 * rho * jnp.sum((phi * ah)[:, None] * (iw * nj - U * mj), axis=0)
+
+    if force_form == "tuck":
+        F_rad = jnp.stack([force_tuck(phi_h[:, j]) for j in range(ndof)], axis=0)
+    else:
+        F_rad = jnp.stack([force(phi_h[:, j], phix_h[:, j]) for j in range(ndof)], axis=0)
+    if force_form == "tuck":
+        F_cush = force_tuck(phi_h[:, ndof])
+    else:
+        F_cush = force(phi_h[:, ndof], phix_h[:, ndof])
     X, FK = [], []
     for h, (phiI, phixI) in enumerate(inc):
         jcol = ndof + 1 + h
-        FK.append(force(phiI, phixI))
-        X.append(force(phiI + phi_h[:, jcol], phixI + phix_h[:, jcol]))
+        if force_form == "tuck":
+            FK.append(force_tuck(phiI))
+            X.append(force_tuck(phiI + phi_h[:, jcol]))
+        else:
+            FK.append(force(phiI, phixI))
+            X.append(force(phiI + phi_h[:, jcol], phixI + phix_h[:, jcol]))
     X = jnp.stack(X)
     FK = jnp.stack(FK)
     # free-surface elevation zeta = -[(i w - U d/dx) phi + p H / rho] / g (DESIGN 3.5)
@@ -171,12 +186,19 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
           dofs: Sequence[str] = _DOFS, *, rho: float = 1025.0, g: float = 9.81,
           free_surface: FreeSurface | None = None, panels_per_wavelength: float = 10.0,
           n_wavelengths: float = 3.0, beach_wavelengths: float = 1.5, beach_strength: float = 1.0,
-          cushion=None, wave_directions=("head", "following")) -> xr.Dataset:
+          cushion=None, wave_directions=("head", "following"), fs_scheme: str = "auto", force_form: str = "tuck") -> xr.Dataset:
     """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
     problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
 
     Builds a free-surface grid per frequency (``free_surface_grid``) unless ``free_surface``
-    is given. Returns an xarray Dataset (Capytaine-like names, DESIGN 3.5) with units
+    is given. ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson 1977), "central", or
+    "auto" (upwind where tau = U omega/g > 1/4, central with the damping zone otherwise).
+    ``force_form``: "tuck" (default) integrates F_k = rho int phi (i omega n_k - U m_k) dS,
+    the form obtained with Tuck's theorem (Ogilvie & Tuck 1969) for which the Timman-Newman
+    relations A_jk(U) = A_kj(-U) hold; "direct" integrates the linear pressure
+    -rho (i omega - U d/dx) phi (identical at U = 0; differs at U > 0 because the uniform
+    stream is not tangent to the hull).
+    Returns an xarray Dataset (Capytaine-like names, DESIGN 3.5) with units
     attributes; complex values in the e^{+i omega t} convention.
     """
     om = np.atleast_1d(np.asarray(omega, dtype=float))
@@ -197,7 +219,7 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     half = mesh.half()
     dofs = tuple(dofs)
     headings = tuple(wave_directions)
-    core = jax.jit(hydro_core, static_argnames=("depth", "rho", "g", "dofs", "headings"))
+    core = jax.jit(hydro_core, static_argnames=("depth", "rho", "g", "dofs", "headings", "force_form"))
     res = []
     fs_used = None
     for w in om:
@@ -208,10 +230,15 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
                                    n_wavelengths=n_wavelengths, beach_wavelengths=beach_wavelengths,
                                    cushion=cushion)
         check_encloses(mesh, fs)
-        cols, coef = upwind_dx(fs.vertices, fs.row_next, +1)
+        tau = speed * w / g
+        scheme = fs_scheme if fs_scheme != "auto" else ("upwind" if tau > 0.25 else "central")
+        if scheme == "upwind":
+            cols, coef = upwind_dx(fs.vertices, fs.row_next, +1)
+        else:
+            cols, coef = central_dx(fs.vertices, fs.row_next)
         out = core(half.vertices, fs.vertices, fs.beach, fs.cushion, cols, coef, float(w),
                    float(speed), depth=float(depth), rho=rho, g=g, dofs=dofs,
-                   beach_strength=beach_strength, headings=headings)
+                   beach_strength=beach_strength, headings=headings, force_form=force_form)
         out = jax.tree_util.tree_map(np.asarray, out)
         out["H"] = np.asarray(fs.cushion)
         res.append(out)

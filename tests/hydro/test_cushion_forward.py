@@ -54,17 +54,19 @@ def test_forward_speed_zero_limit():
     assert np.max(np.abs(a1 - a0)) / np.max(np.abs(a0)) < 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason="open bug: measured A35 = 1.25, A53 = -52.3 kg m at U = 0.5 m/s;"
-                   " the forward-speed cross-coupling is wrong (direct pressure integration or m-terms)")
 def test_timman_newman_symmetry():
+    """Measured (barge 2 x 1 x 0.5 m, omega 3 rad/s, U 0.5 m/s, Tuck-form forces):
+    A35, A53 = 43.5, -45.8 kg m; B35, B53 = -402.6, 413.2 kg m/s. With direct pressure
+    integration (force_form="direct") the relation fails (1.25 vs -52.3): the uniform
+    stream is not tangent to the blunt hull."""
     du = _barge_speed(0.5)
     A = du.added_mass.sel(omega=3.0).values
     B = du.radiation_damping.sel(omega=3.0).values
     # Timman-Newman for a fore-aft symmetric hull: A35(U) = A53(-U) = -A53(U)
     print("A35, A53 =", A[0, 1], A[1, 0], " B35, B53 =", B[0, 1], B[1, 0])
     assert abs(A[0, 1]) > 1e-3 * abs(A[0, 0])
-    assert abs(A[0, 1] + A[1, 0]) < 0.1 * abs(A[0, 1])
-    assert abs(B[0, 1] + B[1, 0]) < 0.1 * abs(B[0, 1])
+    assert abs(A[0, 1] + A[1, 0]) < 0.08 * abs(A[0, 1])
+    assert abs(B[0, 1] + B[1, 0]) < 0.05 * abs(B[0, 1])
 
 
 def test_tau_quarter_finite():
