@@ -33,8 +33,11 @@ Numerical choices (stated here once, tested in tests/test_radiation.py):
   integrand (a Filon-type rule), so the coarse frequency grid of a panel code does not alias cos(w t) at
   large t. The tabulated B(w) is first interpolated onto a fine grid: a not-a-knot cubic spline by default,
   or monotone PCHIP / linear (``interpolation=``), which do not overshoot at sharp resonances.
-* Low frequencies 0 <= w < w_min: B is extended linearly to B(0) = 0 (``low="zero"``, the zero-speed
-  deep-water limit of a 3-D body) or held constant (``low="constant"``).
+* Low frequencies 0 <= w < w_min (``low="power"``, default): B = B(w_min) (w/w_min)^p per entry, p fitted
+  log-log on the first 3 points, clipped to [1, 8] (B -> 0 at w = 0, the zero-speed deep-water limit of a
+  3-D body); held constant where B changes sign or decreases there. A(w) near w_min is sensitive to this
+  (a linear ramp instead of the fitted w^3 shifts A33(0.1) by 2 % on the HYDROSES table).
+  Also ``low="zero"`` (linear to 0) and ``low="constant"``.
 * High-frequency tail w > w_max (``tail="power"``, default): B(w) - B_inf = (B(w_max) - B_inf) (w_max/w)^n
   per entry, n fitted by a log-log least-squares fit on the last `n_tail_fit` (5) points, clipped to
   [2, 10] (n = 3 when the entry changes sign there or is zero). It is integrated on a geometric grid up
@@ -153,13 +156,26 @@ def _tail_exponents(omega, dB, n_fit, n_default=3.0, n_min=2.0, n_max=10.0):
     return out
 
 
+def _low_exponents(omega, B, n_fit=3, p_min=1.0, p_max=8.0):
+    """Exponents p (per entry) of B ~ B(w_min) (w/w_min)^p for 0 < w < w_min, from the first n_fit points;
+    p = 0 (constant) where the entry changes sign or does not grow from w_min."""
+    out = np.zeros(B.shape[1])
+    w = omega[:n_fit]
+    for j in range(B.shape[1]):
+        d = B[:n_fit, j]
+        if np.all(d > 0) or np.all(d < 0):
+            slope = np.polyfit(np.log(w), np.log(np.abs(d)), 1)[0]
+            out[j] = np.clip(slope, p_min, p_max) if slope > 0 else 0.0
+    return out
+
+
 def retardation_kernel(
     omega,
     damping,
     t,
     damping_inf=None,
     tail: str = "power",
-    low: str = "zero",
+    low: str = "power",
     taper: float = 0.0,
     n_tail_fit: int = 5,
     n_fine: int = 4000,
@@ -175,7 +191,9 @@ def retardation_kernel(
         damping_inf: B_inf, shape damping.shape[1:] (default 0: zero forward speed).
         tail: "power" (B - B_inf ~ c w^-n beyond w_max, n fitted on the last `n_tail_fit` points,
             clipped to [2, 10]) or "none" (B - B_inf = 0 beyond w_max). See the module docstring.
-        low: "zero" (B(0) = 0, linear from w_min) or "constant" (B(w) = B(w_min) for w < w_min).
+        low: extension below w_min: "power" (B = B(w_min) (w/w_min)^p, p fitted on the first 3 points,
+            clipped to [1, 8]; constant if B changes sign or decreases there), "zero" (linear to B(0) = 0)
+            or "constant" (B(w) = B(w_min)).
         taper: fraction of [0, t[-1]] at its end over which a half-cosine taper brings K to 0 (0: none).
         n_fine: number of points of the fine interpolation grid on [w_min, w_max] (plus the table nodes).
         interpolation: B between the tabulated frequencies: "spline" (not-a-knot cubic), "pchip"
@@ -216,8 +234,14 @@ def retardation_kernel(
     elif low == "constant":
         pieces_w.insert(0, np.array([0.0]))
         pieces_f.insert(0, dB[:1].copy())
+    elif low == "power":
+        p_low = _low_exponents(omega, B)
+        w_low = np.linspace(0.0, omega[0], 401)[:-1]
+        f_low = B[0][None, :] * (w_low[:, None] / omega[0]) ** p_low[None, :] - binf[None, :]
+        pieces_w.insert(0, w_low)
+        pieces_f.insert(0, f_low)
     else:
-        raise ValueError(f"low must be 'zero' or 'constant', got {low!r}")
+        raise ValueError(f"low must be 'power', 'zero' or 'constant', got {low!r}")
     n_exp = np.full(B.shape[1], np.nan)
     if tail == "power":
         n_exp = _tail_exponents(omega, dB, n_tail_fit)
@@ -273,8 +297,9 @@ def coefficients_from_kernel(t, K, omega, added_mass_inf, damping_inf=None):
 def added_mass_infinity(omega, added_mass, t, K, weights="uniform", return_all=False):
     """Infinite-frequency added mass by Ogilvie (1964): A_inf = A(w) + (1/w) int_0^tmax K(t) sin(w t) dt.
 
-    Each tabulated frequency gives an estimate; they are averaged (``weights="uniform"``) or weighted by
-    w (``"omega"``, favouring high frequencies, where truncation of K matters least). DESIGN 3.1.
+    Each tabulated frequency gives an estimate; they are averaged (``weights="uniform"``), weighted by
+    w (``"omega"``), or their median is taken (``"median"``, robust to the outliers at under-resolved
+    resonances and at the ends of the table, used by `radiation_model_from_dataset`). DESIGN 3.1.
 
     Args:
         omega: (n_w,) [rad/s]; added_mass: (n_w, ...) [kg ...]; t: (n_t,) [s]; K: (n_t, ...) [kg/s^2 ...].
@@ -291,9 +316,12 @@ def added_mass_infinity(omega, added_mass, t, K, weights="uniform", return_all=F
         wts = np.ones_like(omega)
     elif weights == "omega":
         wts = omega.copy()
+    elif weights != "median":
+        raise ValueError(f"weights must be 'uniform', 'omega' or 'median', got {weights!r}")
+    if weights == "median":
+        ainf = np.median(est, axis=0)
     else:
-        raise ValueError(f"weights must be 'uniform' or 'omega', got {weights!r}")
-    ainf = (wts[:, None] * est).sum(0) / wts.sum()
+        ainf = (wts[:, None] * est).sum(0) / wts.sum()
     ainf = ainf.reshape(shape)
     if return_all:
         return ainf, est.reshape((omega.size,) + shape)
@@ -479,7 +507,7 @@ def radiation_model_from_dataset(
     """Build a `RadiationModel` from a hydro Dataset (jaxses.hydro_data conventions); DESIGN 3.1.
 
     K is computed on t = 0, dt, ..., t_max (n_k = round(t_max/dt) + 1), A_inf by Ogilvie's relation
-    (`added_mass_infinity`, uniform average over the table), the state space by `fit_state_space(order)`.
+    (`added_mass_infinity`, median over the table), the state space by `fit_state_space(order)`.
     B_inf: `damping_inf` if given; else 0 at forward_speed == 0, else B at the highest frequency.
 
     Args:
@@ -504,7 +532,7 @@ def radiation_model_from_dataset(
     t = dt * np.arange(n_k)
     K = retardation_kernel(omega, B, t, damping_inf=damping_inf, tail=tail, taper=taper,
                            interpolation=interpolation, n_tail_fit=n_tail_fit)
-    A_inf = added_mass_infinity(omega, A, t, K)
+    A_inf = added_mass_infinity(omega, A, t, K, weights="median")
     Ar, Br, Cr = fit_state_space(t, K, order=order)
     beta = hydro_data.wave_direction_to_radians(wave_direction)
     X = hydro_data.select_heading(ds["excitation_force"], beta).transpose("omega", "influenced_dof").sel(
