@@ -31,12 +31,23 @@ lobe between the web junction and the aft attachment, which is the lowest part o
 geometries recommended in the module docs / report); if the front span or J would go below the water,
 ``converged`` stays True but ``clearance`` reports the (negative) penetration of those parts.
 
-Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l) (8, scaled): front and aft chord-length
-constraints chord = L sinc(kappa L / 2), the web condition, force balance at J (2), T kappa = dp
-(2), contact complementarity. Solved by a damped Newton method with a fixed iteration count and
-backtracking (a few trial step lengths, best residual kept) from a geometric initial guess, wrapped in
-``jax.lax.custom_root`` so that derivatives come from the implicit function theorem (no unrolled
-iterations).
+Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l) (8, scaled by L_s = length_front +
+length_aft and p_ref = max(|p_s|, |p_c|, 1 Pa)): front and aft chord-length constraints
+chord = L sinc(kappa L / 2), the web condition, force balance at J (2), T kappa = dp (2; regular
+through dp = 0 and through T = 0), contact complementarity. Solved by a damped Newton method with fixed
+iteration counts (trust region per unknown, best of a few trial step lengths, tensions projected to
+T >= 0 so the unphysical compressive branch of T kappa = dp is never entered). Initial guess: a
+geometric free-hanging guess for a water line lowered below the bag, followed by continuation of the
+water height back to its true value in 8 stages (this follows the contact branch from lift-off and
+works for p_c in 0..1.2 p_s, heave -2..+2 m at full scale and -0.025..+0.05 m at model scale with the
+recommended geometries). The final solve is wrapped in ``jax.lax.custom_root``: derivatives come
+from the implicit function theorem (no unrolled iterations).
+
+Degenerate case p_c == p_s: the front span is then straight if it is taut; if the water pushes J up so
+far that it is slack (possible only at p_c == p_s exactly), its shape is indeterminate. A tie-break
+bias of 1e-10 p_ref on the front pressure jump selects the outward bulge; crossing p_c = p_s while
+the front span is slack flips its bulge (a physical snap-through: volume and cushion_area jump,
+forces do not). A collapsed bag (p_s <= 0) is outside the model.
 
 Conventions (DESIGN section 2): body axes x forward, z up, origin on the calm-water plane vertically
 through the CG; heave eta3 up +, pitch eta5 bow down +; body points are mapped to the earth
@@ -65,7 +76,16 @@ __all__ = [
     "stern_bag_shape",
 ]
 
-_N_NEWTON = 40
+_N_NEWTON = 30  # iterations of the first (free-hanging) solve
+_N_STAGES = 8  # continuation stages in the water height
+_N_STAGE_ITERS = 8  # Newton iterations per stage
+_N_NEWTON_FINAL = 12
+# Tie-break of p_s == p_c: the front span's pressure jump is biased by +1e-10 p_ref, so a
+# slack front span (possible only at p_s == p_c, where its shape is indeterminate) bulges outward.
+_DP_BIAS = 1e-10
+_T_MIN = 1e-13  # smallest membrane tension in Newton iterates [scaled by p_ref (L_f + L_a)]
+# Largest Newton step per unknown (scaled units; at least half the unknown's magnitude).
+_CAPS = np.array([0.5, 0.5, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5])  # iterations of the final (implicitly differentiated) solve
 _STEPS = (1.0, 0.5, 0.25, 0.1, 0.03)
 
 
@@ -229,9 +249,11 @@ class SternBagResponse(eqx.Module):
     """Response of the stern bag (DESIGN 3.4; paper 2.5). Earth frame; forces on the vessel.
 
     Attributes:
-        clearance: min height of the membrane above the water line [m] (vertical); in contact it is
-            -contact_length (<= 0), so it is continuous through lift-off and decreases monotonically
-            with the immersion; use softplus-smoothed max(clearance, 0) as the leakage gap.
+        clearance: min height of the membrane above the water line [m] (vertical) when clear of the
+            water (the leakage gap); in contact it is -kappa_aft l^2 / 8 (<= 0), the depth by which
+            the free aft circle of the current curvature would cut the water line over the contact
+            chord l (parabolic sagitta). It is continuous through lift-off with a slope of about 1 in
+            the immersion on both sides; use the softplus-smoothed max(clearance, 0) as the gap.
         contact_length: length of membrane lying flat on the water [m] (>= 0).
         volume: bag air volume [m^3] between the hull boundary A-W-C, membrane and water, x beam.
         cushion_area: x-z area [m^2] enclosed between the front span and the earth vertical through A
@@ -345,6 +367,8 @@ def _residual(u, prm: _Params):
     taj = _rot(g["ea"], 0.5 * g["ka"] * g["lr"])  # aft tangent at J
     fx = -g["tf"] * tfj[0] + g["ta"] * taj[0] + g["tw"] * g["uw"][0]
     fz = -g["tf"] * tfj[1] + g["ta"] * taj[1] + g["tw"] * g["uw"][1]
+    # T kappa = dp: regular through dp = 0 (straight span) and through T = 0 (a slack front span
+    # when p_c ~ p_s and the junction is pushed up by the water; then kappa follows the chord).
     r_tf = (g["tf"] * g["kf"] - prm.dpf) / prm.pr
     r_ta = (g["ta"] * g["ka"] - prm.dpa) / prm.pr
     hmin = _height(g["t1"], prm)
@@ -417,7 +441,7 @@ def _initial_guess(prm: _Params):
                       tf / ts, ta / ts, tw / ts, l0 / prm.ls])
 
 
-def _newton_solve(fun, u0):
+def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL):
     """Damped Newton, fixed iteration count, best of a few trial steps (no unrolled gradients)."""
     steps = jnp.asarray(_STEPS)
 
@@ -426,16 +450,20 @@ def _newton_solve(fun, u0):
         jac = jax.jacfwd(fun)(u)
         du = jnp.linalg.solve(jac, -r)
         du = jnp.where(jnp.all(jnp.isfinite(du)), du, jnp.zeros_like(du))
-        big = jnp.max(jnp.abs(du))
-        du = du * jnp.minimum(1.0, 0.5 / jnp.maximum(big, 1e-300))  # trust region in scaled units
+        caps = jnp.maximum(_CAPS, 0.5 * jnp.abs(u))
+        big = jnp.max(jnp.abs(du) / caps)
+        du = du * jnp.minimum(1.0, 1.0 / jnp.maximum(big, 1e-300))  # trust region, scaled units
         cand = u[None, :] + steps[:, None] * du[None, :]
+        # Membrane tensions stay >= 0: the compressive branch T < 0 of T kappa = dp is unphysical.
+        cand = cand.at[:, 4:6].set(jnp.maximum(cand[:, 4:6], _T_MIN))
         norms = jax.vmap(lambda v: jnp.max(jnp.abs(fun(v))))(cand)
         norms = jnp.where(jnp.isfinite(norms), norms, jnp.inf)
         best = jnp.argmin(norms)
+        fallback = (u + 0.03 * du).at[4:6].set(jnp.maximum(u[4:6] + 0.03 * du[4:6], _T_MIN))
         return jnp.where(norms[best] < jnp.max(jnp.abs(r)) * (1 + 1e-12) + 1e-300, cand[best],
-                         u + 0.03 * du)
+                         fallback)
 
-    return jax.lax.fori_loop(0, _N_NEWTON, body, u0)
+    return jax.lax.fori_loop(0, iters, body, u0)
 
 
 def _tangent_solve(g, y):
@@ -449,13 +477,36 @@ def _params(seal, heave, pitch, p_c, p_s, water_height, water_slope):
     c = body_to_earth(seal.x_aft, seal.z_aft, heave, pitch)
     w = body_to_earth(seal.x_web, seal.z_web, heave, pitch)
     lf, la, lw = map(f64, (seal.length_front, seal.length_aft, seal.length_web))
-    return _Params(a=a, c=c, w=w, lf=lf, la=la, lw=lw, dpf=p_s - p_c, dpa=p_s, h=h, slope=slope,
-                   xref=f64(seal.x_front), ls=lf + la,
-                   pr=jnp.maximum(jnp.maximum(jnp.abs(p_s), jnp.abs(p_c)), 1.0))
+    pr = jnp.maximum(jnp.maximum(jnp.abs(p_s), jnp.abs(p_c)), 1.0)
+    return _Params(a=a, c=c, w=w, lf=lf, la=la, lw=lw, dpf=p_s - p_c + _DP_BIAS * pr, dpa=p_s, h=h, slope=slope,
+                   xref=f64(seal.x_front), ls=lf + la, pr=pr)
+
+
+def _continuation_guess(prm: _Params):
+    """Initial guess by continuation in the water height (no derivatives flow through it).
+
+    The geometric guess (``_initial_guess``) is made for a water line lowered until the guessed free
+    shape clears it by 0.1 (length_front + length_aft); Newton converges there (free hanging bag).
+    The water line is then raised back to its true height in ``_N_STAGES`` equal stages of
+    ``_N_STAGE_ITERS`` Newton iterations each, which follows the contact branch from lift-off. The
+    final, differentiated solve (custom_root) starts from the result.
+    """
+    u_true = _initial_guess(prm)
+    g = _geometry(u_true, prm)
+    hlow = jnp.minimum(_height(g["t1"], prm), _height(g["j"], prm))
+    drop = jnp.maximum(0.1 * prm.ls - hlow, 0.0)
+    prm0 = prm._replace(h=prm.h - drop)
+    u = _newton_solve(lambda v: _residual(v, prm0), _initial_guess(prm0), _N_NEWTON)
+
+    def stage(i, u):
+        prm_i = prm._replace(h=prm.h - drop * (1.0 - i / _N_STAGES))
+        return _newton_solve(lambda v: _residual(v, prm_i), u, _N_STAGE_ITERS)
+
+    return jax.lax.fori_loop(1, _N_STAGES + 1, stage, u)
 
 
 def _solve(prm: _Params):
-    u0 = jax.lax.stop_gradient(_initial_guess(prm))
+    u0 = jax.lax.stop_gradient(_continuation_guess(prm))
     return jax.lax.custom_root(lambda u: _residual(u, prm), u0, _newton_solve, _tangent_solve)
 
 
@@ -497,8 +548,15 @@ def stern_bag_response(
     hull pressure on a segment P -> Q of the loop C -> W -> A: p_s (-(Q - P)_z, (Q - P)_x) beam at
     its midpoint (pressure pushes the hull away from the bag).
     """
+    as64 = lambda v: jnp.asarray(v, dtype=jnp.float64)  # noqa: E731
+    seal = jax.tree.map(as64, seal)
+    return _response_jit(seal, *map(as64, (heave, pitch, p_c, p_s, water_height, water_slope, beam)))
+
+
+@jax.jit
+def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam):
+    """Jitted body of :func:`stern_bag_response` (all inputs float64 arrays)."""
     prm = _params(seal, heave, pitch, p_c, p_s, water_height, water_slope)
-    beam = jnp.asarray(beam, dtype=jnp.float64)
     u = _solve(prm)
     res = jnp.max(jnp.abs(_residual(u, prm)))
     g = _geometry(u, prm)
@@ -534,12 +592,13 @@ def stern_bag_response(
         xm, zm = 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])
         fxh, fzh, myh = fxh + fx, fzh + fz, myh + zm * fx - xm * fz
 
-    # Clearance: min height over the membrane (front arc, aft arc), -contact_length in contact.
+    # Clearance: min height over the membrane (front arc, aft arc); in contact the (negative)
+    # sagitta -kappa_a l^2 / 8 of the contact chord (see SternBagResponse.clearance).
     sf = _arc_lowest_s(g["ef"], lf, kf, prm.slope)
     h_front = _height(_arc_point(a, g["ef"], lf, kf, sf), prm)
     h_aft = jnp.minimum(_height(t1, prm), jnp.minimum(_height(j, prm), _height(c, prm)))
     h_min = jnp.minimum(jnp.minimum(h_front, h_aft), _height(a, prm))
-    clearance = h_min - l
+    clearance = h_min - 0.125 * ka * l**2
 
     converged = (res < 1e-9) & (tf > 0) & (ta > 0) & jnp.isfinite(res)
     return SternBagResponse(

@@ -1,0 +1,328 @@
+"""Tests of the bag stern seal (DESIGN section 3.4, paper section 2.5, Moulijn 1997 bag model)."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxses.seals import SternBagResponse, SternBagSeal, stern_bag_response, stern_bag_shape
+
+# DUTSES-like model scale: wet deck 0.05 m above calm water, beam 0.525 m, p_c 300 Pa, p_s 306 Pa.
+MODEL = dict(x_front=-1.5, z_front=0.05, x_aft=-1.62, z_aft=0.03, x_web=-1.60, z_web=0.05,
+             length_front=0.062, length_aft=0.097, length_web=0.0427)
+MODEL_BEAM, MODEL_PC, MODEL_PS = 0.525, 300.0, 306.0
+# HYDROSES-like full scale: beam 26 m, wet deck 3 m, bag ~4 m deep, p_c 11110 Pa, p_s 1.03 p_c.
+FULL = dict(x_front=-30.0, z_front=3.0, x_aft=-37.0, z_aft=4.0, x_web=-36.0, z_web=4.0,
+            length_front=3.1, length_aft=9.0, length_web=3.5)
+FULL_BEAM, FULL_PC, FULL_PS = 26.0, 11110.0, 1.03 * 11110.0
+
+
+def _model(**kw):
+    return SternBagSeal(**{**MODEL, **kw})
+
+
+def _solve(seal, heave=0.0, pitch=0.0, p_c=MODEL_PC, p_s=MODEL_PS, h=0.0, s=0.0, beam=MODEL_BEAM):
+    return stern_bag_response(seal, heave, pitch, p_c, p_s, h, s, beam)
+
+
+# Cases: (name, seal, inputs) covering lift-off, contact, concave front span, pitch and wave slope.
+CASES = {
+    "model_clear": (MODEL, dict(heave=0.004)),
+    "model_contact": (MODEL, dict(heave=-0.01)),
+    "model_deep_contact": (MODEL, dict(heave=-0.025, pitch=0.005, h=0.002, s=0.05)),
+    "model_concave": (MODEL, dict(heave=-0.005, p_c=360.0, s=-0.08)),
+    "model_pc_zero": (MODEL, dict(heave=0.0, p_c=0.0)),
+    "full_design": (FULL, dict(p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)),
+    "full_down": (FULL, dict(heave=-2.0, p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)),
+    "full_up": (FULL, dict(heave=2.0, pitch=0.01, p_c=1.1 * FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def case(request):
+    geom, kw = CASES[request.param]
+    seal = SternBagSeal(**geom)
+    kw = {"heave": 0.0, "pitch": 0.0, "p_c": MODEL_PC, "p_s": MODEL_PS, "h": 0.0, "s": 0.0,
+          "beam": MODEL_BEAM, **kw}
+    r = _solve(seal, **kw)
+    shape = stern_bag_shape(seal, r, n=4001)
+    return request.param, seal, kw, r, shape
+
+
+def _height(p, r):
+    return p[..., 1] - (r.water_height + r.water_slope * (p[..., 0] - r.x_ref))
+
+
+def test_converged(case):
+    name, seal, kw, r, _ = case
+    assert bool(r.converged), (name, float(r.residual))
+    assert float(r.residual) < 1e-12
+    assert float(r.tension_front) > 0 and float(r.tension_aft) > 0 and float(r.tension_web) >= 0
+
+
+def test_whole_membrane_force_and_moment_balance(case):
+    """Connection reactions + pressures integrated over the sampled arcs + water reaction = 0."""
+    name, seal, kw, r, sh = case
+    beam, p_c, p_s = kw["beam"], kw["p_c"], kw["p_s"]
+
+    def pressure_load(pts, dp):
+        # Exact integral of a uniform jump dp over the polyline (outward = left of traversal).
+        d = np.diff(pts, axis=0)
+        mid = 0.5 * (pts[1:] + pts[:-1])
+        fx, fz = -dp * d[:, 1], dp * d[:, 0]
+        return np.array([fx.sum(), fz.sum(), (mid[:, 1] * fx - mid[:, 0] * fz).sum()]) * beam
+
+    front = np.asarray(sh["front"])
+    aft1, aft2 = np.asarray(sh["aft1"]), np.asarray(sh["aft2"])
+    flat = np.stack([aft1[-1], aft2[0]])
+    load = pressure_load(front, p_s - p_c) + pressure_load(aft1, p_s) + pressure_load(aft2, p_s)
+    # On the flat: p_s inside, ambient outside, plus the water reaction p_s (normal, upward): net 0,
+    # but write both to test the contact geometry (the flat must lie on the water line).
+    load += pressure_load(flat, p_s) + pressure_load(flat[::-1], p_s)
+    conn = np.array([float(r.Fx_connection), float(r.Fz_connection), float(r.My_connection)])
+    total = load - conn  # the vessel acts on the membrane with -conn
+    scale = p_s * beam * (seal.length_front + seal.length_aft)
+    arm = abs(float(r.x_A)) + abs(float(r.z_A)) + seal.length_front + seal.length_aft
+    assert abs(total[0]) < 1e-8 * scale and abs(total[1]) < 1e-8 * scale, (name, total)
+    assert abs(total[2]) < 1e-8 * scale * arm, (name, total)
+
+
+def test_total_force_is_outside_pressure_plus_water(case):
+    """Fx, Fz, My (connection + p_s on the hull A-W-C) == outside pressures on the bag + water."""
+    name, seal, kw, r, sh = case
+    beam, p_c, p_s = kw["beam"], kw["p_c"], kw["p_s"]
+    front = np.asarray(sh["front"])
+    aft1, aft2 = np.asarray(sh["aft1"]), np.asarray(sh["aft2"])
+
+    def load(pts, p_out):  # outside pressure pushes toward the bag (right of traversal)
+        d = np.diff(pts, axis=0)
+        mid = 0.5 * (pts[1:] + pts[:-1])
+        fx, fz = p_out * d[:, 1], -p_out * d[:, 0]
+        return np.array([fx.sum(), fz.sum(), (mid[:, 1] * fx - mid[:, 0] * fz).sum()]) * beam
+
+    expected = load(front, p_c) + load(np.stack([aft1[-1], aft2[0]]), p_s)
+    got = np.array([float(r.Fx), float(r.Fz), float(r.My)])
+    scale = p_s * beam * (seal.length_front + seal.length_aft)
+    arm = abs(float(r.x_A)) + abs(float(r.z_A)) + seal.length_front + seal.length_aft
+    np.testing.assert_allclose(got[:2], expected[:2], rtol=0, atol=1e-8 * scale)
+    np.testing.assert_allclose(got[2], expected[2], rtol=0, atol=1e-8 * scale * arm)
+
+
+def _polyline_length(pts):
+    return np.sum(np.hypot(*np.diff(pts, axis=0).T))
+
+
+def _richardson_length(seal, r, piece):
+    # Polyline length converges as O(h^2): extrapolate from n and 2n - 1 points.
+    l1 = _polyline_length(np.asarray(stern_bag_shape(seal, r, n=2001)[piece]))
+    l2 = _polyline_length(np.asarray(stern_bag_shape(seal, r, n=4001)[piece]))
+    return (4 * l2 - l1) / 3
+
+
+def test_arc_lengths_equal_given_lengths(case):
+    name, seal, kw, r, sh = case
+    lf = _richardson_length(seal, r, "front")
+    la = (_richardson_length(seal, r, "aft1") + float(r.contact_length)
+          + _richardson_length(seal, r, "aft2"))
+    assert abs(lf - seal.length_front) < 1e-10 * seal.length_front, (name, lf)
+    assert abs(la - seal.length_aft) < 1e-10 * seal.length_aft, (name, la)
+    # The pieces join: front ends at J, aft1 starts at J, aft2 ends at C.
+    front, aft1, aft2 = (np.asarray(sh[k]) for k in ("front", "aft1", "aft2"))
+    j = np.array([float(r.x_J), float(r.z_J)])
+    np.testing.assert_allclose(front[-1], j, atol=1e-12 * seal.length_aft)
+    np.testing.assert_allclose(aft1[0], j, atol=1e-12 * seal.length_aft)
+    np.testing.assert_allclose(aft2[-1], [float(r.x_C), float(r.z_C)], atol=1e-12 * seal.length_aft)
+    # Web: taut at its length, or slack with zero tension.
+    dw = np.hypot(float(r.x_J - r.x_W), float(r.z_J - r.z_W))
+    if float(r.tension_web) > 1e-9 * float(r.tension_aft):
+        assert abs(dw - seal.length_web) < 1e-10 * seal.length_web
+    else:
+        assert dw <= seal.length_web * (1 + 1e-10)
+
+
+def test_volume_closed_form_vs_shoelace(case):
+    name, seal, kw, r, sh = case
+    mem = np.asarray(sh["membrane"])
+    poly = np.concatenate([mem, np.asarray(sh["hull"])[1:2]], 0)  # A ... C, W (closes to A)
+    x, z = poly[:, 0], poly[:, 1]
+    area = -0.5 * np.sum(x * np.roll(z, -1) - np.roll(x, -1) * z)  # clockwise loop
+    assert float(r.volume) == pytest.approx(area * kw["beam"], rel=1e-6), name
+    # Cushion area: between the front span and the vertical through A, closed at z_J.
+    front = np.asarray(sh["front"])
+    loop = np.concatenate([front, [[float(r.x_A), float(r.z_J)]]], 0)
+    x, z = loop[:, 0], loop[:, 1]
+    ca = -0.5 * np.sum(x * np.roll(z, -1) - np.roll(x, -1) * z)
+    scale = seal.length_front**2
+    assert abs(float(r.cushion_area) - ca) < 1e-6 * scale, name
+
+
+def test_contact_geometry_and_no_penetration(case):
+    name, seal, kw, r, sh = case
+    hgt = _height(np.asarray(sh["membrane"]), r)
+    tol = 1e-10 * (seal.length_front + seal.length_aft)
+    assert hgt.min() > -tol, (name, hgt.min())
+    l = float(r.contact_length)
+    if l > 0:
+        # The flat lies on the water and the arcs join it tangentially (no kink at the water).
+        aft1, aft2 = np.asarray(sh["aft1"]), np.asarray(sh["aft2"])
+        assert abs(_height(aft1[-1], r)) < tol and abs(_height(aft2[0], r)) < tol
+        t_in = aft1[-1] - aft1[-2]
+        t_out = aft2[1] - aft2[0]
+        e_w = -np.array([1.0, float(r.water_slope)]) / np.hypot(1.0, float(r.water_slope))
+        for t in (t_in, t_out):
+            t = t / np.linalg.norm(t)
+            assert abs(t[0] * e_w[1] - t[1] * e_w[0]) < 1e-3
+        assert float(r.clearance) < 0
+    else:
+        assert float(r.clearance) == pytest.approx(hgt.min(), abs=1e-9 * seal.length_aft)
+
+
+def test_straight_front_span_when_ps_equals_pc():
+    seal = _model()
+    for heave in (0.004, -0.01):
+        r = _solve(seal, heave=heave, p_c=306.0, p_s=306.0)
+        assert bool(r.converged)
+        # Straight up to the documented tie-break bias of 1e-10 p_ref on the front pressure jump.
+        assert abs(float(r.kappa_front)) * seal.length_front < 1e-8
+        chord = np.hypot(float(r.x_J - r.x_A), float(r.z_J - r.z_A))
+        assert abs(chord - seal.length_front) < 1e-12
+        front = np.asarray(stern_bag_shape(seal, r, n=101)["front"])
+        d = front - front[0]
+        e = d[-1] / np.linalg.norm(d[-1])
+        assert np.max(np.abs(d[:, 0] * e[1] - d[:, 1] * e[0])) < 1e-9 * seal.length_front
+    # Curvature changes sign smoothly through p_s == p_c.
+    ks = [float(_solve(seal, heave=0.004, p_c=pc).kappa_front) for pc in (305.0, 306.0, 307.0)]
+    assert ks[0] > 0 > ks[2] and abs(ks[1] - 0.5 * (ks[0] + ks[2])) < 1e-2 * abs(ks[0])
+
+
+def test_concave_front_span_when_pc_exceeds_ps():
+    r = _solve(_model(), p_c=360.0)
+    assert float(r.kappa_front) < 0
+
+
+@pytest.mark.parametrize("geom,scale", [(MODEL, 1.0), (FULL, 60.0)])
+def test_clearance_continuous_through_lift_off(geom, scale):
+    seal = SternBagSeal(**geom)
+    kw = (dict(p_c=MODEL_PC, p_s=MODEL_PS, beam=MODEL_BEAM) if scale == 1.0
+          else dict(p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM))
+    f = jax.jit(jax.vmap(lambda h: stern_bag_response(seal, h, 0.0, kw["p_c"], kw["p_s"], 0.0,
+                                                      0.0, kw["beam"])))
+    r0 = f(jnp.zeros(1))
+    lift = -float(r0.clearance[0])  # heave at which the bag just touches (free shape is rigid)
+    for step in (2e-5 * scale, 1e-5 * scale):
+        heaves = lift + jnp.arange(-100, 101) * step
+        r = f(heaves)
+        assert bool(jnp.all(r.converged))
+        cl = np.asarray(r.clearance)
+        jumps = np.abs(np.diff(cl))
+        assert jumps.max() <= 1.05 * step, (step, jumps.max())
+        assert (cl[:90] < 0).all() and (cl[110:] > 0).all()
+        assert np.all(np.diff(cl) > 0)  # monotone in heave
+        assert np.asarray(r.contact_length)[110:].max() == 0.0
+
+
+def test_operating_range_converges():
+    seal_m, seal_f = _model(), SternBagSeal(**FULL)
+    hs = jnp.linspace(-0.025, 0.05, 31)
+    pcs = jnp.linspace(0.0, 1.2 * MODEL_PS, 7)
+    fm = jax.jit(jax.vmap(jax.vmap(lambda h, pc: stern_bag_response(
+        seal_m, h, 0.0, pc, MODEL_PS, 0.0, 0.0, MODEL_BEAM).converged, (0, None)), (None, 0)))
+    assert bool(jnp.all(fm(hs, pcs)))
+    hs = jnp.linspace(-2.0, 2.0, 31)
+    pcs = jnp.linspace(0.0, 1.2 * FULL_PS, 7)
+    ff = jax.jit(jax.vmap(jax.vmap(lambda h, pc: stern_bag_response(
+        seal_f, h, 0.0, pc, FULL_PS, 0.0, 0.0, FULL_BEAM).converged, (0, None)), (None, 0)))
+    assert bool(jnp.all(ff(hs, pcs)))
+
+
+FIELDS = list(MODEL)
+INPUTS = ["p_c", "p_s", "heave"]
+
+
+def _theta_out(theta, extra):
+    """(clearance, volume, Fz) as a function of (seal fields, p_c, p_s, heave); extra = (pitch, h,
+    s, beam)."""
+    geom = dict(zip(FIELDS, theta[: len(FIELDS)]))
+    p_c, p_s, heave = theta[len(FIELDS):]
+    pitch, h, s, beam = extra
+    r = stern_bag_response(SternBagSeal(**geom), heave, pitch, p_c, p_s, h, s, beam)
+    return jnp.stack([r.clearance, r.volume, r.Fz])
+
+
+_JAC = jax.jit(jax.jacrev(_theta_out))  # reverse mode through custom_root
+_GRAD_FZ = jax.jit(jax.grad(lambda t, e: _theta_out(t, e)[2]))
+_FV = jax.jit(jax.vmap(_theta_out, (0, None)))
+
+
+@pytest.mark.parametrize("name", ["model_clear", "model_contact", "model_concave", "full_down"])
+def test_gradients_vs_central_differences(name):
+    geom, kw = CASES[name]
+    kw = {"p_c": MODEL_PC, "p_s": MODEL_PS, "beam": MODEL_BEAM, **kw}
+    theta0 = jnp.asarray([geom[k] for k in FIELDS] + [kw["p_c"], kw["p_s"], kw.get("heave", 0.0)])
+    extra = jnp.asarray([kw.get("pitch", 0.0), kw.get("h", 0.0), kw.get("s", 0.0), kw["beam"]])
+    jac = np.asarray(_JAC(theta0, extra))
+    grad_fz = np.asarray(_GRAD_FZ(theta0, extra))
+    np.testing.assert_allclose(grad_fz, jac[2], rtol=1e-10, atol=1e-14 * np.abs(jac[2]).max())
+    steps = np.abs(np.asarray(theta0)) * 1e-6 + 1e-9
+    steps[len(FIELDS) + 2] = 1e-6 * (geom["length_aft"])  # heave
+    eye = np.eye(len(steps)) * steps[:, None]
+    fp, fm = np.asarray(_FV(theta0 + eye, extra)), np.asarray(_FV(theta0 - eye, extra))
+    fd = ((fp - fm) / (2 * steps[:, None])).T  # [output, param]
+    out0 = np.asarray(_theta_out(theta0, extra))
+    names = FIELDS + INPUTS
+    worst = 0.0
+    for i in range(3):
+        # Floor: 1e-3 of the natural sensitivity |f| / |theta| (smaller derivatives are noise).
+        floor = 1e-3 * abs(out0[i]) / np.maximum(np.abs(np.asarray(theta0)), 1e-3)
+        for k in range(len(names)):
+            err = abs(jac[i, k] - fd[i, k]) / max(abs(fd[i, k]), abs(jac[i, k]), floor[k])
+            worst = max(worst, err)
+            assert err <= 1e-5, (name, ["clearance", "volume", "Fz"][i], names[k], jac[i, k],
+                                 fd[i, k])
+    print(f"{name}: worst relative gradient error {worst:.2e}")
+
+
+def test_jit_and_vmap_equal_loop():
+    seal = _model()
+    heaves = jnp.linspace(-0.02, 0.01, 5)
+    pcs = jnp.linspace(250.0, 340.0, 5)
+    f = jax.jit(lambda h, pc: stern_bag_response(seal, h, 0.003, pc, MODEL_PS, 0.001, 0.02,
+                                                 MODEL_BEAM))
+    batched = jax.vmap(f)(heaves, pcs)
+    for i in range(5):
+        single = stern_bag_response(seal, heaves[i], 0.003, pcs[i], MODEL_PS, 0.001, 0.02,
+                                    MODEL_BEAM)
+        for lb, ls in zip(jax.tree.leaves(batched), jax.tree.leaves(single)):
+            np.testing.assert_allclose(lb[i], ls, rtol=1e-10, atol=1e-14)
+    # vmap over a batch of seals (module fields as arrays).
+    seals = SternBagSeal(**{k: jnp.full(3, v) for k, v in MODEL.items()})
+    seals = eqx.tree_at(lambda s: s.length_aft, seals, jnp.array([0.095, 0.097, 0.099]))
+    vol = eqx.filter_vmap(lambda s: stern_bag_response(s, 0.0, 0.0, MODEL_PC, MODEL_PS, 0.0, 0.0,
+                                                       MODEL_BEAM).volume)(seals)
+    for i, la in enumerate([0.095, 0.097, 0.099]):
+        np.testing.assert_allclose(vol[i], _solve(_model(length_aft=la)).volume, rtol=1e-10)
+
+
+def test_shape_from_inputs_equals_shape_from_response():
+    seal = _model()
+    inputs = (-0.01, 0.0, MODEL_PC, MODEL_PS, 0.0, 0.0, MODEL_BEAM)
+    a = stern_bag_shape(seal, inputs, n=50)
+    b = stern_bag_shape(seal, stern_bag_response(seal, *inputs), n=50)
+    np.testing.assert_allclose(a["membrane"], b["membrane"], atol=1e-15)
+    assert a["membrane"].shape == (150, 2)
+    assert isinstance(stern_bag_response(seal, *inputs), SternBagResponse)
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [("length_front", 0.0), ("length_aft", -0.1), ("length_web", np.nan), ("x_front", np.inf),
+     ("length_aft", 0.05), ("length_web", 0.001), ("x_aft", -1.4), ("x_web", -1.5)],
+)
+def test_bad_geometry_raises_naming_field(field, value):
+    kw = dict(MODEL)
+    kw[field] = value
+    if field == "x_web":
+        kw["z_web"] = 0.05  # W == A
+    with pytest.raises(ValueError, match=field):
+        SternBagSeal(**kw)
