@@ -9,3 +9,22 @@ eta3 - x*eta5. Complex amplitudes follow a(t) = Re{a_hat exp(+i omega_e t)}. SI 
 import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
+
+from .air import Fan as Fan, Leakage as Leakage  # noqa: E402
+from .dynamics import make_forcing as make_forcing  # noqa: E402
+from .equilibrium import Equilibrium as Equilibrium, equilibrium as equilibrium  # noqa: E402
+from .linear import linear_response as linear_response  # noqa: E402
+from .simulate import (  # noqa: E402
+    PhysicsError as PhysicsError,
+    Run as Run,
+    Settings as Settings,
+    check_run as check_run,
+    simulate as simulate,
+    simulate_direct as simulate_direct,
+)
+from .sweep import Response as Response, linear_raos as linear_raos, raos as raos, response as response  # noqa: E402
+from .vessel import Vessel as Vessel, get_parameter as get_parameter, set_parameters as set_parameters  # noqa: E402
+from .vessel_io import VesselFileError as VesselFileError, load_vessel as load_vessel  # noqa: E402
+from .waves import RegularWave as RegularWave, wavenumber as wavenumber  # noqa: E402
+
+__version__ = "0.1.0"

@@ -1,0 +1,350 @@
+"""The nonlinear SES equations: rigid body (Cummins), cushion and bag plenums, fans, leakage, seals.
+
+State vector y (flat, float64; `StateLayout` says where each part lives):
+    [eta3 (m), eta5 (rad), v3 = d eta3/dt (m/s), v5 (rad/s), p_c (Pa), p_s (Pa),
+     q_fan_cushion (m^3/s, only with a fan lag), q_fan_bag (m^3/s, only with a fan lag),
+     x_rad (radiation memory states of the fitted state-space kernel, DESIGN 3.1)]
+Pressures are excess pressures over ambient. Equations (DESIGN 3.1-3.4):
+    (M + A_inf) v' = F_grav + F_hs + F_exc + F_cushion + F_seals - B_inf v - mu(t)
+    V_c/(kappa (p_c + p_a)) p_c' + dV_c/dt = Q_fan,c + Q_s->c - Q_leak,bow - Q_leak,stern
+    V_s/(kappa (p_s + p_a)) p_s' + dV_s/dt = Q_fan,s - Q_s->c
+The volumes depend on the pressures through the seal shapes, so the two pressure equations are solved
+together as a 2x2 linear system for (p_c', p_s') with dV/dp from forward-mode differentiation.
+Moments are about the origin, right-handed about +y (bow down positive): a vertical force F at earth
+position x gives -x F.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .air import orifice_flow, smooth_gap
+from .seals.bow_finger import bow_seal_response
+from .seals.stern_bag import stern_bag_response
+from .vessel import Vessel
+from .waves import RegularWave
+
+I_ETA3, I_ETA5, I_V3, I_V5, I_PC, I_PS = range(6)
+
+
+class StateLayout(eqx.Module):
+    """Where each part of the flat state lives (all static)."""
+
+    fan_cushion_lag: bool = eqx.field(static=True)
+    fan_bag_lag: bool = eqx.field(static=True)
+    n_rad: int = eqx.field(static=True)
+
+    @property
+    def i_qfc(self):
+        return 6
+
+    @property
+    def i_qfs(self):
+        return 6 + int(self.fan_cushion_lag)
+
+    @property
+    def i_rad(self):
+        return 6 + int(self.fan_cushion_lag) + int(self.fan_bag_lag)
+
+    @property
+    def size(self):
+        return self.i_rad + self.n_rad
+
+
+def layout_of(vessel: Vessel) -> StateLayout:
+    rad = vessel.hulls.radiation
+    n_rad = 0 if rad is None else int(rad.ss_A.shape[0])
+    return StateLayout(vessel.fan_cushion.dynamic, vessel.fan_bag.dynamic, n_rad)
+
+
+class Forcing(eqx.Module):
+    """What drives a run: an incident wave (amplitude 0 for calm water) and, for forced-oscillation
+    experiments, imposed motions q(t) = hold + Re{q_hat exp(i omega t)} with q_hat = motion_amplitude[0]
+    + i motion_amplitude[1] ((2, 2) real: real and imaginary parts of (eta3, eta5) [m, rad]; kept real so
+    that the solver's arguments hold no complex numbers).
+
+    mode (static): "free" (heave, pitch free), "captive" (held at `hold` = (eta3, eta5)), "forced".
+    """
+
+    wave: RegularWave
+    hold: jax.Array
+    motion_amplitude: jax.Array
+    omega_forced: jax.Array
+    mode: str = eqx.field(static=True, default="free")
+
+    @property
+    def omega_e(self):
+        """The frequency of the periodic steady state [rad/s]."""
+        return self.omega_forced if self.mode == "forced" else self.wave.omega_e
+
+    def motion(self, t, y):
+        """(q, v): displacement (2,) and velocity (2,) at time t."""
+        if self.mode == "free":
+            return y[jnp.array([I_ETA3, I_ETA5])], y[jnp.array([I_V3, I_V5])]
+        if self.mode == "captive":
+            return self.hold, jnp.zeros(2)
+        w = self.omega_forced
+        c, s = jnp.cos(w * t), jnp.sin(w * t)
+        re, im = self.motion_amplitude[0], self.motion_amplitude[1]
+        q = self.hold + re * c - im * s
+        v = w * (-re * s - im * c)
+        return q, v
+
+    @property
+    def motion_hat(self):
+        """Complex forced-motion amplitude (2,)."""
+        return self.motion_amplitude[0] + 1j * self.motion_amplitude[1]
+
+    def acceleration(self, t):
+        w = self.omega_forced
+        re, im = self.motion_amplitude[0], self.motion_amplitude[1]
+        return -(w**2) * (re * jnp.cos(w * t) - im * jnp.sin(w * t))
+
+
+def _static_g(vessel):
+    try:
+        return float(vessel.environment.g)
+    except (TypeError, jax.errors.ConcretizationTypeError):  # traced: g is not a calibrated parameter
+        return 9.81
+
+
+def _real_pair(a):
+    a = jnp.asarray(a, complex)
+    return jnp.stack([jnp.real(a), jnp.imag(a)])
+
+
+def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading="head", hold=None,
+                 motion_amplitude=None, omega_forced=None) -> Forcing:
+    env = vessel.environment
+    wave = RegularWave(omega=jnp.asarray(omega, float), amplitude=jnp.asarray(amplitude, float),
+                       speed=vessel.speed, depth=env.depth, heading=heading, g=_static_g(vessel))
+    mode = mode or ("free" if vessel.experiment == "free" else
+                    "captive" if vessel.experiment == "captive" else "forced")
+    return Forcing(wave=wave,
+                   hold=jnp.zeros(2) if hold is None else jnp.asarray(hold, float),
+                   motion_amplitude=jnp.zeros((2, 2)) if motion_amplitude is None
+                   else _real_pair(motion_amplitude),
+                   omega_forced=jnp.asarray(1.0 if omega_forced is None else omega_forced, float),
+                   mode=mode)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Seals and volumes
+
+
+def seal_states(vessel: Vessel, q, p, t, wave: RegularWave):
+    """Bow finger seal and stern bag responses at displacement q = (eta3, eta5), pressures p = (p_c, p_s)."""
+    xb, xs = vessel.bow_seal.x_attach, vessel.stern_seal.x_front
+    bow = bow_seal_response(vessel.bow_seal, q[0], q[1], p[0], wave.elevation(xb, t), wave.slope(xb, t),
+                            vessel.cushion.beam, vessel.leakage.gap_smoothing)
+    bag = stern_bag_response(vessel.stern_seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t),
+                             wave.slope(xs, t), vessel.cushion.beam)
+    return bow, bag
+
+
+def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None):
+    """(V_c, V_s) [m^3] (DESIGN 3.2).
+
+    V_c = B_c int_{x_s}^{x_b} (z_d + eta3 - x eta5 - zeta_in) dx - B_c (A_bow + A_bag) [+ A_c p_c/(rho g)],
+    with the incident-wave integral in closed form, A_bow/A_bag the x-z areas that the seals cut out of the
+    cushion prism, and the last term only for the quasi-static free-surface model. `seals` = (bow, bag)
+    responses if already solved at (q, p, t).
+    """
+    bow, bag = seal_states(vessel, q, p, t, wave) if seals is None else seals
+    B, xs, xb = vessel.cushion.beam, vessel.x_stern, vessel.x_bow
+    L = xb - xs
+    xc = 0.5 * (xs + xb)
+    v_c = B * L * (vessel.cushion.deck_height + q[0] - xc * q[1]) - wave.volume_rectangle(xs, xb, B, t)
+    v_c = v_c - B * (bow.cushion_area + bag.cushion_area)
+    if vessel.cushion.free_surface == "static":
+        env = vessel.environment
+        v_c = v_c + B * L * p[0] / (env.rho_water * env.g)
+    return jnp.stack([v_c, bag.volume])
+
+
+def volumes_and_derivatives(vessel: Vessel, q, p, t, wave: RegularWave):
+    """Volumes (2,), their Jacobian d(V_c, V_s)/d(eta3, eta5, p_c, p_s, t) (2, 5) and the seal responses,
+    from ONE seal solve (forward mode through the implicit seal solutions)."""
+
+    def fn(z):
+        seals = seal_states(vessel, z[:2], z[2:4], z[4], wave)
+        return plenum_volumes(vessel, z[:2], z[2:4], z[4], wave, seals), seals
+
+    z = jnp.concatenate([q, p, jnp.atleast_1d(t)])
+    jac, seals = jax.jacfwd(fn, has_aux=True)(z)
+    return plenum_volumes(vessel, q, p, t, wave, seals), jac, seals
+
+
+class Diagnostics(eqx.Module):
+    """Everything a run records at each output time (units in the names' docstring below).
+
+    eta (2,) [m, rad]; p (2,) [Pa]; force_z [N] and moment_y [N m]: the sum of all external forces on the
+    hull (gravity, hydrostatics, waves, radiation, cushion, seals) = what a captive rig measures with the
+    opposite sign; r_cushion [N]: p_c (zeta_b - zeta_s) B_c (paper eq. 4); r_seals [N]:
+    -F_x,stern - F_x,bow - p_c A_d eta5 (paper eq. 6); gap_bow, gap_stern [m] (smoothed);
+    q_leak_bow, q_leak_stern, q_bag_to_cushion, q_fan_cushion, q_fan_bag [m^3/s]; volumes (2,) [m^3];
+    bag_converged (bool).
+    """
+
+    eta: jax.Array
+    p: jax.Array
+    force_z: jax.Array
+    moment_y: jax.Array
+    r_cushion: jax.Array
+    r_seals: jax.Array
+    gap_bow: jax.Array
+    gap_stern: jax.Array
+    q_leak_bow: jax.Array
+    q_leak_stern: jax.Array
+    q_bag_to_cushion: jax.Array
+    q_fan_cushion: jax.Array
+    q_fan_bag: jax.Array
+    volumes: jax.Array
+    bag_converged: jax.Array
+
+
+def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_volume_derivatives=False):
+    """Shared core of the right-hand side and the diagnostics (one seal solve)."""
+    env, lk = vessel.environment, vessel.leakage
+    wave = forcing.wave
+    q, v = forcing.motion(t, y)
+    p = y[jnp.array([I_PC, I_PS])]
+    if with_volume_derivatives:
+        vol, dvol, (bow, bag) = volumes_and_derivatives(vessel, q, p, t, wave)
+    else:
+        bow, bag = seal_states(vessel, q, p, t, wave)
+        vol = plenum_volumes(vessel, q, p, t, wave, (bow, bag))
+        dvol = None
+
+    # Fans (DESIGN 3.3), static characteristic or first-order lag state.
+    q_fc = y[layout.i_qfc] if layout.fan_cushion_lag else vessel.fan_cushion.static_flow(p[0])
+    q_fs = y[layout.i_qfs] if layout.fan_bag_lag else vessel.fan_bag.static_flow(p[1])
+    # Leakage (DESIGN 3.3): smoothed gaps under the seals and the bag feed holes.
+    B = vessel.cushion.beam
+    gap_b = smooth_gap(bow.clearance, lk.gap_smoothing)
+    gap_s = smooth_gap(bag.clearance, lk.gap_smoothing)
+    q_bow = orifice_flow(lk.bow_coefficient, B * gap_b, p[0], env.rho_air, lk.pressure_smoothing)
+    q_stern = orifice_flow(lk.stern_coefficient, B * gap_s, p[0], env.rho_air, lk.pressure_smoothing)
+    q_sc = orifice_flow(lk.bag_orifice_coefficient, lk.bag_orifice_area, p[1] - p[0], env.rho_air,
+                        lk.pressure_smoothing)
+
+    # Forces and moments about the origin (DESIGN 3.1; body point (xb, zb) sits at x = xb + zb eta5).
+    rho_g = env.rho_water * env.g
+    h = vessel.hulls
+    immersion = h.section_area - h.waterline_beam * (q[0] - h.x * q[1])
+    f_hs = rho_g * jnp.sum(h.weights * immersion)
+    m_hs = -rho_g * jnp.sum(h.weights * h.x * immersion) - rho_g * h.volume * h.z_buoyancy * q[1]
+    weight = vessel.weight
+    m_grav = weight * vessel.body.z_cg * q[1]
+    A_c = vessel.cushion_area
+    xc = vessel.cushion_centroid
+    zd = vessel.cushion.deck_height
+    f_cush = p[0] * A_c
+    m_cush = -(xc + zd * q[1]) * f_cush
+    f_exc, m_exc = excitation(vessel, wave, t)
+
+    fz = -weight + f_hs + f_exc + f_cush + bow.Fz + bag.Fz
+    my = m_grav + m_hs + m_exc + m_cush + bow.My + bag.My
+    forces = jnp.stack([fz, my])
+    return dict(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, q_fc=q_fc, q_fs=q_fs, q_bow=q_bow, q_stern=q_stern,
+                q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
+
+
+def excitation(vessel: Vessel, wave: RegularWave, t):
+    """Wave excitation on the hulls (DESIGN 3.1): Re{X(omega_e) A exp(i omega_e t)} from the hull
+    coefficients, or, with hydro = "none", the Froude-Krylov force of wall-sided hulls,
+    dF_z = rho g b(x) exp(-k d(x)) zeta(x, t) dx (pressure at the keel)."""
+    rad = vessel.hulls.radiation
+    if rad is not None:
+        from .radiation import excitation_coefficients
+
+        X = excitation_coefficients(rad, wave.omega_e)
+        f = jnp.real(X * wave.amplitude * jnp.exp(1j * wave.omega_e * t))
+        return f[0], f[1]
+    env, h = vessel.environment, vessel.hulls
+    dfz = env.rho_water * env.g * h.waterline_beam * jnp.exp(-wave.k * h.draft) * wave.elevation(h.x, t)
+    return jnp.sum(h.weights * dfz), -jnp.sum(h.weights * h.x * dfz)
+
+
+def mass_matrix(vessel: Vessel):
+    """M_rb + A_inf (2x2) [kg, kg m, kg m^2]."""
+    m = jnp.diag(jnp.stack([vessel.body.mass, vessel.body.pitch_inertia]))
+    rad = vessel.hulls.radiation
+    return m if rad is None else m + rad.A_inf
+
+
+def rhs(t, y, args):
+    """dy/dt of the full nonlinear model (diffrax signature: args = (vessel, layout, forcing) or
+    (vessel, layout, forcing, memory_force) where memory_force (2,) [N, N m] is the directly evaluated
+    convolution, used by the fixed-step direct-convolution integrator instead of state-space states)."""
+    vessel, layout, forcing = args[:3]
+    env = vessel.environment
+    ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True)
+    q, v, p = ev["q"], ev["v"], ev["p"]
+
+    # Rigid body (Cummins, DESIGN 3.1).
+    rad = vessel.hulls.radiation
+    forces = ev["forces"]
+    dy_rad = None
+    if rad is not None:
+        from .radiation import memory_force_state_space, memory_state_derivative
+
+        x_r = y[layout.i_rad:]
+        scale = vessel.hulls.damping_scale
+        forces = forces - scale * (rad.B_inf @ v + memory_force_state_space(rad, x_r))
+        dy_rad = memory_state_derivative(rad, x_r, v) if layout.n_rad else None
+    if len(args) == 4:
+        forces = forces - vessel.hulls.damping_scale * args[3]
+    if forcing.mode == "free":
+        accel = jnp.linalg.solve(mass_matrix(vessel), forces)
+        dq, dv = v, accel
+    else:
+        dq, dv = jnp.zeros(2), jnp.zeros(2)
+
+    # Plenums (DESIGN 3.2): solve the 2x2 system for (p_c', p_s').
+    vol, dvol = ev["vol"], ev["dvol"]
+    dvol_motion = dvol[:, :2] @ v + dvol[:, 4]
+    dvol_dp = dvol[:, 2:4]
+    compliance = jnp.diag(vol / (env.kappa * (p + env.p_atm))) + dvol_dp
+    net_flow = jnp.stack([ev["q_fc"] + ev["q_sc"] - ev["q_bow"] - ev["q_stern"], ev["q_fs"] - ev["q_sc"]])
+    dp = jnp.linalg.solve(compliance, net_flow - dvol_motion)
+
+    parts = [dq, dv, dp]
+    if layout.fan_cushion_lag:
+        parts.append(jnp.atleast_1d(vessel.fan_cushion.lag_rate(y[layout.i_qfc], p[0])))
+    if layout.fan_bag_lag:
+        parts.append(jnp.atleast_1d(vessel.fan_bag.lag_rate(y[layout.i_qfs], p[1])))
+    if dy_rad is not None:
+        parts.append(dy_rad)
+    return jnp.concatenate(parts)
+
+
+def diagnostics(t, y, args) -> Diagnostics:
+    """The recorded quantities at (t, y) (DESIGN 3.6 for the resistance terms)."""
+    vessel, layout, forcing = args[:3]
+    ev = _evaluate(vessel, layout, forcing, t, y)
+    q, v, p = ev["q"], ev["v"], ev["p"]
+    wave = forcing.wave
+    forces = ev["forces"]
+    if len(args) == 4:
+        forces = forces - vessel.hulls.damping_scale * args[3]
+    rad = vessel.hulls.radiation
+    if rad is not None:
+        from .radiation import memory_force_state_space
+
+        scale = vessel.hulls.damping_scale
+        forces = forces - scale * (rad.B_inf @ v + memory_force_state_space(rad, y[layout.i_rad:]))
+        if forcing.mode == "forced":
+            forces = forces - rad.A_inf @ forcing.acceleration(t)
+    B = vessel.cushion.beam
+    zeta_b = wave.elevation(vessel.x_bow, t)
+    zeta_s = wave.elevation(vessel.x_stern, t)
+    r_cushion = p[0] * (zeta_b - zeta_s) * B
+    r_seals = -ev["bag"].Fx_connection - ev["bow"].Fx - p[0] * vessel.cushion_area * q[1]
+    vol = ev["vol"]
+    return Diagnostics(eta=q, p=p, force_z=forces[0], moment_y=forces[1], r_cushion=r_cushion,
+                       r_seals=r_seals, gap_bow=ev["gap_b"], gap_stern=ev["gap_s"], q_leak_bow=ev["q_bow"],
+                       q_leak_stern=ev["q_stern"], q_bag_to_cushion=ev["q_sc"], q_fan_cushion=ev["q_fc"],
+                       q_fan_bag=ev["q_fs"], volumes=vol, bag_converged=ev["bag"].converged)

@@ -1,0 +1,124 @@
+"""Linear frequency-domain model (uniform-pressure SES model linearised about the calm equilibrium).
+
+The nonlinear right-hand side y' = f(t, y; a) (jaxses.dynamics) is linearised at the equilibrium y_0 by
+forward-mode differentiation (jax.jacfwd): y = y_0 + Re{y_hat exp(i w_e t)}, with
+    (i w_e I - J) y_hat = F_hat,       J = df/dy (y_0),
+and F_hat the complex amplitude of the first-order forcing d f / d a (wave amplitude a, or forced
+motion amplitude). A signal linear in t and periodic, s(t) = Re{s_hat exp(i w t)}, has
+s_hat = s(0) - i s(pi / (2 w)), which is how every complex amplitude here is read off.
+Two radiation treatments:
+* `radiation="state_space"`: the fitted state-space kernel, exactly the time-domain model's (the check
+  of the nonlinear simulation at small amplitude, and its warm start);
+* `radiation="exact"`: the memory is replaced by its exact frequency-domain value
+  -s [i w (A(w) - A_inf) + B(w) - B_inf] v_hat (Ogilvie, DESIGN 3.1), s = hulls.damping_scale.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .dynamics import I_V3, I_V5, diagnostics, layout_of, make_forcing, mass_matrix, rhs
+from .equilibrium import Equilibrium, _state_from
+
+
+def complex_amplitude(fun, omega):
+    """s_hat = s(0) - i s(pi/(2 omega)) for a signal s(t) = Re{s_hat exp(i omega t)} (any pytree)."""
+    a = fun(jnp.asarray(0.0))
+    b = fun(jnp.pi / (2.0 * omega))
+    return jax.tree_util.tree_map(lambda x, y: x - 1j * y, a, b)
+
+
+def _strip_state_space(vessel):
+    rad = vessel.hulls.radiation
+    if rad is None:
+        return vessel
+    empty = rad.__class__(**{**{f: getattr(rad, f) for f in rad.__dataclass_fields__},
+                             "ss_A": jnp.zeros((0, 0)), "ss_B": jnp.zeros((0, 2)), "ss_C": jnp.zeros((2, 0))})
+    return eqx.tree_at(lambda v: v.hulls.radiation, vessel, empty)
+
+
+def _radiation_table(rad, omega_e):
+    from .radiation import _interp_table
+
+    A = _interp_table(rad.omega_table, rad.added_mass_table, omega_e)
+    B = _interp_table(rad.omega_table, rad.damping_table, omega_e)
+    return A, B
+
+
+def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
+    """Complex state amplitude y_hat of the first-order steady response to `forcing` (any amplitude:
+    the result is linear in it). Returns (y0, y_hat, args) with args = (vessel, layout, forcing)."""
+    if radiation not in ("state_space", "exact"):
+        raise ValueError("radiation must be 'state_space' or 'exact'")
+    if radiation == "exact":
+        vessel = _strip_state_space(vessel)
+    layout = layout_of(vessel)
+    y0 = _state_from(vessel, eq.eta, eq.p, layout)
+    w = forcing.omega_e
+    hold = forcing.hold if forcing.mode != "free" else eq.eta
+    calm = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude, f.hold), forcing,
+                       (jnp.zeros_like(forcing.wave.amplitude), jnp.zeros_like(forcing.motion_amplitude), hold))
+    forcing = eqx.tree_at(lambda f: f.hold, forcing, hold)
+
+    def f_of(y, eps, t):
+        fo = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), forcing,
+                         (eps * forcing.wave.amplitude, eps * forcing.motion_amplitude))
+        return rhs(t, y, (vessel, layout, fo))
+
+    J = jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, calm)))(y0)
+    F_hat = complex_amplitude(lambda t: jax.jacfwd(lambda e: f_of(y0, e, t))(0.0), w)
+    Amat = 1j * w * jnp.eye(layout.size) - J
+    if radiation == "exact" and vessel.hulls.radiation is not None:
+        rad = vessel.hulls.radiation
+        A_w, B_w = _radiation_table(rad, w)
+        s = vessel.hulls.damping_scale
+        gamma = -s * (1j * w * (A_w - rad.A_inf) + (B_w - rad.B_inf))
+        if forcing.mode == "free":
+            rows = jnp.array([I_V3, I_V5])
+            block = jnp.linalg.solve(mass_matrix(vessel), gamma)
+            Amat = Amat.at[rows[:, None], rows[None, :]].add(-block)
+    y_hat = jnp.linalg.solve(Amat, F_hat)
+    return y0, y_hat, (vessel, layout, forcing)
+
+
+def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
+    """Complex first-harmonic amplitudes of every `Diagnostics` quantity in the linear model, plus
+    the radiation correction of the forces for the exact frequency-domain treatment."""
+    y0, y_hat, args = linear_state(vessel, forcing, eq, radiation=radiation)
+    v_lin, layout, fo = args
+    w = fo.omega_e
+
+    def diag_at(t):
+        def g(eps):
+            y = y0 + eps * jnp.real(y_hat * jnp.exp(1j * w * t))
+            f2 = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), fo,
+                             (eps * fo.wave.amplitude, eps * fo.motion_amplitude))
+            return diagnostics(t, y, (v_lin, layout, f2))
+
+        return jax.jvp(g, (0.0,), (1.0,))[1]
+
+    out = complex_amplitude(diag_at, w)
+    rad = v_lin.hulls.radiation
+    if radiation == "exact" and rad is not None:
+        A_w, B_w = _radiation_table(rad, w)
+        s = v_lin.hulls.damping_scale
+        if fo.mode == "free":
+            v_hat = y_hat[jnp.array([I_V3, I_V5])]
+        else:
+            v_hat = 1j * w * fo.motion_hat
+        f_mem = -s * (1j * w * (A_w - rad.A_inf) + (B_w - rad.B_inf)) @ v_hat
+        out = eqx.tree_at(lambda d: (d.force_z, d.moment_y), out, (out.force_z + f_mem[0], out.moment_y + f_mem[1]))
+    return y_hat, out
+
+
+def linear_response(vessel, omega, amplitude=1.0, eq=None, *, radiation="exact", heading="head"):
+    """First-order complex amplitudes per unit forcing for one wave frequency omega [rad/s]:
+    returns (forcing, y_hat, diagnostics_hat)."""
+    from .equilibrium import equilibrium
+
+    eq = equilibrium(vessel) if eq is None else eq
+    forcing = make_forcing(vessel, omega, amplitude, heading=heading)
+    y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation=radiation)
+    return forcing, y_hat, d_hat

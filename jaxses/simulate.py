@@ -1,0 +1,245 @@
+"""Time-domain simulation to a periodic steady state (issue 2 item 8; DESIGN 3.1-3.4).
+
+Solver: `Settings.solver` = "tsit5" (default: Tsitouras' explicit 5(4) Runge-Kutta pair with a PID
+step-size controller) or "kvaerno5" (an L-stable ESDIRK 5(4) method for stiff cases). The plenum
+pressure time constants tau = (V/(kappa p) + dV/dp) / (dQ/dp) are about 0.5-3 s at full scale (HYDROSES)
+against encounter periods of 1-20 s, so the explicit method is limited by accuracy, not stability;
+at model scale (DUTSES) tau is a few ms against periods of 0.25-2 s: mildly stiff, the adaptive explicit
+method then takes steps of order tau (it stays stable, just smaller steps). The implicit method needs
+the Jacobian of the right-hand side, i.e. second derivatives through the stern-bag solve, which makes
+it far slower to compile; it is offered for strongly stiff vessel definitions. The state is scaled to
+O(1) (deck height, fan pressures, fan flows) so that one rtol/atol pair controls all components.
+The radiation memory uses the state-space realisation (auxiliary ODE states, adaptive steps). The direct
+convolution over a stored velocity history needs a fixed step: `simulate_direct` advances a lax.scan
+with a preallocated history buffer and one Kvaerno3 step per time step; the two must agree (tests).
+
+Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start"),
+so the transient is small; `n_transient` periods are discarded and `n_periods` whole encounter periods
+are recorded at `samples_per_period` points each.
+"""
+
+from __future__ import annotations
+
+import math
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .dynamics import I_PC, I_PS, Diagnostics, diagnostics, layout_of, make_forcing, rhs
+from .equilibrium import Equilibrium, _state_from, equilibrium
+from .linear import linear_state
+
+
+SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
+
+
+class Settings(eqx.Module):
+    """Simulation settings (all static). n_transient, n_periods: encounter periods discarded / analysed;
+    samples_per_period: output points per period; rtol, atol: step control on the scaled state;
+    max_steps: solver step budget; warm_start: start from the linear steady state; solver: "tsit5" or
+    "kvaerno5"."""
+
+    n_transient: int = eqx.field(static=True, default=5)
+    n_periods: int = eqx.field(static=True, default=30)
+    samples_per_period: int = eqx.field(static=True, default=32)
+    rtol: float = eqx.field(static=True, default=1e-6)
+    atol: float = eqx.field(static=True, default=1e-8)
+    max_steps: int = eqx.field(static=True, default=200_000)
+    warm_start: bool = eqx.field(static=True, default=True)
+    solver: str = eqx.field(static=True, default="tsit5")
+
+
+class Run(eqx.Module):
+    """A simulation: t (n,) [s] output times (whole periods after the transient); d: Diagnostics with a
+    leading time axis; omega_e [rad/s]; status flags: solver_ok (the solver finished), finite (no NaN/inf),
+    min_pc [Pa] and t_min_pc [s] (lowest cushion pressure), bag_ok (the bag solve converged throughout)."""
+
+    t: jax.Array
+    d: Diagnostics
+    omega_e: jax.Array
+    solver_ok: jax.Array
+    finite: jax.Array
+    min_pc: jax.Array
+    t_min_pc: jax.Array
+    bag_ok: jax.Array
+    n_steps: jax.Array
+
+
+def state_scale(vessel, layout):
+    """Nominal magnitudes of the state components (for step-size control on O(1) numbers)."""
+    zd = vessel.cushion.deck_height
+    L = vessel.cushion_length
+    p0 = vessel.fan_cushion.pressure0
+    q0 = vessel.fan_cushion.flow0
+    parts = [zd, zd / L, zd, zd / L, p0, vessel.fan_bag.pressure0]
+    if layout.fan_cushion_lag:
+        parts.append(q0)
+    if layout.fan_bag_lag:
+        parts.append(vessel.fan_bag.flow0)
+    scale = jnp.stack([jnp.asarray(x, float) for x in parts])
+    if layout.n_rad:
+        rad = vessel.hulls.radiation
+        # memory force C x ~ 1e-3 W  ->  x ~ 1e-3 W / |C|
+        cnorm = jnp.max(jnp.abs(rad.ss_C), axis=0) + 1e-300
+        scale = jnp.concatenate([scale, 1e-3 * vessel.weight / cnorm])
+    return scale
+
+
+def initial_state(vessel, forcing, eq, layout, warm_start=True):
+    y0 = _state_from(vessel, eq.eta, eq.p, layout)
+    if forcing.mode != "free":
+        y0 = y0.at[0].set(forcing.hold[0]).at[1].set(forcing.hold[1])
+    if warm_start:
+        _, y_hat, _ = linear_state(vessel, forcing, eq)
+        y0 = y0 + jnp.real(y_hat)
+    return y0
+
+
+def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings()) -> Run:
+    """Integrate the nonlinear model under `forcing` (jaxses.dynamics.make_forcing) with diffrax."""
+    if settings.solver not in SOLVERS:
+        raise ValueError(f"settings.solver must be one of {sorted(SOLVERS)}, got {settings.solver!r}")
+    eq = equilibrium(vessel) if eq is None else eq
+    layout = layout_of(vessel)
+    args = (vessel, layout, forcing)
+    w = forcing.omega_e
+    T = 2 * jnp.pi / w
+    n_out = settings.n_periods * settings.samples_per_period
+    t_start = settings.n_transient * T
+    ts = t_start + T * jnp.arange(n_out) / settings.samples_per_period
+    t1 = t_start + settings.n_periods * T
+    scale = state_scale(vessel, layout)
+    y0 = initial_state(vessel, forcing, eq, layout, settings.warm_start)
+
+    def f(t, z, args):
+        return rhs(t, z * scale, args) / scale
+
+    def save(t, z, args):
+        return diagnostics(t, z * scale, args)
+
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, t1, T / settings.samples_per_period, y0 / scale, args,
+        saveat=diffrax.SaveAt(ts=ts, fn=save),
+        stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol),
+        max_steps=settings.max_steps, throw=False,
+    )
+    return _make_run(ts, sol.ys, w, sol.result == diffrax.RESULTS.successful, sol.stats["num_steps"])
+
+
+def _make_run(ts, d: Diagnostics, w, ok, n_steps) -> Run:
+    leaves = jax.tree_util.tree_leaves(d)
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.floating)]))
+    pc = d.p[..., 0]
+    i_min = jnp.argmin(jnp.where(jnp.isfinite(pc), pc, -jnp.inf))
+    return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite, min_pc=pc[i_min], t_min_pc=ts[i_min],
+               bag_ok=jnp.all(d.bag_converged), n_steps=n_steps)
+
+
+def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings(),
+                    steps_per_period: int | None = None) -> Run:
+    """Fixed-step run with the radiation memory as a direct convolution over the stored velocity history.
+
+    Needs concrete (Python) frequencies: the step is dt = T_e / steps_per_period and the kernel is
+    resampled to that step (linear interpolation of K(t)). Each step: F_mem(t_n) from the history
+    (trapezoid rule, held over the step), one Kvaerno3 step of the remaining ODE, push v(t_{n+1}).
+    """
+    from .radiation import memory_force_direct, push_velocity
+
+    eq = equilibrium(vessel) if eq is None else eq
+    rad = vessel.hulls.radiation
+    if rad is None:
+        raise ValueError("simulate_direct needs hull radiation coefficients (vessel hydro is 'none')")
+    from .linear import _strip_state_space
+
+    spp = settings.samples_per_period
+    steps_per_period = steps_per_period or 8 * spp
+    if steps_per_period % spp:
+        raise ValueError("steps_per_period must be a multiple of settings.samples_per_period")
+    w = float(forcing.omega_e)
+    T = 2 * math.pi / w
+    dt = T / steps_per_period
+    t_kernel = rad.kernel_dt * np.arange(rad.n_kernel)
+    n_k = int(math.floor(t_kernel[-1] / dt)) + 1
+    tk = dt * np.arange(n_k)
+    K = jnp.stack([jnp.stack([jnp.interp(tk, t_kernel, rad.kernel[:, i, j]) for j in range(2)], -1)
+                   for i in range(2)], -2)
+
+    full_layout = layout_of(vessel)
+    y_full = initial_state(vessel, forcing, eq, full_layout, settings.warm_start)
+    stripped = _strip_state_space(vessel)
+    layout = layout_of(stripped)
+    y0 = y_full[: layout.size]
+    scale = state_scale(stripped, layout)
+    solver = diffrax.Kvaerno3()
+    term = diffrax.ODETerm(lambda t, z, a: rhs(t, z * scale, a) / scale)
+    n_steps = (settings.n_transient + settings.n_periods) * steps_per_period
+    # Warm start of the history: the linear steady velocity for t <= 0.
+    _, y_hat, _ = linear_state(vessel, forcing, eq)
+    if forcing.mode == "free":
+        v_hat = y_hat[jnp.array([2, 3])]
+    else:
+        v_hat = 1j * w * forcing.motion_hat
+    hist0 = jnp.real(v_hat[None, :] * jnp.exp(-1j * w * jnp.asarray(tk))[:, None]) if settings.warm_start else \
+        jnp.zeros((n_k, 2))
+
+    def velocity(t, y):
+        return forcing.motion(t, y)[1]
+
+    def step(carry, n):
+        z, hist = carry
+        t0 = n * dt
+        f_mem = memory_force_direct(K, hist, dt)
+        a = (stripped, layout, forcing, f_mem)
+        state = solver.init(term, t0, t0 + dt, z, a)
+        z1, _, _, _, res = solver.step(term, t0, t0 + dt, z, a, state, made_jump=False)
+        hist = push_velocity(hist, velocity(t0 + dt, z1 * scale))
+        return (z1, hist), (z1, f_mem)
+
+    (_, _), (zs, fms) = jax.lax.scan(step, (y0 / scale, hist0), jnp.arange(n_steps))
+    # outputs at every (steps_per_period / spp)-th step of the analysed periods
+    stride = steps_per_period // spp
+    first = settings.n_transient * steps_per_period
+    idx = first - 1 + stride * jnp.arange(settings.n_periods * spp)  # zs[n] is the state at (n + 1) dt
+    ts = (idx + 1) * dt
+    zs_out = zs[idx]
+    fm_out = fms[jnp.minimum(idx + 1, n_steps - 1)]
+
+    def diag(t, z, fm):
+        return diagnostics(t, z * scale, (stripped, layout, forcing, fm))
+
+    d = jax.vmap(diag)(ts, zs_out, fm_out)
+    return _make_run(ts, d, jnp.asarray(w), jnp.asarray(True), jnp.asarray(n_steps))
+
+
+class PhysicsError(RuntimeError):
+    """A simulation left the model's physical range (said in words, with the time and the quantity)."""
+
+
+def describe_failures(run: Run, label: str = "") -> list[str]:
+    """Python-side: the reasons a (possibly batched) run is not a valid periodic steady state."""
+    msgs = []
+    flat = jax.tree_util.tree_map(lambda x: np.asarray(x).reshape(-1, *np.shape(x)[np.ndim(run.solver_ok):]), run)
+    for i in range(flat.solver_ok.shape[0]):
+        tag = f"{label}[{i}]" if flat.solver_ok.shape[0] > 1 else label
+        if not flat.solver_ok[i]:
+            msgs.append(f"{tag}: the time integration failed (step-size collapse or step budget exhausted "
+                        f"after {int(flat.n_steps[i])} steps)")
+        if not flat.finite[i]:
+            msgs.append(f"{tag}: the solution diverged (NaN or inf in the recorded signals)")
+        if flat.min_pc[i] <= 0:
+            msgs.append(f"{tag}: cushion pressure fell to {flat.min_pc[i]:.4g} Pa at t = {flat.t_min_pc[i]:.4g} s: "
+                        "below ambient the seals collapse and the model leaves its physical range")
+        if not flat.bag_ok[i]:
+            msgs.append(f"{tag}: the stern-bag shape solve did not converge during the run")
+    return msgs
+
+
+def check_run(run: Run, label: str = "run") -> Run:
+    """Raise PhysicsError listing every failure; return the run unchanged otherwise."""
+    msgs = describe_failures(run, label)
+    if msgs:
+        raise PhysicsError("; ".join(msgs[:10]) + (f" (and {len(msgs) - 10} more)" if len(msgs) > 10 else ""))
+    return run

@@ -1,0 +1,270 @@
+"""RAOs and added resistance: one condition (`response`), and vmapped sweeps over steepness x frequency.
+
+Definitions (DESIGN 2): heave RAO |eta3_hat|/A, pitch RAO |eta5_hat|/(k A), cushion-pressure RAO
+|p_c_hat|/(rho_w g A); added resistance of the air cushion (paper eqs. 4-5, DESIGN 3.6)
+R_add = mean over whole periods of p_c (zeta_b - zeta_s) B_c in waves minus its calm-water value (zero:
+the calm water surface is flat in this model), and the cross-check from the seal connection forces
+(paper eq. 6) R = -F_x,stern - F_x,bow - p_c A_d eta5 (mean in waves minus calm value). Complex
+amplitudes follow a(t) = Re{a_hat exp(i omega_e t)} with phases relative to the incident wave crest at
+x = 0. The vessel's `experiment` decides what is free: "free" (heave and pitch), "captive" (held at the
+design reference; the heave force and pitch moment are the measured quantities).
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+
+from .analysis import harmonics, period_to_period_change
+from .dynamics import diagnostics, layout_of, make_forcing
+from .equilibrium import Equilibrium, _state_from, check_equilibrium, equilibrium
+from .simulate import Run, Settings, check_run, describe_failures, PhysicsError, simulate
+from .waves import check_wave_inputs, wavenumber
+
+
+class Response(eqx.Module):
+    """Steady periodic response to one regular wave (see module docstring for conventions).
+
+    Complex first-harmonic amplitudes: heave [m], pitch [rad], cushion_pressure, bag_pressure [Pa],
+    heave_force [N], pitch_moment [N m] (sum of external forces; the captive rig measures them).
+    Second and third harmonics: heave_h, pitch_h, cushion_pressure_h (3,) (index 0 = first).
+    Means: added_resistance, added_resistance_seal_forces [N], sinkage [m] and trim [rad] (mean motion
+    minus the calm equilibrium), mean_cushion_pressure [Pa]. omega, omega_e [rad/s], k [rad/m],
+    amplitude [m]. steady_state_change [-]: relative change of the heave/pressure first harmonic between
+    the first and last analysed period. Status: solver_ok, finite, bag_ok, min_pc [Pa], t_min_pc [s].
+    """
+
+    omega: jax.Array
+    omega_e: jax.Array
+    k: jax.Array
+    amplitude: jax.Array
+    heave: jax.Array
+    pitch: jax.Array
+    cushion_pressure: jax.Array
+    bag_pressure: jax.Array
+    heave_force: jax.Array
+    pitch_moment: jax.Array
+    heave_h: jax.Array
+    pitch_h: jax.Array
+    cushion_pressure_h: jax.Array
+    added_resistance: jax.Array
+    added_resistance_seal_forces: jax.Array
+    sinkage: jax.Array
+    trim: jax.Array
+    mean_cushion_pressure: jax.Array
+    steady_state_change: jax.Array
+    solver_ok: jax.Array
+    finite: jax.Array
+    bag_ok: jax.Array
+    min_pc: jax.Array
+    t_min_pc: jax.Array
+
+
+def calm_diagnostics(vessel, eq: Equilibrium, heading="head"):
+    """Diagnostics at rest in calm water at the equilibrium (the reference of every 'added' quantity)."""
+    layout = layout_of(vessel)
+    mode = "free" if vessel.experiment == "free" else "captive"
+    forcing = make_forcing(vessel, 1.0, 0.0, mode=mode, heading=heading, hold=eq.eta)
+    y = _state_from(vessel, eq.eta, eq.p, layout)
+    return diagnostics(jnp.asarray(0.0), y, (vessel, layout, forcing))
+
+
+def analyse(run: Run, forcing, eq: Equilibrium, calm, settings: Settings) -> Response:
+    """Harmonic analysis of a run into a Response."""
+    t, d, w = run.t, run.d, run.omega_e
+    wave = forcing.wave
+    m_eta, h_eta = harmonics(t, d.eta.T, w, 3)
+    m_p, h_p = harmonics(t, d.p.T, w, 3)
+    m_f, h_f = harmonics(t, jnp.stack([d.force_z, d.moment_y]), w, 1)
+    change = period_to_period_change(t, jnp.stack([d.eta[:, 0], d.p[:, 0]]), w, settings.samples_per_period)
+    return Response(
+        omega=wave.omega, omega_e=w, k=wave.k, amplitude=wave.amplitude,
+        heave=h_eta[0, 0], pitch=h_eta[1, 0], cushion_pressure=h_p[0, 0], bag_pressure=h_p[1, 0],
+        heave_force=h_f[0, 0], pitch_moment=h_f[1, 0], heave_h=h_eta[0], pitch_h=h_eta[1],
+        cushion_pressure_h=h_p[0],
+        added_resistance=jnp.mean(d.r_cushion) - calm.r_cushion,
+        added_resistance_seal_forces=jnp.mean(d.r_seals) - calm.r_seals,
+        sinkage=m_eta[0] - eq.heave, trim=m_eta[1] - eq.pitch, mean_cushion_pressure=m_p[0],
+        steady_state_change=jnp.max(change),
+        solver_ok=run.solver_ok, finite=run.finite, bag_ok=run.bag_ok, min_pc=run.min_pc, t_min_pc=run.t_min_pc,
+    )
+
+
+def response(vessel, omega, amplitude, settings: Settings | None = None, eq: Equilibrium | None = None,
+             heading="head") -> Response:
+    """Simulate one regular wave (frequency omega [rad/s], amplitude [m]) and analyse it.
+
+    Pure and differentiable in every vessel leaf (the equilibrium is re-solved inside, with implicit
+    gradients, unless `eq` is given); vmap over omega/amplitude for sweeps.
+    """
+    settings = Settings() if settings is None else settings
+    eq = equilibrium(vessel) if eq is None else eq
+    mode = "free" if vessel.experiment == "free" else "captive"
+    forcing = make_forcing(vessel, omega, amplitude, mode=mode, heading=heading,
+                           hold=eq.eta if mode == "captive" else None)
+    run = simulate(vessel, forcing, eq, settings)
+    calm = calm_diagnostics(vessel, eq, heading)
+    return analyse(run, forcing, eq, calm, settings)
+
+
+@eqx.filter_jit
+def response_grid(vessel, omega, amplitude, settings: Settings, heading="head") -> Response:
+    """Responses on flat arrays omega (n,), amplitude (n,): one jit-compiled, vmapped call."""
+    eq = equilibrium(vessel)
+    return jax.vmap(lambda w, a: response(vessel, w, a, settings, eq, heading))(omega, amplitude)
+
+
+def _validate_sweep(vessel, omega, steepness, amplitude, heading):
+    if (steepness is None) == (amplitude is None):
+        raise ValueError("give exactly one of steepness (kA) or amplitude (m)")
+    env = vessel.environment
+    omega, k = check_wave_inputs(omega, steepness=steepness, amplitude=amplitude, depth=env.depth,
+                                 speed=float(vessel.speed), heading=heading, g=float(env.g))
+    rad = vessel.hulls.radiation
+    if rad is not None:
+        s = 1.0 if heading == "head" else -1.0
+        we = omega + s * k * float(vessel.speed)
+        lo, hi = float(rad.omega_table[0]), float(rad.omega_table[-1])
+        bad = (we < lo) | (we > hi * 4.0)
+        if np.any(bad):
+            raise ValueError(
+                f"encounter frequencies {we[bad][:3]} rad/s lie outside the hull-coefficient table "
+                f"[{lo:.3g}, {hi:.3g}] rad/s (the radiation tail is extrapolated to at most 4x its top); "
+                "narrow the omega range or provide coefficients for it"
+            )
+    return omega, k
+
+
+def raos(vessel, omega, steepness=None, amplitude=None, *, settings: Settings | None = None, heading="head",
+         progress=False, on_failure="raise") -> xr.Dataset:
+    """RAOs and added resistance on a grid (steepness or amplitude) x omega, as an xarray Dataset.
+
+    One jit-compiled vmapped call per steepness row (the same compiled function each time), so a
+    progress bar can follow long sweeps; pass progress=True for a tqdm bar. on_failure: "raise" (a
+    PhysicsError naming each failed condition in words) or "mask" (failed entries become NaN and the
+    `status` variable says why, never silently).
+    """
+    settings = Settings() if settings is None else settings
+    omega, k = _validate_sweep(vessel, omega, steepness, amplitude, heading)
+    check_equilibrium(equilibrium(vessel), vessel)
+    by = "steepness" if steepness is not None else "amplitude"
+    levels = np.atleast_1d(np.asarray(steepness if steepness is not None else amplitude, float))
+    rows = []
+    iterator = levels
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(levels, desc=f"{vessel.name} sweep ({len(omega)} frequencies per {by})", unit=by)
+    for lev in iterator:
+        amp = lev / k if by == "steepness" else np.full_like(omega, lev)
+        rows.append(jax.device_get(response_grid(vessel, jnp.asarray(omega), jnp.asarray(amp), settings, heading)))
+    resp = jax.tree_util.tree_map(lambda *xs: np.stack(xs), *rows)
+    return to_dataset(vessel, resp, by, levels, omega, heading, on_failure)
+
+
+def to_dataset(vessel, resp: Response, by, levels, omega, heading="head", on_failure="raise") -> xr.Dataset:
+    """Arrange stacked Responses (n_levels, n_omega) as a Dataset with units and RAO definitions."""
+    msgs = np.full(resp.omega.shape, "", dtype=object)
+    for i in range(resp.omega.shape[0]):
+        for j in range(resp.omega.shape[1]):
+            one = jax.tree_util.tree_map(lambda x: x[i, j], resp)
+            m = describe_failures(one, f"{by}={levels[i]:g}, omega={omega[j]:g} rad/s")
+            msgs[i, j] = "; ".join(m)
+    failed = msgs != ""
+    if failed.any() and on_failure == "raise":
+        raise PhysicsError("; ".join(msgs[failed][:8]))
+    env = vessel.environment
+    rho_g = float(env.rho_water * env.g)
+    A = resp.amplitude
+    k = resp.k
+    dims = (by, "omega")
+
+    def var(x, units, long):
+        x = np.where(failed, np.nan, x)
+        return xr.DataArray(x, dims=dims, attrs={"units": units, "long_name": long})
+
+    L_c, B_c = float(vessel.cushion_length), float(vessel.cushion.beam)
+    ds = xr.Dataset(
+        {
+            "heave_rao": var(np.abs(resp.heave) / A, "m/m", "heave RAO |eta3|/A"),
+            "pitch_rao": var(np.abs(resp.pitch) / (k * A), "rad/rad", "pitch RAO |eta5|/(kA)"),
+            "cushion_pressure_rao": var(np.abs(resp.cushion_pressure) / (rho_g * A), "-",
+                                        "cushion pressure RAO |p_c|/(rho_w g A)"),
+            "bag_pressure_rao": var(np.abs(resp.bag_pressure) / (rho_g * A), "-", "bag pressure RAO |p_s|/(rho_w g A)"),
+            "heave_phase": var(np.angle(resp.heave), "rad", "phase of heave relative to the wave crest at x=0"),
+            "pitch_phase": var(np.angle(resp.pitch), "rad", "phase of pitch"),
+            "cushion_pressure_phase": var(np.angle(resp.cushion_pressure), "rad", "phase of cushion pressure"),
+            "heave_force_rao": var(np.abs(resp.heave_force) / A, "N/m", "heave force amplitude per wave amplitude"),
+            "pitch_moment_rao": var(np.abs(resp.pitch_moment) / A, "N m/m", "pitch moment amplitude per wave amplitude"),
+            "heave_force_phase": var(np.angle(resp.heave_force), "rad", "phase of the heave force"),
+            "added_resistance": var(resp.added_resistance, "N", "added resistance of the air cushion (eqs. 4-5)"),
+            "added_resistance_operator": var(resp.added_resistance / A**2, "N/m^2", "R_add / A^2"),
+            "added_resistance_nondim": var(resp.added_resistance / (rho_g * A**2 * B_c**2 / L_c), "-",
+                                           "R_add / (rho_w g A^2 B_c^2 / L_c)"),
+            "added_resistance_seal_forces": var(resp.added_resistance_seal_forces, "N",
+                                                "added resistance from seal connection forces (eq. 6)"),
+            "sinkage": var(resp.sinkage, "m", "mean heave minus calm-water equilibrium (+ up)"),
+            "trim": var(resp.trim, "rad", "mean pitch minus calm-water equilibrium (+ bow down)"),
+            "mean_cushion_pressure": var(resp.mean_cushion_pressure, "Pa", "mean cushion excess pressure"),
+            "heave_harmonics": xr.DataArray(np.abs(resp.heave_h) / A[..., None], dims=dims + ("harmonic",),
+                                            attrs={"units": "m/m", "long_name": "|eta3_n|/A, n = 1..3"}),
+            "cushion_pressure_harmonics": xr.DataArray(np.abs(resp.cushion_pressure_h) / (rho_g * A[..., None]),
+                                                       dims=dims + ("harmonic",),
+                                                       attrs={"units": "-", "long_name": "|p_c,n|/(rho_w g A)"}),
+            "amplitude_m": var(A, "m", "wave amplitude"),
+            "omega_e": var(resp.omega_e, "rad/s", "encounter frequency"),
+            "steady_state_change": var(resp.steady_state_change, "-",
+                                       "relative first-harmonic change first vs last analysed period"),
+            "status": xr.DataArray(np.where(failed, msgs, "ok").astype(str), dims=dims),
+        },
+        coords={by: levels, "omega": xr.DataArray(omega, dims="omega", attrs={"units": "rad/s"}),
+                "harmonic": [1, 2, 3]},
+        attrs={"vessel": vessel.name, "experiment": vessel.experiment, "heading": heading,
+               "forward_speed": float(vessel.speed), "convention": "a(t) = Re{a exp(+i omega_e t)}",
+               "source": "jaxses nonlinear time-domain simulation"},
+    )
+    return ds
+
+
+def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Dataset:
+    """RAOs of the linear frequency-domain model (jaxses.linear) for each omega (one vmapped jit call)."""
+    from .linear import linear_diagnostics
+
+    env = vessel.environment
+    omega, k = check_wave_inputs(omega, depth=env.depth, speed=float(vessel.speed), heading=heading, g=float(env.g))
+    eq = check_equilibrium(equilibrium(vessel), vessel)
+    mode = "free" if vessel.experiment == "free" else "captive"
+
+    @jax.jit
+    def one(w):
+        forcing = make_forcing(vessel, w, 1.0, mode=mode, heading=heading, hold=eq.eta if mode == "captive" else None)
+        y_hat, d = linear_diagnostics(vessel, forcing, eq, radiation=radiation)
+        return d, forcing.omega_e
+
+    d, we = jax.device_get(jax.vmap(one)(jnp.asarray(omega)))
+    rho_g = float(env.rho_water * env.g)
+    dims = ("omega",)
+    mk = lambda x, u, n: xr.DataArray(x, dims=dims, attrs={"units": u, "long_name": n})  # noqa: E731
+    return xr.Dataset(
+        {
+            "heave_rao": mk(np.abs(d.eta[:, 0]), "m/m", "heave RAO"),
+            "pitch_rao": mk(np.abs(d.eta[:, 1]) / k, "rad/rad", "pitch RAO |eta5|/(kA)"),
+            "cushion_pressure_rao": mk(np.abs(d.p[:, 0]) / rho_g, "-", "|p_c|/(rho_w g A)"),
+            "bag_pressure_rao": mk(np.abs(d.p[:, 1]) / rho_g, "-", "|p_s|/(rho_w g A)"),
+            "heave_phase": mk(np.angle(d.eta[:, 0]), "rad", "phase of heave"),
+            "pitch_phase": mk(np.angle(d.eta[:, 1]), "rad", "phase of pitch"),
+            "cushion_pressure_phase": mk(np.angle(d.p[:, 0]), "rad", "phase of cushion pressure"),
+            "heave_force_rao": mk(np.abs(d.force_z), "N/m", "heave force per wave amplitude"),
+            "pitch_moment_rao": mk(np.abs(d.moment_y), "N m/m", "pitch moment per wave amplitude"),
+            "heave_force_phase": mk(np.angle(d.force_z), "rad", "phase of heave force"),
+            "omega_e": mk(we, "rad/s", "encounter frequency"),
+        },
+        coords={"omega": xr.DataArray(omega, dims="omega", attrs={"units": "rad/s"})},
+        attrs={"vessel": vessel.name, "experiment": vessel.experiment, "heading": heading,
+               "source": f"jaxses linear frequency-domain model (radiation={radiation})"},
+    )

@@ -1,0 +1,179 @@
+"""The SES model as data: equinox Modules (pytrees) for body, hulls, cushion, fans, leakage and seals.
+
+Every array leaf is a calibratable float64 parameter; static fields hold names, counts and flags only.
+Parameters are addressed by dotted names ("leakage.bow_coefficient", "fan_cushion.slope", ...):
+see `get_parameter` / `set_parameters`. Conventions and units: DESIGN section 2 (x forward, z up,
+origin on the calm-water plane through the CG; SI units).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .air import Fan, Leakage
+from .seals.bow_finger import BowFingerSeal
+from .seals.stern_bag import SternBagSeal
+
+EXPERIMENTS = ("free", "captive", "forced_heave", "forced_pitch")
+
+
+class Environment(eqx.Module):
+    """Water and air properties: g [m/s^2], rho_water, rho_air [kg/m^3], p_atm [Pa], kappa [-] (c_p/c_v),
+    depth [m] (static; inf for deep water)."""
+
+    g: jax.Array
+    rho_water: jax.Array
+    rho_air: jax.Array
+    p_atm: jax.Array
+    kappa: jax.Array
+    depth: float = eqx.field(static=True, default=math.inf)
+
+
+class RigidBody(eqx.Module):
+    """Mass [kg], pitch radius-of-gyration-based inertia I55 about the CG [kg m^2], z_cg [m] above calm water."""
+
+    mass: jax.Array
+    pitch_inertia: jax.Array
+    z_cg: jax.Array
+
+
+class Hulls(eqx.Module):
+    """Side hulls as stations for hydrostatics and Froude-Krylov forces (wall-sided, DESIGN 3.1).
+
+    x [m] station positions, weights [m] trapezoid integration weights, waterline_beam [m] and
+    section_area [m^2] summed over both hulls, draft [m] at the design reference position, z_buoyancy [m]
+    vertical centre of buoyancy. radiation: a `jaxses.radiation.RadiationModel` from hull coefficients, or
+    None (hydro = "none": hydrostatics and Froude-Krylov only). damping_scale [-] multiplies the
+    radiation damping and memory (a calibratable correction; 1 = as computed).
+    """
+
+    x: jax.Array
+    weights: jax.Array
+    waterline_beam: jax.Array
+    section_area: jax.Array
+    draft: jax.Array
+    z_buoyancy: jax.Array
+    damping_scale: jax.Array
+    radiation: Optional[eqx.Module] = None
+
+    @property
+    def volume(self):
+        """Displaced volume at the design reference [m^3]."""
+        return jnp.sum(self.weights * self.section_area)
+
+    @property
+    def x_buoyancy(self):
+        return jnp.sum(self.weights * self.section_area * self.x) / self.volume
+
+
+class Cushion(eqx.Module):
+    """Cushion plenum: beam B_c [m], wet-deck height z_d [m] above calm water at the design reference.
+
+    The cushion extends from the stern bag's forward attachment (x_s = stern_seal.x_front) to the bow
+    finger seal's attachment (x_b = bow_seal.x_attach). `free_surface` (static) selects the water surface
+    response to the cushion pressure inside the cushion: "rigid" (incident wave only) or "static"
+    (quasi-static depression p_c/(rho_w g), the zero-frequency limit of the pressure mode, DESIGN 3.2).
+    """
+
+    beam: jax.Array
+    deck_height: jax.Array
+    free_surface: str = eqx.field(static=True, default="rigid")
+
+
+class Vessel(eqx.Module):
+    """A complete SES model. `speed` U [m/s] ahead; `experiment` (static): free | captive | forced_*."""
+
+    speed: jax.Array
+    environment: Environment
+    body: RigidBody
+    hulls: Hulls
+    cushion: Cushion
+    fan_cushion: Fan
+    fan_bag: Fan
+    leakage: Leakage
+    bow_seal: BowFingerSeal
+    stern_seal: SternBagSeal
+    name: str = eqx.field(static=True, default="vessel")
+    experiment: str = eqx.field(static=True, default="free")
+
+    @property
+    def x_stern(self):
+        return self.stern_seal.x_front
+
+    @property
+    def x_bow(self):
+        return self.bow_seal.x_attach
+
+    @property
+    def cushion_length(self):
+        return self.x_bow - self.x_stern
+
+    @property
+    def cushion_area(self):
+        return self.cushion.beam * self.cushion_length
+
+    @property
+    def cushion_centroid(self):
+        return 0.5 * (self.x_bow + self.x_stern)
+
+    @property
+    def weight(self):
+        return self.body.mass * self.environment.g
+
+
+# ----------------------------------------------------------------------------------------------------
+# Parameters by dotted name (used by gradients, calibration and sweeps)
+
+
+def _resolve(vessel, name):
+    obj = vessel
+    for part in name.split("."):
+        if not hasattr(obj, part):
+            raise KeyError(f"unknown vessel parameter {name!r} (no field {part!r})")
+        obj = getattr(obj, part)
+    return obj
+
+
+def get_parameter(vessel: Vessel, name: str):
+    """The array at a dotted name, e.g. get_parameter(v, "leakage.bow_coefficient")."""
+    value = _resolve(vessel, name)
+    if not eqx.is_array(value):
+        raise KeyError(f"vessel parameter {name!r} is not an array leaf (it is {type(value).__name__})")
+    return value
+
+
+def set_parameters(vessel: Vessel, values: dict) -> Vessel:
+    """A copy of the vessel with the named leaves replaced (works under jit/grad: values may be traced)."""
+    names = list(values)
+    for n in names:
+        get_parameter(vessel, n)
+
+    def where(v):
+        return [_resolve(v, n) for n in names]
+
+    return eqx.tree_at(where, vessel, [jnp.asarray(values[n], dtype=float) for n in names])
+
+
+def calibratable_parameters(vessel: Vessel) -> list[str]:
+    """Dotted names of all scalar float leaves (excluding environment constants and hull stations)."""
+    out = []
+    skip_prefixes = ("environment.", "hulls.x", "hulls.weights", "hulls.waterline_beam", "hulls.section_area",
+                     "hulls.draft", "hulls.radiation")
+
+    def walk(obj, prefix):
+        if isinstance(obj, eqx.Module):
+            for f in obj.__dataclass_fields__:
+                walk(getattr(obj, f), f"{prefix}{f}.")
+        elif eqx.is_array(obj) and jnp.ndim(obj) == 0:
+            name = prefix[:-1]
+            if not name.startswith(skip_prefixes):
+                out.append(name)
+
+    walk(vessel, "")
+    return out

@@ -1,0 +1,344 @@
+"""Vessel definitions as TOML files: schema, validation, loading and saving.
+
+Each physical value in a vessel file is a table `{ value = ..., unit = "...", source = "..." }`: the unit
+must be the SI unit the schema names (so a wrong unit is an error, not a silent factor) and the source
+says where the number comes from (the paper, or an assumption with its reason). Validation happens in
+Python before anything is compiled; every error names the field and the allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from .air import Fan, Leakage
+from .seals.bow_finger import BowFingerSeal
+from .seals.stern_bag import SternBagSeal
+from .vessel import EXPERIMENTS, Cushion, Environment, Hulls, RigidBody, Vessel
+
+INF = math.inf
+
+# (section, key): (unit, lower, upper, lower_inclusive, required, default)
+SCHEMA: dict[tuple[str, str], tuple] = {
+    ("vessel", "speed"): ("m/s", 0.0, 100.0, True, True, None),
+    ("environment", "g"): ("m/s^2", 9.7, 9.9, True, False, 9.81),
+    ("environment", "rho_water"): ("kg/m^3", 990.0, 1050.0, True, False, 1025.0),
+    ("environment", "rho_air"): ("kg/m^3", 0.9, 1.4, True, False, 1.225),
+    ("environment", "p_atm"): ("Pa", 8.0e4, 1.1e5, True, False, 101325.0),
+    ("environment", "kappa"): ("-", 1.0, 1.67, False, False, 1.4),
+    ("environment", "depth"): ("m", 0.0, INF, False, False, INF),
+    ("body", "mass"): ("kg", 0.0, INF, False, True, None),
+    ("body", "pitch_inertia"): ("kg m^2", 0.0, INF, False, True, None),
+    ("body", "z_cg"): ("m", -1e3, 1e3, True, True, None),
+    ("hulls", "length"): ("m", 0.0, 1e3, False, True, None),
+    ("hulls", "beam"): ("m", 0.0, 1e2, False, True, None),
+    ("hulls", "draft"): ("m", 0.0, 1e2, True, True, None),
+    ("hulls", "x_center"): ("m", -1e3, 1e3, True, False, 0.0),
+    ("hulls", "damping_scale"): ("-", 0.0, 100.0, True, False, 1.0),
+    ("cushion", "beam"): ("m", 0.0, 1e2, False, True, None),
+    ("cushion", "deck_height"): ("m", 0.0, 1e2, False, True, None),
+    ("fan_cushion", "flow0"): ("m^3/s", 0.0, INF, False, True, None),
+    ("fan_cushion", "pressure0"): ("Pa", 0.0, INF, False, True, None),
+    ("fan_cushion", "slope"): ("m^3/(s Pa)", -INF, 0.0, False, True, None),
+    ("fan_cushion", "lag"): ("s", 0.0, 1e3, False, False, 1.0),
+    ("fan_bag", "flow0"): ("m^3/s", 0.0, INF, False, True, None),
+    ("fan_bag", "pressure0"): ("Pa", 0.0, INF, False, True, None),
+    ("fan_bag", "slope"): ("m^3/(s Pa)", -INF, 0.0, False, True, None),
+    ("fan_bag", "lag"): ("s", 0.0, 1e3, False, False, 1.0),
+    ("leakage", "bow_coefficient"): ("-", 0.0, 2.0, False, True, None),
+    ("leakage", "stern_coefficient"): ("-", 0.0, 2.0, False, True, None),
+    ("leakage", "bag_orifice_coefficient"): ("-", 0.0, 2.0, False, True, None),
+    ("leakage", "bag_orifice_area"): ("m^2", 0.0, INF, False, True, None),
+    ("leakage", "gap_smoothing"): ("m", 0.0, 1.0, False, False, None),
+    ("leakage", "pressure_smoothing"): ("Pa", 0.0, 1e4, False, False, None),
+    ("bow_seal", "x_attach"): ("m", -1e3, 1e3, True, True, None),
+    ("bow_seal", "z_attach"): ("m", -1e2, 1e2, True, True, None),
+    ("bow_seal", "length"): ("m", 0.0, 1e2, False, True, None),
+    ("bow_seal", "angle"): ("rad", -1.5707963, 1.5707963, False, True, None),
+    ("stern_seal", "x_front"): ("m", -1e3, 1e3, True, True, None),
+    ("stern_seal", "z_front"): ("m", -1e2, 1e2, True, True, None),
+    ("stern_seal", "x_aft"): ("m", -1e3, 1e3, True, True, None),
+    ("stern_seal", "z_aft"): ("m", -1e2, 1e2, True, True, None),
+    ("stern_seal", "x_web"): ("m", -1e3, 1e3, True, True, None),
+    ("stern_seal", "z_web"): ("m", -1e2, 1e2, True, True, None),
+    ("stern_seal", "length_front"): ("m", 0.0, 1e2, False, True, None),
+    ("stern_seal", "length_aft"): ("m", 0.0, 1e2, False, True, None),
+    ("stern_seal", "length_web"): ("m", 0.0, 1e2, False, True, None),
+}
+
+TOP_KEYS = {"vessel", "environment", "body", "hulls", "cushion", "fan_cushion", "fan_bag", "leakage",
+            "bow_seal", "stern_seal"}
+META_KEYS = {
+    "vessel": {"name", "description", "experiment", "hydro"},
+    "hulls": {"type", "count", "stations"},
+    "cushion": {"free_surface"},
+    "fan_cushion": {"dynamic"},
+    "fan_bag": {"dynamic"},
+}
+HULL_TYPES = ("wigley", "plates", "box")
+
+
+class VesselFileError(ValueError):
+    """An invalid vessel definition; the message names the field and the allowed range."""
+
+
+def shipped_vessels() -> list[str]:
+    """Names of the vessel files shipped in jaxses/vessels/."""
+    folder = resources.files("jaxses") / "vessels"
+    return sorted(p.name[:-5].upper() for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _vessel_path(name_or_path) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.exists():
+            raise FileNotFoundError(f"vessel file {p} does not exist")
+        return p
+    folder = resources.files("jaxses") / "vessels"
+    candidate = folder / f"{str(name_or_path).lower()}.toml"
+    if not candidate.is_file():
+        raise VesselFileError(
+            f"unknown vessel {name_or_path!r}: give a TOML path or one of {', '.join(shipped_vessels())}"
+        )
+    return Path(str(candidate))
+
+
+def _value(section, key, entry, where):
+    unit, lo, hi, lo_incl, _, _ = SCHEMA[(section, key)]
+    field = f"{section}.{key}"
+    if isinstance(entry, dict):
+        extra = set(entry) - {"value", "unit", "source"}
+        if extra:
+            raise VesselFileError(f"{where}: {field} has unknown keys {sorted(extra)} (allowed: value, unit, source)")
+        if "value" not in entry:
+            raise VesselFileError(f"{where}: {field} has no 'value'")
+        given_unit = entry.get("unit", unit)
+        if given_unit != unit:
+            raise VesselFileError(f"{where}: {field} must be given in {unit!r}, got unit {given_unit!r}")
+        raw = entry["value"]
+    else:
+        raw = entry
+    if isinstance(raw, str) and raw.strip().lower() in ("inf", "infinity") and hi == INF:
+        raw = INF
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        raise VesselFileError(f"{where}: {field} must be a number in {unit}, got {raw!r}")
+    v = float(raw)
+    lo_ok = v >= lo if lo_incl else v > lo
+    if math.isnan(v) or not lo_ok or v > hi or (math.isinf(v) and hi != INF):
+        lo_s = "[" if lo_incl else "("
+        raise VesselFileError(f"{where}: {field} = {v} is outside the allowed range {lo_s}{lo}, {hi}] {unit}")
+    return v
+
+
+def _hull_stations(kind, count, length, beam, draft, x_center, n=41):
+    """Stations of `count` identical hulls: waterline beam and section area summed over hulls.
+
+    wigley: y = (b/2)(1 - xi^2)(1 - (z/T)^2), xi = 2(x - x_c)/L  ->  b(x) = b (1 - xi^2), S = (2/3) b(x) T,
+            vertical centre of buoyancy -3T/8 (per section, exact for the parabolic section);
+    plates/box: rectangular sections b x T (z_B = -T/2).
+    """
+    xi = np.linspace(-1.0, 1.0, n)
+    x = x_center + 0.5 * length * xi
+    w = np.full(n, length / (n - 1))
+    w[0] = w[-1] = 0.5 * length / (n - 1)
+    if kind == "wigley":
+        b = count * beam * (1 - xi**2)
+        s = (2.0 / 3.0) * b * draft
+        zb = -3.0 * draft / 8.0
+    else:
+        b = np.full(n, count * beam)
+        s = b * draft
+        zb = -0.5 * draft
+    d = np.full(n, draft)
+    return x, w, b, s, d, zb
+
+
+def load_vessel(name_or_path, *, hydro_options: dict | None = None) -> Vessel:
+    """Load and validate a vessel (a shipped name such as "HYDROSES"/"DUTSES", or a TOML path)."""
+    path = _vessel_path(name_or_path)
+    with open(path, "rb") as f:
+        try:
+            data = tomllib.load(f)
+        except tomllib.TOMLDecodeError as e:
+            raise VesselFileError(f"{path}: not valid TOML: {e}") from None
+    return vessel_from_dict(data, where=str(path), base_dir=path.parent, hydro_options=hydro_options)
+
+
+def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options=None) -> Vessel:
+    """Validate a parsed vessel definition and build the Vessel pytree."""
+    unknown = set(data) - TOP_KEYS
+    if unknown:
+        raise VesselFileError(f"{where}: unknown section(s) {sorted(unknown)}; allowed: {sorted(TOP_KEYS)}")
+    vals: dict[tuple[str, str], float] = {}
+    for sec in TOP_KEYS:
+        table = data.get(sec, {})
+        if not isinstance(table, dict):
+            raise VesselFileError(f"{where}: [{sec}] must be a table")
+        allowed = {k for (s, k) in SCHEMA if s == sec} | META_KEYS.get(sec, set())
+        bad = set(table) - allowed
+        if bad:
+            raise VesselFileError(f"{where}: unknown key(s) {sorted(f'{sec}.{b}' for b in bad)}; allowed in [{sec}]: {sorted(allowed)}")
+    for (sec, key), spec in SCHEMA.items():
+        table = data.get(sec, {})
+        if key in table:
+            vals[(sec, key)] = _value(sec, key, table[key], where)
+        elif spec[4]:
+            raise VesselFileError(f"{where}: missing required field {sec}.{key} (unit {spec[0]})")
+        else:
+            vals[(sec, key)] = spec[5]
+
+    meta = data.get("vessel", {})
+    name = str(meta.get("name", "vessel"))
+    experiment = meta.get("experiment", "free")
+    if experiment not in EXPERIMENTS:
+        raise VesselFileError(f"{where}: vessel.experiment = {experiment!r}; allowed: {EXPERIMENTS}")
+    hull_meta = data.get("hulls", {})
+    kind = hull_meta.get("type", "wigley")
+    if kind not in HULL_TYPES:
+        raise VesselFileError(f"{where}: hulls.type = {kind!r}; allowed: {HULL_TYPES}")
+    count = hull_meta.get("count", 2)
+    if not isinstance(count, int) or count < 1:
+        raise VesselFileError(f"{where}: hulls.count must be an integer >= 1, got {count!r}")
+    free_surface = data.get("cushion", {}).get("free_surface", "rigid")
+    if free_surface not in ("rigid", "static"):
+        raise VesselFileError(f"{where}: cushion.free_surface = {free_surface!r}; allowed: 'rigid', 'static'")
+
+    v = {f"{s}.{k}": x for (s, k), x in vals.items()}
+    # Cross-field checks (geometry that cannot close, inconsistent signs).
+    if v["stern_seal.x_front"] >= v["bow_seal.x_attach"]:
+        raise VesselFileError(
+            f"{where}: stern_seal.x_front ({v['stern_seal.x_front']}) must lie aft of bow_seal.x_attach "
+            f"({v['bow_seal.x_attach']}): the cushion length must be > 0"
+        )
+    if v["fan_bag.pressure0"] <= 0 or v["fan_cushion.pressure0"] <= 0:
+        raise VesselFileError(f"{where}: fan pressures must be > 0 Pa")
+    if not math.isinf(v["environment.depth"]) and v["environment.depth"] <= v["hulls.draft"]:
+        raise VesselFileError(
+            f"{where}: environment.depth = {v['environment.depth']} m must exceed hulls.draft = {v['hulls.draft']} m"
+        )
+    for f in ("gap_smoothing", "pressure_smoothing"):
+        if v[f"leakage.{f}"] is None:
+            # defaults scale with the vessel: 1% of the wet-deck height, 0.5% of the fan pressure
+            v[f"leakage.{f}"] = (0.01 * v["cushion.deck_height"] if f == "gap_smoothing"
+                                 else 0.005 * v["fan_cushion.pressure0"])
+
+    a = lambda name: jnp.asarray(v[name], dtype=float)  # noqa: E731
+    env = Environment(g=a("environment.g"), rho_water=a("environment.rho_water"), rho_air=a("environment.rho_air"),
+                      p_atm=a("environment.p_atm"), kappa=a("environment.kappa"), depth=v["environment.depth"])
+    body = RigidBody(mass=a("body.mass"), pitch_inertia=a("body.pitch_inertia"), z_cg=a("body.z_cg"))
+    x, w, b, s, d, zb = _hull_stations(kind, count, v["hulls.length"], v["hulls.beam"], v["hulls.draft"],
+                                       v["hulls.x_center"])
+
+    radiation = None
+    hydro = meta.get("hydro", "none")
+    if hydro != "none":
+        from .hydro_data import load_hydro_dataset
+        from .radiation import radiation_model_from_dataset
+
+        hpath = Path(hydro)
+        if not hpath.is_absolute():
+            hpath = Path(base_dir or ".") / hpath
+            if not hpath.exists():
+                hpath = Path(str(resources.files("jaxses") / "vessels" / hydro))
+        if not hpath.exists():
+            raise VesselFileError(f"{where}: vessel.hydro = {hydro!r}: file not found (or use 'none')")
+        ds = load_hydro_dataset(hpath)
+        # Kernel defaults scale with the hull: dt = 0.02 sqrt(L/g), t_max = 15 sqrt(L/g), 8 exponentials.
+        tau = math.sqrt(v["hulls.length"] / v["environment.g"])
+        opts = {"dt": 0.02 * tau, "t_max": 15.0 * tau, "order": 8, **(hydro_options or {})}
+        radiation = radiation_model_from_dataset(ds, **opts)
+
+    hulls = Hulls(x=jnp.asarray(x), weights=jnp.asarray(w), waterline_beam=jnp.asarray(b),
+                  section_area=jnp.asarray(s), draft=jnp.asarray(d), z_buoyancy=jnp.asarray(zb),
+                  damping_scale=a("hulls.damping_scale"), radiation=radiation)
+    cushion = Cushion(beam=a("cushion.beam"), deck_height=a("cushion.deck_height"), free_surface=free_surface)
+
+    def fan(sec):
+        dyn = data.get(sec, {}).get("dynamic", False)
+        if not isinstance(dyn, bool):
+            raise VesselFileError(f"{where}: {sec}.dynamic must be true or false")
+        return Fan(flow0=a(f"{sec}.flow0"), pressure0=a(f"{sec}.pressure0"), slope=a(f"{sec}.slope"),
+                   lag=a(f"{sec}.lag"), dynamic=dyn)
+
+    leakage = Leakage(**{k: a(f"leakage.{k}") for k in ("bow_coefficient", "stern_coefficient",
+                                                          "bag_orifice_coefficient", "bag_orifice_area",
+                                                          "gap_smoothing", "pressure_smoothing")})
+    try:
+        bow = BowFingerSeal(**{k: a(f"bow_seal.{k}") for k in ("x_attach", "z_attach", "length", "angle")})
+        stern = SternBagSeal(**{k: a(f"stern_seal.{k}") for k in ("x_front", "z_front", "x_aft", "z_aft",
+                                                                    "x_web", "z_web", "length_front",
+                                                                    "length_aft", "length_web")})
+    except ValueError as e:
+        raise VesselFileError(f"{where}: {e}") from None
+    return Vessel(speed=a("vessel.speed"), environment=env, body=body, hulls=hulls, cushion=cushion,
+                  fan_cushion=fan("fan_cushion"), fan_bag=fan("fan_bag"), leakage=leakage, bow_seal=bow,
+                  stern_seal=stern, name=name, experiment=experiment)
+
+
+def read_vessel_dict(name_or_path) -> dict:
+    """The raw parsed TOML of a vessel (for editing and re-saving)."""
+    with open(_vessel_path(name_or_path), "rb") as f:
+        return tomllib.load(f)
+
+
+def _toml_scalar(x):
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, (int, float)):
+        if isinstance(x, float) and math.isinf(x):
+            return '"inf"'
+        return repr(float(x)) if isinstance(x, float) else str(x)
+    if isinstance(x, str):
+        return '"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(x, list):
+        return "[" + ", ".join(_toml_scalar(e) for e in x) + "]"
+    if isinstance(x, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_scalar(e)}" for k, e in x.items()) + " }"
+    raise TypeError(f"cannot write {type(x).__name__} to TOML")
+
+
+def dumps_vessel_dict(data: dict) -> str:
+    lines = []
+    for sec, table in data.items():
+        lines.append(f"[{sec}]")
+        for k, e in table.items():
+            lines.append(f"{k} = {_toml_scalar(e)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def save_vessel_dict(data: dict, path) -> None:
+    """Write a vessel TOML atomically (temp file + os.replace: nothing half-written on disk)."""
+    path = Path(path)
+    text = dumps_vessel_dict(data)
+    tomllib.loads(text)  # round-trip check before anything touches the target
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def updated_vessel_dict(data: dict, values: dict, source: str) -> dict:
+    """A copy of a vessel dict with dotted-name values replaced (e.g. fitted parameters), keeping units."""
+    import copy
+
+    out = copy.deepcopy(data)
+    for name, value in values.items():
+        sec, key = name.split(".", 1)
+        if (sec, key) not in SCHEMA:
+            raise KeyError(f"{name!r} is not a vessel-file field")
+        unit = SCHEMA[(sec, key)][0]
+        out.setdefault(sec, {})[key] = {"value": float(value), "unit": unit, "source": source}
+    return out

@@ -1,0 +1,101 @@
+"""Design of the shipped vessel files: choose the assumed fan flows and seal lengths so that the SOLVED
+calm-water equilibrium reproduces the paper's figures (issue 2, item 4).
+
+    python -m jaxses.vessels.design            # print the chosen values and the resulting equilibrium
+    python -m jaxses.vessels.design --write    # also write them into jaxses/vessels/*.toml
+
+Targets: HYDROSES p_c = 11.11 kPa (Table 2; lift/weight 0.85 then follows from the mass), p_s = 1.02 p_c
+(the DUTSES ratio 306/300, assumption), bow and stern calm-water gaps 0.10 m (assumption);
+DUTSES (captive) p_c = 300 Pa, p_s = 306 Pa (Table 1). Unknowns: fan flows at the nominal pressure
+(fan_cushion.flow0, fan_bag.flow0) and, for HYDROSES, bow_seal.length and stern_seal.length_aft.
+Method: Newton on the targets with the Jacobian from jax.jacfwd through the implicitly
+differentiated equilibrium solve.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxses.equilibrium import equilibrium
+from jaxses.vessel import set_parameters
+from jaxses.vessel_io import load_vessel
+
+HERE = Path(__file__).parent
+
+DESIGNS = {
+    "HYDROSES": {
+        "unknowns": ["fan_cushion.flow0", "fan_bag.flow0", "bow_seal.length", "stern_seal.length_aft"],
+        "targets": {"p_c": 11110.0, "p_s": 1.02 * 11110.0, "gap_bow": 0.10, "gap_stern": 0.10},
+    },
+    "DUTSES": {
+        "unknowns": ["fan_cushion.flow0", "fan_bag.flow0"],
+        "targets": {"p_c": 300.0, "p_s": 306.0},
+    },
+}
+
+
+def design(name, iterations=12):
+    vessel = load_vessel(name)
+    spec = DESIGNS[name]
+    names, targets = spec["unknowns"], spec["targets"]
+    x = jnp.array([float(getattr(getattr(vessel, n.split(".")[0]), n.split(".")[1])) for n in names])
+    tvals = jnp.array(list(targets.values()))
+
+    @jax.jit
+    def residual(x):
+        eq = equilibrium(set_parameters(vessel, dict(zip(names, x))))
+        return jnp.array([getattr(eq, k) for k in targets]) / tvals - 1.0
+
+    jac = jax.jit(jax.jacfwd(residual))
+    for _ in range(iterations):
+        r = residual(x)
+        if float(jnp.max(jnp.abs(r))) < 1e-12:
+            break
+        x = x - jnp.linalg.solve(jac(x), r)
+    eq = equilibrium(set_parameters(vessel, dict(zip(names, x))))
+    return dict(zip(names, map(float, x))), eq
+
+
+def write(name, values):
+    path = HERE / f"{name.lower()}.toml"
+    text = path.read_text()
+    section = None
+    out = []
+    for line in text.splitlines():
+        m = re.match(r"^\[(\w+)\]", line)
+        if m:
+            section = m.group(1)
+        k = re.match(r"^(\w+) = \{ value = ([^,]+),", line)
+        if k and f"{section}.{k.group(1)}" in values:
+            v = values[f"{section}.{k.group(1)}"]
+            line = line.replace(f"value = {k.group(2)},", f"value = {v:.10g},", 1)
+        out.append(line)
+    path.write_text("\n".join(out) + "\n")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help="write the chosen values into the TOML files")
+    ap.add_argument("vessels", nargs="*", default=list(DESIGNS))
+    args = ap.parse_args(argv)
+    for name in args.vessels:
+        values, eq = design(name)
+        print(f"{name}:")
+        for k, v in values.items():
+            print(f"  {k} = {v:.10g}")
+        print(f"  -> p_c = {float(eq.p_c):.6g} Pa, p_s = {float(eq.p_s):.6g} Pa, sinkage {float(eq.heave):.4g} m, "
+              f"trim {float(eq.pitch):.4g} rad, gaps bow/stern {float(eq.gap_bow):.4g}/{float(eq.gap_stern):.4g} m, "
+              f"lift/weight {float(eq.lift_to_weight):.4f}, converged {bool(eq.converged)}")
+        if args.write:
+            write(name, values)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
