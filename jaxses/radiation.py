@@ -496,7 +496,7 @@ def radiation_model_from_dataset(
     ds,
     dt: float,
     t_max: float,
-    order: int = 8,
+    order: int = 40,
     wave_direction="head",
     tail: str = "power",
     taper: float = 0.0,
@@ -512,7 +512,8 @@ def radiation_model_from_dataset(
 
     Args:
         ds: xarray Dataset (see jaxses.hydro_data.validate_hydro_dataset).
-        dt: kernel time step [s]; t_max: kernel length [s]; order: exponentials per kernel entry.
+        dt: kernel time step [s]; t_max: kernel length [s]; order: exponentials per kernel entry
+            (HYDROSES at U = 0: dt = 0.05, t_max = 800 s, order 40 -> 80 states, kernel fit 0.04 %).
         wave_direction: "head", "following" or radians (pi = head) for the excitation table.
         tail, taper, interpolation, n_tail_fit: passed to `retardation_kernel`.
     """

@@ -96,7 +96,7 @@ def test_rejects_bad_frequency_grid():
 def hydroses():
     ds = hydro_data.load_hydro_dataset(SHIPPED)
     # At zero speed the gap resonances between the hulls ring for minutes: t_max = 800 s.
-    model = radiation.radiation_model_from_dataset(ds, dt=0.05, t_max=800.0, order=32, wave_direction="head")
+    model = radiation.radiation_model_from_dataset(ds, dt=0.05, t_max=800.0, order=40, wave_direction="head")
     return ds, model
 
 
