@@ -1,0 +1,123 @@
+"""Vessel files: shipped definitions load; every bad input names its field (issue 2, Bad input)."""
+
+import copy
+import math
+
+import pytest
+
+from jaxses.vessel import calibratable_parameters, get_parameter, set_parameters
+from jaxses.vessel_io import (VesselFileError, load_vessel, read_vessel_dict, save_vessel_dict, shipped_vessels,
+                              updated_vessel_dict, vessel_from_dict)
+
+
+@pytest.fixture(scope="module")
+def dutses():
+    return read_vessel_dict("DUTSES")
+
+
+def test_shipped_vessels_load_with_sources():
+    assert {"HYDROSES", "DUTSES"} <= set(shipped_vessels())
+    for name in ("DUTSES", "HYDROSES"):
+        data = read_vessel_dict(name)
+        for sec, table in data.items():
+            for key, entry in table.items():
+                if isinstance(entry, dict):
+                    assert entry.get("source"), f"{name}: {sec}.{key} has no source"
+    v = load_vessel("DUTSES")
+    assert float(v.cushion_length) == pytest.approx(3.0)
+    assert float(v.cushion.beam) == pytest.approx(0.525)
+    assert v.experiment == "captive"
+
+
+def _bad(data, match):
+    with pytest.raises(VesselFileError, match=match):
+        vessel_from_dict(data)
+
+
+def test_missing_and_unknown_keys(dutses):
+    d = copy.deepcopy(dutses)
+    del d["body"]["mass"]
+    _bad(d, r"missing required field body\.mass")
+    d = copy.deepcopy(dutses)
+    d["body"]["masss"] = 1.0
+    _bad(d, r"body\.masss")
+    d = copy.deepcopy(dutses)
+    d["engine"] = {}
+    _bad(d, "unknown section")
+
+
+@pytest.mark.parametrize("field,value,match", [
+    (("body", "mass"), -1.0, r"body\.mass = -1.0 is outside the allowed range"),
+    (("body", "mass"), 0.0, r"body\.mass"),
+    (("hulls", "length"), 0.0, r"hulls\.length"),
+    (("cushion", "beam"), float("nan"), r"cushion\.beam"),
+    (("fan_cushion", "slope"), 0.001, r"fan_cushion\.slope"),
+    (("leakage", "bow_coefficient"), -0.5, r"leakage\.bow_coefficient"),
+    (("bow_seal", "angle"), 2.0, r"bow_seal\.angle"),
+    (("vessel", "speed"), "fast", r"vessel\.speed must be a number"),
+])
+def test_bad_values_name_the_field(dutses, field, value, match):
+    d = copy.deepcopy(dutses)
+    sec, key = field
+    entry = d[sec][key]
+    if isinstance(entry, dict):
+        entry["value"] = value
+    else:
+        d[sec][key] = value
+    _bad(d, match)
+
+
+def test_wrong_unit(dutses):
+    d = copy.deepcopy(dutses)
+    d["vessel"]["speed"]["unit"] = "kn"
+    _bad(d, r"vessel\.speed must be given in 'm/s'")
+
+
+def test_seal_geometry_that_cannot_close(dutses):
+    d = copy.deepcopy(dutses)
+    d["stern_seal"]["length_front"]["value"] = 0.01
+    d["stern_seal"]["length_aft"]["value"] = 0.01
+    _bad(d, r"length_front \+ length_aft")
+    d = copy.deepcopy(dutses)
+    d["stern_seal"]["x_front"]["value"] = 2.0
+    _bad(d, r"stern_seal\.x_front")
+
+
+def test_depth_must_exceed_draft(dutses):
+    d = copy.deepcopy(dutses)
+    d["environment"]["depth"]["value"] = 0.01
+    _bad(d, r"environment\.depth")
+
+
+def test_experiment_and_hull_type(dutses):
+    d = copy.deepcopy(dutses)
+    d["vessel"]["experiment"] = "flying"
+    _bad(d, "experiment")
+    d = copy.deepcopy(dutses)
+    d["hulls"]["type"] = "trimaran"
+    _bad(d, "hulls.type")
+
+
+def test_unknown_vessel_name():
+    with pytest.raises(VesselFileError, match="unknown vessel"):
+        load_vessel("QUEEN_MARY")
+
+
+def test_user_file_round_trip(tmp_path, dutses):
+    d = updated_vessel_dict(dutses, {"leakage.bow_coefficient": 0.5}, "test fit")
+    path = tmp_path / "mine.toml"
+    save_vessel_dict(d, path)
+    v = load_vessel(path)
+    assert float(get_parameter(v, "leakage.bow_coefficient")) == 0.5
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_parameters_by_name():
+    v = load_vessel("DUTSES")
+    names = calibratable_parameters(v)
+    assert "leakage.bow_coefficient" in names and "stern_seal.length_aft" in names
+    assert not any(n.startswith("environment.") for n in names)
+    v2 = set_parameters(v, {"fan_cushion.slope": -1e-4})
+    assert float(get_parameter(v2, "fan_cushion.slope")) == -1e-4
+    with pytest.raises(KeyError, match="unknown vessel parameter"):
+        set_parameters(v, {"leakage.nonsense": 1.0})
