@@ -57,6 +57,8 @@ from __future__ import annotations
 
 import math
 
+import warnings
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -503,6 +505,7 @@ def radiation_model_from_dataset(
     damping_inf=None,
     interpolation: str = "spline",
     n_tail_fit: int = 5,
+    check_rtol: float = 0.05,
 ) -> RadiationModel:
     """Build a `RadiationModel` from a hydro Dataset (jaxses.hydro_data conventions); DESIGN 3.1.
 
@@ -516,6 +519,8 @@ def radiation_model_from_dataset(
             (HYDROSES at U = 0: dt = 0.05, t_max = 800 s, order 40 -> 80 states, kernel fit 0.04 %).
         wave_direction: "head", "following" or radians (pi = head) for the excitation table.
         tail, taper, interpolation, n_tail_fit: passed to `retardation_kernel`.
+        check_rtol: warn (UserWarning) if B rebuilt from the truncated K, or the state-space kernel, is off
+            by more than this fraction of max |B_ii| / max |K_ii|.
     """
     from jaxses import hydro_data
 
@@ -535,6 +540,21 @@ def radiation_model_from_dataset(
                            interpolation=interpolation, n_tail_fit=n_tail_fit)
     A_inf = added_mass_infinity(omega, A, t, K, weights="median")
     Ar, Br, Cr = fit_state_space(t, K, order=order)
+    # Self-checks (warnings, not errors): the truncated kernel must give back B(w), the fit must match K.
+    _, B_rec = coefficients_from_kernel(t, K, omega, A_inf, damping_inf)
+    Kss = evaluate_state_space_kernel(Ar, Br, Cr, t)
+    for i, name in enumerate(DOFS):
+        scale_B = np.max(np.abs(B[:, i, i])) or 1.0
+        e_B = np.max(np.abs(B_rec[:, i, i] - B[:, i, i])) / scale_B
+        if e_B > check_rtol:
+            warnings.warn(f"radiation kernel ({name}): K(t) truncated at t_max = {t_max:g} s reproduces B(w) only to "
+                          f"{e_B:.1%} of max|B|; increase t_max (sharp resonances ring long; HYDROSES at U = 0 needs "
+                          "~800 s) or taper", UserWarning, stacklevel=2)
+        scale_K = np.max(np.abs(K[:, i, i])) or 1.0
+        e_K = np.max(np.abs(Kss[:, i, i] - K[:, i, i])) / scale_K
+        if e_K > check_rtol:
+            warnings.warn(f"radiation state space ({name}): fit error {e_K:.1%} of max|K| with order {order}; "
+                          "increase order", UserWarning, stacklevel=2)
     beta = hydro_data.wave_direction_to_radians(wave_direction)
     X = hydro_data.select_heading(ds["excitation_force"], beta).transpose("omega", "influenced_dof").sel(
         influenced_dof=list(DOFS)).values

@@ -309,3 +309,11 @@ def test_model_is_a_pytree_under_jit(small_model):
     f = jax.jit(lambda mm, h: radiation.memory_force_direct(mm.kernel, h, mm.kernel_dt) + mm.A_inf @ h[0])
     h = jnp.ones((m.n_kernel, 2))
     np.testing.assert_allclose(f(m, h), radiation.memory_force_direct(m.kernel, h, m.kernel_dt) + m.A_inf @ h[0])
+
+
+def test_model_warns_when_kernel_too_short():
+    w = np.linspace(0.2, 2.0, 60)
+    B = _block(1e5 * np.exp(-((w - 1.0) / 0.05) ** 2))  # narrow resonance: K rings for ~ 2/0.05 s
+    ds = hydro_data.make_hydro_dataset(w, _block(1e5 + 0 * w), B, np.ones((60, 1, 2)), wave_direction=["head"])
+    with pytest.warns(UserWarning, match="increase t_max"):
+        radiation.radiation_model_from_dataset(ds, dt=0.1, t_max=5.0, order=4)
