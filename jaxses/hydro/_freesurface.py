@@ -82,12 +82,12 @@ def _beach_weight(d_edge, beach_len):
 def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: float = 9.81,
                       panels_per_wavelength: float = 10.0, n_wavelengths: float = 3.0,
                       beach_wavelengths: float = 1.5, min_extent: float = 2.0,
-                      growth: float = 1.15, cushion=None) -> FreeSurface:
+                      growth: float = 1.15, cushion=None, first_spacing: float = 1.0) -> FreeSurface:
     """Build a conforming free-surface grid for ``hull`` at frequency ``omega`` [rad/s].
 
     The extent beyond the waterline is max(n_wavelengths * lambda, min_extent * hull length);
     the spacing grows geometrically (ratio ``growth``) from the hull waterline spacing up to
-    lambda / panels_per_wavelength. Requires ``hull.waterplane`` (the parametric shapes set it).
+    lambda / panels_per_wavelength (``first_spacing`` scales the first spacing). Requires ``hull.waterplane`` (the parametric shapes set it).
     """
     wp = hull.waterplane
     if wp is None:
@@ -101,7 +101,7 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     if wp.kind == "polar":
         R = wp.radius
         phi = np.asarray(wp.phi)
-        h0 = R * (phi[1] - phi[0])
+        h0 = first_spacing * R * (phi[1] - phi[0])
         ext = max(n_wavelengths * lam, min_extent * 2 * R)
         r = R + _stretched(ext, h0, hmax, growth)
         Rg, Pg = np.meshgrid(r, phi, indexing="ij")
@@ -117,8 +117,8 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     curves = [np.asarray(c) for c in wp.curves]
     Lh = xh[-1] - xh[0]
     ext = max(n_wavelengths * lam, min_extent * Lh)
-    hx_b = xh[-1] - xh[-2]
-    hx_s = xh[1] - xh[0]
+    hx_b = first_spacing * (xh[-1] - xh[-2])
+    hx_s = first_spacing * (xh[1] - xh[0])
     xf = xh[-1] + _stretched(ext, hx_b, hmax, growth)[1:]
     xa = xh[0] - _stretched(ext, hx_s, hmax, growth)[1:][::-1]
     X = np.concatenate([xa, xh, xf])

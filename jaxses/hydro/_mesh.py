@@ -235,16 +235,19 @@ def _quad_grid(P):
     return jnp.stack([P[:-1, :-1], P[1:, :-1], P[1:, 1:], P[:-1, 1:]], axis=2).reshape(-1, 4, 3)
 
 
-def hemisphere(radius=1.0, n_polar: int = 12, n_azimuth: int = 32) -> Mesh:
+def hemisphere(radius=1.0, n_polar: int = 12, n_azimuth: int = 32, waterline_clustering: float = 0.0) -> Mesh:
     """Floating hemisphere of radius R [m] centred at the origin, z <= 0.
 
     Flat quads between polar angles theta_i (uniform, theta from the bottom) and azimuths
     phi_k = 2 pi k / n_azimuth (n_azimuth even so no panel straddles y = 0).
+    ``waterline_clustering`` in [0, 1) blends the uniform polar spacing with a sine spacing
+    that refines the rows next to the waterline (where the hull meets the free-surface sheet).
     """
     if n_azimuth % 2:
         raise ValueError("n_azimuth must be even (port/starboard symmetry)")
     R = jnp.asarray(radius, dtype=jnp.float64)
-    th = jnp.linspace(0.0, 0.5 * jnp.pi, n_polar + 1)          # 0 at bottom
+    s_ = jnp.linspace(0.0, 1.0, n_polar + 1)
+    th = 0.5 * jnp.pi * ((1 - waterline_clustering) * s_ + waterline_clustering * jnp.sin(0.5 * jnp.pi * s_))
     ph = jnp.linspace(0.0, 2 * jnp.pi, n_azimuth + 1)
     T, Ph = jnp.meshgrid(th, ph, indexing="ij")
     P = jnp.stack([R * jnp.sin(T) * jnp.cos(Ph), R * jnp.sin(T) * jnp.sin(Ph), -R * jnp.cos(T)], axis=-1)

@@ -71,7 +71,7 @@ def omega0_from_encounter(omega_e, speed, depth, g, heading):
 
 def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf,
                rho=1025.0, g=9.81, dofs=_DOFS, beach_strength=1.0, headings=("head", "following"),
-               force_form="tuck"):
+               force_form="tuck", beach_form="kinematic"):
     """All problems at one encounter frequency on fixed meshes (pure function).
 
     hull_v (nb,4,3) half hull y>0 [m]; fs_v (nf,4,3) half free-surface grid [m]; beach (nf,)
@@ -95,12 +95,17 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
     iw = 1j * omega
     U = speed
     nu = beach_strength * omega * beach
-    a = (iw + nu)[:, None]
     Sf = S[nb:]
-    rows_f = a**2 * Sf + g * Dn[nb:]
     DxS = apply_dx(cols, coef, Sf)
     DxxS = apply_dx(cols, coef, DxS)
-    rows_f = rows_f - 2.0 * U * a * DxS + U**2 * DxxS
+    if beach_form == "rayleigh":
+        # (i w + nu - U d/dx)^2 phi + g phi_z = 0: Rayleigh damping in both FS conditions
+        a = (iw + nu)[:, None]
+        rows_f = a**2 * Sf + g * Dn[nb:] - 2.0 * U * a * DxS + U**2 * DxxS
+    else:
+        # kinematic-condition damping (Newtonian cooling of zeta only):
+        # (i w - U d/dx)^2 phi + i w nu phi + g phi_z = 0; the real wavenumber is unchanged
+        rows_f = (iw**2 + iw * nu[:, None]) * Sf + g * Dn[nb:] - 2.0 * U * iw * DxS + U**2 * DxxS
     A = jnp.concatenate([Dn[:nb].astype(rows_f.dtype), rows_f], axis=0)
 
     ndof = len(dofs)
@@ -186,7 +191,7 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
           dofs: Sequence[str] = _DOFS, *, rho: float = 1025.0, g: float = 9.81,
           free_surface: FreeSurface | None = None, panels_per_wavelength: float = 10.0,
           n_wavelengths: float = 3.0, beach_wavelengths: float = 1.5, beach_strength: float = 1.0,
-          cushion=None, wave_directions=("head", "following"), fs_scheme: str = "auto", force_form: str = "tuck") -> xr.Dataset:
+          cushion=None, wave_directions=("head", "following"), fs_scheme: str = "auto", first_spacing: float = 1.0, force_form: str = "tuck", beach_form: str = "kinematic") -> xr.Dataset:
     """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
     problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
 
@@ -219,7 +224,8 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     half = mesh.half()
     dofs = tuple(dofs)
     headings = tuple(wave_directions)
-    core = jax.jit(hydro_core, static_argnames=("depth", "rho", "g", "dofs", "headings", "force_form"))
+    core = jax.jit(hydro_core, static_argnames=("depth", "rho", "g", "dofs", "headings", "force_form",
+                                               "beach_form"))
     res = []
     fs_used = None
     for w in om:
@@ -228,7 +234,7 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
             fs = free_surface_grid(mesh, float(w), depth=depth, g=g,
                                    panels_per_wavelength=panels_per_wavelength,
                                    n_wavelengths=n_wavelengths, beach_wavelengths=beach_wavelengths,
-                                   cushion=cushion)
+                                   cushion=cushion, first_spacing=first_spacing)
         check_encloses(mesh, fs)
         tau = speed * w / g
         scheme = fs_scheme if fs_scheme != "auto" else ("upwind" if tau > 0.25 else "central")
@@ -238,7 +244,8 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
             cols, coef = central_dx(fs.vertices, fs.row_next)
         out = core(half.vertices, fs.vertices, fs.beach, fs.cushion, cols, coef, float(w),
                    float(speed), depth=float(depth), rho=rho, g=g, dofs=dofs,
-                   beach_strength=beach_strength, headings=headings, force_form=force_form)
+                   beach_strength=beach_strength, headings=headings, force_form=force_form,
+                   beach_form=beach_form)
         out = jax.tree_util.tree_map(np.asarray, out)
         out["H"] = np.asarray(fs.cushion)
         res.append(out)

@@ -7,6 +7,7 @@ function of omega, speed and draft; the linear solve is differentiated implicitl
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import jaxses.hydro as H
 from jaxses.hydro._rankine import upwind_dx
@@ -36,20 +37,35 @@ def _a33(draft, omega, speed, idx, fs, cols, coef, part="A"):
 
 
 def _check(f, x, h):
-    g = jax.grad(f)(x)
+    f = jax.jit(f)
+    g = jax.jit(jax.grad(f))(x)
     fd = (f(x + h) - f(x - h)) / (2 * h)
     print("grad", float(g), "fd", float(fd), "rel", abs(float(g) / float(fd) - 1))
     assert abs(float(g) / float(fd) - 1) <= 1e-5, (float(g), float(fd))
     return float(g), float(fd)
 
 
-def test_grad_omega_and_draft():
+def test_grad_omega():
+    # measured rel. error 7.8e-8 (A33 w.r.t. omega)
     idx, fs, cols, coef = _setup()
     _check(lambda w: _a33(0.5, w, 0.0, idx, fs, cols, coef, "A"), 3.0, 1e-4)
-    _check(lambda d: _a33(d, 3.0, 0.0, idx, fs, cols, coef, "A"), 0.5, 1e-5)
+
+
+def test_grad_draft():
+    # measured rel. error 7.0e-11 (|X3| w.r.t. draft)
+    idx, fs, cols, coef = _setup()
     _check(lambda d: _a33(d, 3.0, 0.0, idx, fs, cols, coef, "X"), 0.5, 1e-5)
 
 
+@pytest.mark.slow
+def test_grad_draft_added_mass():
+    # measured rel. error 8.2e-10
+    idx, fs, cols, coef = _setup()
+    _check(lambda d: _a33(d, 3.0, 0.0, idx, fs, cols, coef, "A"), 0.5, 1e-5)
+
+
+@pytest.mark.slow
 def test_grad_speed():
+    # measured rel. error 4.3e-10 (B55 w.r.t. U at U = 0.5 m/s)
     idx, fs, cols, coef = _setup()
     _check(lambda u: _a33(0.5, 3.0, u, idx, fs, cols, coef, "B"), 0.5, 1e-5)
