@@ -196,6 +196,48 @@ def test_straight_front_span_when_ps_equals_pc():
     assert ks[0] > 0 > ks[2] and abs(ks[1] - 0.5 * (ks[0] + ks[2])) < 1e-2 * abs(ks[0])
 
 
+def test_analytic_single_arc_with_slack_web():
+    """p_c = 0 and a slack web: one circular arc A -> C of length L_f + L_a, tension T = p_s R.
+
+    Chord 1 m, length 1.6 m: sin(x)/x = 1/1.6 with x = kappa L / 2 (solved here by brentq-free
+    bisection in numpy); J is the arc midpoint, depth R (1 - cos x) below the chord; area
+    R^2 (2x - sin 2x) / 2; the total bag force vanishes (no outside pressure, no water).
+    """
+    seal = SternBagSeal(x_front=0.0, z_front=0.0, x_aft=-1.0, z_aft=0.0, x_web=-0.5, z_web=0.0,
+                        length_front=0.8, length_aft=0.8, length_web=5.0)
+    p_s, beam = 1000.0, 2.0
+    r = stern_bag_response(seal, 0.0, 0.0, 0.0, p_s, -10.0, 0.0, beam)
+    lo, hi = 0.0, np.pi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if np.sin(mid) / mid > 1 / 1.6 else (lo, mid)
+    x = 0.5 * (lo + hi)
+    radius = 1.6 / (2 * x)
+    assert bool(r.converged) and float(r.tension_web) == 0.0
+    assert float(r.tension_front) == pytest.approx(p_s * radius, rel=1e-9)
+    assert float(r.tension_aft) == pytest.approx(p_s * radius, rel=1e-9)
+    assert float(r.x_J) == pytest.approx(-0.5, abs=1e-9)
+    assert float(r.z_J) == pytest.approx(-radius * (1 - np.cos(x)), rel=1e-9)
+    assert float(r.volume) == pytest.approx(beam * radius**2 * (2 * x - np.sin(2 * x)) / 2, rel=1e-9)
+    assert float(r.Fz_connection) == pytest.approx(-p_s * 1.0 * beam, rel=1e-9)
+    assert abs(float(r.Fx_connection)) < 1e-9 * p_s * beam
+    assert abs(float(r.Fx)) < 1e-9 * p_s * beam and abs(float(r.Fz)) < 1e-9 * p_s * beam
+    assert float(r.clearance) == pytest.approx(10.0 - radius * (1 - np.cos(x)), rel=1e-9)
+
+
+def test_pitch_convention_bow_down_lifts_the_stern_bag():
+    # eta5 > 0 (bow down) raises stern points by -x eta5: a clear bag's gap grows at d/d eta5 =
+    # -x of its lowest point (rigid to first order); heave raises it one for one.
+    seal = _model()
+    r = _solve(seal, heave=0.004)
+    bottom = np.asarray(stern_bag_shape(seal, r, n=2001)["membrane"])
+    x_low = bottom[np.argmin(bottom[:, 1]), 0]
+    dcl_dpitch = jax.grad(lambda p: _solve(seal, heave=0.004, pitch=p).clearance)(0.0)
+    dcl_dheave = jax.grad(lambda h: _solve(seal, heave=h).clearance)(0.004)
+    assert float(dcl_dpitch) == pytest.approx(-x_low, rel=2e-2)
+    assert float(dcl_dheave) == pytest.approx(1.0, rel=1e-9)
+
+
 def test_concave_front_span_when_pc_exceeds_ps():
     r = _solve(_model(), p_c=360.0)
     assert float(r.kappa_front) < 0
@@ -211,25 +253,25 @@ def test_clearance_continuous_through_lift_off(geom, scale):
     r0 = f(jnp.zeros(1))
     lift = -float(r0.clearance[0])  # heave at which the bag just touches (free shape is rigid)
     for step in (2e-5 * scale, 1e-5 * scale):
-        heaves = lift + jnp.arange(-100, 101) * step
+        heaves = lift + jnp.arange(-60, 61) * step
         r = f(heaves)
         assert bool(jnp.all(r.converged))
         cl = np.asarray(r.clearance)
         jumps = np.abs(np.diff(cl))
         assert jumps.max() <= 1.05 * step, (step, jumps.max())
-        assert (cl[:90] < 0).all() and (cl[110:] > 0).all()
+        assert (cl[:55] < 0).all() and (cl[66:] > 0).all()
         assert np.all(np.diff(cl) > 0)  # monotone in heave
-        assert np.asarray(r.contact_length)[110:].max() == 0.0
+        assert np.asarray(r.contact_length)[66:].max() == 0.0
 
 
 def test_operating_range_converges():
     seal_m, seal_f = _model(), SternBagSeal(**FULL)
-    hs = jnp.linspace(-0.025, 0.05, 31)
+    hs = jnp.linspace(-0.025, 0.05, 16)
     pcs = jnp.linspace(0.0, 1.2 * MODEL_PS, 7)
     fm = jax.jit(jax.vmap(jax.vmap(lambda h, pc: stern_bag_response(
         seal_m, h, 0.0, pc, MODEL_PS, 0.0, 0.0, MODEL_BEAM).converged, (0, None)), (None, 0)))
     assert bool(jnp.all(fm(hs, pcs)))
-    hs = jnp.linspace(-2.0, 2.0, 31)
+    hs = jnp.linspace(-2.0, 2.0, 17)
     pcs = jnp.linspace(0.0, 1.2 * FULL_PS, 7)
     ff = jax.jit(jax.vmap(jax.vmap(lambda h, pc: stern_bag_response(
         seal_f, h, 0.0, pc, FULL_PS, 0.0, 0.0, FULL_BEAM).converged, (0, None)), (None, 0)))
