@@ -358,6 +358,19 @@ def _geometry(u, prm: _Params):
 
 
 def _residual(u, prm: _Params):
+    """Scaled residual of the bag equations (DESIGN 3.4; paper 2.5; Moulijn 1997), 8 components:
+
+    1. |J - A| - L_f sinc(kappa_f L_f / 2)                     front chord (arc length L_f)
+    2. |C' - J| - (L_a - l) sinc(kappa_a (L_a - l) / 2)        reduced aft chord, C' = C + l e_w
+    3. min(T_w, L_w - |J - W|)                                 tension-only web (taut or slack)
+    4-5. -T_f t_f(J) + T_a t_a(J) + T_w (W - J)/|W - J| = 0    force balance of the junction
+    6. T_f kappa_f - (p_s - p_c)                               front arc radius T/dp
+    7. T_a kappa_a - p_s                                       aft arc radius T/p_s
+    8. min(l, h_min)                                           contact complementarity (aft lobe)
+
+    Lengths scaled by L_s, tensions by p_ref L_s, pressures by p_ref. Tangents of an arc traversed
+    from P0 to P1 with outward-bulge curvature kappa: t(P0) = R(+kappa L/2) e, t(P1) = R(-kappa L/2) e.
+    """
     g = _geometry(u, prm)
     ts = prm.pr * prm.ls
     r_front = (g["cf"] - prm.lf * _sinc(0.5 * g["kf"] * prm.lf)) / prm.ls
