@@ -74,3 +74,22 @@ def test_tau_quarter_finite():
     U = 0.25 * G / w          # tau = U omega / g = 1/4
     ds = _barge_speed(U, w)
     assert np.all(np.isfinite(ds.added_mass.values)) and np.all(np.isfinite(ds.radiation_damping.values))
+
+
+def _reciprocity(nx, nz, ppw):
+    """Green's theorem between the heave and cushion potentials (U = 0) gives
+    F_heave,cushion [N/Pa] = -V_heave [m^3/m] (hull force per unit p_c vs cushion volume per
+    unit heave)."""
+    cat = H.catamaran(1.2, "barge", length=2.0, beam=0.3, draft=0.25, nx=nx, ny=2, nz=nz)
+    ds = H.solve(cat, [4.0], wave_directions=("head",), panels_per_wavelength=ppw, n_wavelengths=2,
+                 beach_wavelengths=1.0)
+    F = complex(ds.cushion_force.values[0, 0])
+    V = complex(ds.cushion_volume.sel(cushion_mode="heave").values[0])
+    print("F_3c =", F, " -V_3 =", -V, " rel diff", abs(F + V) / abs(V))
+    return abs(F + V) / abs(V)
+
+
+@pytest.mark.slow
+def test_cushion_reciprocity():
+    # measured: 9.4% (8x2 hull, 6 panels/wavelength) -> 1.5% (16x4, 10 panels/wavelength)
+    assert _reciprocity(16, 4, 10) < 0.03
