@@ -34,9 +34,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vessel", required=True,
                    help="shipped vessel name (DUTSES, HYDROSES), a vessel TOML path, or MODULE:FUNCTION returning "
                         "a vessel pytree (with --model)")
-    p.add_argument("--model", default="jaxses",
-                   help="the forward model: 'jaxses' (jaxses.response, the nonlinear time-domain simulation; "
-                        "default) or MODULE:FUNCTION with the signature of jaxses.response")
+    p.add_argument("--model", default="auto",
+                   help="the forward model: 'nonlinear' (jaxses.response, the time-domain simulation), 'linear' "
+                        "(jaxses' linear frequency-domain model; first harmonics only), 'auto' (default: the "
+                        "model named in the data file's metadata, else nonlinear) or MODULE:FUNCTION with the "
+                        "signature of jaxses.response")
     p.add_argument("--params", nargs="+", required=True, metavar="NAME[=LO:HI]",
                    help="dotted parameter names to fit, e.g. leakage.bow_coefficient fan_cushion.slope; "
                         "optional bounds NAME=LO:HI, NAME=LO:, NAME=:HI or NAME=free (default: keep the sign "
@@ -74,14 +76,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _settings(data, args):
-    import jaxses
+    from . import _sim
 
     kw = dict(data.metadata.get("settings", {}))
     if args.n_periods is not None:
         kw["n_periods"] = args.n_periods
     if args.n_transient is not None:
         kw["n_transient"] = args.n_transient
-    return jaxses.Settings(**kw) if kw else None
+    return _sim.settings(**kw) if kw else None
 
 
 def _import(spec):
@@ -92,21 +94,23 @@ def _import(spec):
 
 
 def _load_vessel(spec):
-    import jaxses
+    from . import _sim
 
     if ":" in spec and not os.path.exists(spec):
         return _import(spec)()
-    return jaxses.load_vessel(spec)
+    return _sim.load_vessel(spec)
 
 
-def _model(spec):
-    from .problem import default_model
+def _model(spec, data):
+    from .models import MODELS, get_model
 
-    if spec == "jaxses":
-        return default_model()
+    if spec == "auto":
+        spec = data.metadata.get("model", "nonlinear")
+    if spec in MODELS:
+        return spec, get_model(spec)
     if ":" not in spec:
-        raise ValueError(f"--model {spec!r}: use 'jaxses' or MODULE:FUNCTION")
-    return _import(spec), None
+        raise ValueError(f"--model {spec!r}: use one of {', '.join(MODELS)}, auto, or MODULE:FUNCTION")
+    return spec, (_import(spec), None)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -127,17 +131,17 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         vessel = _load_vessel(args.vessel)
-        model, prepare = _model(args.model)
         env = vessel.environment
         data = load(args.data, vessel_name=vessel.name, omega_range=frequency_range(vessel),
                     depth=float(getattr(env, "depth", float("inf"))), g=float(env.g))
+        model_name, (model, prepare) = _model(args.model, data)
         initial = {}
         for item in args.initial:
             if "=" not in item:
                 return fail(f"--initial {item!r}: expected NAME=VALUE")
             k, v = item.split("=", 1)
             initial[k.strip()] = float(v)
-        settings = _settings(data, args) if args.model == "jaxses" else None
+        settings = _settings(data, args) if model_name == "nonlinear" else None
         problem = make_problem(data, vessel, args.params, settings=settings, model=model, prepare=prepare,
                                use_phase=not args.amplitude_only, initial=initial or None)
         os.makedirs(args.out, exist_ok=True)
@@ -151,8 +155,8 @@ def main(argv: list[str] | None = None) -> int:
 
     init_values = {s.name: float(get_parameter(problem.vessel, s.name)) for s in problem.specs}
     if not args.quiet:
-        print(f"fitting {', '.join(problem.names)} to {len(data)} rows of {args.data} ({args.optimizer}, "
-              f"{args.starts} start(s))", file=sys.stderr)
+        print(f"fitting {', '.join(problem.names)} to {len(data)} rows of {args.data} ({model_name} model, "
+              f"{args.optimizer}, {args.starts} start(s))", file=sys.stderr)
     bar = None if args.quiet else tqdm(total=args.max_iter * args.starts, unit="it", desc="calibrate",
                                        file=sys.stderr)
 
@@ -185,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     true = data.true_parameters
     name = vessel.name.lower()
     header = (f"jaxses calibrate {time.strftime('%Y-%m-%d %H:%M:%S')}: vessel {args.vessel}, "
-              f"parameters {' '.join(args.params)}")
+              f"model {model_name}, parameters {' '.join(args.params)}")
     text = write_report(os.path.join(args.out, "report.txt"), problem, data, result, unc, init_values, true,
                         header=header)
     rep = report_dict(problem, data, result, unc, init_values, true)

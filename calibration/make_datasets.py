@@ -2,8 +2,10 @@
 
     python -m calibration.make_datasets [--only NAME ...] [--out calibration/data]
 
-Each set is simulated by `jaxses.response` for a vessel whose calibratable parameters are set to documented
-"true" values (the shipped vessel file's assumed values times stated factors), on a test matrix laid out like
+Each set is simulated by jaxses -- by the model named in its spec: "linear" (jaxses' linear frequency-domain
+model, `calibration.models.linear_model`; what the shipped sets use, because the nonlinear time-domain model
+takes many minutes to compile on two shared cores) or "nonlinear" (`jaxses.response`) -- for a vessel whose
+calibratable parameters are set to documented "true" values (the shipped vessel file's assumed values times stated factors), on a test matrix laid out like
 the paper's (Moulijn 1998, section 3): DUTSES captive wave-force tests at 3.72 m/s with wave amplitudes
 0.01-0.04 m and omega 2-7 rad/s; DUTSES free sailing at 3.72 m/s; HYDROSES free sailing at steepness
 kA = 0.01-0.15 and omega 0.2-1.4 rad/s. The matrices are thinned (fewer frequencies and levels than the paper)
@@ -58,6 +60,7 @@ class DatasetSpec:
     floor_mean: float = 0.03
     seed: int = 0
     description: str = ""
+    model: str = "nonlinear"
 
     @property
     def params(self):
@@ -74,30 +77,30 @@ DATASETS = {
             factors={"leakage.bow_coefficient": 1.25, "leakage.stern_coefficient": 0.8, "fan_cushion.slope": 1.2},
             units={"heave_force": "N", "pitch_moment": "N m", "cushion_pressure": "Pa", "bag_pressure": "Pa"},
             phases=("heave_force", "pitch_moment", "cushion_pressure", "bag_pressure"),
-            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=1,
-            description="DUTSES captive wave-force tests (motions held at zero) at 3.72 m/s: heave force, pitch "
-                        "moment, cushion and bag pressure amplitudes and phases; amplitudes 0.01 and 0.04 m "
-                        "(the paper's range), omega 2-7 rad/s."),
+            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=1, model="linear",
+            description="DUTSES captive wave-force tests (motions held at the calm-water equilibrium) at 3.72 m/s: "
+                        "heave force, pitch moment, cushion and bag pressure amplitudes and phases; amplitudes "
+                        "0.01 and 0.04 m (the paper's range), omega 2-7 rad/s."),
         DatasetSpec(
             name="dutses_free", vessel="DUTSES", experiment="free",
             omega=(2.5, 3.5, 4.5, 5.5, 6.5), levels=(0.02,), by="amplitude",
-            quantities=("heave", "pitch", "cushion_pressure", "added_resistance"),
+            quantities=("heave", "pitch", "cushion_pressure"),
             factors={"leakage.bow_coefficient": 1.25, "leakage.stern_coefficient": 0.8},
-            units={"heave": "mm", "pitch": "deg", "cushion_pressure": "Pa", "added_resistance": "N"},
+            units={"heave": "mm", "pitch": "deg", "cushion_pressure": "Pa"},
             phases=("heave", "pitch", "cushion_pressure"),
-            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=2,
-            description="DUTSES free sailing at 3.72 m/s, amplitude 0.02 m: heave, pitch, cushion pressure "
-                        "(amplitude and phase) and added resistance."),
+            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=2, model="linear",
+            description="DUTSES free sailing at 3.72 m/s, amplitude 0.02 m: heave, pitch and cushion pressure "
+                        "amplitudes and phases."),
         DatasetSpec(
             name="hydroses_free", vessel="HYDROSES", experiment="free",
             omega=(0.3, 0.5, 0.7, 0.9, 1.1, 1.3), levels=(0.01, 0.10), by="steepness",
-            quantities=("heave_rao", "pitch_rao", "cushion_pressure_rao", "added_resistance"),
+            quantities=("heave_rao", "pitch_rao", "cushion_pressure_rao"),
             factors={"leakage.stern_coefficient": 0.8, "fan_cushion.slope": 1.2},
-            units={"heave_rao": "m/m", "pitch_rao": "rad/rad", "cushion_pressure_rao": "-", "added_resistance": "kN"},
+            units={"heave_rao": "m/m", "pitch_rao": "rad/rad", "cushion_pressure_rao": "-"},
             phases=(),
-            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=3,
+            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=3, model="linear",
             description="HYDROSES (full scale) free sailing at 45 kn: heave, pitch and cushion-pressure RAO "
-                        "amplitudes and added resistance at steepness kA = 0.01 and 0.10 (the paper: 0.01-0.15), "
+                        "amplitudes (no phases) at steepness kA = 0.01 and 0.10 (the paper: 0.01-0.15), "
                         "omega 0.3-1.3 rad/s (the paper: 0.2-1.4)."),
     )
 }
@@ -127,17 +130,20 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     """Simulate the test matrix of `spec` at the true parameters (or `values`) and return TankData (SI units
     inside, display units per row). noise=False gives the exact model output (twin experiments) with the same
     sigma. Returns (data, vessel)."""
-    import jaxses
-
+    from . import _sim
     from .problem import make_problem, predict
     from .tankdata import QUANTITIES, TankData
 
-    vessel = jaxses.load_vessel(spec.vessel)
+    vessel = _sim.load_vessel(spec.vessel)
     truth = true_values(spec, vessel) if values is None else dict(values)
     start = {n: float(np.asarray(getattr_path(vessel, n))) for n in spec.params}
     template = TankData.from_rows(_template_rows(spec, float(vessel.speed)))
-    settings = jaxses.Settings(**spec.settings)
-    pr = make_problem(template, vessel, spec.params, settings=settings, initial=truth)
+    settings = _sim.settings(**spec.settings)
+    from .models import get_model
+
+    model, prepare = get_model(spec.model)
+    pr = make_problem(template, vessel, spec.params, settings=settings, initial=truth, model=model,
+                      prepare=prepare)
     p = predict(pr, pr.z0)
     q = template.quantity
     mean = np.array([QUANTITIES[x].kind == "mean" for x in q])
@@ -161,6 +167,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
         "true_parameters": truth,
         "start_parameters": start,
         "fit_parameters": spec.params,
+        "model": spec.model,
         "settings": dict(spec.settings),
         "noise": {"model": "sigma = rel*|a| + floor*max|a| per quantity; circular Gaussian for phased rows",
                   "rel": spec.rel, "floor": spec.floor, "rel_mean": spec.rel_mean, "floor_mean": spec.floor_mean,

@@ -45,12 +45,12 @@ def default_model():
     """(model, prepare) for the jaxses simulator: model(vessel, omega, A, settings, eq) = jaxses.response with
     the calm-water equilibrium eq = prepare(vessel) = jaxses.equilibrium(vessel) solved ONCE per group (outside
     the vmap over conditions) instead of once per condition. Imported lazily."""
-    import jaxses
+    from . import _sim
 
     def model(vessel, omega, amplitude, settings, eq):
-        return jaxses.response(vessel, omega, amplitude, settings, eq=eq)
+        return _sim.response(vessel, omega, amplitude, settings, eq=eq)
 
-    return model, jaxses.equilibrium
+    return model, _sim.equilibrium
 
 
 def _env(vessel, name, default):
@@ -66,12 +66,14 @@ def _depth(vessel):
 
 
 def frequency_range(vessel) -> tuple[float, float]:
-    """Range of wave frequencies [rad/s] accepted in tank data for this vessel.
+    """Range of wave frequencies omega [rad/s] accepted in tank data for this vessel.
 
-    If the vessel provides `frequency_range()` (e.g. the span of its hydrodynamic coefficients) that is used.
-    Otherwise the range of wave lengths lambda in [L_c / 10, 100 L_c] (L_c the cushion length, or 1 m if the
-    vessel has none): shorter waves are below the seal and station resolution, longer ones are quasi-static.
-    omega = sqrt(2 pi g / lambda) in deep water.
+    If the vessel provides `frequency_range()` that is used. Otherwise wave lengths lambda in
+    [L_c / 10, 100 L_c] (L_c the cushion length, 1 m if the vessel has none): shorter waves are below the
+    seal and station resolution, longer ones quasi-static; omega = sqrt(2 pi g / lambda) (deep water).
+    (The hull coefficient table of a vessel is not used as a limit: jaxses extends it beyond its last
+    frequency, and at forward speed the encounter frequency exceeds the wave frequency.)
+    DUTSES (L_c = 3.0 m): 0.45-14.3 rad/s; HYDROSES (L_c = 144 m): 0.065-2.07 rad/s.
     """
     if hasattr(vessel, "frequency_range"):
         lo, hi = vessel.frequency_range()

@@ -1,0 +1,94 @@
+"""Forward models the calibration can fit with: (model, prepare) pairs in the form `calibration.problem` uses.
+
+    "nonlinear": jaxses.response -- the nonlinear time-domain simulation to a periodic steady state and its
+                 harmonic analysis (all quantities, incl. the mean added resistance, sinkage and trim);
+    "linear":    the linear frequency-domain model of jaxses.linear (the uniform-pressure model linearised
+                 about the calm-water equilibrium, radiation memory exact in the frequency domain): first
+                 harmonics only (heave, pitch, cushion and bag pressure, heave force, pitch moment), exact
+                 at small amplitude and much cheaper to compile and run; mean quantities are not available.
+
+Both solve the calm-water equilibrium once per (experiment, speed) group, prepare = jaxses.equilibrium.
+Complex amplitudes follow a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0
+(DESIGN 2); the linear amplitudes are scaled by the wave amplitude A [m].
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+
+__all__ = ["MODELS", "get_model", "LinearResponse", "linear_model"]
+
+
+class LinearResponse(eqx.Module):
+    """First-harmonic complex amplitudes of the linear model for wave amplitude A: heave [m], pitch [rad],
+    cushion_pressure, bag_pressure [Pa], heave_force [N], pitch_moment [N m]; omega_e [rad/s], k [rad/m]."""
+
+    heave: jax.Array
+    pitch: jax.Array
+    cushion_pressure: jax.Array
+    bag_pressure: jax.Array
+    heave_force: jax.Array
+    pitch_moment: jax.Array
+    omega_e: jax.Array
+    k: jax.Array
+
+
+def linear_model(vessel, omega, amplitude, settings, eq) -> LinearResponse:
+    """The linear frequency-domain response to a regular head wave (omega [rad/s], amplitude [m]).
+
+    `settings` is unused (accepted for the common signature); eq = jaxses.equilibrium(vessel). Motions and
+    pressures are the state amplitudes of jaxses.linear.linear_state (radiation "exact"); the captive heave
+    force and pitch moment are the first-order amplitudes of jaxses.dynamics.diagnostics along the linear
+    solution, read off as s_hat = s'(0) - i s'(pi / (2 w_e)) (s' the derivative with respect to the
+    forcing amplitude, a jax.jvp). In free mode the forces are not provided (NaN): fit motions and pressures.
+    """
+    import jax.numpy as jnp
+    from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS, diagnostics, make_forcing
+    from jaxses.linear import linear_state
+
+    mode = "free" if vessel.experiment == "free" else "captive"
+    forcing = make_forcing(vessel, omega, amplitude, mode=mode, hold=eq.eta if mode == "captive" else None)
+    y0, y_hat, (v_lin, layout, fo) = linear_state(vessel, forcing, eq, radiation="exact")
+    w = fo.omega_e
+
+    def tangent(t):
+        def g(eps):
+            y = y0 + eps * jnp.real(y_hat * jnp.exp(1j * w * t))
+            f2 = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), fo,
+                             (eps * fo.wave.amplitude, eps * fo.motion_amplitude))
+            d = diagnostics(t, y, (v_lin, layout, f2))
+            return jnp.stack([d.force_z, d.moment_y])
+
+        return jax.jvp(g, (jnp.asarray(0.0),), (jnp.asarray(1.0),))[1]
+
+    if mode == "captive":
+        forces = tangent(jnp.asarray(0.0)) - 1j * tangent(jnp.pi / (2.0 * w))
+    else:
+        forces = jnp.full(2, jnp.nan + 0j)
+    return LinearResponse(heave=y_hat[I_ETA3], pitch=y_hat[I_ETA5], cushion_pressure=y_hat[I_PC],
+                          bag_pressure=y_hat[I_PS], heave_force=forces[0], pitch_moment=forces[1],
+                          omega_e=w, k=fo.wave.k)
+
+
+def _nonlinear():
+    from .problem import default_model
+
+    return default_model()
+
+
+def _linear():
+    from . import _sim
+
+    return linear_model, _sim.equilibrium
+
+
+MODELS = {"nonlinear": _nonlinear, "linear": _linear}
+
+
+def get_model(name: str):
+    """(model, prepare) for a model name in MODELS."""
+    if name not in MODELS:
+        raise ValueError(f"unknown model {name!r}; allowed: {', '.join(MODELS)} (or MODULE:FUNCTION on the "
+                         "command line)")
+    return MODELS[name]()
