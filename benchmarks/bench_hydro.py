@@ -27,12 +27,13 @@ HULME_K1 = (0.4284, 0.2484)
 
 def _problem(n_target):
     """Hemisphere + polar free surface with about n_target unknowns (half domain)."""
-    m = H.hemisphere(1.0, 8, 32)
-    half = m.half()
-    for ppw in np.linspace(4, 60, 200):
-        fs = H.free_surface_grid(m, np.sqrt(9.81), panels_per_wavelength=ppw, n_wavelengths=3.0)
-        if half.n_panels + fs.n_panels >= n_target:
-            return half, fs
+    for naz in (32, 64, 96):
+        m = H.hemisphere(1.0, 8, naz)
+        half = m.half()
+        for ppw in np.linspace(4, 40, 150):
+            fs = H.free_surface_grid(m, np.sqrt(9.81), panels_per_wavelength=ppw, n_wavelengths=3.0)
+            if half.n_panels + fs.n_panels >= n_target:
+                return half, fs
     return half, fs
 
 

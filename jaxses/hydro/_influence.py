@@ -109,6 +109,44 @@ def _gauss(P, verts):
     return I, gradI
 
 
+def panel_geometry(verts):
+    """Per-panel data reused for every field point: (normal, edge normals, edge lengths,
+    centroid, diameter) [-, -, m, m, m]."""
+    nrm, nu, dk = _panel_geometry(verts)
+    cen = jnp.mean(verts, axis=1)
+    diam = jnp.max(jnp.linalg.norm(verts - cen[:, None, :], axis=-1), axis=1) * 2.0
+    return nrm, nu, dk, cen, diam
+
+
+def panel_integrals_pre(P, verts, geom, far_ratio=6.0):
+    """`panel_integrals` with the panel geometry precomputed by `panel_geometry`."""
+    nrm, nu, dk, cen, diam = geom
+    Ie, ge, om = _exact(P, verts, nrm, nu, dk)
+    if far_ratio is None:
+        return Ie, ge, om
+    dist = jnp.linalg.norm(P[None, :] - cen, axis=-1)
+    far = dist > far_ratio * diam
+    Pf = jnp.where(far[:, None], P[None, :], P[None, :] + 10.0 * diam[:, None] + 1.0)
+    Ig, gg = _gauss_many(Pf, verts)
+    return jnp.where(far, Ig, Ie), jnp.where(far[:, None], gg, ge), om
+
+
+def _gauss_many(Pf, verts):
+    """2x2 Gauss quadrature of 1/r for panel j seen from its own point Pf[j]."""
+    u = jnp.array([_GP[0], _GP[1], _GP[0], _GP[1]])
+    v = jnp.array([_GP[0], _GP[0], _GP[1], _GP[1]])
+    v0, v1, v2, v3 = verts[:, 0], verts[:, 1], verts[:, 2], verts[:, 3]
+    uu, vv = u[None, :, None], v[None, :, None]
+    X = ((1 - uu) * (1 - vv) * v0[:, None] + uu * (1 - vv) * v1[:, None]
+         + uu * vv * v2[:, None] + (1 - uu) * vv * v3[:, None])
+    Xu = (1 - vv) * (v1 - v0)[:, None] + vv * (v2 - v3)[:, None]
+    Xv = (1 - uu) * (v3 - v0)[:, None] + uu * (v2 - v1)[:, None]
+    J = jnp.linalg.norm(jnp.cross(Xu, Xv), axis=-1) * 0.25
+    D = Pf[:, None, :] - X
+    rr = jnp.linalg.norm(D, axis=-1)
+    return jnp.sum(J / rr, axis=1), -jnp.sum((J / rr**3)[..., None] * D, axis=1)
+
+
 def panel_integrals(P, verts, far_ratio=6.0):
     """I(P), grad I(P) and the solid angle for one field point P and all panels.
 

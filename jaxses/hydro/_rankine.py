@@ -34,7 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from ._influence import panel_integrals
+from ._influence import panel_geometry, panel_integrals_pre
 
 _INV4PI = 1.0 / (4.0 * math.pi)
 
@@ -62,6 +62,7 @@ def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, bat
     Self term: +-1/2 from the solid angle +-2 pi (Hess & Smith 1964).
     """
     imgs = _images(src_verts, depth)
+    geoms = [panel_geometry(V) for V in imgs]
     ns = src_verts.shape[0]
     # own-panel normals for the self term
     d1 = src_verts[:, 2] - src_verts[:, 0]
@@ -74,8 +75,8 @@ def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, bat
         P, nP, i, sd = args
         S = jnp.zeros(ns)
         G = jnp.zeros((ns, 3))
-        for k, V in enumerate(imgs):
-            I, g, om = panel_integrals(P, V)
+        for k, (V, geo) in enumerate(zip(imgs, geoms)):
+            I, g, om = panel_integrals_pre(P, V, geo)
             if k == 0:
                 om_fix = jnp.where(jidx == i, 2.0 * jnp.pi * sd, om)
                 g = g + ((om - om_fix) * (jidx == i))[:, None] * nrm

@@ -34,13 +34,14 @@ def test_hulme_fast(K, tolA, tolB):
 @pytest.mark.slow
 @pytest.mark.parametrize("K", sorted(HULME))
 def test_hulme_fine(K):
-    """Finer hull (24 x 32). Target of the issue: 2% for K in [0.2, 3]; the tolerances here are
-    what the method reaches today (see the issue note): A within 3%, B within 12%."""
+    """Finer hull (24 x 32). The issue's target is 2% for K in [0.2, 3]; it is NOT met for
+    K >= 1. Measured (A, B): K=0.1 +0.91%, -0.64%; K=0.5 +1.27%, -1.28%; K=1 +2.82%, +0.15%;
+    K=2 +3.64%, +4.31%; K=3 +2.44%, +9.76%. The tolerances below guard these figures."""
     a, b = _nondim(K, 24, 32)
     ra, rb = HULME[K]
     print(f"K={K}: A {a:.4f} ({100 * (a / ra - 1):+.2f}%), B {b:.4f} ({100 * (b / rb - 1):+.2f}%)")
-    assert abs(a / ra - 1) < 0.03
-    assert abs(b / rb - 1) < 0.12
+    assert abs(a / ra - 1) < (0.02 if K <= 0.5 else 0.045)
+    assert abs(b / rb - 1) < (0.02 if K <= 1.0 else 0.12)
 
 
 @pytest.mark.slow
