@@ -29,7 +29,7 @@ lowest height of that arc above the water) switches contact on and off continuou
 length grows from zero at lift-off). LIMITATION: contact is modelled on the aft span only (the bag
 lobe between the web junction and the aft attachment, which is the lowest part of the membrane for the
 geometries recommended in the module docs / report); if the front span or J would go below the water,
-``converged`` stays True but ``clearance`` reports the (negative) penetration of those parts.
+``converged`` is False (and ``clearance`` reports the negative penetration of those parts).
 
 Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l) (8, scaled by L_s = length_front +
 length_aft and p_ref = max(|p_s|, |p_c|, 1 Pa)): front and aft chord-length constraints
@@ -268,8 +268,11 @@ class SternBagResponse(eqx.Module):
         x_J, z_J: junction (earth) [m]. x_A, z_A, x_C, z_C, x_W, z_W: attachments (earth) [m].
         s_bottom: arc length from J along the aft arc to the start of the flat/lowest point [m].
         water_height, water_slope, x_ref: the water line used [m], [-], [m].
-        residual: max-norm of the scaled residual at the solution [-]. converged: residual < 1e-9 and
-            both membrane tensions positive (bool).
+        residual: max-norm of the scaled residual at the solution [-].
+        converged: True when the solution is valid (bool): residual < 1e-9, both membrane tensions
+            positive, the contact flat strictly inside the aft lobe (it has not reached J or the aft
+            attachment C) and neither the front span nor J below the water line. False flags a
+            state outside the model (e.g. the aft attachment or J immersed); do not trust it.
     """
 
     clearance: Array
@@ -613,7 +616,13 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam)
     h_min = jnp.minimum(jnp.minimum(h_front, h_aft), _height(a, prm))
     clearance = h_min - 0.125 * ka * l**2
 
-    converged = (res < 1e-9) & (tf > 0) & (ta > 0) & jnp.isfinite(res)
+    # Valid only inside the model: contact strictly inside the aft lobe (not reaching J or C) and
+    # no penetration of the water by the front span or the junction.
+    tol = 1e-6 * prm.ls
+    contact_ok = (l <= 0) | ((s1 > tol) & (lr - s1 > tol))
+    no_penetration = (jnp.minimum(h_front, _height(j, prm)) > -tol)
+    converged = ((res < 1e-9) & (tf > 0) & (ta > 0) & jnp.isfinite(res) & contact_ok
+                 & no_penetration)
     return SternBagResponse(
         clearance=clearance, contact_length=l, volume=area * beam, cushion_area=cushion_area,
         Fx_connection=fxc, Fz_connection=fzc, My_connection=myc,
