@@ -278,6 +278,14 @@ def test_operating_range_converges():
     assert bool(jnp.all(ff(hs, pcs)))
 
 
+def test_states_outside_the_model_are_flagged():
+    # Model scale: at heave -0.04 the aft attachment (z = 0.03) is below the water: not converged.
+    r = _solve(_model(), heave=-0.04)
+    assert not bool(r.converged)
+    # A state inside the range is converged (control).
+    assert bool(_solve(_model(), heave=-0.02).converged)
+
+
 FIELDS = list(MODEL)
 INPUTS = ["p_c", "p_s", "heave"]
 
