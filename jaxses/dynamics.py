@@ -16,6 +16,8 @@ position x gives -x F.
 
 from __future__ import annotations
 
+from typing import Optional
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -66,12 +68,15 @@ class Forcing(eqx.Module):
     that the solver's arguments hold no complex numbers).
 
     mode (static): "free" (heave, pitch free), "captive" (held at `hold` = (eta3, eta5)), "forced".
+    bag_guess: the stern-bag solution at the calm equilibrium (Equilibrium.bag_solution) to warm-start
+    the bag solve at every right-hand-side evaluation, or None (full continuation solve each time).
     """
 
     wave: RegularWave
     hold: jax.Array
     motion_amplitude: jax.Array
     omega_forced: jax.Array
+    bag_guess: Optional[jax.Array] = None
     mode: str = eqx.field(static=True, default="free")
 
     @property
@@ -116,7 +121,7 @@ def _real_pair(a):
 
 
 def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading="head", hold=None,
-                 motion_amplitude=None, omega_forced=None) -> Forcing:
+                 motion_amplitude=None, omega_forced=None, bag_guess=None) -> Forcing:
     env = vessel.environment
     wave = RegularWave(omega=jnp.asarray(omega, float), amplitude=jnp.asarray(amplitude, float),
                        speed=vessel.speed, depth=env.depth, heading=heading, g=_static_g(vessel))
@@ -127,49 +132,50 @@ def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading
                    motion_amplitude=jnp.zeros((2, 2)) if motion_amplitude is None
                    else _real_pair(motion_amplitude),
                    omega_forced=jnp.asarray(1.0 if omega_forced is None else omega_forced, float),
-                   mode=mode)
+                   bag_guess=bag_guess, mode=mode)
 
 
 # ----------------------------------------------------------------------------------------------------
 # Seals and volumes
 
 
-def seal_states(vessel: Vessel, q, p, t, wave: RegularWave):
+def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None):
     """Bow finger seal and stern bag responses at displacement q = (eta3, eta5), pressures p = (p_c, p_s)."""
     xb, xs = vessel.bow_seal.x_attach, vessel.stern_seal.x_front
     bow = bow_seal_response(vessel.bow_seal, q[0], q[1], p[0], wave.elevation(xb, t), wave.slope(xb, t),
                             vessel.cushion.beam, vessel.leakage.gap_smoothing)
     bag = stern_bag_response(vessel.stern_seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t),
-                             wave.slope(xs, t), vessel.cushion.beam)
+                             wave.slope(xs, t), vessel.cushion.beam, guess=bag_guess)
     return bow, bag
 
 
-def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None):
+def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_guess=None):
     """(V_c, V_s) [m^3] (DESIGN 3.2).
 
-    V_c = B_c int_{x_s}^{x_b} (z_d + eta3 - x eta5 - zeta_in) dx - B_c (A_bow + A_bag) [+ A_c p_c/(rho g)],
+    V_c = B_c int_{x_s}^{x_b} (z_d + eta3 - x eta5 - zeta_in) dx - B_c (A_bow + A_bag) + C_d p_c
+          [+ A_c p_c/(rho g)],
     with the incident-wave integral in closed form, A_bow/A_bag the x-z areas that the seals cut out of the
-    cushion prism, and the last term only for the quasi-static free-surface model. `seals` = (bow, bag)
-    responses if already solved at (q, p, t).
+    cushion prism, C_d the diaphragm compliance, and the last term only for the quasi-static free-surface
+    model. `seals` = (bow, bag) responses if already solved at (q, p, t).
     """
-    bow, bag = seal_states(vessel, q, p, t, wave) if seals is None else seals
+    bow, bag = seal_states(vessel, q, p, t, wave, bag_guess) if seals is None else seals
     B, xs, xb = vessel.cushion.beam, vessel.x_stern, vessel.x_bow
     L = xb - xs
     xc = 0.5 * (xs + xb)
     v_c = B * L * (vessel.cushion.deck_height + q[0] - xc * q[1]) - wave.volume_rectangle(xs, xb, B, t)
-    v_c = v_c - B * (bow.cushion_area + bag.cushion_area)
+    v_c = v_c - B * (bow.cushion_area + bag.cushion_area) + vessel.cushion.diaphragm_compliance * p[0]
     if vessel.cushion.free_surface == "static":
         env = vessel.environment
         v_c = v_c + B * L * p[0] / (env.rho_water * env.g)
     return jnp.stack([v_c, bag.volume])
 
 
-def volumes_and_derivatives(vessel: Vessel, q, p, t, wave: RegularWave):
+def volumes_and_derivatives(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None):
     """Volumes (2,), their Jacobian d(V_c, V_s)/d(eta3, eta5, p_c, p_s, t) (2, 5) and the seal responses,
     from ONE seal solve (forward mode through the implicit seal solutions)."""
 
     def fn(z):
-        seals = seal_states(vessel, z[:2], z[2:4], z[4], wave)
+        seals = seal_states(vessel, z[:2], z[2:4], z[4], wave, bag_guess)
         return plenum_volumes(vessel, z[:2], z[2:4], z[4], wave, seals), seals
 
     z = jnp.concatenate([q, p, jnp.atleast_1d(t)])
@@ -212,9 +218,9 @@ def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     q, v = forcing.motion(t, y)
     p = y[jnp.array([I_PC, I_PS])]
     if with_volume_derivatives:
-        vol, dvol, (bow, bag) = volumes_and_derivatives(vessel, q, p, t, wave)
+        vol, dvol, (bow, bag) = volumes_and_derivatives(vessel, q, p, t, wave, forcing.bag_guess)
     else:
-        bow, bag = seal_states(vessel, q, p, t, wave)
+        bow, bag = seal_states(vessel, q, p, t, wave, forcing.bag_guess)
         vol = plenum_volumes(vessel, q, p, t, wave, (bow, bag))
         dvol = None
 

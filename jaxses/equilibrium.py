@@ -23,7 +23,8 @@ from .vessel import Vessel
 class Equilibrium(eqx.Module):
     """Calm-water equilibrium: heave (sinkage, + up) [m], pitch (trim, + bow down) [rad], p_c, p_s [Pa],
     flows [m^3/s] (fan cushion, fan bag, leak bow, leak stern, bag->cushion), seal gaps [m], lift/weight
-    [-] (p_c A_c / (M g)), max |residual| (scaled) and `converged` (bool)."""
+    [-] (p_c A_c / (M g)), the stern-bag solution there (warm start of the bag solve during runs),
+    max |residual| (scaled) and `converged` (bool)."""
 
     heave: jax.Array
     pitch: jax.Array
@@ -37,6 +38,7 @@ class Equilibrium(eqx.Module):
     gap_bow: jax.Array
     gap_stern: jax.Array
     lift_to_weight: jax.Array
+    bag_solution: jax.Array
     residual: jax.Array
     converged: jax.Array
 
@@ -109,7 +111,8 @@ def equilibrium(vessel: Vessel, *, captive=None, rtol=1e-12, atol=1e-12, max_ste
     return Equilibrium(heave=eta[0], pitch=eta[1], p_c=p[0], p_s=p[1], q_fan_cushion=ev["q_fc"],
                        q_fan_bag=ev["q_fs"], q_leak_bow=ev["q_bow"], q_leak_stern=ev["q_stern"],
                        q_bag_to_cushion=ev["q_sc"], gap_bow=ev["gap_b"], gap_stern=ev["gap_s"],
-                       lift_to_weight=p[0] * vessel.cushion_area / vessel.weight, residual=res,
+                       lift_to_weight=p[0] * vessel.cushion_area / vessel.weight,
+                       bag_solution=jax.lax.stop_gradient(ev["bag"].solution), residual=res,
                        converged=converged)
 
 

@@ -119,6 +119,6 @@ def linear_response(vessel, omega, amplitude=1.0, eq=None, *, radiation="exact",
     from .equilibrium import equilibrium
 
     eq = equilibrium(vessel) if eq is None else eq
-    forcing = make_forcing(vessel, omega, amplitude, heading=heading)
+    forcing = make_forcing(vessel, omega, amplitude, heading=heading, bag_guess=eq.bag_solution)
     y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation=radiation)
     return forcing, y_hat, d_hat

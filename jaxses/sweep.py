@@ -69,7 +69,7 @@ def calm_diagnostics(vessel, eq: Equilibrium, heading="head"):
     """Diagnostics at rest in calm water at the equilibrium (the reference of every 'added' quantity)."""
     layout = layout_of(vessel)
     mode = "free" if vessel.experiment == "free" else "captive"
-    forcing = make_forcing(vessel, 1.0, 0.0, mode=mode, heading=heading, hold=eq.eta)
+    forcing = make_forcing(vessel, 1.0, 0.0, mode=mode, heading=heading, hold=eq.eta, bag_guess=eq.bag_solution)
     y = _state_from(vessel, eq.eta, eq.p, layout)
     return diagnostics(jnp.asarray(0.0), y, (vessel, layout, forcing))
 
@@ -106,7 +106,7 @@ def response(vessel, omega, amplitude, settings: Settings | None = None, eq: Equ
     eq = equilibrium(vessel) if eq is None else eq
     mode = "free" if vessel.experiment == "free" else "captive"
     forcing = make_forcing(vessel, omega, amplitude, mode=mode, heading=heading,
-                           hold=eq.eta if mode == "captive" else None)
+                           hold=eq.eta if mode == "captive" else None, bag_guess=eq.bag_solution)
     run = simulate(vessel, forcing, eq, settings)
     calm = calm_diagnostics(vessel, eq, heading)
     return analyse(run, forcing, eq, calm, settings)
@@ -242,7 +242,8 @@ def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Datas
 
     @jax.jit
     def one(w):
-        forcing = make_forcing(vessel, w, 1.0, mode=mode, heading=heading, hold=eq.eta if mode == "captive" else None)
+        forcing = make_forcing(vessel, w, 1.0, mode=mode, heading=heading, hold=eq.eta if mode == "captive" else None,
+                               bag_guess=eq.bag_solution)
         y_hat, d = linear_diagnostics(vessel, forcing, eq, radiation=radiation)
         return d, forcing.omega_e
 

@@ -79,10 +79,13 @@ class Cushion(eqx.Module):
     finger seal's attachment (x_b = bow_seal.x_attach). `free_surface` (static) selects the water surface
     response to the cushion pressure inside the cushion: "rigid" (incident wave only) or "static"
     (quasi-static depression p_c/(rho_w g), the zero-frequency limit of the pressure mode, DESIGN 3.2).
+    diaphragm_compliance C_d [m^3/Pa]: a flexible diaphragm in the wet deck (paper 3.1, used in model
+    tests to scale the cushion stiffness) adds C_d p_c to the cushion volume; 0 for none.
     """
 
     beam: jax.Array
     deck_height: jax.Array
+    diaphragm_compliance: jax.Array
     free_surface: str = eqx.field(static=True, default="rigid")
 
 

@@ -44,6 +44,7 @@ SCHEMA: dict[tuple[str, str], tuple] = {
     ("hulls", "damping_scale"): ("-", 0.0, 100.0, True, False, 1.0),
     ("cushion", "beam"): ("m", 0.0, 1e2, False, True, None),
     ("cushion", "deck_height"): ("m", 0.0, 1e2, False, True, None),
+    ("cushion", "diaphragm_compliance"): ("m^3/Pa", 0.0, 1e3, True, False, 0.0),
     ("fan_cushion", "flow0"): ("m^3/s", 0.0, INF, False, True, None),
     ("fan_cushion", "pressure0"): ("Pa", 0.0, INF, False, True, None),
     ("fan_cushion", "slope"): ("m^3/(s Pa)", -INF, 0.0, False, True, None),
@@ -250,15 +251,18 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
         if not hpath.exists():
             raise VesselFileError(f"{where}: vessel.hydro = {hydro!r}: file not found (or use 'none')")
         ds = load_hydro_dataset(hpath)
-        # Kernel defaults scale with the hull: dt = 0.02 sqrt(L/g), t_max = 15 sqrt(L/g), 8 exponentials.
+        # Kernel defaults scale with the hull, dt = 0.0127 sqrt(L/g), t_max = 200 sqrt(L/g) (0.05 s and
+        # 790 s for HYDROSES: the zero-speed gap resonances between the hulls make the kernel ring for
+        # minutes), 40 exponentials per kernel entry (B reproduced to 0.15%, see tests/test_radiation.py).
         tau = math.sqrt(v["hulls.length"] / v["environment.g"])
-        opts = {"dt": 0.02 * tau, "t_max": 15.0 * tau, "order": 8, **(hydro_options or {})}
+        opts = {"dt": 0.0127 * tau, "t_max": 200.0 * tau, "order": 40, **(hydro_options or {})}
         radiation = radiation_model_from_dataset(ds, **opts)
 
     hulls = Hulls(x=jnp.asarray(x), weights=jnp.asarray(w), waterline_beam=jnp.asarray(b),
                   section_area=jnp.asarray(s), draft=jnp.asarray(d), z_buoyancy=jnp.asarray(zb),
                   damping_scale=a("hulls.damping_scale"), radiation=radiation)
-    cushion = Cushion(beam=a("cushion.beam"), deck_height=a("cushion.deck_height"), free_surface=free_surface)
+    cushion = Cushion(beam=a("cushion.beam"), deck_height=a("cushion.deck_height"),
+                      diaphragm_compliance=a("cushion.diaphragm_compliance"), free_surface=free_surface)
 
     def fan(sec):
         dyn = data.get(sec, {}).get("dynamic", False)

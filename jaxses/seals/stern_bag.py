@@ -80,6 +80,7 @@ _N_NEWTON = 30  # iterations of the first (free-hanging) solve
 _N_STAGES = 8  # continuation stages in the water height
 _N_STAGE_ITERS = 8  # Newton iterations per stage
 _N_NEWTON_FINAL = 12
+_N_NEWTON_WARM = 10  # iterations from a warm start (``guess``), e.g. inside a time integration
 # Tie-break of p_s == p_c: the front span's pressure jump is biased by +1e-10 p_ref, so a
 # slack front span (possible only at p_s == p_c, where its shape is indeterminate) bulges outward.
 _DP_BIAS = 1e-10
@@ -273,6 +274,7 @@ class SternBagResponse(eqx.Module):
             positive, the contact flat strictly inside the aft lobe (it has not reached J or the aft
             attachment C) and neither the front span nor J below the water line. False flags a
             state outside the model (e.g. the aft attachment or J immersed); do not trust it.
+        solution: the scaled unknowns (8,) of the solve, to warm-start a nearby solve (``guess``).
     """
 
     clearance: Array
@@ -304,6 +306,7 @@ class SternBagResponse(eqx.Module):
     x_ref: Array
     residual: Array
     converged: Array
+    solution: Array
 
 
 class _Params(NamedTuple):
@@ -521,9 +524,17 @@ def _continuation_guess(prm: _Params):
     return jax.lax.fori_loop(1, _N_STAGES + 1, stage, u)
 
 
-def _solve(prm: _Params):
-    u0 = jax.lax.stop_gradient(_continuation_guess(prm))
-    return jax.lax.custom_root(lambda u: _residual(u, prm), u0, _newton_solve, _tangent_solve)
+def _solve(prm: _Params, guess=None):
+    """Newton solve of the bag unknowns; from the continuation guess, or warm-started from `guess`
+    (scaled unknowns of a nearby solved state, e.g. the calm-water equilibrium) with _N_NEWTON_WARM
+    iterations. Either way the derivatives come from the implicit function theorem (custom_root)."""
+    if guess is None:
+        u0 = jax.lax.stop_gradient(_continuation_guess(prm))
+        solve = _newton_solve
+    else:
+        u0 = jax.lax.stop_gradient(jnp.asarray(guess, dtype=jnp.float64))
+        solve = lambda f, u: _newton_solve(f, u, _N_NEWTON_WARM)  # noqa: E731
+    return jax.lax.custom_root(lambda u: _residual(u, prm), u0, solve, _tangent_solve)
 
 
 def _polygon_area(pts):
@@ -543,6 +554,7 @@ def stern_bag_response(
     water_height: ArrayLike,
     water_slope: ArrayLike,
     beam: ArrayLike,
+    guess=None,
 ) -> SternBagResponse:
     """Solve the stern bag shape and return its gap, volume and forces (DESIGN 3.4; paper 2.5).
 
@@ -554,6 +566,8 @@ def stern_bag_response(
         water_height: mean water height at the seal [m] (earth z of the water line at x = x_front).
         water_slope: mean water slope dz_w/dx at the seal [-].
         beam: cushion beam [m] (the bag spans it).
+        guess: optional ``solution`` of a nearby state (8,): skips the continuation and runs a short
+            warm-started Newton solve (much cheaper; used inside time integrations).
 
     Returns:
         SternBagResponse; ``converged`` flags a failed solve (do not trust the outputs then).
@@ -566,14 +580,14 @@ def stern_bag_response(
     """
     as64 = lambda v: jnp.asarray(v, dtype=jnp.float64)  # noqa: E731
     seal = jax.tree.map(as64, seal)
-    return _response_jit(seal, *map(as64, (heave, pitch, p_c, p_s, water_height, water_slope, beam)))
+    return _response_jit(seal, *map(as64, (heave, pitch, p_c, p_s, water_height, water_slope, beam)), guess)
 
 
 @jax.jit
-def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam):
+def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam, guess=None):
     """Jitted body of :func:`stern_bag_response` (all inputs float64 arrays)."""
     prm = _params(seal, heave, pitch, p_c, p_s, water_height, water_slope)
-    u = _solve(prm)
+    u = _solve(prm, guess)
     res = jnp.max(jnp.abs(_residual(u, prm)))
     g = _geometry(u, prm)
     a, c, w, j = prm.a, prm.c, prm.w, g["j"]
@@ -630,7 +644,7 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam)
         tension_front=tf, tension_aft=ta, tension_web=tw, kappa_front=kf, kappa_aft=ka,
         x_J=j[0], z_J=j[1], x_A=a[0], z_A=a[1], x_C=c[0], z_C=c[1], x_W=w[0], z_W=w[1],
         s_bottom=s1, water_height=prm.h, water_slope=prm.slope, x_ref=prm.xref,
-        residual=res, converged=converged,
+        residual=res, converged=converged, solution=u,
     )
 
 

@@ -1,0 +1,124 @@
+"""Benchmark of the nonlinear simulator (issue 2): prints ratios against baselines measured in the same run.
+
+    python benchmarks/bench_simulator.py [--n-omega 32] [--periods 30] [--baseline-conditions 4]
+
+Figures printed:
+* compile time and warm time of one jit-compiled vmapped HYDROSES sweep, 4 steepnesses x n_omega
+  frequencies, full nonlinear model, `--periods` encounter periods analysed after the transient;
+* jax.grad of a least-squares loss over the same sweep (w.r.t. leakage and fan parameters) as a ratio to
+  the warm forward time;
+* peak resident memory of the process;
+* the baseline: the same equations integrated by scipy.integrate.solve_ivp (RK45, same tolerances), one
+  condition at a time from Python, with the right-hand side evaluated by NumPy calls into the same model
+  function (jitted per call: the straightforward way to drive these equations from SciPy). The baseline
+  runs `--baseline-conditions` conditions and is scaled to the full sweep (stated in the output).
+Targets (issue 2): warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward,
+peak memory <= 4 GB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import jaxses
+from jaxses.dynamics import layout_of, make_forcing, rhs
+from jaxses.equilibrium import equilibrium
+from jaxses.simulate import Settings, initial_state, state_scale
+from jaxses.sweep import response_grid
+from jaxses.vessel import set_parameters
+
+
+def peak_rss_gb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vessel", default="HYDROSES")
+    ap.add_argument("--n-omega", type=int, default=32)
+    ap.add_argument("--periods", type=int, default=30)
+    ap.add_argument("--transient", type=int, default=5)
+    ap.add_argument("--baseline-conditions", type=int, default=4)
+    ap.add_argument("--skip-grad", action="store_true")
+    args = ap.parse_args(argv)
+
+    vessel = jaxses.load_vessel(args.vessel)
+    settings = Settings(n_transient=args.transient, n_periods=args.periods, samples_per_period=32)
+    omega = np.linspace(0.2, 1.4, args.n_omega) if args.vessel.upper() == "HYDROSES" else np.linspace(2, 7, args.n_omega)
+    steep = np.array([0.01, 0.05, 0.10, 0.15])
+    k = omega**2 / 9.81
+    W = jnp.asarray(np.repeat(omega[None, :], 4, 0).ravel())
+    A = jnp.asarray((steep[:, None] / k[None, :]).ravel())
+    n = W.size
+    print(f"{vessel.name}: {len(steep)} steepnesses x {args.n_omega} frequencies = {n} runs, "
+          f"{args.transient} + {args.periods} encounter periods each, devices {jax.devices()}")
+
+    t0 = time.perf_counter()
+    r = response_grid(vessel, W, A, settings)
+    jax.block_until_ready(r)
+    t_first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    r = response_grid(vessel, W, A * 1.0000001, settings)
+    jax.block_until_ready(r)
+    t_warm = time.perf_counter() - t0
+    ok = int(np.sum(np.asarray(r.solver_ok) & np.asarray(r.finite)))
+    print(f"sweep: compile+first run {t_first:.1f} s, warm run {t_warm:.2f} s ({ok}/{n} runs valid)")
+
+    if not args.skip_grad:
+        target = jax.lax.stop_gradient(jnp.abs(r.heave))
+        names = ["leakage.bow_coefficient", "leakage.stern_coefficient", "fan_cushion.slope"]
+        x0 = {nm: jaxses.get_parameter(vessel, nm) for nm in names}
+
+        @jax.jit
+        def loss(x):
+            v = set_parameters(vessel, x)
+            rr = response_grid(v, W, A, settings)
+            return jnp.sum((jnp.abs(rr.heave) * 1.01 - target) ** 2)
+
+        g = jax.jit(jax.grad(loss))
+        t0 = time.perf_counter()
+        jax.block_until_ready(g(x0))
+        t_gc = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        jax.block_until_ready(g(x0))
+        t_g = time.perf_counter() - t0
+        print(f"gradient of the least-squares loss: compile+first {t_gc:.1f} s, warm {t_g:.2f} s "
+              f"= {t_g / t_warm:.2f} x the warm forward sweep")
+
+    # Baseline: scipy solve_ivp, one condition at a time.
+    from scipy.integrate import solve_ivp
+
+    eq = jax.jit(equilibrium)(vessel)
+    layout = layout_of(vessel)
+    scale = np.asarray(state_scale(vessel, layout))
+    m = min(args.baseline_conditions, n)
+    idx = np.linspace(0, n - 1, m).astype(int)
+    f_jit = jax.jit(lambda t, y, w, a: rhs(t, y, (vessel, layout, make_forcing(vessel, w, a, bag_guess=eq.bag_solution))))
+    y0_jit = jax.jit(lambda w, a: initial_state(vessel, make_forcing(vessel, w, a, bag_guess=eq.bag_solution), eq, layout))
+    jax.block_until_ready(f_jit(0.0, jnp.asarray(y0_jit(1.0, 0.1)), 1.0, 0.1))
+    t0 = time.perf_counter()
+    nfev = 0
+    for i in idx:
+        w, a = float(W[i]), float(A[i])
+        we = float(make_forcing(vessel, w, a).omega_e)
+        T = 2 * np.pi / we
+        y0 = np.asarray(y0_jit(w, a)) / scale
+        sol = solve_ivp(lambda t, z: np.asarray(f_jit(t, z * scale, w, a)) / scale, (0.0, (args.transient + args.periods) * T),
+                        y0, method="RK45", rtol=settings.rtol, atol=settings.atol,
+                        t_eval=T * (args.transient + np.arange(args.periods * 32) / 32))
+        nfev += sol.nfev
+    t_base = (time.perf_counter() - t0) * n / m
+    print(f"baseline scipy solve_ivp(RK45): {m} runs in {t_base * m / n:.1f} s ({nfev} RHS calls) "
+          f"-> {t_base:.1f} s for the full sweep (scaled); jaxses warm sweep is {t_base / t_warm:.1f} x faster")
+    print(f"peak resident memory: {peak_rss_gb():.2f} GB")
+    print("targets: warm sweep <= 20 s, >= 30x baseline, gradient <= 5x forward, memory <= 4 GB")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,75 @@
+"""Calm-water equilibrium (issue 2 item 4): balances to 1e-9, the paper's figures come out of the solve,
+implicit gradients equal finite differences."""
+
+import jax
+import jax.numpy as jnp
+import pytest
+
+from jaxses.equilibrium import equilibrium, residuals
+from jaxses.vessel import set_parameters
+from jaxses.vessel_io import load_vessel
+
+solve = jax.jit(equilibrium)
+
+
+@pytest.fixture(scope="module")
+def dutses():
+    return load_vessel("DUTSES")
+
+
+@pytest.fixture(scope="module")
+def hydroses():
+    return load_vessel("HYDROSES")
+
+
+def test_dutses_captive_equilibrium_gives_paper_pressures(dutses):
+    eq = solve(dutses)
+    assert bool(eq.converged)
+    r, _ = residuals(dutses, eq.eta, eq.p)
+    assert float(jnp.max(jnp.abs(r[2:]))) < 1e-9
+    assert float(eq.p_c) == pytest.approx(300.0, abs=0.05)   # paper Table 1
+    assert float(eq.p_s) == pytest.approx(306.0, abs=0.05)
+    # the fans feed exactly the leakage
+    assert float(eq.q_fan_cushion + eq.q_bag_to_cushion) == pytest.approx(
+        float(eq.q_leak_bow + eq.q_leak_stern), rel=1e-9)
+    assert float(eq.q_fan_bag) == pytest.approx(float(eq.q_bag_to_cushion), rel=1e-9)
+
+
+def test_hydroses_free_equilibrium_balances_weight_and_trim(hydroses):
+    eq = solve(hydroses)
+    assert bool(eq.converged)
+    r, _ = residuals(hydroses, eq.eta, eq.p)
+    assert float(jnp.max(jnp.abs(r))) < 1e-9   # F_z/W, M_y/(W L), flows/Q0
+    assert float(eq.p_c) == pytest.approx(11110.0, rel=1e-3)  # paper Table 2
+    assert float(eq.lift_to_weight) == pytest.approx(0.85, abs=0.005)  # paper 4.1
+    assert abs(float(eq.heave)) < 0.5 and abs(float(eq.pitch)) < 0.01
+    assert float(eq.gap_bow) > 0 and float(eq.gap_stern) > 0
+
+
+@pytest.mark.parametrize("name,param", [
+    ("DUTSES", "leakage.bow_coefficient"),
+    ("DUTSES", "fan_cushion.slope"),
+    ("DUTSES", "stern_seal.length_aft"),
+    ("DUTSES", "leakage.bag_orifice_area"),
+])
+def test_equilibrium_gradient_matches_finite_difference(dutses, name, param):
+    def p_c(x):
+        return solve(set_parameters(dutses, {param: x})).p_c
+
+    from jaxses.vessel import get_parameter
+
+    x0 = float(get_parameter(dutses, param))
+    g = float(jax.grad(p_c)(x0))
+    h = 1e-4 * abs(x0)
+    fd = (float(p_c(x0 + h)) - float(p_c(x0 - h))) / (2 * h)
+    assert g == pytest.approx(fd, rel=1e-5), (g, fd)
+
+
+def test_leakage_smoothing_converges(dutses):
+    """Equilibrium pressure converges as the gap smoothing eps -> 0 (DESIGN 3.3)."""
+    vals = []
+    for eps in [5e-4, 1e-4, 2e-5, 4e-6]:
+        vals.append(float(solve(set_parameters(dutses, {"leakage.gap_smoothing": eps})).p_c))
+    d = [abs(vals[i + 1] - vals[i]) for i in range(3)]
+    assert d[1] < d[0] and d[2] < d[1]
+    assert d[2] < 1e-3 * vals[-1]

@@ -1,0 +1,105 @@
+"""Time-domain simulation (issue 2 items 8-12): consistency with the linear model at small amplitude,
+physics checks in words, vmap == loop, gradients of simulated RAOs == finite differences."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxses
+from jaxses.equilibrium import equilibrium
+from jaxses.linear import linear_diagnostics
+from jaxses.dynamics import make_forcing
+from jaxses.simulate import PhysicsError, Settings, describe_failures
+from jaxses.sweep import response, response_grid
+from jaxses.vessel import get_parameter, set_parameters
+from jaxses.vessel_io import load_vessel
+
+SETTINGS = Settings(n_transient=2, n_periods=4, samples_per_period=32, rtol=1e-8, atol=1e-10)
+
+
+@pytest.fixture(scope="module")
+def dutses():
+    return load_vessel("DUTSES")
+
+
+@pytest.fixture(scope="module")
+def dutses_eq(dutses):
+    return jax.jit(equilibrium)(dutses)
+
+
+@pytest.fixture(scope="module")
+def run_one(dutses, dutses_eq):
+    return jax.jit(lambda w, a: response(dutses, w, a, SETTINGS, dutses_eq))
+
+
+@pytest.fixture(scope="module")
+def linear_one(dutses, dutses_eq):
+    def f(w, a):
+        fo = make_forcing(dutses, w, a, mode="captive", hold=dutses_eq.eta, bag_guess=dutses_eq.bag_solution)
+        return linear_diagnostics(dutses, fo, dutses_eq, radiation="state_space")[1]
+
+    return jax.jit(f)
+
+
+@pytest.mark.parametrize("omega", [3.0, 5.5])
+def test_small_amplitude_matches_linear_model(run_one, linear_one, omega):
+    A = 2e-5  # kA ~ 5e-5: far inside the linear range
+    r = run_one(omega, A)
+    lin = linear_one(omega, A)
+    assert bool(r.solver_ok) and bool(r.finite)
+    for nonlinear, linear in [(r.cushion_pressure, lin.p[0]), (r.bag_pressure, lin.p[1]),
+                              (r.heave_force, lin.force_z), (r.pitch_moment, lin.moment_y)]:
+        assert abs(nonlinear - linear) < 0.01 * abs(linear), (nonlinear, linear)
+    assert float(r.steady_state_change) < 1e-3
+
+
+def test_captive_added_resistance_is_second_order(run_one):
+    r1 = run_one(4.0, 2e-4)
+    r2 = run_one(4.0, 4e-4)
+    ratio = float(r2.added_resistance) / float(r1.added_resistance)
+    assert ratio == pytest.approx(4.0, rel=0.05)
+
+
+def test_large_waves_leave_physics_in_words(run_one, dutses):
+    r = run_one(4.0, 0.2)  # far beyond the model's range: the cushion pressure goes below ambient
+    msgs = describe_failures(r, "A=0.2 m")
+    assert msgs and any("cushion pressure fell" in m or "diverged" in m or "integration failed" in m for m in msgs)
+    with pytest.raises(PhysicsError, match="A=0.2 m"):
+        jaxses.check_run(r, "A=0.2 m")
+
+
+def test_raos_refuses_bad_arguments(dutses):
+    with pytest.raises(ValueError, match="omega"):
+        jaxses.raos(dutses, [-1.0, 2.0], amplitude=[0.01])
+    with pytest.raises(ValueError, match="breaking limit"):
+        jaxses.raos(dutses, [6.0], steepness=[0.6])
+    with pytest.raises(ValueError, match="exactly one"):
+        jaxses.raos(dutses, [3.0])
+
+
+def test_gradient_of_simulated_pressure_rao_matches_finite_differences(dutses, dutses_eq):
+    """jax.grad through diffrax (and the implicit seal and equilibrium solves) vs central differences."""
+
+    def amp(x, name):
+        v = set_parameters(dutses, {name: x})
+        return jnp.abs(response(v, 4.0, 0.005, SETTINGS).cushion_pressure)
+
+    for name in ["leakage.stern_coefficient", "fan_cushion.slope"]:
+        f = jax.jit(lambda x: amp(x, name))
+        x0 = float(get_parameter(dutses, name))
+        g = float(jax.jit(jax.grad(lambda x: amp(x, name)))(x0))
+        h = 1e-4 * abs(x0)
+        fd = (float(f(x0 + h)) - float(f(x0 - h))) / (2 * h)
+        assert g == pytest.approx(fd, rel=1e-5), (name, g, fd)
+
+
+@pytest.mark.slow
+def test_vmap_sweep_equals_loop(dutses, dutses_eq, run_one):
+    w = jnp.array([3.0, 5.0])
+    a = jnp.array([0.005, 0.01])
+    batched = response_grid(dutses, w, a, SETTINGS)
+    for i in range(2):
+        single = run_one(w[i], a[i])
+        assert abs(batched.cushion_pressure[i] - single.cushion_pressure) < 1e-8 * abs(single.cushion_pressure)
+        assert abs(batched.added_resistance[i] - single.added_resistance) < 1e-8 * abs(single.added_resistance) + 1e-12
