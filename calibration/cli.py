@@ -44,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "optional bounds NAME=LO:HI, NAME=LO:, NAME=:HI or NAME=free (default: keep the sign "
                         "of the initial value, by a log transform)")
     p.add_argument("--initial", nargs="*", default=[], metavar="NAME=VALUE",
-                   help="start values (default: the vessel file's values)")
+                   help="start values (default: the data file's start_parameters metadata if any, else the "
+                        "vessel file's values)")
     p.add_argument("--optimizer", choices=("lbfgs", "adam", "lm"), default="lbfgs",
                    help="optax L-BFGS (default), optax Adam, or Levenberg-Marquardt on the residuals")
     p.add_argument("--max-iter", type=int, default=100, help="iterations per start (default 100)")
@@ -141,6 +142,10 @@ def main(argv: list[str] | None = None) -> int:
                 return fail(f"--initial {item!r}: expected NAME=VALUE")
             k, v = item.split("=", 1)
             initial[k.strip()] = float(v)
+        if not initial:
+            # a (synthetic) data file may say where its fits start; the vessel file otherwise
+            names = {x.split("=", 1)[0].strip() for x in args.params}
+            initial = {k: float(v) for k, v in data.metadata.get("start_parameters", {}).items() if k in names}
         settings = _settings(data, args) if model_name == "nonlinear" else None
         problem = make_problem(data, vessel, args.params, settings=settings, model=model, prepare=prepare,
                                use_phase=not args.amplitude_only, initial=initial or None)

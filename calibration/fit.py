@@ -41,7 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from .problem import Problem, loss, loss_and_grad, residuals
+from .problem import Problem, evaluate, loss
 
 __all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch"]
 
@@ -166,14 +166,17 @@ def _lbfgs_step(z, state, problem, max_step):
     return z_new, state, value, grad
 
 
-@eqx.filter_jit
 def _lm_step(z, state, problem, max_step):
-    """One Levenberg-Marquardt iteration with ONE forward-mode Jacobian evaluation: z is the trial point;
-    it is accepted (becomes the current point, lam /= 3) if its loss is below the current one, else rejected
-    (lam *= 4); the next trial point is computed from the current point. Returns value and gradient at the
-    current point (state["z"])."""
-    jac, r = jax.jacfwd(lambda zz: (residuals(zz, problem),) * 2, has_aux=True)(z)
-    jac = jac[0] if isinstance(jac, tuple) else jac
+    """One Levenberg-Marquardt iteration with ONE forward-mode Jacobian evaluation (`problem.evaluate`, the
+    same compiled function the uncertainty and the plots use): z is the trial point; it is accepted (becomes
+    the current point, lam /= 3) if its loss is below the current one, else rejected (lam *= 4); the next
+    trial point is computed from the current point. Returns value and gradient at the current point."""
+    jac, r, _ = evaluate(z, problem)
+    return _lm_update(z, jac, r, state, max_step)
+
+
+@jax.jit
+def _lm_update(z, jac, r, state, max_step):
     f = 0.5 * jnp.sum(r**2)
     accept = (~state["init"]) | (jnp.isfinite(f) & (f < state["f"]))
     pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731

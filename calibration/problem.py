@@ -269,15 +269,18 @@ def _predict_sorted(z, problem: Problem):
     return jnp.concatenate([_group_predictions(problem, vessel, g) for g in problem.groups])
 
 
-def residuals(z, problem: Problem):
-    """Weighted residual vector r(z) of length 2 n (module docstring; zeros pad the unused components)."""
-    p = _predict_sorted(z, problem)
+def _residuals_from(p, problem: Problem):
     re, im = jnp.real(p), jnp.imag(p)
     amp = jnp.sqrt(re**2 + im**2 + 1e-300)  # |p|, gradient-safe at p = 0
     r1 = jnp.where(problem.mode == 0, re - problem.measured_re,
                    jnp.where(problem.mode == 1, amp - problem.measured_re, re - problem.measured_re))
     r2 = jnp.where(problem.mode == 0, im - problem.measured_im, 0.0)
     return jnp.concatenate([r1, r2]) / jnp.concatenate([problem.sigma, problem.sigma])
+
+
+def residuals(z, problem: Problem):
+    """Weighted residual vector r(z) of length 2 n (module docstring; zeros pad the unused components)."""
+    return _residuals_from(_predict_sorted(z, problem), problem)
 
 
 def loss(z, problem: Problem):
@@ -293,19 +296,29 @@ def loss_and_grad(z, problem: Problem):
 
 
 @eqx.filter_jit
+def evaluate(z, problem: Problem):
+    """(J, r, p): the residual Jacobian dr/dz [2n, p] (forward mode, p tangents through the model), the
+    residuals r [2n] and the complex predictions p [n] (in the problem's row order) -- ONE compiled function
+    that serves Levenberg-Marquardt, the Gauss-Newton uncertainty, predictions and plots, so the model is
+    compiled once for all of them."""
+
+    def f(zz):
+        p = _predict_sorted(zz, problem)
+        r = _residuals_from(p, problem)
+        return r, (r, p)
+
+    jac, (r, p) = jax.jacfwd(f, has_aux=True)(z)
+    return jac, r, p
+
+
 def residual_jacobian(z, problem: Problem):
-    """dr/dz [2n, p] by forward mode (p tangent directions through the model)."""
-    return jax.jacfwd(residuals)(z, problem)
-
-
-@eqx.filter_jit
-def _predict_jit(z, problem):
-    return _predict_sorted(z, problem)
+    """dr/dz [2n, p] (see `evaluate`)."""
+    return evaluate(jnp.asarray(z), problem)[0]
 
 
 def predict(problem: Problem, z) -> np.ndarray:
     """Model predictions (complex, normalised like the data) in the ORIGINAL data-row order."""
-    p = np.asarray(_predict_jit(jnp.asarray(z), problem))
+    p = np.asarray(evaluate(jnp.asarray(z), problem)[2])
     out = np.empty_like(p)
     out[np.asarray(problem.order)] = p
     return out

@@ -25,7 +25,7 @@ import warnings
 import numpy as np
 
 from .parameters import physical_jacobian_diag
-from .problem import Problem, residual_jacobian, residuals
+from .problem import Problem, evaluate
 
 __all__ = ["Uncertainty", "NonIdentifiableWarning", "gauss_newton"]
 
@@ -64,8 +64,7 @@ def gauss_newton(problem: Problem, z, *, scale_by_chi2: bool = False, max_condit
                  max_relative_error: float = 1.0, warn: bool = True) -> Uncertainty:
     """Standard errors and correlations at z (module docstring). Warns NonIdentifiableWarning if needed."""
     z = np.asarray(z, dtype=float)
-    jz = np.asarray(residual_jacobian(z, problem))
-    r = np.asarray(residuals(z, problem))
+    jz, r, _ = (np.asarray(a) for a in evaluate(z, problem))
     dxdz = physical_jacobian_diag(problem.specs, z)
     jx = jz / dxdz[None, :]
     x = np.array(list(problem.physical(z).values()))
