@@ -93,3 +93,33 @@ def _reciprocity(nx, nz, ppw):
 def test_cushion_reciprocity():
     # measured: 9.4% (8x2 hull, 6 panels/wavelength) -> 1.5% (16x4, 10 panels/wavelength)
     assert _reciprocity(16, 4, 10) < 0.03
+
+
+@pytest.mark.slow
+def test_forward_speed_convergence():
+    """Barge at U = 0.5 m/s, omega = 3 rad/s (tau = 0.15): A33, B33 change little when the
+    free-surface panels are refined and when the grid is extended."""
+    m = H.barge(2.0, 1.0, 0.5, nx=8, ny=4, nz=3)
+    res = {}
+    for key, kw in {"base": dict(panels_per_wavelength=6, n_wavelengths=1.5),
+                    "fine": dict(panels_per_wavelength=9, n_wavelengths=1.5),
+                    "long": dict(panels_per_wavelength=6, n_wavelengths=2.5)}.items():
+        ds = H.solve(m, [3.0], speed=0.5, wave_directions=("head",), beach_wavelengths=1.0, **kw)
+        res[key] = (float(ds.added_mass[0, 0, 0]), float(ds.radiation_damping[0, 0, 0]))
+    print(res)
+    for k in ("fine", "long"):
+        assert abs(res[k][0] / res["base"][0] - 1) < 0.03
+        assert abs(res[k][1] / res["base"][1] - 1) < 0.05
+
+
+@pytest.mark.slow
+def test_timman_newman_wigley():
+    """Slender Wigley hull, U = 0.3 m/s, omega = 4 rad/s: A35 = -A53, B35 = -B53 (fore-aft
+    symmetric hull). Measured: A35, A53 = 3.13, -3.19; B35, B53 = -6.64, 6.61."""
+    m = H.wigley(2.0, 0.2, 0.125, nx=16, nz=4)
+    fs = H.free_surface_grid(m, 4.0, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
+    ds = H.solve(m, [4.0], speed=0.3, free_surface=fs, wave_directions=("head",))
+    A, B = ds.added_mass.values[0], ds.radiation_damping.values[0]
+    print(A, B)
+    assert abs(A[0, 1] + A[1, 0]) < 0.05 * abs(A[0, 1])
+    assert abs(B[0, 1] + B[1, 0]) < 0.05 * abs(B[0, 1])
