@@ -229,6 +229,10 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     res = []
     fs_used = None
     for w in om:
+        if speed > 0 and "following" in headings and speed * w / g > 0.25:
+            warnings.warn(f"omega = {w:.4g} rad/s, U = {speed} m/s: tau = U omega/g > 1/4, no following-sea"
+                          " wave has this encounter frequency; following-sea excitation is NaN",
+                          RuntimeWarning, stacklevel=2)
         fs = free_surface
         if fs is None:
             fs = free_surface_grid(mesh, float(w), depth=depth, g=g,
