@@ -40,7 +40,8 @@ def main(argv=None):
     ap.add_argument("--data", default=os.path.join(os.path.dirname(HERE), "calibration", "data",
                                                    "dutses_captive.csv"))
     ap.add_argument("--vessel", default="DUTSES")
-    ap.add_argument("--optimizers", nargs="+", default=["lm", "lbfgs"])
+    ap.add_argument("--optimizers", nargs="+", default=["lm"],
+                    help="gradient optimisers to time (lbfgs and adam compile the reverse-mode gradient)")
     ap.add_argument("--max-iter", type=int, default=100)
     ap.add_argument("--skip-reverse", action="store_true",
                     help="skip the reverse-mode loss+gradient timing (its compile takes long on the nonlinear model)")

@@ -1,6 +1,6 @@
 """`jaxses calibrate`: fit vessel parameters to tank data from the command line.
 
-    jaxses calibrate DATA --vessel VESSEL --params NAME[=LO:HI] ... [--optimizer lbfgs|adam|lm]
+    jaxses calibrate DATA --vessel VESSEL --params NAME[=LO:HI] ... [--optimizer lm|lbfgs|adam]
                      [--max-iter N] [--starts N] [--checkpoint PATH] [--resume] [--out DIR]
 
 Writes into --out: <vessel>_fitted.toml (the vessel file with the fitted values), report.txt (parameter
@@ -46,8 +46,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--initial", nargs="*", default=[], metavar="NAME=VALUE",
                    help="start values (default: the data file's start_parameters metadata if any, else the "
                         "vessel file's values)")
-    p.add_argument("--optimizer", choices=("lbfgs", "adam", "lm"), default="lbfgs",
-                   help="optax L-BFGS (default), optax Adam, or Levenberg-Marquardt on the residuals")
+    p.add_argument("--optimizer", choices=("lm", "lbfgs", "adam"), default="lm",
+                   help="Levenberg-Marquardt on the residuals with the exact forward-mode Jacobian (default: "
+                        "least squares with few parameters; its Jacobian is the same compiled function as the "
+                        "uncertainty's), optax L-BFGS, or optax Adam (both reverse-mode gradients)")
     p.add_argument("--max-iter", type=int, default=100, help="iterations per start (default 100)")
     p.add_argument("--starts", type=int, default=1, help="number of starts (default 1; extra starts are "
                                                          "random perturbations of the initial values)")

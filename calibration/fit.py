@@ -13,7 +13,9 @@ Optimisers (all work on the unconstrained vector z of `calibration.parameters`, 
            iteration = one Jacobian evaluation at a trial point (accepted or rejected).
 
 Stopping (checked after every iteration k on the iterate z_k): converged when ||dL/dz||_inf <= gtol, or when
-|L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations; otherwise stop at max_iter.
+|L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations (for LM: consecutive ACCEPTED
+steps; a rejected LM step does not count, and 12 rejections in a row stop the start as stalled);
+otherwise stop at max_iter.
 
 Starts: start 0 is the initial vector z0; start j > 0 is z0 + spread * N(0, I) drawn from
 numpy.random.default_rng(seed) (reproducible). The best start (lowest final loss) is the result.
@@ -46,6 +48,7 @@ from .problem import Problem, evaluate, loss
 __all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch"]
 
 OPTIMIZERS = ("lbfgs", "adam", "lm")
+LM_MAX_REJECTIONS = 12
 CHECKPOINT_VERSION = 1
 
 
@@ -57,7 +60,7 @@ class CheckpointMismatch(ValueError):
 class FitOptions:
     """Optimiser and stopping options (see module docstring). learning_rate is Adam's step in z."""
 
-    optimizer: str = "lbfgs"
+    optimizer: str = "lm"
     max_iter: int = 100
     gtol: float = 1e-6
     ftol: float = 1e-12
@@ -189,7 +192,7 @@ def _lm_update(z, jac, r, state, max_step):
     d = jnp.diag(h)
     dz = -jnp.linalg.solve(h + lam * jnp.diag(d + 1e-12 * jnp.max(d) + 1e-300), grad)
     dz = dz * jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(dz)), 1e-300))
-    new_state = dict(cur, lam=lam, init=jnp.asarray(True))
+    new_state = dict(cur, lam=lam, init=jnp.asarray(True), accepted=accept)
     return cur["z"] + dz, new_state, cur["f"], grad
 
 
@@ -202,7 +205,8 @@ def _init_state(options, z, problem):
     if options.optimizer == "lm":
         m = 2 * problem.n_rows
         return {"lam": jnp.asarray(1e-3), "init": jnp.asarray(False), "z": jnp.zeros_like(z),
-                "r": jnp.zeros(m), "jac": jnp.zeros((m, z.shape[0])), "f": jnp.asarray(jnp.inf)}
+                "r": jnp.zeros(m), "jac": jnp.zeros((m, z.shape[0])), "f": jnp.asarray(jnp.inf),
+                "accepted": jnp.asarray(True)}
     return _make_optax(options).init(z)
 
 
@@ -345,8 +349,19 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
                     reason, converged = f"gradient norm {gnorm:.3g} <= gtol {options.gtol:g}", True
                     break
                 prev = counters["prev"]
-                small = prev is not None and abs(prev - value) <= options.ftol * max(value, 1.0)
-                counters = {"small": counters["small"] + 1 if small else 0, "prev": value}
+                rejected = options.optimizer == "lm" and not bool(state_new["accepted"])
+                if rejected:
+                    # an LM trial step was rejected (lam grows): no loss change, and not a sign of convergence
+                    counters = {"small": counters["small"], "prev": prev,
+                                "rejected": counters.get("rejected", 0) + 1}
+                    if counters["rejected"] >= LM_MAX_REJECTIONS:
+                        reason = (f"{LM_MAX_REJECTIONS} consecutive rejected Levenberg-Marquardt steps "
+                                  f"(stalled at gradient norm {gnorm:.3g})")
+                        converged = gnorm <= 1e3 * options.gtol
+                        break
+                else:
+                    small = prev is not None and abs(prev - value) <= options.ftol * max(value, 1.0)
+                    counters = {"small": counters["small"] + 1 if small else 0, "prev": value, "rejected": 0}
                 if counters["small"] >= options.patience:
                     reason = f"loss change <= ftol {options.ftol:g} for {options.patience} iterations"
                     converged = True

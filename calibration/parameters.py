@@ -136,12 +136,29 @@ def parse_parameter(text: str, initial=None) -> ParameterSpec:
         name = text.strip()
         x0 = 0.0 if initial is None else float(initial)
         lo, hi = (0.0, math.inf) if x0 > 0 else ((-math.inf, 0.0) if x0 < 0 else (-math.inf, math.inf))
-    scale = abs(float(initial)) if initial is not None and float(initial) != 0 else 1.0
+    free = not (math.isfinite(lo) or math.isfinite(hi))
+    # the scale only matters for the identity transform; 1 otherwise (equal specs -> one compiled loss)
+    scale = abs(float(initial)) if free and initial is not None and float(initial) != 0 else 1.0
     return ParameterSpec(name, lo, hi, scale)
 
 
+def schema_bounds(name: str):
+    """(lower, upper) of a jaxses vessel-file field (jaxses.vessel_io.SCHEMA), or None if unknown."""
+    try:
+        from jaxses.vessel_io import SCHEMA
+    except Exception:  # noqa: BLE001 - no simulator: no schema
+        return None
+    sec, _, key = ("vessel.speed" if name == "speed" else name).partition(".")
+    entry = SCHEMA.get((sec, key))
+    return None if entry is None else (float(entry[1]), float(entry[2]))
+
+
 def make_specs(vessel, params: Sequence) -> tuple[ParameterSpec, ...]:
-    """ParameterSpecs from strings (see parse_parameter) or ParameterSpecs, checked against the vessel."""
+    """ParameterSpecs from strings (see parse_parameter) or ParameterSpecs, checked against the vessel.
+
+    A name without bounds gets the vessel-file schema's range when the name is a jaxses vessel-file field
+    with a tight two-sided range (hi - lo <= 20 |x0|; e.g. leakage coefficients (0, 2) -> scaled logit), else
+    the sign-keeping default of parse_parameter (fan slopes < 0 -> negative log)."""
     out = []
     for p in params:
         if isinstance(p, ParameterSpec):
@@ -151,6 +168,11 @@ def make_specs(vessel, params: Sequence) -> tuple[ParameterSpec, ...]:
             name = p.split("=", 1)[0].strip()
             x0 = float(get_parameter(vessel, name))
             spec = parse_parameter(p, x0)
+            sb = schema_bounds(name) if "=" not in p else None
+            # only a tight two-sided range is worth a logit (a unit step in z is (hi - lo)/4 at the centre)
+            if (sb is not None and sb[0] < x0 < sb[1] and math.isfinite(sb[0]) and math.isfinite(sb[1])
+                    and sb[1] - sb[0] <= 20 * abs(x0)):
+                spec = ParameterSpec(name, sb[0], sb[1], spec.scale)
         spec.unconstrained(x0)  # initial value inside the bounds
         out.append(spec)
     names = [s.name for s in out]
