@@ -27,7 +27,13 @@ def complex_amplitude(fun, omega):
     """s_hat = s(0) - i s(pi/(2 omega)) for a signal s(t) = Re{s_hat exp(i omega t)} (any pytree)."""
     a = fun(jnp.asarray(0.0))
     b = fun(jnp.pi / (2.0 * omega))
-    return jax.tree_util.tree_map(lambda x, y: x - 1j * y, a, b)
+
+    def combine(x, y):
+        if x.dtype == jax.dtypes.float0:  # tangent of a boolean flag: no amplitude
+            return jnp.zeros(x.shape, complex)
+        return x - 1j * y
+
+    return jax.tree_util.tree_map(combine, a, b)
 
 
 def _strip_state_space(vessel):
