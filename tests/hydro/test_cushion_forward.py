@@ -123,3 +123,11 @@ def test_timman_newman_wigley():
     print(A, B)
     assert abs(A[0, 1] + A[1, 0]) < 0.05 * abs(A[0, 1])
     assert abs(B[0, 1] + B[1, 0]) < 0.05 * abs(B[0, 1])
+
+
+def test_dataset_passes_project_validation():
+    """The Dataset is what the simulator reads (jaxses.hydro_data.validate_hydro_dataset)."""
+    hd = pytest.importorskip("jaxses.hydro_data")
+    m = H.barge(2.0, 1.0, 0.5, nx=4, ny=2, nz=1)
+    ds = H.solve(m, [3.0, 4.0], panels_per_wavelength=4, n_wavelengths=1, beach_wavelengths=0.5)
+    hd.validate_hydro_dataset(ds)
