@@ -16,7 +16,8 @@ Noise model ("realistic" tank scatter): for every row the standard deviation is
 (rel = 3 %, floor = 1 %; added resistance 10 % and 3 %), and the measured value is drawn as
     harmonic with phase:  a_meas = a + sigma (n1 + i n2)   (circular Gaussian; value = |a_meas|,
                                                              phase = arg a_meas)
-    harmonic, no phase:   value = |a| + sigma n1
+    harmonic, no phase:   value = |a + sigma (n1 + i n2)|   (the amplitude of a noisy harmonic: never < 0;
+                                                             ~ |a| + sigma n for |a| >> sigma)
     mean:                 value = a + sigma n1
 with n1, n2 ~ N(0, 1) from numpy.random.default_rng(seed). The stated uncertainty is sigma. The JSON sidecar
 of every CSV records the true parameters, the start values (the vessel file's), the parameters meant to be
@@ -138,7 +139,8 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     truth = true_values(spec, vessel) if values is None else dict(values)
     start = {n: float(np.asarray(getattr_path(vessel, n))) for n in spec.params}
     template = TankData.from_rows(_template_rows(spec, float(vessel.speed)))
-    settings = _sim.settings(**spec.settings)
+    # settings only matter for the nonlinear model (None otherwise, so the fit's compiled function is reused)
+    settings = _sim.settings(**spec.settings) if spec.model == "nonlinear" else None
     from .models import get_model
 
     model, prepare = get_model(spec.model)
@@ -158,7 +160,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     k = 1.0 if noise else 0.0
     has_phase = np.isfinite(template.phase)
     pm = p + k * sigma * (n1 + 1j * n2)
-    value = np.where(mean, p.real + k * sigma * n1, np.where(has_phase, np.abs(pm), np.abs(p) + k * sigma * n1))
+    value = np.where(mean, p.real + k * sigma * n1, np.abs(pm))
     phase = np.where(has_phase, np.angle(pm), np.nan)
     metadata = {
         "synthetic": True,

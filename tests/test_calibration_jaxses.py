@@ -1,0 +1,149 @@
+"""Calibration with the real simulator (jaxses.response) on the shipped synthetic data sets.
+
+Fast by default: the shipped sets load and validate against their vessels. Marked slow (each compiles and
+runs the nonlinear time-domain simulation under jax.grad / jax.jacfwd, minutes on two cores): the loss
+gradient against central finite differences, the noise-free twin experiment (parameters recovered to 1e-4),
+the shipped noisy sets fitted by `jaxses calibrate` within two standard errors of the documented truth, and
+resume == uninterrupted.
+"""
+
+import json
+import os
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import calibration
+from calibration.make_datasets import DATASETS, synthesize
+from calibration.parameters import get_parameter
+from calibration.models import get_model
+from calibration.problem import evaluate, frequency_range, loss_and_grad, make_problem
+
+DATA = os.path.join(os.path.dirname(calibration.__file__), "data")
+
+
+def _vessel(name):
+    import jaxses
+
+    return jaxses.load_vessel(name)
+
+
+def _settings(data):
+    """jaxses.Settings for the nonlinear model, None for the linear one (it has none)."""
+    if data.metadata.get("model", "nonlinear") != "nonlinear":
+        return None
+    from calibration import _sim
+
+    return _sim.settings(**data.metadata["settings"])
+
+
+@pytest.mark.parametrize("name", sorted(DATASETS))
+def test_shipped_dataset_loads_and_documents_its_truth(name):
+    spec = DATASETS[name]
+    vessel = _vessel(spec.vessel)
+    rng = frequency_range(vessel)
+    csv = calibration.load_csv(os.path.join(DATA, f"{name}.csv"), vessel_name=vessel.name, omega_range=rng)
+    nc = calibration.load_netcdf(os.path.join(DATA, f"{name}.nc"), vessel_name=vessel.name, omega_range=rng)
+    assert len(csv) == len(nc) == len(spec.omega) * len(spec.levels) * len(spec.quantities)
+    np.testing.assert_allclose(csv.value, nc.value, rtol=1e-9)
+    md = csv.metadata
+    assert md["synthetic"] is True and "SYNTHETIC" in md["description"]
+    assert set(md["true_parameters"]) == set(spec.factors) == set(md["fit_parameters"])
+    for n, f in spec.factors.items():
+        assert md["true_parameters"][n] == pytest.approx(f * md["start_parameters"][n])
+        get_parameter(vessel, n)  # still a parameter of the vessel
+    assert np.all(csv.uncertainty > 0) and set(csv.experiment) == {spec.experiment}
+
+
+def _small(name, n_omega=2):
+    """The first level and n_omega frequencies of a shipped set (a cheap problem for gradient checks)."""
+    spec = DATASETS[name]
+    data = calibration.load_csv(os.path.join(DATA, f"{name}.csv"))
+    lev = data.amplitude if spec.by == "amplitude" else data.steepness
+    keep = np.isin(data.omega, spec.omega[:n_omega]) & (lev == spec.levels[-1])
+    return data.select(keep)
+
+
+@pytest.mark.slow
+def test_loss_gradient_equals_central_differences_jaxses():
+    data = _small("dutses_captive")
+    vessel = _vessel("DUTSES")
+    md = data.metadata
+    model, prepare = get_model(md["model"])
+    pr = make_problem(data, vessel, md["fit_parameters"], settings=_settings(data), model=model, prepare=prepare,
+                      initial=md["start_parameters"])
+    z = jnp.asarray(pr.z0)
+    value, grad = loss_and_grad(z, pr)  # reverse mode
+
+    def f(zz):  # the loss through the forward-mode `evaluate` (the same compiled function at every point)
+        r = evaluate(zz, pr)[1]
+        return 0.5 * float(jnp.sum(r**2))
+
+    jac, r, _ = evaluate(z, pr)
+    errs = []
+    for i in range(len(z)):
+        h = 1e-5
+        e = jnp.zeros_like(z).at[i].set(h)
+        fd = (f(z + e) - f(z - e)) / (2 * h)
+        errs.append(abs(float(grad[i]) - fd) / max(abs(fd), 1e-8 * float(value)))
+    print("relative gradient errors vs central differences:", errs)
+    assert max(errs) < 1e-5
+    np.testing.assert_allclose(np.asarray(jac.T @ r), np.asarray(grad), rtol=1e-9)
+
+
+@pytest.mark.slow
+def test_twin_noise_free_recovers_parameters_jaxses():
+    spec = DATASETS["dutses_captive"]
+    data, vessel = synthesize(spec, noise=False)
+    keep = np.isin(data.omega, spec.omega[::2])
+    data = data.select(keep)
+    model, prepare = get_model(spec.model)
+    pr = make_problem(data, vessel, spec.params, settings=_settings(data), model=model, prepare=prepare)
+    res = calibration.fit(pr, calibration.FitOptions(optimizer="lm", max_iter=40, gtol=1e-10))
+    truth = data.metadata["true_parameters"]
+    rel = {n: abs(res.values[n] - t) / abs(t) for n, t in truth.items()}
+    print("twin noise-free relative errors:", rel, res.iterations, "iterations")
+    assert max(rel.values()) < 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(DATASETS))
+def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
+    from calibration.cli import main
+
+    spec = DATASETS[name]
+    out = tmp_path / name
+    rc = main([os.path.join(DATA, f"{name}.csv"), "--vessel", spec.vessel, "--params", *spec.params,
+               "--optimizer", "lm", "--max-iter", "40", "--out", str(out), "--quiet"])
+    assert rc == 0
+    rep = json.loads((out / "report.json").read_text())
+    for row in rep["parameters"]:
+        print(name, row["name"], row["value"], row["std_error"], row["true"], row["deviation"])
+        assert abs(row["deviation"]) <= 2.0
+    assert (out / f"{spec.vessel.lower()}_fitted.toml").exists()
+    fitted = _vessel(str(out / f"{spec.vessel.lower()}_fitted.toml"))
+    for row in rep["parameters"]:
+        assert float(get_parameter(fitted, row["name"])) == pytest.approx(row["value"], rel=1e-12)
+
+
+@pytest.mark.slow
+def test_resume_equals_uninterrupted_jaxses(tmp_path):
+    data = _small("dutses_captive")
+    md = data.metadata
+    model, prepare = get_model(md["model"])
+    pr = make_problem(data, _vessel("DUTSES"), md["fit_parameters"], settings=_settings(data), model=model,
+                      prepare=prepare, initial=md["start_parameters"])
+    kw = dict(optimizer="lm", max_iter=6, gtol=0.0, ftol=0.0, checkpoint_every=2)
+    ref = calibration.fit(pr, calibration.FitOptions(**kw))
+    ck = str(tmp_path / "ck.npz")
+
+    def stop(info):
+        if info["iteration"] == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        calibration.fit(pr, calibration.FitOptions(**kw, checkpoint=ck), callback=stop)
+    res = calibration.fit(pr, calibration.FitOptions(**kw, checkpoint=ck, resume=True))
+    np.testing.assert_array_equal(res.z, ref.z)
+    assert res.best.loss_history == ref.best.loss_history
