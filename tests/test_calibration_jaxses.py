@@ -7,6 +7,7 @@ the shipped noisy sets fitted by `jaxses calibrate` within two standard errors o
 resume == uninterrupted.
 """
 
+import functools
 import json
 import os
 
@@ -23,10 +24,9 @@ from calibration.problem import evaluate, frequency_range, loss_and_grad, make_p
 DATA = os.path.join(os.path.dirname(calibration.__file__), "data")
 
 
+@functools.lru_cache(maxsize=None)
 def _vessel(name):
-    import jaxses
-
-    return jaxses.load_vessel(name)
+    return calibration.load_vessel(name)
 
 
 def _settings(data):
