@@ -83,6 +83,10 @@ def cmd_raos(args, linear=False):
         ds = raos(vessel, omega, **level, settings=settings, heading=args.heading, progress=not args.quiet,
                   on_failure=args.on_failure)
         stem = vessel.name.lower()
+    if "status" in ds:
+        bad = ds["status"].values[ds["status"].values != "ok"]
+        for msg in bad:
+            print(f"warning: {msg}", file=sys.stderr)
     nc = io.save_netcdf(ds, out / f"{stem}_raos.nc")
     csv = io.save_csv(ds, out / f"{stem}_raos.csv")
     pngs = io.save_plots(ds, out, stem)
@@ -100,6 +104,8 @@ def cmd_equilibrium(args):
     units = dict(heave="m", pitch="rad", p_c="Pa", p_s="Pa", gap_bow="m", gap_stern="m", lift_to_weight="-",
                  residual="-")
     for f in eq.__dataclass_fields__:
+        if f == "bag_solution":
+            continue
         print(f"{f:>18} = {float(getattr(eq, f)):.6g} {units.get(f, 'm^3/s' if f.startswith('q_') else '')}")
     return 0
 
@@ -134,12 +140,14 @@ def build_parser():
         p.add_argument("--quiet", action="store_true", help="no progress bar and no table on the terminal")
         if name == "raos":
             p.add_argument("--periods", type=int, default=30, help="encounter periods analysed (default 30)")
-            p.add_argument("--transient-periods", type=int, default=5,
-                           help="encounter periods discarded before the analysis (default 5)")
+            p.add_argument("--transient-periods", type=int, default=10,
+                           help="encounter periods discarded before the analysis (default 10; the run starts "
+                                "from the linear steady state, so this covers the nonlinear transient)")
             p.add_argument("--samples-per-period", type=int, default=32, help="output samples per period (default 32)")
-            p.add_argument("--on-failure", choices=["raise", "mask"], default="raise",
-                           help="a condition that leaves physics: stop with the reason (raise) or write NaN "
-                                "with the reason in the 'status' variable (mask)")
+            p.add_argument("--on-failure", choices=["raise", "mask"], default="mask",
+                           help="a condition that leaves physics (e.g. kA = 0.15 in very long waves, where A is "
+                                "tens of metres): write NaN with the reason in the 'status' variable and print "
+                                "it (mask, default) or stop with the reason (raise)")
     p = sub.add_parser("equilibrium", help="calm-water equilibrium of a vessel")
     p.add_argument("vessel", help="shipped vessel name or TOML path")
     sub.add_parser("hydro", help="panel-method hydromechanics (see 'jaxses hydro --help')", add_help=False)

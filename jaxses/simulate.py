@@ -47,7 +47,7 @@ class Settings(eqx.Module):
     samples_per_period: int = eqx.field(static=True, default=32)
     rtol: float = eqx.field(static=True, default=1e-6)
     atol: float = eqx.field(static=True, default=1e-8)
-    max_steps: int = eqx.field(static=True, default=200_000)
+    max_steps: int = eqx.field(static=True, default=40_000)
     warm_start: bool = eqx.field(static=True, default=True)
     solver: str = eqx.field(static=True, default="tsit5")
 
@@ -55,7 +55,9 @@ class Settings(eqx.Module):
 class Run(eqx.Module):
     """A simulation: t (n,) [s] output times (whole periods after the transient); d: Diagnostics with a
     leading time axis; omega_e [rad/s]; status flags: solver_ok (the solver finished), finite (no NaN/inf),
-    min_pc [Pa] and t_min_pc [s] (lowest cushion pressure), bag_ok (the bag solve converged throughout)."""
+    min_pc [Pa] and t_min_pc [s] (lowest cushion pressure), bag_ok (the bag solve converged throughout),
+    left_physics (the run was stopped by the terminating event: p_c < 0 or a non-finite state; then
+    t_min_pc is the last recorded time before it)."""
 
     t: jax.Array
     d: Diagnostics
@@ -66,6 +68,7 @@ class Run(eqx.Module):
     t_min_pc: jax.Array
     bag_ok: jax.Array
     n_steps: jax.Array
+    left_physics: jax.Array
 
 
 def state_scale(vessel, layout):
@@ -94,7 +97,10 @@ def initial_state(vessel, forcing, eq, layout, warm_start=True):
         y0 = y0.at[0].set(forcing.hold[0]).at[1].set(forcing.hold[1])
     if warm_start:
         _, y_hat, _ = linear_state(vessel, forcing, eq)
-        y0 = y0 + jnp.real(y_hat)
+        # In steep waves the linear response can exceed the physical range (|p_hat| > p): the warm start
+        # is then scaled down so the run starts inside it, and the transient periods do the rest.
+        ratio = jnp.max(jnp.abs(y_hat[jnp.array([I_PC, I_PS])]) / jnp.abs(eq.p))
+        y0 = y0 + jnp.real(y_hat) * jnp.minimum(1.0, 0.5 / jnp.maximum(ratio, 1e-300))
     return y0
 
 
@@ -120,22 +126,38 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     def save(t, z, args):
         return diagnostics(t, z * scale, args)
 
+    def left_physics(t, z, args, **kwargs):
+        # Terminating event: the cushion pressure falls below ambient (the seals collapse) or the state
+        # stops being finite; the run ends there instead of grinding on, and the reason is reported.
+        y = z * scale
+        return (y[I_PC] < 0.0) | jnp.any(~jnp.isfinite(z))
+
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, t1, T / settings.samples_per_period, y0 / scale, args,
         saveat=diffrax.SaveAt(ts=ts, fn=save),
-        stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol),
-        max_steps=settings.max_steps, throw=False,
+        # dtmin (1e-7 of a period, not forced): a run whose right-hand side stops being finite fails
+        # fast with dt_min_reached instead of shrinking its step until max_steps.
+        stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-7 * T,
+                                                  force_dtmin=False),
+        max_steps=settings.max_steps, throw=False, event=diffrax.Event(left_physics),
     )
-    return _make_run(ts, sol.ys, w, sol.result == diffrax.RESULTS.successful, sol.stats["num_steps"])
+    event = sol.result == diffrax.RESULTS.event_occurred
+    ok = sol.result == diffrax.RESULTS.successful
+    return _make_run(ts, sol.ys, w, ok | event, sol.stats["num_steps"], event)
 
 
-def _make_run(ts, d: Diagnostics, w, ok, n_steps) -> Run:
+def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False) -> Run:
     leaves = jax.tree_util.tree_leaves(d)
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.floating)]))
     pc = d.p[..., 0]
-    i_min = jnp.argmin(jnp.where(jnp.isfinite(pc), pc, -jnp.inf))
-    return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite, min_pc=pc[i_min], t_min_pc=ts[i_min],
-               bag_ok=jnp.all(d.bag_converged), n_steps=n_steps)
+    # After a terminating event the remaining outputs are not filled: report the last recorded time.
+    valid = jnp.isfinite(pc)
+    i_min = jnp.argmin(jnp.where(valid, pc, jnp.inf))
+    i_last = jnp.max(jnp.where(valid, jnp.arange(pc.shape[-1]), 0))
+    min_pc = jnp.where(event, jnp.minimum(pc[i_min], -0.0) - 1e-12, pc[i_min])
+    t_min = jnp.where(event, ts[i_last], ts[i_min])
+    return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite | event, min_pc=min_pc, t_min_pc=t_min,
+               bag_ok=jnp.all(d.bag_converged | ~valid), n_steps=n_steps, left_physics=jnp.asarray(event))
 
 
 def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings(),
@@ -229,7 +251,11 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
                         f"after {int(flat.n_steps[i])} steps)")
         if not flat.finite[i]:
             msgs.append(f"{tag}: the solution diverged (NaN or inf in the recorded signals)")
-        if flat.min_pc[i] <= 0:
+        if flat.left_physics[i]:
+            msgs.append(f"{tag}: the run left the model's physical range after t = {flat.t_min_pc[i]:.4g} s "
+                        "(cushion pressure fell below ambient, so the seals collapse, or the state diverged); "
+                        "it was stopped there")
+        elif flat.min_pc[i] <= 0:
             msgs.append(f"{tag}: cushion pressure fell to {flat.min_pc[i]:.4g} Pa at t = {flat.t_min_pc[i]:.4g} s: "
                         "below ambient the seals collapse and the model leaves its physical range")
         if not flat.bag_ok[i]:

@@ -36,7 +36,8 @@ class Response(eqx.Module):
     Means: added_resistance, added_resistance_seal_forces [N], sinkage [m] and trim [rad] (mean motion
     minus the calm equilibrium), mean_cushion_pressure [Pa]. omega, omega_e [rad/s], k [rad/m],
     amplitude [m]. steady_state_change [-]: relative change of the heave/pressure first harmonic between
-    the first and last analysed period. Status: solver_ok, finite, bag_ok, min_pc [Pa], t_min_pc [s].
+    the first and last analysed period. Status: solver_ok, finite, bag_ok, min_pc [Pa], t_min_pc [s],
+    n_steps (solver steps taken).
     """
 
     omega: jax.Array
@@ -63,6 +64,8 @@ class Response(eqx.Module):
     bag_ok: jax.Array
     min_pc: jax.Array
     t_min_pc: jax.Array
+    n_steps: jax.Array
+    left_physics: jax.Array
 
 
 def calm_diagnostics(vessel, eq: Equilibrium, heading="head"):
@@ -92,6 +95,7 @@ def analyse(run: Run, forcing, eq: Equilibrium, calm, settings: Settings) -> Res
         sinkage=m_eta[0] - eq.heave, trim=m_eta[1] - eq.pitch, mean_cushion_pressure=m_p[0],
         steady_state_change=jnp.max(change),
         solver_ok=run.solver_ok, finite=run.finite, bag_ok=run.bag_ok, min_pc=run.min_pc, t_min_pc=run.t_min_pc,
+        n_steps=run.n_steps, left_physics=run.left_physics,
     )
 
 

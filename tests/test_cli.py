@@ -1,0 +1,55 @@
+"""The command line: help, a small DUTSES run writing netCDF/CSV/PNG, and clear errors."""
+
+import subprocess
+import sys
+
+import pytest
+import xarray as xr
+
+from jaxses.cli import main
+
+
+def test_help_lists_every_command(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    for cmd in ("raos", "linear", "equilibrium", "hydro", "calibrate"):
+        assert cmd in out
+
+
+def test_raos_help_explains_options(capsys):
+    with pytest.raises(SystemExit):
+        main(["raos", "--help"])
+    out = capsys.readouterr().out
+    for opt in ("--omega-min", "--steepness", "--amplitude", "--experiment", "--periods", "--out"):
+        assert opt in out
+
+
+def test_small_run_writes_table_and_plots(tmp_path):
+    rc = main(["raos", "DUTSES", "--omega", "3.0", "5.0", "--amplitude", "0.01", "--periods", "2",
+               "--transient-periods", "1", "--out", str(tmp_path), "--quiet"])
+    assert rc == 0
+    ds = xr.open_dataset(tmp_path / "dutses_raos.nc")
+    assert ds["cushion_pressure_rao"].shape == (1, 2)
+    assert ds["heave_force_rao"].attrs["units"] == "N/m"
+    assert (ds["status"].values == "ok").all()
+    assert (tmp_path / "dutses_raos.csv").read_text().startswith("amplitude")
+    assert (tmp_path / "dutses_cushion_pressure_rao.png").stat().st_size > 1000
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_bad_input_is_a_clear_error(capsys):
+    rc = main(["raos", "DUTSES", "--omega", "-1", "--amplitude", "0.01", "--quiet"])
+    assert rc == 2
+    assert "omega" in capsys.readouterr().err
+    rc = main(["equilibrium", "NO_SUCH_SHIP"])
+    assert rc == 2
+    assert "unknown vessel" in capsys.readouterr().err
+
+
+def test_console_script_installed():
+    out = subprocess.run([sys.executable, "-m", "jaxses.cli", "equilibrium", "DUTSES"], capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "p_c" in out.stdout
