@@ -259,14 +259,17 @@ def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
 
 
 def excitation(vessel: Vessel, wave: RegularWave, t):
-    """Wave excitation on the hulls (DESIGN 3.1): Re{X(omega_e) A exp(i omega_e t)} from the hull
+    """Wave excitation on the hulls (DESIGN 3.1): Re{X A exp(i omega_e t)} from the hull
     coefficients, or, with hydro = "none", the Froude-Krylov force of wall-sided hulls,
     dF_z = rho g b(x) exp(-k d(x)) zeta(x, t) dx (pressure at the keel)."""
     rad = vessel.hulls.radiation
     if rad is not None:
         from .radiation import excitation_coefficients
 
-        X = excitation_coefficients(rad, wave.omega_e)
+        # A table computed at the vessel's speed is indexed by encounter frequency. A zero-speed table
+        # (the shipped stand-in) is looked up at the wave frequency, i.e. at the true wavelength: the
+        # excitation of a slender hull depends on k, and omega_e^2/g would overstate k by (omega_e/omega)^2.
+        X = excitation_coefficients(rad, wave.omega if rad.forward_speed == 0.0 else wave.omega_e)
         f = jnp.real(X * wave.amplitude * jnp.exp(1j * wave.omega_e * t))
         return f[0], f[1]
     env, h = vessel.environment, vessel.hulls

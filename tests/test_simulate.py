@@ -78,6 +78,7 @@ def test_raos_refuses_bad_arguments(dutses):
         jaxses.raos(dutses, [3.0])
 
 
+@pytest.mark.slow
 def test_gradient_of_simulated_pressure_rao_matches_finite_differences(dutses, dutses_eq):
     """jax.grad through diffrax (and the implicit seal and equilibrium solves) vs central differences."""
 
