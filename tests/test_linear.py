@@ -38,7 +38,7 @@ def test_long_waves_heave_and_pitch_raos_tend_to_one(hydroses_linear):
     assert abs(exact.eta[1]) / float(k) == pytest.approx(1.0, abs=0.05)
 
 
-@pytest.mark.parametrize("omega", [0.3, 0.6, 0.9, 1.2])
+@pytest.mark.parametrize("omega", [0.3, 0.5, 0.7, 0.85])  # omega_e inside the 0.1-3 rad/s table
 def test_state_space_radiation_matches_exact_frequency_domain(hydroses_linear, omega):
     exact, ss, _ = hydroses_linear(omega, True)
     for a, b in [(exact.eta[0], ss.eta[0]), (exact.eta[1], ss.eta[1]), (exact.p[0], ss.p[0])]:
