@@ -46,6 +46,8 @@ def main(argv=None):
     ap.add_argument("--transient", type=int, default=5)
     ap.add_argument("--baseline-conditions", type=int, default=4)
     ap.add_argument("--skip-grad", action="store_true")
+    ap.add_argument("--warm-time", type=float, default=None,
+                    help="skip the jaxses sweep and compare the baseline with this measured warm sweep time [s]")
     args = ap.parse_args(argv)
 
     vessel = jaxses.load_vessel(args.vessel)
@@ -59,18 +61,22 @@ def main(argv=None):
     print(f"{vessel.name}: {len(steep)} steepnesses x {args.n_omega} frequencies = {n} runs, "
           f"{args.transient} + {args.periods} encounter periods each, devices {jax.devices()}")
 
-    t0 = time.perf_counter()
-    r = response_grid(vessel, W, A, settings)
-    jax.block_until_ready(r)
-    t_first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    r = response_grid(vessel, W, A * 1.0000001, settings)
-    jax.block_until_ready(r)
-    t_warm = time.perf_counter() - t0
-    ok = int(np.sum(np.asarray(r.solver_ok) & np.asarray(r.finite)))
-    print(f"sweep: compile+first run {t_first:.1f} s, warm run {t_warm:.2f} s ({ok}/{n} runs valid)")
+    if args.warm_time is None:
+        t0 = time.perf_counter()
+        r = response_grid(vessel, W, A, settings)
+        jax.block_until_ready(r)
+        t_first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        r = response_grid(vessel, W, A * 1.0000001, settings)
+        jax.block_until_ready(r)
+        t_warm = time.perf_counter() - t0
+        ok = int(np.sum(np.asarray(r.solver_ok) & np.asarray(r.finite) & ~np.asarray(r.left_physics)))
+        print(f"sweep: compile+first run {t_first:.1f} s, warm run {t_warm:.2f} s ({ok}/{n} runs valid)")
+    else:
+        t_warm = args.warm_time
+        print(f"sweep: using the given warm time {t_warm:.2f} s")
 
-    if not args.skip_grad:
+    if not args.skip_grad and args.warm_time is None:
         target = jax.lax.stop_gradient(jnp.abs(r.heave))
         names = ["leakage.bow_coefficient", "leakage.stern_coefficient", "fan_cushion.slope"]
         x0 = {nm: jaxses.get_parameter(vessel, nm) for nm in names}
@@ -98,7 +104,8 @@ def main(argv=None):
     layout = layout_of(vessel)
     scale = np.asarray(state_scale(vessel, layout))
     m = min(args.baseline_conditions, n)
-    idx = np.linspace(0, n - 1, m).astype(int)
+    # baseline conditions spread over the mildest steepness (runs that stay inside the model's range)
+    idx = np.linspace(0, args.n_omega - 1, m).astype(int)
     f_jit = jax.jit(lambda t, y, w, a: rhs(t, y, (vessel, layout, make_forcing(vessel, w, a, bag_guess=eq.bag_solution))))
     y0_jit = jax.jit(lambda w, a: initial_state(vessel, make_forcing(vessel, w, a, bag_guess=eq.bag_solution), eq, layout))
     jax.block_until_ready(f_jit(0.0, jnp.asarray(y0_jit(1.0, 0.1)), 1.0, 0.1))

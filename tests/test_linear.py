@@ -45,6 +45,7 @@ def test_state_space_radiation_matches_exact_frequency_domain(hydroses_linear, o
         assert abs(a - b) < 0.01 * abs(a), (omega, a, b)
 
 
+@pytest.mark.slow
 def test_every_calibratable_parameter_has_an_exact_gradient():
     """d|p_c|/dtheta of the DUTSES captive linear model: jax.grad vs central differences, all parameters."""
     vessel = load_vessel("DUTSES")
