@@ -48,7 +48,8 @@ def linear_model(vessel, omega, amplitude, settings, eq) -> LinearResponse:
     from jaxses.linear import linear_state
 
     mode = "free" if vessel.experiment == "free" else "captive"
-    forcing = make_forcing(vessel, omega, amplitude, mode=mode, hold=eq.eta if mode == "captive" else None)
+    forcing = make_forcing(vessel, omega, amplitude, mode=mode, hold=eq.eta if mode == "captive" else None,
+                           bag_guess=eq.bag_solution)
     y0, y_hat, (v_lin, layout, fo) = linear_state(vessel, forcing, eq, radiation="exact")
     w = fo.omega_e
 

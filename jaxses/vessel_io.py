@@ -9,8 +9,6 @@ Python before anything is compiled; every error names the field and the allowed 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -320,18 +318,11 @@ def dumps_vessel_dict(data: dict) -> str:
 
 def save_vessel_dict(data: dict, path) -> None:
     """Write a vessel TOML atomically (temp file + os.replace: nothing half-written on disk)."""
-    path = Path(path)
+    from .io import _atomic
+
     text = dumps_vessel_dict(data)
     tomllib.loads(text)  # round-trip check before anything touches the target
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    _atomic(Path(path), lambda tmp: Path(tmp).write_text(text))
 
 
 def updated_vessel_dict(data: dict, values: dict, source: str) -> dict:
