@@ -291,7 +291,7 @@ def rhs(t, y, args):
     vessel, layout, forcing = args[:3]
     env = vessel.environment
     ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True)
-    q, v, p = ev["q"], ev["v"], ev["p"]
+    v, p = ev["v"], ev["p"]
 
     # Rigid body (Cummins, DESIGN 3.1).
     rad = vessel.hulls.radiation

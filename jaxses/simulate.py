@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .dynamics import I_PC, I_PS, Diagnostics, diagnostics, layout_of, make_forcing, rhs
+from .dynamics import I_PC, I_PS, Diagnostics, diagnostics, layout_of, rhs
 from .equilibrium import Equilibrium, _state_from, equilibrium
 from .linear import linear_state
 

@@ -12,8 +12,6 @@ design reference; the heave force and pitch moment are the measured quantities).
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -23,8 +21,8 @@ import xarray as xr
 from .analysis import harmonics, period_to_period_change
 from .dynamics import diagnostics, layout_of, make_forcing
 from .equilibrium import Equilibrium, _state_from, check_equilibrium, equilibrium
-from .simulate import Run, Settings, check_run, describe_failures, PhysicsError, simulate
-from .waves import check_wave_inputs, wavenumber
+from .simulate import PhysicsError, Run, Settings, describe_failures, simulate
+from .waves import check_wave_inputs
 
 
 class Response(eqx.Module):

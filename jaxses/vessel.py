@@ -14,7 +14,6 @@ from typing import Optional
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from .air import Fan, Leakage
 from .seals.bow_finger import BowFingerSeal

@@ -3,7 +3,6 @@ and jax.grad == central differences for every calibratable parameter (issue 2 it
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 import pytest
 
 from jaxses.dynamics import make_forcing

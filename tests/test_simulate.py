@@ -3,7 +3,6 @@ physics checks in words, vmap == loop, gradients of simulated RAOs == finite dif
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 import pytest
 
 import jaxses

@@ -20,7 +20,6 @@ from pathlib import Path
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from jaxses.equilibrium import equilibrium
 from jaxses.vessel import set_parameters
