@@ -60,7 +60,9 @@ def test_equilibrium_gradient_matches_finite_difference(dutses, name, param):
 
     x0 = float(get_parameter(dutses, param))
     g = float(jax.grad(p_c)(x0))
-    h = 1e-4 * abs(x0)
+    # Central differences with a small step: the gap smoothing (eps = 0.5 mm) curves p_c on the scale of
+    # the 0.7 mm bag clearance, so a larger step has a truncation error above 1e-5 (seen at h = 1e-4 x0).
+    h = 1e-6 * abs(x0)
     fd = (float(p_c(x0 + h)) - float(p_c(x0 - h))) / (2 * h)
     assert g == pytest.approx(fd, rel=1e-5), (g, fd)
 
