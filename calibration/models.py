@@ -39,37 +39,24 @@ def linear_model(vessel, omega, amplitude, settings, eq) -> LinearResponse:
 
     `settings` is unused (accepted for the common signature); eq = jaxses.equilibrium(vessel). Motions and
     pressures are the state amplitudes of jaxses.linear.linear_state (radiation "exact"); the captive heave
-    force and pitch moment are the first-order amplitudes of jaxses.dynamics.diagnostics along the linear
-    solution, read off as s_hat = s'(0) - i s'(pi / (2 w_e)) (s' the derivative with respect to the
-    forcing amplitude, a jax.jvp). In free mode the forces are not provided (NaN): fit motions and pressures.
+    force and pitch moment come from jaxses.linear.linear_diagnostics (the first-order amplitudes of the
+    recorded diagnostics along the linear solution). In free mode the forces are not provided (NaN): fit motions and pressures.
     """
     import jax.numpy as jnp
-    from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS, diagnostics, make_forcing
-    from jaxses.linear import linear_state
+    from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS, make_forcing
+    from jaxses.linear import linear_diagnostics
 
     mode = "free" if vessel.experiment == "free" else "captive"
     forcing = make_forcing(vessel, omega, amplitude, mode=mode, hold=eq.eta if mode == "captive" else None,
                            bag_guess=eq.bag_solution)
-    y0, y_hat, (v_lin, layout, fo) = linear_state(vessel, forcing, eq, radiation="exact")
-    w = fo.omega_e
-
-    def tangent(t):
-        def g(eps):
-            y = y0 + eps * jnp.real(y_hat * jnp.exp(1j * w * t))
-            f2 = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), fo,
-                             (eps * fo.wave.amplitude, eps * fo.motion_amplitude))
-            d = diagnostics(t, y, (v_lin, layout, f2))
-            return jnp.stack([d.force_z, d.moment_y])
-
-        return jax.jvp(g, (jnp.asarray(0.0),), (jnp.asarray(1.0),))[1]
-
+    y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation="exact")
     if mode == "captive":
-        forces = tangent(jnp.asarray(0.0)) - 1j * tangent(jnp.pi / (2.0 * w))
+        forces = jnp.stack([d_hat.force_z, d_hat.moment_y])
     else:
         forces = jnp.full(2, jnp.nan + 0j)
     return LinearResponse(heave=y_hat[I_ETA3], pitch=y_hat[I_ETA5], cushion_pressure=y_hat[I_PC],
                           bag_pressure=y_hat[I_PS], heave_force=forces[0], pitch_moment=forces[1],
-                          omega_e=w, k=fo.wave.k)
+                          omega_e=forcing.omega_e, k=forcing.wave.k)
 
 
 def _nonlinear():
