@@ -14,8 +14,11 @@ Optimisers (all work on the unconstrained vector z of `calibration.parameters`, 
 
 Stopping (checked after every iteration k on the iterate z_k): converged when ||dL/dz||_inf <= gtol, or when
 |L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations (for LM: consecutive ACCEPTED
-steps; a rejected LM step does not count, and 12 rejections in a row stop the start as stalled);
-otherwise stop at max_iter.
+steps; a rejected LM step does not count, and 12 rejections in a row stop the start as stalled), or (LM)
+when a step is rejected at a point where the Gauss-Newton model predicts a further decrease of only
+1/2 g^T (J^T J)^-1 g <= ftol * max(L_k, 1) (the loss cannot change by more than ftol any more: the rejection
+is the model's own evaluation noise -- the implicit seal solves -- not a lack of iterations; the predicted
+step is then sqrt(2 ftol L) standard errors, ~1e-5 at L ~ 50); otherwise stop at max_iter.
 
 Starts: start 0 is the initial vector z0; start j > 0 is z0 + spread * N(0, I) drawn from
 numpy.random.default_rng(seed) (reproducible). The best start (lowest final loss) is the result.
@@ -49,7 +52,7 @@ __all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "Check
 
 OPTIMIZERS = ("lbfgs", "adam", "lm")
 LM_MAX_REJECTIONS = 12
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
 
 
 class CheckpointMismatch(ValueError):
@@ -192,7 +195,9 @@ def _lm_update(z, jac, r, state, max_step):
     d = jnp.diag(h)
     dz = -jnp.linalg.solve(h + lam * jnp.diag(d + 1e-12 * jnp.max(d) + 1e-300), grad)
     dz = dz * jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(dz)), 1e-300))
-    new_state = dict(cur, lam=lam, init=jnp.asarray(True), accepted=accept)
+    # the loss decrease the Gauss-Newton model still predicts at the current point, 1/2 g^T (J^T J)^-1 g
+    gn = jnp.linalg.solve(h + jnp.diag(jnp.full_like(d, 1e-12 * jnp.max(d) + 1e-300)), grad)
+    new_state = dict(cur, lam=lam, init=jnp.asarray(True), accepted=accept, decrement=0.5 * jnp.dot(grad, gn))
     return cur["z"] + dz, new_state, cur["f"], grad
 
 
@@ -206,7 +211,7 @@ def _init_state(options, z, problem):
         m = 2 * problem.n_rows
         return {"lam": jnp.asarray(1e-3), "init": jnp.asarray(False), "z": jnp.zeros_like(z),
                 "r": jnp.zeros(m), "jac": jnp.zeros((m, z.shape[0])), "f": jnp.asarray(jnp.inf),
-                "accepted": jnp.asarray(True)}
+                "accepted": jnp.asarray(True), "decrement": jnp.asarray(jnp.inf)}
     return _make_optax(options).init(z)
 
 
@@ -354,6 +359,13 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
                     # an LM trial step was rejected (lam grows): no loss change, and not a sign of convergence
                     counters = {"small": counters["small"], "prev": prev,
                                 "rejected": counters.get("rejected", 0) + 1}
+                    dec = float(state_new["decrement"])
+                    if dec <= options.ftol * max(value, 1.0):
+                        reason = (f"Levenberg-Marquardt step rejected where the Gauss-Newton model predicts a "
+                                  f"further loss decrease of only {dec:.3g} <= ftol*max(L, 1) (gradient norm "
+                                  f"{gnorm:.3g})")
+                        converged = True
+                        break
                     if counters["rejected"] >= LM_MAX_REJECTIONS:
                         reason = (f"{LM_MAX_REJECTIONS} consecutive rejected Levenberg-Marquardt steps "
                                   f"(stalled at gradient norm {gnorm:.3g})")

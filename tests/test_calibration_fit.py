@@ -190,6 +190,32 @@ def test_twin_noisy_within_two_standard_errors(noisy):
     assert np.allclose(np.diag(unc.correlation), 1.0) and np.all(np.abs(unc.correlation) <= 1 + 1e-12)
 
 
+def _jittery_response(v, omega, amplitude, settings=None):
+    """toy_response with evaluation noise of relative size 1e-9 in the values only (exact tangents), like a
+    model with implicit solves converged to a tolerance."""
+    r = toy_response(v, omega, amplitude)
+    e = 1.0 + jax.lax.stop_gradient(1e-9 * jnp.sin(1e7 * (v.body.damping + v.body.mass + 10.0 * v.leak) + omega))
+    return ToyResponse(r.heave * e, r.cushion_pressure * e, r.heave_force * e, r.added_resistance * e, r.k,
+                       r.omega_e)
+
+
+def test_lm_stops_when_the_model_noise_dominates(noisy):
+    """Near the optimum a noisy model makes LM reject every step; the fit stops at the first rejection where
+    the Gauss-Newton model predicts a decrease <= ftol * max(L, 1) (not after 12 rejections), and its result
+    is the noise-free model's optimum to 1e-3 standard errors."""
+    exact = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START),
+                FitOptions(optimizer="lm", max_iter=100))
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=_jittery_response, initial=START)
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100))
+    assert res.converged and "Gauss-Newton model predicts" in res.best.reason, res.best.reason
+    assert res.best.grad_norm > 1e-6  # the gradient test could not have stopped it
+    n_rejected = sum(1 for a, b in zip(res.best.loss_history, res.best.loss_history[1:]) if a == b)
+    assert n_rejected < 3, res.best.loss_history
+    se = gauss_newton(pr, res.z, warn=False).std_error
+    for j, n in enumerate(TRUE):
+        assert abs(res.values[n] - exact.values[n]) <= 1e-3 * se[j], (n, res.values[n], exact.values[n])
+
+
 def test_gauss_newton_std_errors_match_monte_carlo():
     """The spread of fits over noise realisations agrees with the Gauss-Newton standard errors (+-35%)."""
     v = toy_vessel()
