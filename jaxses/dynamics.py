@@ -139,13 +139,15 @@ def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading
 # Seals and volumes
 
 
-def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None):
-    """Bow finger seal and stern bag responses at displacement q = (eta3, eta5), pressures p = (p_c, p_s)."""
+def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None):
+    """Bow finger seal and stern bag responses at displacement q = (eta3, eta5), pressures p = (p_c, p_s).
+    bag_guess (8,): scaled bag unknowns of a nearby state to warm-start the bag Newton solve with
+    bag_iterations iterations (jaxses.seals.stern_bag.stern_bag_response)."""
     xb, xs = vessel.bow_seal.x_attach, vessel.stern_seal.x_front
     bow = bow_seal_response(vessel.bow_seal, q[0], q[1], p[0], wave.elevation(xb, t), wave.slope(xb, t),
                             vessel.cushion.beam, vessel.leakage.gap_smoothing)
     bag = stern_bag_response(vessel.stern_seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t),
-                             wave.slope(xs, t), vessel.cushion.beam, guess=bag_guess)
+                             wave.slope(xs, t), vessel.cushion.beam, guess=bag_guess, iterations=bag_iterations)
     return bow, bag
 
 
@@ -170,17 +172,19 @@ def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_g
     return jnp.stack([v_c, bag.volume])
 
 
-def volumes_and_derivatives(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None):
-    """Volumes (2,), their Jacobian d(V_c, V_s)/d(eta3, eta5, p_c, p_s, t) (2, 5) and the seal responses,
-    from ONE seal solve (forward mode through the implicit seal solutions)."""
+def volumes_and_derivatives(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None):
+    """Volumes (2,), their Jacobian d(V_c, V_s)/d(eta3, eta5, p_c, p_s, t) (2, 5), the seal responses and
+    the Jacobian of the bag's scaled unknowns d u_bag/d(eta3, eta5, p_c, p_s, t) (8, 5), from ONE seal
+    solve (forward mode through the implicit seal solutions)."""
 
     def fn(z):
-        seals = seal_states(vessel, z[:2], z[2:4], z[4], wave, bag_guess)
-        return plenum_volumes(vessel, z[:2], z[2:4], z[4], wave, seals), seals
+        seals = seal_states(vessel, z[:2], z[2:4], z[4], wave, bag_guess, bag_iterations)
+        vol = plenum_volumes(vessel, z[:2], z[2:4], z[4], wave, seals)
+        return jnp.concatenate([vol, seals[1].solution]), seals
 
     z = jnp.concatenate([q, p, jnp.atleast_1d(t)])
     jac, seals = jax.jacfwd(fn, has_aux=True)(z)
-    return plenum_volumes(vessel, q, p, t, wave, seals), jac, seals
+    return plenum_volumes(vessel, q, p, t, wave, seals), jac[:2], seals, jac[2:]
 
 
 class Diagnostics(eqx.Module):
@@ -211,16 +215,20 @@ class Diagnostics(eqx.Module):
     bag_converged: jax.Array
 
 
-def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_volume_derivatives=False):
-    """Shared core of the right-hand side and the diagnostics (one seal solve)."""
+def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_volume_derivatives=False,
+              bag_guess=None, bag_iterations=None):
+    """Shared core of the right-hand side and the diagnostics (one seal solve). bag_guess overrides
+    forcing.bag_guess (a guess carried along the trajectory, see rhs_with_bag_guess)."""
     env, lk = vessel.environment, vessel.leakage
     wave = forcing.wave
     q, v = forcing.motion(t, y)
     p = y[jnp.array([I_PC, I_PS])]
+    guess = forcing.bag_guess if bag_guess is None else bag_guess
+    dsol = None
     if with_volume_derivatives:
-        vol, dvol, (bow, bag) = volumes_and_derivatives(vessel, q, p, t, wave, forcing.bag_guess)
+        vol, dvol, (bow, bag), dsol = volumes_and_derivatives(vessel, q, p, t, wave, guess, bag_iterations)
     else:
-        bow, bag = seal_states(vessel, q, p, t, wave, forcing.bag_guess)
+        bow, bag = seal_states(vessel, q, p, t, wave, guess, bag_iterations)
         vol = plenum_volumes(vessel, q, p, t, wave, (bow, bag))
         dvol = None
 
@@ -254,7 +262,7 @@ def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     fz = -weight + f_hs + f_exc + f_cush + bow.Fz + bag.Fz
     my = m_grav + m_hs + m_exc + m_cush + bow.My + bag.My
     forces = jnp.stack([fz, my])
-    return dict(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, q_fc=q_fc, q_fs=q_fs, q_bow=q_bow, q_stern=q_stern,
+    return dict(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol, q_fc=q_fc, q_fs=q_fs, q_bow=q_bow, q_stern=q_stern,
                 q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
 
 
@@ -288,9 +296,20 @@ def rhs(t, y, args):
     """dy/dt of the full nonlinear model (diffrax signature: args = (vessel, layout, forcing) or
     (vessel, layout, forcing, memory_force) where memory_force (2,) [N, N m] is the directly evaluated
     convolution, used by the fixed-step direct-convolution integrator instead of state-space states)."""
+    return rhs_with_bag_guess(t, y, args)[0]
+
+
+def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, return_solution=False):
+    """(dy/dt, du/dt): the right-hand side with the stern-bag solve warm-started from `bag_guess`
+    (default forcing.bag_guess), and the rate of the bag's scaled unknowns along the trajectory,
+    du/dt = du/dq q' + du/dp p' + du/dt|_q,p (implicit function theorem through the bag solve). A time
+    integration that carries u as extra states (jaxses.simulate) keeps the guess within one step of
+    the solution, so 2-3 Newton iterations suffice and the solve follows the contact branch.
+    return_solution: also return the bag solution u* (8,)."""
     vessel, layout, forcing = args[:3]
     env = vessel.environment
-    ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True)
+    ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True, bag_guess=bag_guess,
+                   bag_iterations=bag_iterations)
     v, p = ev["v"], ev["p"]
 
     # Rigid body (Cummins, DESIGN 3.1).
@@ -327,13 +346,16 @@ def rhs(t, y, args):
         parts.append(jnp.atleast_1d(vessel.fan_bag.lag_rate(y[layout.i_qfs], p[1])))
     if dy_rad is not None:
         parts.append(dy_rad)
-    return jnp.concatenate(parts)
+    du = ev["dsol"] @ jnp.concatenate([ev["v"], dp, jnp.ones(1)])
+    if return_solution:
+        return jnp.concatenate(parts), du, ev["bag"].solution
+    return jnp.concatenate(parts), du
 
 
-def diagnostics(t, y, args) -> Diagnostics:
+def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
     """The recorded quantities at (t, y) (DESIGN 3.6 for the resistance terms)."""
     vessel, layout, forcing = args[:3]
-    ev = _evaluate(vessel, layout, forcing, t, y)
+    ev = _evaluate(vessel, layout, forcing, t, y, bag_guess=bag_guess, bag_iterations=bag_iterations)
     q, v, p = ev["q"], ev["v"], ev["p"]
     wave = forcing.wave
     forces = ev["forces"]

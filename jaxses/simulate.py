@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .dynamics import I_PC, I_PS, Diagnostics, diagnostics, layout_of, rhs
+from .dynamics import I_PC, I_PS, Diagnostics, diagnostics, layout_of, rhs, rhs_with_bag_guess, seal_states
 from .equilibrium import Equilibrium, _state_from, equilibrium
 from .linear import linear_state
 
@@ -40,16 +40,18 @@ class Settings(eqx.Module):
     """Simulation settings (all static). n_transient, n_periods: encounter periods discarded / analysed;
     samples_per_period: output points per period; rtol, atol: step control on the scaled state;
     max_steps: solver step budget; warm_start: start from the linear steady state; solver: "tsit5" or
-    "kvaerno5"."""
+    "kvaerno5"; bag_iterations: Newton iterations of the stern-bag solve per right-hand side, warm-started
+    from the bag solution carried along the trajectory (see `simulate`)."""
 
     n_transient: int = eqx.field(static=True, default=5)
     n_periods: int = eqx.field(static=True, default=30)
     samples_per_period: int = eqx.field(static=True, default=32)
-    rtol: float = eqx.field(static=True, default=1e-6)
-    atol: float = eqx.field(static=True, default=1e-8)
+    rtol: float = eqx.field(static=True, default=1e-5)
+    atol: float = eqx.field(static=True, default=1e-7)
     max_steps: int = eqx.field(static=True, default=40_000)
     warm_start: bool = eqx.field(static=True, default=True)
     solver: str = eqx.field(static=True, default="tsit5")
+    bag_iterations: int = eqx.field(static=True, default=3)
 
 
 class Run(eqx.Module):
@@ -57,7 +59,9 @@ class Run(eqx.Module):
     leading time axis; omega_e [rad/s]; status flags: solver_ok (the solver finished), finite (no NaN/inf),
     min_pc [Pa] and t_min_pc [s] (lowest cushion pressure), bag_ok (the bag solve converged throughout),
     left_physics (the run was stopped by the terminating event: p_c < 0 or a non-finite state; then
-    t_min_pc is the last recorded time before it)."""
+    t_min_pc is the time it was stopped), left_bag_model (stopped because the stern-bag solve
+    failed: water contact reaching the web junction or the front span touching the water; t_min_pc is
+    again the stop time)."""
 
     t: jax.Array
     d: Diagnostics
@@ -69,6 +73,7 @@ class Run(eqx.Module):
     bag_ok: jax.Array
     n_steps: jax.Array
     left_physics: jax.Array
+    left_bag_model: jax.Array
 
 
 def state_scale(vessel, layout):
@@ -119,34 +124,60 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     t1 = t_start + settings.n_periods * T
     scale = state_scale(vessel, layout)
     y0 = initial_state(vessel, forcing, eq, layout, settings.warm_start)
+    n = layout.size
+    # The stern-bag unknowns u ride along as 8 extra states: du/dt = du*/dt + (u* - u)/tau, where u* is
+    # the bag solution warm-started from u (settings.bag_iterations Newton steps) and du*/dt its exact
+    # rate (implicit function theorem). The relaxation (tau = 1/omega_e) removes integration drift, so
+    # u stays within one step of u*: the bag solve is cheap and follows the contact branch. u only
+    # seeds the solve (no derivative flows through it), so the physics does not depend on it; its
+    # scale (1e3 per unit) keeps it out of the step-size control.
+    q0, _ = forcing.motion(0.0, y0)
+    u0 = seal_states(vessel, q0, y0[jnp.array([I_PC, I_PS])], 0.0, forcing.wave)[1].solution
+    u_scale = 1e3 * (1.0 + jnp.abs(jax.lax.stop_gradient(u0)))
+    tau = 1.0 / w
+    its = settings.bag_iterations
 
     def f(t, z, args):
-        return rhs(t, z * scale, args) / scale
+        y, u = z[:n] * scale, z[n:] * u_scale
+        dy, du_star, u_star = rhs_with_bag_guess(t, y, args, u, its, return_solution=True)
+        return jnp.concatenate([dy / scale, (du_star + (u_star - u) / tau) / u_scale])
 
     def save(t, z, args):
-        return diagnostics(t, z * scale, args)
+        return diagnostics(t, z[:n] * scale, args, z[n:] * u_scale, its)
 
     def left_physics(t, z, args, **kwargs):
         # Terminating event: the cushion pressure falls below ambient (the seals collapse) or the state
         # stops being finite; the run ends there instead of grinding on, and the reason is reported.
-        y = z * scale
+        y = z[:n] * scale
         return (y[I_PC] < 0.0) | jnp.any(~jnp.isfinite(z))
 
+    def left_bag_model(t, z, args, **kwargs):
+        # Terminating event: the stern-bag solve fails at an accepted step (the water contact reaches the
+        # web junction or the front span touches the water: outside the bag model, DESIGN 3.4).
+        y = z[:n] * scale
+        q, _ = forcing.motion(t, y)
+        bag = seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its)[1]
+        return ~bag.converged
+
+    z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, t1, T / settings.samples_per_period, y0 / scale, args,
-        saveat=diffrax.SaveAt(ts=ts, fn=save),
+        diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, t1, T / settings.samples_per_period, z0, args,
+        # the recorded outputs, and the final time (the event time when a terminating event fires)
+        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts, fn=save),
+                                    diffrax.SubSaveAt(t1=True, fn=lambda t, z, args: t)]),
         # dtmin (1e-7 of a period, not forced): a run whose right-hand side stops being finite fails
         # fast with dt_min_reached instead of shrinking its step until max_steps.
         stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-7 * T,
                                                   force_dtmin=False),
-        max_steps=settings.max_steps, throw=False, event=diffrax.Event(left_physics),
+        max_steps=settings.max_steps, throw=False, event=diffrax.Event((left_physics, left_bag_model)),
     )
     event = sol.result == diffrax.RESULTS.event_occurred
     ok = sol.result == diffrax.RESULTS.successful
-    return _make_run(ts, sol.ys, w, ok | event, sol.stats["num_steps"], event)
+    return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], event & sol.event_mask[0],
+                     event & sol.event_mask[1], sol.ys[1][0])
 
 
-def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False) -> Run:
+def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None) -> Run:
     leaves = jax.tree_util.tree_leaves(d)
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.floating)]))
     pc = d.p[..., 0]
@@ -155,9 +186,12 @@ def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False) -> Run:
     i_min = jnp.argmin(jnp.where(valid, pc, jnp.inf))
     i_last = jnp.max(jnp.where(valid, jnp.arange(pc.shape[-1]), 0))
     min_pc = jnp.where(event, jnp.minimum(pc[i_min], -0.0) - 1e-12, pc[i_min])
-    t_min = jnp.where(event, ts[i_last], ts[i_min])
-    return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite | event, min_pc=min_pc, t_min_pc=t_min,
-               bag_ok=jnp.all(d.bag_converged | ~valid), n_steps=n_steps, left_physics=jnp.asarray(event))
+    stopped = event | bag_event
+    t_stop = ts[i_last] if t_end is None else t_end
+    t_min = jnp.where(stopped, t_stop, ts[i_min])
+    return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite | stopped, min_pc=min_pc, t_min_pc=t_min,
+               bag_ok=jnp.all(d.bag_converged | ~valid) & ~bag_event, n_steps=n_steps,
+               left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event))
 
 
 def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings(),
@@ -251,14 +285,18 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
                         f"after {int(flat.n_steps[i])} steps)")
         if not flat.finite[i]:
             msgs.append(f"{tag}: the solution diverged (NaN or inf in the recorded signals)")
-        if flat.left_physics[i]:
-            msgs.append(f"{tag}: the run left the model's physical range after t = {flat.t_min_pc[i]:.4g} s "
+        if flat.left_bag_model[i]:
+            msgs.append(f"{tag}: the stern bag left the bag model's range at t = {flat.t_min_pc[i]:.4g} s "
+                        "(its water contact reached the web junction or its front span touched the water, "
+                        "i.e. the bag is deeply immersed); the run was stopped there")
+        elif flat.left_physics[i]:
+            msgs.append(f"{tag}: the run left the model's physical range at t = {flat.t_min_pc[i]:.4g} s "
                         "(cushion pressure fell below ambient, so the seals collapse, or the state diverged); "
                         "it was stopped there")
         elif flat.min_pc[i] <= 0:
             msgs.append(f"{tag}: cushion pressure fell to {flat.min_pc[i]:.4g} Pa at t = {flat.t_min_pc[i]:.4g} s: "
                         "below ambient the seals collapse and the model leaves its physical range")
-        if not flat.bag_ok[i]:
+        if not flat.bag_ok[i] and not flat.left_bag_model[i]:
             msgs.append(f"{tag}: the stern-bag shape solve did not converge during the run")
     return msgs
 

@@ -35,7 +35,7 @@ class Response(eqx.Module):
     minus the calm equilibrium), mean_cushion_pressure [Pa]. omega, omega_e [rad/s], k [rad/m],
     amplitude [m]. steady_state_change [-]: relative change of the heave/pressure first harmonic between
     the first and last analysed period. Status: solver_ok, finite, bag_ok, min_pc [Pa], t_min_pc [s],
-    n_steps (solver steps taken).
+    n_steps (solver steps taken), left_physics, left_bag_model (see jaxses.simulate.Run).
     """
 
     omega: jax.Array
@@ -64,6 +64,7 @@ class Response(eqx.Module):
     t_min_pc: jax.Array
     n_steps: jax.Array
     left_physics: jax.Array
+    left_bag_model: jax.Array
 
 
 def calm_diagnostics(vessel, eq: Equilibrium, heading="head"):
@@ -93,7 +94,7 @@ def analyse(run: Run, forcing, eq: Equilibrium, calm, settings: Settings) -> Res
         sinkage=m_eta[0] - eq.heave, trim=m_eta[1] - eq.pitch, mean_cushion_pressure=m_p[0],
         steady_state_change=jnp.max(change),
         solver_ok=run.solver_ok, finite=run.finite, bag_ok=run.bag_ok, min_pc=run.min_pc, t_min_pc=run.t_min_pc,
-        n_steps=run.n_steps, left_physics=run.left_physics,
+        n_steps=run.n_steps, left_physics=run.left_physics, left_bag_model=run.left_bag_model,
     )
 
 

@@ -63,7 +63,10 @@ def test_captive_added_resistance_is_second_order(run_one):
 def test_large_waves_leave_physics_in_words(run_one, dutses):
     r = run_one(4.0, 0.2)  # far beyond the model's range: the cushion pressure goes below ambient
     msgs = describe_failures(r, "A=0.2 m")
-    assert msgs and any("cushion pressure fell" in m or "diverged" in m or "integration failed" in m for m in msgs)
+    reasons = ("cushion pressure fell", "diverged", "integration failed", "left the model's physical range",
+               "left the bag model's range")
+    assert msgs and any(any(r in m for r in reasons) for m in msgs)
+    assert any(" s " in m and "t = " in m for m in msgs), msgs  # the time is named
     with pytest.raises(PhysicsError, match="A=0.2 m"):
         jaxses.check_run(r, "A=0.2 m")
 

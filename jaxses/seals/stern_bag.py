@@ -59,6 +59,7 @@ A -> J -> C; the bag interior is on its right-hand side (clockwise in the x-z pl
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import equinox as eqx
@@ -524,16 +525,18 @@ def _continuation_guess(prm: _Params):
     return jax.lax.fori_loop(1, _N_STAGES + 1, stage, u)
 
 
-def _solve(prm: _Params, guess=None):
+def _solve(prm: _Params, guess=None, iterations=None):
     """Newton solve of the bag unknowns; from the continuation guess, or warm-started from `guess`
-    (scaled unknowns of a nearby solved state, e.g. the calm-water equilibrium) with _N_NEWTON_WARM
-    iterations. Either way the derivatives come from the implicit function theorem (custom_root)."""
+    (scaled unknowns of a nearby solved state, e.g. the calm-water equilibrium) with `iterations`
+    (default _N_NEWTON_WARM) iterations. Either way the derivatives come from the implicit function
+    theorem (custom_root), so no derivative flows through the guess."""
     if guess is None:
         u0 = jax.lax.stop_gradient(_continuation_guess(prm))
         solve = _newton_solve
     else:
         u0 = jax.lax.stop_gradient(jnp.asarray(guess, dtype=jnp.float64))
-        solve = lambda f, u: _newton_solve(f, u, _N_NEWTON_WARM)  # noqa: E731
+        n = _N_NEWTON_WARM if iterations is None else int(iterations)
+        solve = lambda f, u: _newton_solve(f, u, n)  # noqa: E731
     return jax.lax.custom_root(lambda u: _residual(u, prm), u0, solve, _tangent_solve)
 
 
@@ -555,6 +558,7 @@ def stern_bag_response(
     water_slope: ArrayLike,
     beam: ArrayLike,
     guess=None,
+    iterations: int | None = None,
 ) -> SternBagResponse:
     """Solve the stern bag shape and return its gap, volume and forces (DESIGN 3.4; paper 2.5).
 
@@ -568,6 +572,8 @@ def stern_bag_response(
         beam: cushion beam [m] (the bag spans it).
         guess: optional ``solution`` of a nearby state (8,): skips the continuation and runs a short
             warm-started Newton solve (much cheaper; used inside time integrations).
+        iterations: Newton iterations from ``guess`` (static; default 10). A guess that tracks the
+            solution along a trajectory (jaxses.simulate carries it as extra ODE states) needs 2-3.
 
     Returns:
         SternBagResponse; ``converged`` flags a failed solve (do not trust the outputs then).
@@ -580,14 +586,15 @@ def stern_bag_response(
     """
     as64 = lambda v: jnp.asarray(v, dtype=jnp.float64)  # noqa: E731
     seal = jax.tree.map(as64, seal)
-    return _response_jit(seal, *map(as64, (heave, pitch, p_c, p_s, water_height, water_slope, beam)), guess)
+    return _response_jit(seal, *map(as64, (heave, pitch, p_c, p_s, water_height, water_slope, beam)), guess,
+                         iterations)
 
 
-@jax.jit
-def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam, guess=None):
+@functools.partial(jax.jit, static_argnames=("iterations",))
+def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam, guess=None, iterations=None):
     """Jitted body of :func:`stern_bag_response` (all inputs float64 arrays)."""
     prm = _params(seal, heave, pitch, p_c, p_s, water_height, water_slope)
-    u = _solve(prm, guess)
+    u = _solve(prm, guess, iterations)
     res = jnp.max(jnp.abs(_residual(u, prm)))
     g = _geometry(u, prm)
     a, c, w, j = prm.a, prm.c, prm.w, g["j"]

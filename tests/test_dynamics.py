@@ -1,0 +1,45 @@
+"""The right-hand side (jaxses.dynamics): the rate of the carried stern-bag unknowns is the exact
+derivative of the bag solution along the trajectory (a consistency relation against central differences)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxses.dynamics import I_PC, I_PS, layout_of, make_forcing, rhs, rhs_with_bag_guess, seal_states
+from jaxses.equilibrium import equilibrium
+from jaxses.simulate import initial_state
+from jaxses.vessel_io import load_vessel
+
+
+@pytest.fixture(scope="module")
+def hydroses_setup():
+    v = load_vessel("HYDROSES")
+    eq = jax.jit(equilibrium)(v)
+    f = make_forcing(v, 0.8, 0.15, bag_guess=eq.bag_solution)
+    layout = layout_of(v)
+    y0 = initial_state(v, f, eq, layout)
+    return v, eq, f, layout, y0
+
+
+def test_bag_rate_is_the_derivative_of_the_bag_solution(hydroses_setup):
+    v, eq, f, layout, y0 = hydroses_setup
+    args = (v, layout, f)
+    t0 = 0.7
+
+    def bag_solution(t, y):
+        q, _ = f.motion(t, y)
+        return seal_states(v, q, y[jnp.array([I_PC, I_PS])], t, f.wave, eq.bag_solution, 20)[1].solution
+
+    u0 = jax.jit(bag_solution)(t0, y0)
+    dy, du = jax.jit(lambda t, y, u: rhs_with_bag_guess(t, y, args, u, 3))(t0, y0, u0)
+    # the trajectory through (t0, y0): y(t0 + h) ~ y0 + h dy (first order is enough for a central
+    # difference of u along it: the O(h^2) terms cancel)
+    h = 1e-4
+    sol = jax.jit(bag_solution)
+    fd = (sol(t0 + h, y0 + h * dy) - sol(t0 - h, y0 - h * dy)) / (2 * h)
+    scale = np.max(np.abs(np.asarray(fd))) + 1e-300
+    assert np.max(np.abs(np.asarray(du - fd))) < 1e-5 * scale, (np.asarray(du), np.asarray(fd))
+    # and the state derivative does not depend on the guess once the bag solve has converged
+    dy_ref = jax.jit(lambda t, y: rhs(t, y, args))(t0, y0)
+    assert np.allclose(np.asarray(dy), np.asarray(dy_ref), rtol=1e-9, atol=1e-12)
