@@ -20,7 +20,8 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxses.hydro as H  # noqa: E402
-from jaxses.hydro._rankine import assemble, lu_solve_implicit  # noqa: E402
+from jaxses.hydro._rankine import lu_solve_implicit  # noqa: E402
+from jaxses.hydro._solve import influence  # noqa: E402
 
 HULME_K1 = (0.4284, 0.2484)
 
@@ -37,21 +38,18 @@ def _problem(n_target):
     return half, fs
 
 
-def bench_sizes(sizes):
+def bench_sizes(sizes, desingularise=0.0):
+    print(f"influence matrices: hull panels with lid images, free-surface sources "
+          f"{'raised %g sqrt(A)' % desingularise if desingularise > 0 else 'as panels on z = 0'}")
     print(f"{'N':>6} {'assembly[s]':>12} {'solve[s]':>10} {'LAPACK LU[s]':>13} {'solve/LU':>9} {'asm/solve':>10} {'compile[s]':>11}")
     for n in sizes:
         half, fs = _problem(n)
-        verts = jnp.concatenate([half.vertices, fs.vertices])
-        nb, nf = half.n_panels, fs.n_panels
-        col = jnp.concatenate([half.centers, fs.mesh.centers])
-        cn = jnp.concatenate([half.normals, jnp.tile(jnp.array([0.0, 0.0, 1.0]), (nf, 1))])
-        side = jnp.concatenate([jnp.ones(nb), -jnp.ones(nf)])
-        asm = jax.jit(lambda c, n_, s, v: assemble(c, n_, s, v))
+        asm = jax.jit(lambda h, f: influence(h, f, desingularise=desingularise))
         t0 = time.perf_counter()
-        jax.block_until_ready(asm(col, cn, side, verts))
+        jax.block_until_ready(asm(half.vertices, fs.vertices))
         tc = time.perf_counter() - t0
         t0 = time.perf_counter()
-        S, Dn, _ = jax.block_until_ready(asm(col, cn, side, verts))
+        S, Dn, _ = jax.block_until_ready(asm(half.vertices, fs.vertices))
         ta = time.perf_counter() - t0
         A = (Dn + 1j * 1e-3 * S).astype(complex)
         B = jnp.ones((A.shape[0], 4), complex)
@@ -105,6 +103,7 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser()
     p.add_argument("--sizes", type=int, nargs="+", default=[1000, 2000, 4000])
     p.add_argument("--skip-capytaine", action="store_true")
+    p.add_argument("--desingularise", type=float, default=0.0)
     a = p.parse_args()
-    bench_sizes(a.sizes)
+    bench_sizes(a.sizes, a.desingularise)
     bench_hemisphere(a.skip_capytaine)

@@ -39,19 +39,24 @@ from ._influence import panel_geometry, panel_integrals_pre
 _INV4PI = 1.0 / (4.0 * math.pi)
 
 
-def _images(verts, depth):
-    """Source panel images: identity, port/starboard mirror, and for finite depth the bottom
-    images of both (Newman 1986 for the panels; the image z -> -2h - z gives dphi/dz = 0 at z = -h)."""
+def _images(verts, depth, lid=False):
+    """Source panel images: identity, port/starboard mirror, with ``lid`` the mirror images
+    above the calm-water plane (z -> -z) of both, and for finite depth the bottom images of
+    all of them (Newman 1986 for the panels; the image z -> -2h - z gives dphi/dz = 0 at
+    z = -h)."""
     my = jnp.array([1.0, -1.0, 1.0])
     out = [verts, verts * my]
+    if lid:
+        out += [v * jnp.array([1.0, 1.0, -1.0]) for v in out]
     if depth is not None and not math.isinf(depth):
         def bottom(v):
             return v.at[..., 2].set(-2.0 * depth - v[..., 2])
-        out += [bottom(verts), bottom(verts * my)]
+        out += [bottom(v) for v in out]
     return out
 
 
-def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, batch_size=32):
+def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, batch_size=32,
+             lid=False, self_offset=0):
     """Influence matrices of unit sources on collocation points.
 
     col_pts (Nc,3) [m], col_nrm (Nc,3) direction of the derivative, side (Nc,) +1 when the
@@ -61,7 +66,7 @@ def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, bat
     sigma, Dn (Nc,Ns) [-] derivative along col_nrm, and Dx (Nc,Ns) [-] the x-derivative.
     Self term: +-1/2 from the solid angle +-2 pi (Hess & Smith 1964).
     """
-    imgs = _images(src_verts, depth)
+    imgs = _images(src_verts, depth, lid)
     geoms = [panel_geometry(V) for V in imgs]
     ns = src_verts.shape[0]
     # own-panel normals for the self term
@@ -69,7 +74,7 @@ def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, bat
     d2 = src_verts[:, 3] - src_verts[:, 1]
     nrm = jnp.cross(d1, d2)
     nrm = nrm / jnp.linalg.norm(nrm, axis=-1, keepdims=True)
-    jidx = jnp.arange(ns)
+    jidx = jnp.arange(ns) + self_offset
 
     def row(args):
         P, nP, i, sd = args
@@ -88,6 +93,43 @@ def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, bat
     idx = jnp.arange(nc)
     S, Dn, Dx = lax.map(row, (col_pts, col_nrm, idx, side), batch_size=batch_size)
     return S, Dn, Dx
+
+
+def _point_images(pts, depth):
+    """Images of point sources: identity, port/starboard mirror, and for finite depth the
+    bottom images z -> -2h - z of both (as `_images`)."""
+    my = jnp.array([1.0, -1.0, 1.0])
+    out = [pts, pts * my]
+    if depth is not None and not math.isinf(depth):
+        out += [q.at[:, 2].set(-2.0 * depth - q[:, 2]) for q in (pts, pts * my)]
+    return out
+
+
+def assemble_points(col_pts, col_nrm, src_pts, weights, depth=math.inf, batch_size=256):
+    """Influence matrices of desingularised point sources on collocation points.
+
+    A point source at Q_j with weight w_j [m^2] (its panel's area) and strength sigma_j [m/s]
+    induces phi(P) = -(1/4 pi) w_j sigma_j / |P - Q_j| (the convention of `_influence`),
+    grad phi = (1/4 pi) w_j sigma_j (P - Q_j) / |P - Q_j|^3. The sources lie above the free
+    surface (Cao, Schultz & Beck 1991; Raven 1996), so no term is singular and no self term
+    exists. col_pts (Nc,3) [m], col_nrm (Nc,3), src_pts (Nq,3) [m], weights (Nq,) [m^2].
+    Returns S (Nc,Nq) [m], Dn (Nc,Nq) [-] along col_nrm, Dx (Nc,Nq) [-].
+    """
+    imgs = _point_images(src_pts, depth)
+
+    def row(args):
+        P, nP = args
+        S = jnp.zeros(src_pts.shape[0])
+        G = jnp.zeros(src_pts.shape)
+        for Q in imgs:
+            D = P[None, :] - Q
+            r2 = jnp.sum(D * D, axis=-1)
+            ir = 1.0 / jnp.sqrt(r2)
+            S = S - _INV4PI * weights * ir
+            G = G + (_INV4PI * weights * ir**3)[:, None] * D
+        return S, G @ nP, G[:, 0]
+
+    return lax.map(row, (col_pts, col_nrm), batch_size=batch_size)
 
 
 def dispersion_k(omega, depth, g):

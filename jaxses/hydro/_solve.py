@@ -25,7 +25,7 @@ import xarray as xr
 
 from ._freesurface import FreeSurface, check_encloses, free_surface_grid, wavenumber_np
 from ._mesh import Mesh
-from ._rankine import (apply_dx, assemble, central_dx, condition_estimate, dispersion_k,
+from ._rankine import (apply_dx, assemble, assemble_points, central_dx, condition_estimate, dispersion_k,
                        lu_solve_implicit, upwind_dx)
 
 _DOFS = ("heave", "pitch")
@@ -69,9 +69,53 @@ def omega0_from_encounter(omega_e, speed, depth, g, heading):
     return w
 
 
+def influence(hull_v, fs_v, depth=math.inf, desingularise=0.0, hull_lid=True):
+    """Influence matrices of the hull and free-surface sources on the hull and free-surface
+    collocation points (panel centroids; hull first): S [m] potential, Dn [-] derivative
+    along the collocation normal (hull: into the water; free surface: +z), Dx [-] the
+    x-derivative, each (nb + nf, nb + nf) per unit source strength [m/s].
+
+    * Hull: constant-strength flat source panels (`assemble`), with the port/starboard
+      images and, when ``hull_lid``, their mirror images above the calm-water plane
+      (z -> -z). A source and its mirror give d phi/dz = 0 on z = 0, so the hull sheet no
+      longer ends at the waterline: a sheet that ends induces a logarithmically singular
+      velocity along itself at its edge, i.e. a singular d phi/dz at the free-surface
+      collocation points next to the hull, which the free-surface sources cannot cancel.
+      The images lie outside the fluid, so the representation stays complete. Measured on
+      the 8x4x3 barge at omega = 3 rad/s vs Capytaine: B55 error +11.1% without, 0.0% with
+      the lid images (tests/hydro/test_capytaine.py).
+    * Free surface, ``desingularise`` = 0: constant-strength source panels on z = 0 (Hess &
+      Smith 1964 self term -sigma/2). ``desingularise`` = alpha > 0: point sources raised
+      alpha sqrt(A_j) above the panel centroids, A_j the panel area as weight
+      (desingularised method of Cao, Schultz & Beck 1991, Raven 1996); no self term, and
+      phi_z/phi of a wave is no longer set by the panel's own strength alone, which removes
+      most of the discrete-dispersion error of the constant panels (measured with a source
+      under the free surface against the exact wave Green function, K = 3, 10 panels per
+      wavelength: wave amplitude error -4% with panels, <1% with alpha = 2;
+      tests/hydro/test_freesurface.py).
+    """
+    hull = Mesh(hull_v)
+    fsm = Mesh(fs_v)
+    nb, nf = hull_v.shape[0], fs_v.shape[0]
+    cf, af = fsm.centers, fsm.areas
+    col = jnp.concatenate([hull.centers, cf], axis=0)
+    cn = jnp.concatenate([hull.normals, jnp.tile(jnp.array([0.0, 0.0, 1.0]), (nf, 1))], axis=0)
+    side = jnp.concatenate([jnp.ones(nb), -jnp.ones(nf)])
+    if desingularise == 0 and not hull_lid:
+        return assemble(col, cn, side, jnp.concatenate([hull_v, fs_v], axis=0), depth)
+    Sh, Dnh, Dxh = assemble(col, cn, side, hull_v, depth, lid=hull_lid)
+    if desingularise > 0:
+        q = cf.at[:, 2].set(desingularise * jnp.sqrt(af))
+        Sq, Dnq, Dxq = assemble_points(col, cn, q, af, depth)
+    else:
+        Sq, Dnq, Dxq = assemble(col, cn, side, fs_v, depth, self_offset=nb)
+    return (jnp.concatenate([Sh, Sq], axis=1), jnp.concatenate([Dnh, Dnq], axis=1),
+            jnp.concatenate([Dxh, Dxq], axis=1))
+
+
 def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf,
                rho=1025.0, g=9.81, dofs=_DOFS, beach_strength=1.0, headings=("head", "following"),
-               force_form="tuck", beach_form="kinematic"):
+               force_form="tuck", beach_form="kinematic", desingularise=0.0, hull_lid=True):
     """All problems at one encounter frequency on fixed meshes (pure function).
 
     hull_v (nb,4,3) half hull y>0 [m]; fs_v (nf,4,3) half free-surface grid [m]; beach (nf,)
@@ -85,13 +129,8 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
     hull = Mesh(hull_v)
     fsm = Mesh(fs_v)
     ch, nh, ah = hull.centers, hull.normals, hull.areas
-    cf, af = fsm.centers, fsm.areas
-    ez = jnp.tile(jnp.array([0.0, 0.0, 1.0]), (nf, 1))
-    verts = jnp.concatenate([hull_v, fs_v], axis=0)
-    col = jnp.concatenate([ch, cf], axis=0)
-    cn = jnp.concatenate([nh, ez], axis=0)
-    side = jnp.concatenate([jnp.ones(nb), -jnp.ones(nf)])
-    S, Dn, Dx = assemble(col, cn, side, verts, depth)
+    af = fsm.areas
+    S, Dn, Dx = influence(hull_v, fs_v, depth, desingularise, hull_lid)
     iw = 1j * omega
     U = speed
     nu = beach_strength * omega * beach
@@ -191,7 +230,8 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
           dofs: Sequence[str] = _DOFS, *, rho: float = 1025.0, g: float = 9.81,
           free_surface: FreeSurface | None = None, panels_per_wavelength: float = 10.0,
           n_wavelengths: float = 3.0, beach_wavelengths: float = 1.5, beach_strength: float = 1.0,
-          cushion=None, wave_directions=("head", "following"), fs_scheme: str = "auto", first_spacing: float = 1.0, force_form: str = "tuck", beach_form: str = "kinematic") -> xr.Dataset:
+          cushion=None, wave_directions=("head", "following"), fs_scheme: str = "auto", first_spacing: float = 1.0, force_form: str = "tuck", beach_form: str = "kinematic",
+          desingularise: float = 0.0, hull_lid: bool = True) -> xr.Dataset:
     """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
     problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
 
@@ -203,6 +243,14 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     relations A_jk(U) = A_kj(-U) hold; "direct" integrates the linear pressure
     -rho (i omega - U d/dx) phi (identical at U = 0; differs at U > 0 because the uniform
     stream is not tangent to the hull).
+    ``desingularise``: 0 puts the free-surface sources on z = 0 as constant-strength panels
+    (valid at any speed); alpha > 0 raises them alpha sqrt(panel area) above the surface
+    (see `influence`), more accurate at U = 0 (hemisphere vs Hulme 1982 within 2% for
+    K = 0.1..3 with alpha = 2, where the panels miss it at K = 2) but only verified at U = 0:
+    with the centred free-surface differences it gives erratic forward-speed coefficients
+    (Wigley hull, U = 0.3 m/s: B33 from 15 to 100 kg/s depending on alpha and grid), so
+    speed > 0 with alpha > 0 is refused. ``hull_lid``: the hull sources' mirror images above
+    z = 0 (see `influence`; on by default).
     Returns an xarray Dataset (Capytaine-like names, DESIGN 3.5) with units
     attributes; complex values in the e^{+i omega t} convention.
     """
@@ -217,6 +265,11 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
         raise ValueError("speed must be finite")
     if speed < 0:
         raise ValueError("speed must be >= 0 (U > 0 ahead); for astern motion mirror the hull in x")
+    if desingularise < 0 or not np.isfinite(desingularise):
+        raise ValueError(f"desingularise must be >= 0 (a multiple of the panel size); got {desingularise}")
+    if desingularise > 0 and speed > 0:
+        raise ValueError("desingularise > 0 (free-surface sources raised above the surface) is verified"
+                         " at speed = 0 only; at forward speed use desingularise=0 (panels on the surface)")
     for d in dofs:
         if d not in _DOFS:
             raise ValueError(f"unknown dof {d!r}; supported: heave, pitch")
@@ -225,7 +278,7 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     dofs = tuple(dofs)
     headings = tuple(wave_directions)
     core = jax.jit(hydro_core, static_argnames=("depth", "rho", "g", "dofs", "headings", "force_form",
-                                               "beach_form"))
+                                               "beach_form", "desingularise", "hull_lid"))
     res = []
     fs_used = None
     for w in om:
@@ -249,7 +302,7 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
         out = core(half.vertices, fs.vertices, fs.beach, fs.cushion, cols, coef, float(w),
                    float(speed), depth=float(depth), rho=rho, g=g, dofs=dofs,
                    beach_strength=beach_strength, headings=headings, force_form=force_form,
-                   beach_form=beach_form)
+                   beach_form=beach_form, desingularise=float(desingularise), hull_lid=bool(hull_lid))
         out = jax.tree_util.tree_map(np.asarray, out)
         out["H"] = np.asarray(fs.cushion)
         res.append(out)

@@ -35,8 +35,8 @@ def _capy(mesh, w, depth):
     return out, X
 
 
-def _compare(mesh, w, depth, tol_main, tol_small):
-    ds = H.solve(mesh, [w], depth=depth, **KW)
+def _compare(mesh, w, depth, tol, **kw):
+    ds = H.solve(mesh, [w], depth=depth, **KW, **kw)
     rad, X = _capy(mesh, w, depth)
     errs = {}
     for dof, d in (("Heave", "heave"), ("Pitch", "pitch")):
@@ -48,24 +48,36 @@ def _compare(mesh, w, depth, tol_main, tol_small):
         errs[f"|X|_{d}"] = abs(x) / abs(X[dof]) - 1
     print({k: f"{100 * v:+.2f}%" for k, v in errs.items()})
     for k, v in errs.items():
-        tol = tol_small if k == "B_pitch" else tol_main
         assert abs(v) < tol, (k, v)
     return errs
 
 
+def _barge():
+    return H.barge(2.0, 1.0, 0.5, nx=8, ny=4, nz=3)
+
+
+# The target is 3% for A, B and |X|. Before the hull sources got their images above
+# the waterline (jaxses.hydro._solve.influence) B55 was +11.1% (deep) and +8.5% (h = 2 m),
+# and the catamaran's B33 -3.6%.
+
 def test_barge_deep():
-    # measured at w=3 (kinematic beach): A3 +1.60%, B3 -0.40%, |X3| -2.17%, A5 -0.15%,
-    # B5 +11.13% (3% target NOT met for the small pitch damping), |X5| +1.38%
-    _compare(H.barge(2.0, 1.0, 0.5, nx=8, ny=4, nz=3), 3.0, np.inf, 0.03, 0.15)
+    # measured at w=3: A3 +0.85%, B3 -0.92%, |X3| -1.08%, A5 -0.04%, B5 -0.00%, |X5| +0.35%
+    _compare(_barge(), 3.0, np.inf, 0.03)
 
 
 def test_barge_finite_depth():
-    # measured (h = 2 m): A3 +2.08%, B3 +0.69%, |X3| -2.43%, A5 -0.15%, B5 +8.51%, |X5| +1.31%
-    _compare(H.barge(2.0, 1.0, 0.5, nx=8, ny=4, nz=3), 3.0, 2.0, 0.03, 0.15)
+    # measured (h = 2 m): A3 +1.34%, B3 -0.09%, |X3| -1.36%, A5 -0.03%, B5 -1.57%, |X5| +0.35%
+    _compare(_barge(), 3.0, 2.0, 0.03)
 
 
 @pytest.mark.slow
 def test_catamaran_deep():
-    # measured at w=3: A3 +2.43%, B3 -3.64% (3% target missed), |X3| -1.29%, A5 -0.07%,
-    # B5 -2.95%, |X5| -0.56%
-    _compare(H.catamaran(1.2, "barge", length=2.0, beam=0.3, draft=0.25, nx=8, ny=2, nz=3), 3.0, np.inf, 0.04, 0.04)
+    # measured at w=3: A3 +1.57%, B3 -1.44%, |X3| -0.66%, A5 -0.23%, B5 -2.33%, |X5| -0.03%
+    _compare(H.catamaran(1.2, "barge", length=2.0, beam=0.3, draft=0.25, nx=8, ny=2, nz=3), 3.0, np.inf, 0.03)
+
+
+@pytest.mark.slow
+def test_barge_deep_desingularised():
+    # free-surface sources raised 2 sqrt(A) (U = 0 only). Measured: A3 -0.15%, B3 +0.42%,
+    # |X3| +0.18%, A5 -0.02%, B5 +1.18%, |X5| +0.20%
+    _compare(_barge(), 3.0, np.inf, 0.02, desingularise=2.0)

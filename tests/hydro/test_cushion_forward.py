@@ -41,7 +41,7 @@ def test_netcdf_roundtrip(tmp_path):
 
 
 def _barge_speed(U, w=3.0):
-    m = H.barge(2.0, 1.0, 0.5, nx=6, ny=2, nz=2)
+    m = H.barge(2.0, 1.0, 0.5, nx=8, ny=4, nz=3)
     fs = H.free_surface_grid(m, w, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
     return H.solve(m, [w], speed=U, free_surface=fs, wave_directions=("head",))
 
@@ -55,10 +55,12 @@ def test_forward_speed_zero_limit():
 
 
 def test_timman_newman_symmetry():
-    """Measured (barge 2 x 1 x 0.5 m, omega 3 rad/s, U 0.5 m/s, Tuck-form forces):
-    A35, A53 = 43.5, -45.8 kg m; B35, B53 = -402.6, 413.2 kg m/s. With direct pressure
-    integration (force_form="direct") the relation fails (1.25 vs -52.3): the uniform
-    stream is not tangent to the blunt hull."""
+    """Measured (barge 2 x 1 x 0.5 m on 8x4x3 panels, omega 3 rad/s, U 0.5 m/s, Tuck-form
+    forces): A35, A53 = 44.7, -47.5 kg m (6.1%); B35, B53 = -381.8, 393.9 kg m/s (3.2%).
+    The mismatch shrinks with the hull panels: 8.7% / 6.1% / 5.8% (A) on 6x2x2 / 8x4x3 /
+    12x4x4 (with the hull's lid images; without them 5.1% on 6x2x2, 3.8% on 12x4x4, where the
+    zero-speed B55 was 11% off). With direct pressure integration (force_form="direct")
+    the relation fails (1.25 vs -52.3): the uniform stream is not tangent to the blunt hull."""
     du = _barge_speed(0.5)
     A = du.added_mass.sel(omega=3.0).values
     B = du.radiation_damping.sel(omega=3.0).values
@@ -115,7 +117,8 @@ def test_forward_speed_convergence():
 @pytest.mark.slow
 def test_timman_newman_wigley():
     """Slender Wigley hull, U = 0.3 m/s, omega = 4 rad/s: A35 = -A53, B35 = -B53 (fore-aft
-    symmetric hull). Measured: A35, A53 = 3.13, -3.19; B35, B53 = -6.64, 6.61."""
+    symmetric hull). Measured: A35, A53 = 3.157, -3.162; B35, B53 = -6.815, 6.815 (without the
+    hull's lid images 3.10, -3.08 and -6.84, 6.83)."""
     m = H.wigley(2.0, 0.2, 0.125, nx=16, nz=4)
     fs = H.free_surface_grid(m, 4.0, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
     ds = H.solve(m, [4.0], speed=0.3, free_surface=fs, wave_directions=("head",))
