@@ -83,3 +83,10 @@ def test_surface_panels_point_source():
     print("R:", np.round(R, 2), "\n|ratio|-1:", np.round(np.abs(q) - 1, 4), "\nphase:", np.round(np.angle(q), 4))
     assert np.max(np.abs(np.abs(q) - 1)) < 0.06
     assert np.max(np.abs(np.angle(q))) < 0.16
+
+
+def test_desingularised_refused_at_forward_speed():
+    with pytest.raises(ValueError, match="speed = 0 only"):
+        H.solve(H.barge(2.0, 1.0, 0.5, nx=4, ny=2, nz=1), [3.0], speed=0.5, desingularise=2.0)
+    with pytest.raises(ValueError, match=">= 0"):
+        H.solve(H.barge(2.0, 1.0, 0.5, nx=4, ny=2, nz=1), [3.0], desingularise=-1.0)
