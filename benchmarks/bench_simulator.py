@@ -70,7 +70,8 @@ def main(argv=None):
         r = response_grid(vessel, W, A * 1.0000001, settings)
         jax.block_until_ready(r)
         t_warm = time.perf_counter() - t0
-        ok = int(np.sum(np.asarray(r.solver_ok) & np.asarray(r.finite) & ~np.asarray(r.left_physics)))
+        ok = int(np.sum(np.asarray(r.solver_ok) & np.asarray(r.finite) & ~np.asarray(r.left_physics)
+                        & ~np.asarray(r.left_bag_model) & np.asarray(r.bag_ok) & (np.asarray(r.min_pc) > 0)))
         print(f"sweep: compile+first run {t_first:.1f} s, warm run {t_warm:.2f} s ({ok}/{n} runs valid)")
     else:
         t_warm = args.warm_time
