@@ -41,7 +41,8 @@ __all__ = ["DATASETS", "DatasetSpec", "synthesize", "make_all", "main"]
 @dataclasses.dataclass(frozen=True)
 class DatasetSpec:
     """A synthetic test matrix. levels are amplitudes [m] (by="amplitude") or steepnesses kA (by="steepness");
-    factors: true value = factor * vessel-file value for each fitted parameter; units: display unit per
+    factors: true value = factor * vessel-file value of each parameter that differs from the vessel file;
+    fit: the parameters meant to be fitted (default: all of the factors' names); units: display unit per
     quantity in the file; phases: quantities given with a phase; settings: jaxses.Settings keywords."""
 
     name: str
@@ -62,10 +63,12 @@ class DatasetSpec:
     seed: int = 0
     description: str = ""
     model: str = "nonlinear"
+    fit: tuple = ()
 
     @property
     def params(self):
-        return list(self.factors)
+        """The parameters meant to be fitted: `fit` if given (a subset of the factors' names), else all."""
+        return list(self.fit) if self.fit else list(self.factors)
 
 
 DATASETS = {
@@ -90,8 +93,12 @@ DATASETS = {
             units={"heave": "mm", "pitch": "deg", "cushion_pressure": "Pa"},
             phases=("heave", "pitch", "cushion_pressure"),
             settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=2, model="linear",
+            fit=("leakage.stern_coefficient",),
             description="DUTSES free sailing at 3.72 m/s, amplitude 0.02 m: heave, pitch and cushion pressure "
-                        "amplitudes and phases."),
+                        "amplitudes and phases. The bow leakage coefficient is part of the truth but not a fit "
+                        "parameter: in the free-sailing equilibrium the bow fingers stay in the water, no air "
+                        "leaks under them and the data do not depend on it (its Gauss-Newton standard error "
+                        "is 1e78)."),
         DatasetSpec(
             name="hydroses_free", vessel="HYDROSES", experiment="free",
             omega=(0.3, 0.5, 0.7, 0.9, 1.1, 1.3), levels=(0.01, 0.10), by="steepness",
