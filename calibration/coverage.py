@@ -1,0 +1,124 @@
+"""Coverage check of a shipped synthetic data set: are its stated uncertainties and the Gauss-Newton standard
+errors consistent with the scatter of fits over independent noise draws?
+
+    python -m calibration.coverage NAME [--draws 200] [--first-seed 1000] [--max-iter 40]
+
+For the data set NAME of `calibration.make_datasets.DATASETS` the exact model output at the true parameters
+is computed once (`synthesize(noise=False)`); then for each seed in first_seed ... first_seed + draws - 1 the
+noise of the documented noise model is drawn exactly as `make_datasets` draws it, the sidecar's parameters
+are fitted by Levenberg-Marquardt from the documented start values and the Gauss-Newton standard errors are
+computed. If the weights and the model are right, the deviations (fitted - true)/se are ~ N(0, 1) (mean 0,
+sd 1, |dev| > 2 in 4.6 % of draws) and chi^2/dof has mean 1 and sd sqrt(2/dof). The documented seed of the
+shipped set is fitted too and placed within that distribution (percentile of its chi^2, of |dev|).
+Every draw reuses one compiled model (the problem's structure does not change), so after the compile a draw
+costs one fit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+import warnings
+
+import numpy as np
+
+__all__ = ["draw_noise", "coverage", "main"]
+
+
+def draw_noise(clean, seed):
+    """TankData `clean` (noise-free, uncertainty = sigma) with the documented noise of `make_datasets` for seed."""
+    from .tankdata import QUANTITIES
+
+    p = clean.value * np.exp(1j * np.where(np.isfinite(clean.phase), clean.phase, 0.0))
+    sigma = clean.uncertainty
+    mean = np.array([QUANTITIES[q].kind == "mean" for q in clean.quantity])
+    rng = np.random.default_rng(seed)
+    n1, n2 = rng.standard_normal(len(p)), rng.standard_normal(len(p))
+    pm = p + sigma * (n1 + 1j * n2)
+    value = np.where(mean, p.real + sigma * n1, np.abs(pm))
+    phase = np.where(np.isfinite(clean.phase), np.angle(pm), np.nan)
+    return dataclasses.replace(clean, value=value, phase=phase)
+
+
+def _fit_one(data, vessel, spec, start, model, prepare, max_iter):
+    from .fit import FitOptions, fit
+    from .problem import make_problem
+    from .uncertainty import gauss_newton
+
+    pr = make_problem(data, vessel, spec.params, model=model, prepare=prepare, initial=start)
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=max_iter))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        unc = gauss_newton(pr, res.z, warn=False)
+    return res, unc
+
+
+def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int = 40, verbose: bool = True):
+    """Fit `draws` independent noise draws of data set `name`; returns a dict with the deviations [draws, p],
+    chi2/dof [draws], iterations, convergence flags and the documented seed's deviations and chi2."""
+    from .make_datasets import DATASETS, synthesize
+    from .models import get_model
+
+    spec = DATASETS[name]
+    if spec.model != "linear":
+        raise ValueError(f"{name}: coverage is only practical with the linear model (it is {spec.model!r})")
+    t0 = time.perf_counter()
+    clean, vessel = synthesize(spec, noise=False)
+    truth, start = clean.metadata["true_parameters"], clean.metadata["start_parameters"]
+    model, prepare = get_model(spec.model)
+    if verbose:
+        print(f"{name}: model compiled and evaluated in {time.perf_counter() - t0:.1f} s", flush=True)
+
+    def deviations(res, unc):
+        return np.array([(res.values[n] - truth[n]) / unc.std_error[j] for j, n in enumerate(spec.params)])
+
+    res, unc = _fit_one(draw_noise(clean, spec.seed), vessel, spec, start, model, prepare, max_iter)
+    documented = {"seed": spec.seed, "deviation": deviations(res, unc), "chi2": unc.chi2, "dof": unc.dof}
+    devs, chi, its, conv = [], [], [], []
+    t0 = time.perf_counter()
+    for seed in range(first_seed, first_seed + draws):
+        res, unc = _fit_one(draw_noise(clean, seed), vessel, spec, start, model, prepare, max_iter)
+        devs.append(deviations(res, unc))
+        chi.append(unc.chi2 / unc.dof)
+        its.append(res.iterations)
+        conv.append(res.converged)
+    if verbose:
+        print(f"{draws} fits in {time.perf_counter() - t0:.1f} s", flush=True)
+    return {"name": name, "params": spec.params, "deviation": np.array(devs), "reduced_chi2": np.array(chi),
+            "iterations": np.array(its), "converged": np.array(conv), "dof": unc.dof, "documented": documented}
+
+
+def summary(out) -> str:
+    d, c, dof = out["deviation"], out["reduced_chi2"], out["dof"]
+    doc = out["documented"]
+    lines = [f"{out['name']}: {len(c)} noise draws, dof {dof}, all converged {bool(out['converged'].all())}, "
+             f"iterations <= {int(out['iterations'].max())}"]
+    for j, n in enumerate(out["params"]):
+        lines.append(f"  {n:<34} dev mean {d[:, j].mean():+.3f}  sd {d[:, j].std(ddof=1):.3f}  "
+                     f"|dev|>2 {np.mean(np.abs(d[:, j]) > 2):.3f} (N(0,1): 0.046);  documented seed "
+                     f"{doc['deviation'][j]:+.2f} (|dev| exceeded by {np.mean(np.abs(d[:, j]) >= abs(doc['deviation'][j])):.3f})")
+    lines.append(f"  chi2/dof mean {c.mean():.3f}  sd {c.std(ddof=1):.3f} (expected 1, {np.sqrt(2 / dof):.3f});  "
+                 f"documented seed {doc['chi2'] / doc['dof']:.3f} (fraction of draws below: "
+                 f"{np.mean(c <= doc['chi2'] / doc['dof']):.3f})")
+    lines.append(f"  draws with some |dev| > 2: {np.mean(np.any(np.abs(d) > 2, axis=1)):.3f} "
+                 f"(independent N(0,1): {1 - 0.9545 ** d.shape[1]:.3f})")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    from .make_datasets import DATASETS
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("name", choices=list(DATASETS))
+    ap.add_argument("--draws", type=int, default=200)
+    ap.add_argument("--first-seed", type=int, default=1000)
+    ap.add_argument("--max-iter", type=int, default=40)
+    a = ap.parse_args(argv)
+    print(summary(coverage(a.name, a.draws, a.first_seed, a.max_iter)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
