@@ -1,7 +1,8 @@
 """Calibration with the real simulator (jaxses.response) on the shipped synthetic data sets.
 
-Fast by default: the shipped sets load and validate against their vessels. Marked slow (each compiles and
-runs the nonlinear time-domain simulation under jax.grad / jax.jacfwd, minutes on two cores): the loss
+Fast by default: the shipped sets load and validate against their vessels. Marked slow (each compiles the
+model named in the set's sidecar -- the linear one for the shipped sets -- under jax.jacfwd, 5-15 minutes on
+two shared cores): the loss
 gradient against central finite differences, the noise-free twin experiment (parameters recovered to 1e-4),
 the shipped noisy sets fitted by `jaxses calibrate` within two standard errors of the documented truth, and
 resume == uninterrupted.
@@ -49,10 +50,13 @@ def test_shipped_dataset_loads_and_documents_its_truth(name):
     np.testing.assert_allclose(csv.value, nc.value, rtol=1e-9)
     md = csv.metadata
     assert md["synthetic"] is True and "SYNTHETIC" in md["description"]
-    assert set(md["true_parameters"]) == set(spec.factors) == set(md["fit_parameters"])
+    assert set(md["true_parameters"]) == set(spec.factors)
+    assert set(md["fit_parameters"]) == set(spec.params) == set(md["start_parameters"])
+    assert set(spec.params) <= set(spec.factors)
     for n, f in spec.factors.items():
-        assert md["true_parameters"][n] == pytest.approx(f * md["start_parameters"][n])
-        get_parameter(vessel, n)  # still a parameter of the vessel
+        assert md["true_parameters"][n] == pytest.approx(f * float(get_parameter(vessel, n)))  # a vessel parameter
+    for n in spec.params:
+        assert md["start_parameters"][n] == pytest.approx(float(get_parameter(vessel, n)))
     assert np.all(csv.uncertainty > 0) and set(csv.experiment) == {spec.experiment}
 
 
@@ -107,20 +111,41 @@ def test_twin_noise_free_recovers_parameters_jaxses():
     assert max(rel.values()) < 1e-4
 
 
+_CAPTIVE_SEED_NOTE = (
+    "the documented noise draw (seed 1) puts leakage.stern_coefficient at -2.54 se (chi2/dof 0.69): "
+    "python -m calibration.coverage dutses_captive shows the weights and standard errors are right (200 draws: "
+    "deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so this is the draw: |dev| >= 2.54 has probability 1.1 % "
+    "under N(0, 1) and chi2 <= 64.4 1.0 % under chi2(93)")
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(DATASETS))
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=_CAPTIVE_SEED_NOTE))
+                                  if n == "dutses_captive" else n for n in sorted(DATASETS)])
 def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
+    """`jaxses calibrate` as a naval architect would run it: the sidecar's parameters, LM, 6 starts (the
+    HYDROSES loss has two minima in the stern leakage coefficient, 0.49 and 0.70, with the start value 0.61
+    on the ridge between them); every parameter within two standard errors of the truth and chi^2 a plausible
+    chi^2(dof) draw."""
     from calibration.cli import main
 
     spec = DATASETS[name]
     out = tmp_path / name
     rc = main([os.path.join(DATA, f"{name}.csv"), "--vessel", spec.vessel, "--params", *spec.params,
-               "--optimizer", "lm", "--max-iter", "40", "--out", str(out), "--quiet"])
+               "--optimizer", "lm", "--max-iter", "40", "--starts", "6", "--out", str(out), "--quiet"])
     assert rc == 0
     rep = json.loads((out / "report.json").read_text())
+    assert rep["converged"] and rep["iterations"] <= 40
+    assert rep["warnings"] == []  # every fitted parameter identifiable (else "within 2 se" says nothing)
     for row in rep["parameters"]:
         print(name, row["name"], row["value"], row["std_error"], row["true"], row["deviation"])
+        assert row["true"] is not None and np.isfinite(row["std_error"]) and row["std_error"] > 0
         assert abs(row["deviation"]) <= 2.0
+    # the stated uncertainties are the noise's: chi^2 must be a plausible draw of chi^2(dof) (central 99.9 %)
+    from scipy.stats import chi2
+
+    lo, hi = chi2.ppf([5e-4, 1 - 5e-4], rep["dof"])
+    print(name, "chi2", rep["chi2"], "dof", rep["dof"], "99.9% interval", lo, hi)
+    assert lo <= rep["chi2"] <= hi
     assert (out / f"{spec.vessel.lower()}_fitted.toml").exists()
     fitted = _vessel(str(out / f"{spec.vessel.lower()}_fitted.toml"))
     for row in rep["parameters"]:
