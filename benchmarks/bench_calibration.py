@@ -1,9 +1,24 @@
 """Benchmark of the calibration fit on the shipped (synthetic) DUTSES captive data set.
 
     python benchmarks/bench_calibration.py [--data calibration/data/dutses_captive.csv] [--optimizers lm lbfgs]
-                                           [--skip-reverse]
+                                           [--params realistic|sidecar|NAME ...] [--skip-reverse]
 
-Prints, on this machine (uses the model named in the data file's metadata, the vessel's start values):
+Parameters (--params): "realistic" (default) fits the parameter set a naval architect would calibrate
+(issue 4) as far as the model depends on it -- for DUTSES: the leakage coefficients under the bow and stern
+seals and of the bag-to-cushion feed holes, both fan slopes, the bow finger length, the stern bag's aft
+membrane length and the web position: 8 parameters. The fan lag and the hull damping scale are in the
+issue's list but not in this data set's model (DUTSES has static fans, `fan_*.dynamic = false`, and no hull
+hydrodynamics, `hydro = "none"`): their sensitivity is exactly zero, so fitting them would only make the
+problem singular. For HYDROSES (hull tables) the realistic set adds `hulls.damping_scale` (9). The
+parameters listed in the sidecar's start_parameters start there; the others start at the vessel file's
+(design) values, where a naval architect would start them -- in these twin data sets that is their true
+value, so say so when quoting the figures. --offset-start moves those others to the offsets of
+REALISTIC_START (a few per cent; 1 % of the aft membrane is 3 mm against a 0.7 mm bag clearance): measured
+2026-12-14 on DUTSES captive, neither LM (100 iterations, loss 694) nor SciPy (800 evaluations of the
+Jacobian budget, loss 758) converged from there -- the 8-parameter problem is multimodal that far out.
+"sidecar" fits only the sidecar's fit_parameters (3 for DUTSES captive).
+
+Prints, on this machine (uses the model named in the data file's metadata):
   * compile time and warm time of ONE loss+gradient evaluation over the whole data set, in forward mode
     (`calibration.problem.evaluate`: residuals and their Jacobian by jax.jacfwd, gradient J^T r) and in
     reverse mode (`loss_and_grad`, jax.value_and_grad), both vmapped over the rows' conditions; and of the
@@ -29,6 +44,37 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
 
+# realistic parameter sets per vessel (see module docstring) and start offsets for the parameters that the
+# sidecar does not give a start value: factor (x -> factor * x) or ("+", dx) (x -> x + dx)
+REALISTIC = {
+    "DUTSES": ["leakage.bow_coefficient", "leakage.stern_coefficient", "leakage.bag_orifice_coefficient",
+               "fan_cushion.slope", "fan_bag.slope", "bow_seal.length", "stern_seal.length_aft",
+               "stern_seal.x_web"],
+    "HYDROSES": ["leakage.bow_coefficient", "leakage.stern_coefficient", "leakage.bag_orifice_coefficient",
+                 "fan_cushion.slope", "fan_bag.slope", "bow_seal.length", "stern_seal.length_aft",
+                 "stern_seal.x_web", "hulls.damping_scale"],
+}
+REALISTIC_START = {"leakage.bow_coefficient": 0.9, "leakage.stern_coefficient": 1.1,
+                   "leakage.bag_orifice_coefficient": 0.9, "fan_cushion.slope": 1.1, "fan_bag.slope": 0.9,
+                   "bow_seal.length": 1.02, "stern_seal.length_aft": 0.99, "stern_seal.x_web": ("+", 0.005),
+                   "hulls.damping_scale": 1.2}
+
+
+def realistic_start(vessel, params, sidecar_start, offset=False):
+    """Start values: the sidecar's where it gives them, else the vessel file's (offset: with REALISTIC_START
+    applied)."""
+    from calibration.parameters import get_parameter
+
+    out = {}
+    for n in params:
+        if n in sidecar_start:
+            out[n] = float(sidecar_start[n])
+            continue
+        x, f = float(get_parameter(vessel, n)), REALISTIC_START.get(n, 1.0) if offset else 1.0
+        out[n] = x + f[1] if isinstance(f, tuple) else f * x
+    return out
+
+
 def eqx_jit(f):
     import equinox as eqx
 
@@ -43,6 +89,10 @@ def main(argv=None):
     ap.add_argument("--optimizers", nargs="+", default=["lm"],
                     help="gradient optimisers to time (lbfgs and adam compile the reverse-mode gradient)")
     ap.add_argument("--max-iter", type=int, default=100)
+    ap.add_argument("--params", nargs="+", default=["realistic"],
+                    help="'realistic' (default), 'sidecar' (the data file's fit_parameters) or dotted names")
+    ap.add_argument("--offset-start", action="store_true",
+                    help="start the parameters without a sidecar start value at REALISTIC_START offsets")
     ap.add_argument("--skip-reverse", action="store_true",
                     help="skip the reverse-mode loss+gradient timing (its compile takes long on the nonlinear model)")
     a = ap.parse_args(argv)
@@ -53,12 +103,19 @@ def main(argv=None):
 
     from calibration import FitOptions, fit, load_data, load_vessel, make_problem
     from calibration.models import get_model
+    from calibration.parameters import get_parameter
     from calibration.problem import evaluate, frequency_range, loss_and_grad
 
     vessel = load_vessel(a.vessel)
     data = load_data(a.data, vessel_name=vessel.name, omega_range=frequency_range(vessel))
     md = data.metadata
-    params = md.get("fit_parameters")
+    if a.params == ["realistic"]:
+        params = REALISTIC[vessel.name]
+    elif a.params == ["sidecar"]:
+        params = md.get("fit_parameters")
+    else:
+        params = a.params
+    start = realistic_start(vessel, params, md.get("start_parameters", {}), offset=a.offset_start)
     model_name = md.get("model", "nonlinear")
     model, prepare = get_model(model_name)
     settings = None
@@ -67,10 +124,11 @@ def main(argv=None):
 
         settings = _sim.settings(**md.get("settings", {}))
     pr = make_problem(data, vessel, params, settings=settings, model=model, prepare=prepare,
-                      initial=md.get("start_parameters"))
+                      initial=start)
     n_cond = sum(int(g.omega.shape[0]) for g in pr.groups)
     print(f"data: {a.data}: {len(data)} rows, {n_cond} model conditions, {pr.n_residuals} residual "
-          f"components; model {model_name}; parameters: {', '.join(params)}")
+          f"components; model {model_name}; {len(params)} parameters: {', '.join(params)}")
+    print("start values: " + ", ".join(f"{n} {v:.6g}" for n, v in start.items()))
     print(f"jax {jax.__version__}, devices {jax.devices()}, cpu count {os.cpu_count()}, "
           f"load average {os.getloadavg()[0]:.1f}")
     z0 = jnp.asarray(pr.z0)
@@ -126,14 +184,23 @@ def main(argv=None):
     t_ls = time.perf_counter() - t
     vals = pr.physical(ls.x)
     print(f"\nbaseline scipy least_squares (trf, 2-point FD Jacobian): {ls.nfev} iterations (Jacobians "
-          f"{ls.njev}), {n_eval[0]} residual evaluations, {t_ls:.2f} s, loss {0.5 * np.sum(ls.fun ** 2):.6g}")
+          f"{ls.njev}), {n_eval[0]} residual evaluations, {t_ls:.2f} s, loss {0.5 * np.sum(ls.fun ** 2):.6g}, "
+          f"status {ls.status} ({ls.message})")
+    truth = md.get("true_parameters", {})
     for n, v in vals.items():
-        print(f"  {n:<30} {v:.7g}")
-    print("\nsummary (wall time to converge, warm):")
+        print(f"  {n:<34} {v:.7g}" + "".join(f"   {opt} {res.values[n]:.7g}" for opt, res in results.items()))
+    print(f"\nsummary ({len(params)} parameters, {pr.n_residuals} residual components, {n_cond} conditions; "
+          f"one loss+gradient (forward-mode Jacobian) {t_ev * 1e3:.1f} ms, one forward {t_fw * 1e3:.1f} ms; "
+          f"wall time to converge, warm):")
     for opt, res in results.items():
-        print(f"  {opt:<6} {res.iterations:4d} iterations {res.wall_time:8.2f} s   baseline/this = "
-              f"{t_ls / res.wall_time:6.2f}x")
+        dz = np.max(np.abs(np.asarray(res.z) - np.asarray(ls.x)))
+        print(f"  {opt:<6} {res.iterations:4d} iterations {res.wall_time:8.2f} s   converged {res.converged}   "
+              f"baseline/this = {t_ls / res.wall_time:6.2f}x   (max |z - z_scipy| = {dz:.1e}, loss "
+              f"{res.loss:.9g} vs {0.5 * np.sum(ls.fun ** 2):.9g})")
     print(f"  scipy  {ls.nfev:4d} iterations {t_ls:8.2f} s   ({n_eval[0]} forward evaluations)")
+    if truth:
+        print("true values (the data set's sidecar; parameters it does not list are at the vessel file's value): "
+              + ", ".join(f"{n} {truth.get(n, float(get_parameter(vessel, n))):.6g}" for n in params))
     return 0
 
 
