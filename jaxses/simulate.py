@@ -13,6 +13,13 @@ The radiation memory uses the state-space realisation (auxiliary ODE states, ada
 convolution over a stored velocity history needs a fixed step: `simulate_direct` advances a lax.scan
 with a preallocated history buffer and one Kvaerno3 step per time step; the two must agree (tests).
 
+The stern-bag shape (8 scaled unknowns of an implicit Newton solve, DESIGN 3.4) is carried along as
+extra ODE states with its exact rate from the implicit function theorem, so each right-hand side
+warm-starts the bag solve one step away from its solution (`Settings.bag_iterations` = 3 Newton
+iterations instead of 10 from the calm-water shape: about 2.8x cheaper per evaluation, and the solve
+follows the water-contact branch). A second terminating event stops a run whose bag solve fails (the
+contact reaching the web junction, or the front span touching the water: outside the bag model).
+
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start"),
 so the transient is small; `n_transient` periods are discarded and `n_periods` whole encounter periods
 are recorded at `samples_per_period` points each.
