@@ -304,7 +304,7 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, return_s
     (default forcing.bag_guess), and the rate of the bag's scaled unknowns along the trajectory,
     du/dt = du/dq q' + du/dp p' + du/dt|_q,p (implicit function theorem through the bag solve). A time
     integration that carries u as extra states (jaxses.simulate) keeps the guess within one step of
-    the solution, so 2-3 Newton iterations suffice and the solve follows the contact branch.
+    the solution, so a few Newton iterations suffice and the solve follows the contact branch.
     return_solution: also return the bag solution u* (8,)."""
     vessel, layout, forcing = args[:3]
     env = vessel.environment

@@ -15,9 +15,10 @@ with a preallocated history buffer and one Kvaerno3 step per time step; the two 
 
 The stern-bag shape (8 scaled unknowns of an implicit Newton solve, DESIGN 3.4) is carried along as
 extra ODE states with its exact rate from the implicit function theorem, so each right-hand side
-warm-starts the bag solve one step away from its solution (`Settings.bag_iterations` = 3 Newton
-iterations instead of 10 from the calm-water shape: about 2.8x cheaper per evaluation, and the solve
-follows the water-contact branch). A second terminating event stops a run whose bag solve fails (the
+warm-starts the bag solve one step away from its solution (`Settings.bag_iterations` = 6 Newton
+iterations instead of 10 from the calm-water shape: about 1.4x cheaper per evaluation, and the solve
+follows the water-contact branch; 3 iterations are 2.8x cheaper but too few where the water contact
+switches on or off, HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s). A second terminating event stops a run whose bag solve fails (the
 contact reaching the web junction, or the front span touching the water: outside the bag model).
 
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start"),
@@ -58,7 +59,7 @@ class Settings(eqx.Module):
     max_steps: int = eqx.field(static=True, default=40_000)
     warm_start: bool = eqx.field(static=True, default=True)
     solver: str = eqx.field(static=True, default="tsit5")
-    bag_iterations: int = eqx.field(static=True, default=3)
+    bag_iterations: int = eqx.field(static=True, default=6)
 
 
 class Run(eqx.Module):
@@ -68,7 +69,7 @@ class Run(eqx.Module):
     left_physics (the run was stopped by the terminating event: p_c < 0 or a non-finite state; then
     t_min_pc is the time it was stopped), left_bag_model (stopped because the stern-bag solve
     failed: water contact reaching the web junction or the front span touching the water; t_min_pc is
-    again the stop time)."""
+    again the stop time); t_stop [s]: where the integration ended (t1, an event, or a solver failure)."""
 
     t: jax.Array
     d: Diagnostics
@@ -81,6 +82,7 @@ class Run(eqx.Module):
     n_steps: jax.Array
     left_physics: jax.Array
     left_bag_model: jax.Array
+    t_stop: jax.Array
 
 
 def state_scale(vessel, layout):
@@ -198,7 +200,8 @@ def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, 
     t_min = jnp.where(stopped, t_stop, ts[i_min])
     return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite | stopped, min_pc=min_pc, t_min_pc=t_min,
                bag_ok=jnp.all(d.bag_converged | ~valid) & ~bag_event, n_steps=n_steps,
-               left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event))
+               left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event),
+               t_stop=jnp.asarray(ts[-1] if t_end is None else t_end))
 
 
 def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings(),
@@ -288,8 +291,8 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
     for i in range(flat.solver_ok.shape[0]):
         tag = f"{label}[{i}]" if flat.solver_ok.shape[0] > 1 else label
         if not flat.solver_ok[i]:
-            msgs.append(f"{tag}: the time integration failed (step-size collapse or step budget exhausted "
-                        f"after {int(flat.n_steps[i])} steps)")
+            msgs.append(f"{tag}: the time integration failed at t = {flat.t_stop[i]:.4g} s (step-size collapse "
+                        f"or step budget exhausted after {int(flat.n_steps[i])} steps)")
         if not flat.finite[i]:
             msgs.append(f"{tag}: the solution diverged (NaN or inf in the recorded signals)")
         if flat.left_bag_model[i]:

@@ -573,7 +573,7 @@ def stern_bag_response(
         guess: optional ``solution`` of a nearby state (8,): skips the continuation and runs a short
             warm-started Newton solve (much cheaper; used inside time integrations).
         iterations: Newton iterations from ``guess`` (static; default 10). A guess that tracks the
-            solution along a trajectory (jaxses.simulate carries it as extra ODE states) needs 2-3.
+            solution along a trajectory (jaxses.simulate carries it as extra ODE states) needs about 6.
 
     Returns:
         SternBagResponse; ``converged`` flags a failed solve (do not trust the outputs then).
