@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from jaxses.dynamics import I_PC, I_PS, layout_of, make_forcing, rhs, rhs_with_bag_guess, seal_states
-from jaxses.equilibrium import equilibrium
-from jaxses.simulate import initial_state
+from jaxses.equilibrium import _state_from, equilibrium
 from jaxses.vessel_io import load_vessel
 
 
@@ -18,7 +17,10 @@ def hydroses_setup():
     eq = jax.jit(equilibrium)(v)
     f = make_forcing(v, 0.8, 0.15, bag_guess=eq.bag_solution)
     layout = layout_of(v)
-    y0 = initial_state(v, f, eq, layout)
+    # a state off the equilibrium: heaving down at 0.2 m/s, pitching, cushion pressure 2% low (2% high
+    # would put p_c on p_s, the straight-front-span snap-through point of the bag model)
+    y0 = _state_from(v, eq.eta, eq.p, layout)
+    y0 = y0.at[2].set(-0.2).at[3].set(0.002).at[I_PC].multiply(0.98)
     return v, eq, f, layout, y0
 
 
