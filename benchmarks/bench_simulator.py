@@ -29,7 +29,7 @@ import numpy as np
 import jaxses
 from jaxses.dynamics import layout_of, make_forcing, rhs
 from jaxses.equilibrium import equilibrium
-from jaxses.simulate import Settings, initial_state, state_scale
+from jaxses.simulate import Settings, initial_state, state_scale, valid
 from jaxses.sweep import response_grid
 from jaxses.vessel import set_parameters
 
@@ -70,8 +70,7 @@ def main(argv=None):
         r = response_grid(vessel, W, A * 1.0000001, settings)
         jax.block_until_ready(r)
         t_warm = time.perf_counter() - t0
-        ok = int(np.sum(np.asarray(r.solver_ok) & np.asarray(r.finite) & ~np.asarray(r.left_physics)
-                        & ~np.asarray(r.left_bag_model) & np.asarray(r.bag_ok) & (np.asarray(r.min_pc) > 0)))
+        ok = int(np.sum(np.asarray(valid(r))))
         print(f"sweep: compile+first run {t_first:.1f} s, warm run {t_warm:.2f} s ({ok}/{n} runs valid)")
     else:
         t_warm = args.warm_time

@@ -299,13 +299,13 @@ def rhs(t, y, args):
     return rhs_with_bag_guess(t, y, args)[0]
 
 
-def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, return_solution=False):
-    """(dy/dt, du/dt): the right-hand side with the stern-bag solve warm-started from `bag_guess`
+def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
+    """(dy/dt, du/dt, u): the right-hand side with the stern-bag solve warm-started from `bag_guess`
     (default forcing.bag_guess), and the rate of the bag's scaled unknowns along the trajectory,
     du/dt = du/dq q' + du/dp p' + du/dt|_q,p (implicit function theorem through the bag solve). A time
     integration that carries u as extra states (jaxses.simulate) keeps the guess within one step of
     the solution, so a few Newton iterations suffice and the solve follows the contact branch.
-    return_solution: also return the bag solution u* (8,)."""
+    u (8,) is the bag solution found at (t, y)."""
     vessel, layout, forcing = args[:3]
     env = vessel.environment
     ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True, bag_guess=bag_guess,
@@ -346,10 +346,8 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, return_s
         parts.append(jnp.atleast_1d(vessel.fan_bag.lag_rate(y[layout.i_qfs], p[1])))
     if dy_rad is not None:
         parts.append(dy_rad)
-    du = ev["dsol"] @ jnp.concatenate([ev["v"], dp, jnp.ones(1)])
-    if return_solution:
-        return jnp.concatenate(parts), du, ev["bag"].solution
-    return jnp.concatenate(parts), du
+    du = ev["dsol"] @ jnp.concatenate([v, dp, jnp.ones(1)])
+    return jnp.concatenate(parts), du, ev["bag"].solution
 
 
 def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:

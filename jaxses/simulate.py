@@ -15,11 +15,11 @@ with a preallocated history buffer and one Kvaerno3 step per time step; the two 
 
 The stern-bag shape (8 scaled unknowns of an implicit Newton solve, DESIGN 3.4) is carried along as
 extra ODE states with its exact rate from the implicit function theorem, so each right-hand side
-warm-starts the bag solve one step away from its solution (`Settings.bag_iterations` = 6 Newton
-iterations instead of 10 from the calm-water shape: about 1.4x cheaper per evaluation, and the solve
-follows the water-contact branch; 3 iterations are 2.8x cheaper but too few where the water contact
-switches on or off, HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s). A second terminating event stops a run whose bag solve fails (the
-contact reaching the web junction, or the front span touching the water: outside the bag model).
+warm-starts the bag solve one step away from its solution and follows the water-contact branch.
+`Settings.bag_iterations` = 6 Newton iterations (10 from the calm-water shape before; 3 are too few
+where the water contact switches on or off, e.g. HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s).
+A second terminating event stops a run whose bag solve fails (the contact reaching the web junction,
+or the front span touching the water: outside the bag model).
 
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start"),
 so the transient is small; `n_transient` periods are discarded and `n_periods` whole encounter periods
@@ -148,7 +148,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
 
     def f(t, z, args):
         y, u = z[:n] * scale, z[n:] * u_scale
-        dy, du_star, u_star = rhs_with_bag_guess(t, y, args, u, its, return_solution=True)
+        dy, du_star, u_star = rhs_with_bag_guess(t, y, args, u, its)
         return jnp.concatenate([dy / scale, (du_star + (u_star - u) / tau) / u_scale])
 
     def save(t, z, args):
@@ -190,18 +190,17 @@ def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, 
     leaves = jax.tree_util.tree_leaves(d)
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.floating)]))
     pc = d.p[..., 0]
-    # After a terminating event the remaining outputs are not filled: report the last recorded time.
+    # After a terminating event the outputs beyond the stop time are not filled (inf): they are skipped,
+    # and the time reported is the stop time t_end (a fixed-step run ends at the last output).
     valid = jnp.isfinite(pc)
     i_min = jnp.argmin(jnp.where(valid, pc, jnp.inf))
-    i_last = jnp.max(jnp.where(valid, jnp.arange(pc.shape[-1]), 0))
     min_pc = jnp.where(event, jnp.minimum(pc[i_min], -0.0) - 1e-12, pc[i_min])
     stopped = event | bag_event
-    t_stop = ts[i_last] if t_end is None else t_end
-    t_min = jnp.where(stopped, t_stop, ts[i_min])
-    return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite | stopped, min_pc=min_pc, t_min_pc=t_min,
+    t_end = jnp.asarray(ts[-1] if t_end is None else t_end)
+    return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite | stopped, min_pc=min_pc,
+               t_min_pc=jnp.where(stopped, t_end, ts[i_min]),
                bag_ok=jnp.all(d.bag_converged | ~valid) & ~bag_event, n_steps=n_steps,
-               left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event),
-               t_stop=jnp.asarray(ts[-1] if t_end is None else t_end))
+               left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event), t_stop=t_end)
 
 
 def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings(),
@@ -309,6 +308,12 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
         if not flat.bag_ok[i] and not flat.left_bag_model[i]:
             msgs.append(f"{tag}: the stern-bag shape solve did not converge during the run")
     return msgs
+
+
+def valid(run: Run):
+    """Boolean (batch-shaped): the run is a valid periodic steady state (describe_failures gives no reason)."""
+    return (run.solver_ok & run.finite & ~run.left_physics & ~run.left_bag_model & run.bag_ok
+            & (run.min_pc > 0))
 
 
 def check_run(run: Run, label: str = "run") -> Run:

@@ -34,7 +34,7 @@ def test_bag_rate_is_the_derivative_of_the_bag_solution(hydroses_setup):
         return seal_states(v, q, y[jnp.array([I_PC, I_PS])], t, f.wave, eq.bag_solution, 20)[1].solution
 
     u0 = jax.jit(bag_solution)(t0, y0)
-    dy, du = jax.jit(lambda t, y, u: rhs_with_bag_guess(t, y, args, u, 3))(t0, y0, u0)
+    dy, du, _ = jax.jit(lambda t, y, u: rhs_with_bag_guess(t, y, args, u, 3))(t0, y0, u0)
     # the trajectory through (t0, y0): y(t0 + h) ~ y0 + h dy (first order is enough for a central
     # difference of u along it: the O(h^2) terms cancel)
     h = 1e-4
