@@ -130,19 +130,44 @@ def _validate_sweep(vessel, omega, steepness, amplitude, heading):
     env = vessel.environment
     omega, k = check_wave_inputs(omega, steepness=steepness, amplitude=amplitude, depth=env.depth,
                                  speed=float(vessel.speed), heading=heading, g=float(env.g))
-    rad = vessel.hulls.radiation
-    if rad is not None:
-        s = 1.0 if heading == "head" else -1.0
-        we = omega + s * k * float(vessel.speed)
-        lo, hi = float(rad.omega_table[0]), float(rad.omega_table[-1])
-        bad = (we < lo) | (we > hi * 4.0)
-        if np.any(bad):
-            raise ValueError(
-                f"encounter frequencies {we[bad][:3]} rad/s lie outside the hull-coefficient table "
-                f"[{lo:.3g}, {hi:.3g}] rad/s (the radiation tail is extrapolated to at most 4x its top); "
-                "narrow the omega range or provide coefficients for it"
-            )
+    check_hull_table(vessel, omega, k, heading)
     return omega, k
+
+
+def check_hull_table(vessel, omega, k, heading) -> None:
+    """Python-side check that the vessel's hull-coefficient table covers the requested waves.
+
+    The excitation table holds one heading and is interpolated without extrapolation (jaxses.radiation:
+    clamped under jit), at the encounter frequency for a table computed at forward speed and at the wave
+    frequency for a zero-speed table (see dynamics.excitation); the radiation force extrapolates the
+    damping beyond the table by its power tail, to at most 4 times the table's top frequency.
+    ValueError naming the frequencies otherwise.
+    """
+    rad = vessel.hulls.radiation
+    if rad is None:
+        return
+    want = np.pi if heading == "head" else 0.0
+    if abs(np.cos(want) - np.cos(rad.wave_direction)) > 1e-6:
+        raise ValueError(
+            f"heading = {heading!r}: the vessel's hull-coefficient table was loaded for wave_direction = "
+            f"{rad.wave_direction:.4g} rad (pi = head seas); a table with this heading is needed")
+    s = 1.0 if heading == "head" else -1.0
+    we = omega + s * k * float(vessel.speed)
+    lo, hi = float(rad.omega_table[0]), float(rad.omega_table[-1])
+    wx = omega if rad.forward_speed == 0.0 else we
+    kind = "wave" if rad.forward_speed == 0.0 else "encounter"
+    bad = (wx < lo) | (wx > hi)
+    if np.any(bad):
+        raise ValueError(
+            f"{kind} frequencies {wx[bad][:3]} rad/s lie outside the hull excitation table [{lo:.3g}, {hi:.3g}] "
+            "rad/s (it is interpolated, not extrapolated); narrow the omega range or provide coefficients for it")
+    bad = (we < lo) | (we > hi * 4.0)
+    if np.any(bad):
+        raise ValueError(
+            f"encounter frequencies {we[bad][:3]} rad/s lie outside the hull-coefficient table "
+            f"[{lo:.3g}, {hi:.3g}] rad/s (the radiation tail is extrapolated to at most 4x its top); "
+            "narrow the omega range or provide coefficients for it"
+        )
 
 
 def raos(vessel, omega, steepness=None, amplitude=None, *, settings: Settings | None = None, heading="head",
@@ -242,6 +267,7 @@ def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Datas
 
     env = vessel.environment
     omega, k = check_wave_inputs(omega, depth=env.depth, speed=float(vessel.speed), heading=heading, g=float(env.g))
+    check_hull_table(vessel, omega, k, heading)
     eq = check_equilibrium(equilibrium(vessel), vessel)
     mode = "free" if vessel.experiment == "free" else "captive"
 

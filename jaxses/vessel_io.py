@@ -249,6 +249,12 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
         if not hpath.exists():
             raise VesselFileError(f"{where}: vessel.hydro = {hydro!r}: file not found (or use 'none')")
         ds = load_hydro_dataset(hpath)
+        u_table = float(ds.attrs["forward_speed"])
+        if u_table != 0.0 and abs(u_table - v["vessel.speed"]) > 1e-3 * max(abs(v["vessel.speed"]), 1e-9):
+            # a zero-speed table is accepted at any speed (the zero-speed approximation); a forward-speed
+            # table only at its own speed: its coefficients and encounter-frequency axis depend on U
+            raise VesselFileError(f"{where}: vessel.hydro = {hydro!r} was computed at forward_speed = {u_table:g} m/s "
+                                  f"but vessel.speed = {v['vessel.speed']:g} m/s; they must agree (within 0.1%)")
         # Kernel defaults scale with the hull, dt = 0.0127 sqrt(L/g), t_max = 200 sqrt(L/g) (0.05 s and
         # 790 s for HYDROSES: the zero-speed gap resonances between the hulls make the kernel ring for
         # minutes), 40 exponentials per kernel entry (B reproduced to 0.15%, see tests/test_radiation.py).

@@ -121,3 +121,52 @@ def test_parameters_by_name():
     assert float(get_parameter(v2, "fan_cushion.slope")) == -1e-4
     with pytest.raises(KeyError, match="unknown vessel parameter"):
         set_parameters(v, {"leakage.nonsense": 1.0})
+
+
+def _table(path, speed, omega=(1.0, 2.0, 4.0, 8.0, 16.0)):
+    """A small smooth hull-coefficient table (DUTSES-sized numbers) written as a hydro netCDF."""
+    import numpy as np
+
+    from jaxses.hydro_data import make_hydro_dataset, save_hydro_dataset
+
+    w = np.asarray(omega)
+    eye = np.eye(2) * np.array([1.0, 0.1])
+    A = (2.0 + 1.0 / (1 + w))[:, None, None] * eye
+    B = (5.0 * w * np.exp(-w / 4))[:, None, None] * eye
+    X = (100.0 * np.exp(-w / 8))[:, None, None] * np.array([[1.0, 0.1j]])
+    save_hydro_dataset(make_hydro_dataset(w, A, B, X, wave_direction=["head"], forward_speed=speed), path)
+
+
+def test_hull_table_must_match_the_vessel_speed_and_the_waves(tmp_path, dutses):
+    """A forward-speed table is computed at one speed: another vessel speed is refused; the sweep refuses
+    waves whose encounter frequency lies outside the excitation table (it is interpolated, never
+    extrapolated) and a heading the table was not loaded for."""
+    import numpy as np
+
+    from jaxses.sweep import check_hull_table
+
+    d = copy.deepcopy(dutses)
+    d["vessel"]["hydro"] = str(tmp_path / "u.nc")
+    opts = dict(dt=0.05, t_max=20.0, order=4)
+    _table(tmp_path / "u.nc", speed=3.0)
+    with pytest.raises(VesselFileError, match=r"forward_speed = 3 m/s but vessel.speed = 3.72"):
+        vessel_from_dict(d, hydro_options=opts)
+    d["vessel"]["speed"]["value"] = 3.0
+    v = vessel_from_dict(d, hydro_options=opts)
+    g = float(v.environment.g)
+    w = np.array([1.5, 2.0])
+    check_hull_table(v, w, w**2 / g, "head")             # omega_e = 2.2, 3.2 rad/s: inside
+    w = np.array([1.5, 4.0])                              # omega_e(4) = 8.9 rad/s: inside [1, 16]
+    check_hull_table(v, w, w**2 / g, "head")
+    w = np.array([0.5])                                   # omega_e = 0.58 rad/s < 1
+    with pytest.raises(ValueError, match="encounter frequencies .* outside the hull excitation table"):
+        check_hull_table(v, w, w**2 / g, "head")
+    w = np.array([2.0])
+    with pytest.raises(ValueError, match="heading = 'following'"):
+        check_hull_table(v, w, w**2 / g, "following")
+    # a zero-speed table is accepted at any vessel speed and looked up at the wave frequency
+    _table(tmp_path / "u.nc", speed=0.0)
+    v0 = vessel_from_dict(d, hydro_options=opts)
+    w = np.array([0.5])
+    with pytest.raises(ValueError, match="wave frequencies .* outside the hull excitation table"):
+        check_hull_table(v0, w, w**2 / g, "head")

@@ -82,12 +82,26 @@ def _beach_weight(d_edge, beach_len):
 def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: float = 9.81,
                       panels_per_wavelength: float = 10.0, n_wavelengths: float = 3.0,
                       beach_wavelengths: float = 1.5, min_extent: float = 2.0,
-                      growth: float = 1.15, cushion=None, first_spacing: float = 1.0) -> FreeSurface:
+                      growth: float = 1.15, cushion=None, first_spacing: float = 1.0,
+                      speed: float = 0.0, lateral_extent: float | None = None) -> FreeSurface:
     """Build a conforming free-surface grid for ``hull`` at frequency ``omega`` [rad/s].
 
     The extent beyond the waterline is max(n_wavelengths * lambda, min_extent * hull length);
     the spacing grows geometrically (ratio ``growth``) from the hull waterline spacing up to
     lambda / panels_per_wavelength (``first_spacing`` scales the first spacing). Requires ``hull.waterplane`` (the parametric shapes set it).
+
+    ``speed`` > 0 [m/s] (strip grids only) sizes the grid anisotropically for a forward-speed
+    problem at encounter frequency omega, tau = U omega / g: along x by the shortest wave on
+    the track, lambda_x = 2 pi / k_2 with k_2 = g (1 + 2 tau + sqrt(1 + 4 tau)) / (2 U^2)
+    (the larger deep-water root of (omega - U k)^2 = g k, the waves trailing the hull; Newman
+    1977, section 6.19), across by the
+    shorter of lambda_x and the lateral wave lambda_y = 2 pi / k(omega); the beach lengths
+    follow (beach_wavelengths * lambda_x at the x ends, * lambda_y at the outer y edge), the
+    lateral extent is max(n_wavelengths * lambda_y, lateral_extent * hull length) (default
+    ``lateral_extent`` = ``min_extent``), and the strip between the hulls gets at least 8
+    panels across, none wider than the y spacing. Waves shorter than these (the divergent
+    Kelvin waves) are not resolved, as in any Rankine grid. speed = 0 gives the isotropic
+    grid above unchanged.
     """
     wp = hull.waterplane
     if wp is None:
@@ -98,6 +112,10 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     k = wavenumber_np(float(omega), depth, g)
     lam = 2 * math.pi / k
     hmax = lam / panels_per_wavelength
+    if not (math.isfinite(speed) and speed >= 0):
+        raise ValueError(f"speed must be finite and >= 0 m/s, got {speed}")
+    if speed > 0 and wp.kind == "polar":
+        raise ValueError("speed > 0: the anisotropic forward-speed grid is built for strip (H-) grids only")
     if wp.kind == "polar":
         R = wp.radius
         phi = np.asarray(wp.phi)
@@ -114,10 +132,22 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     curves = [np.asarray(c) for c in wp.curves]
     Lh = xh[-1] - xh[0]
     ext = max(n_wavelengths * lam, min_extent * Lh)
+    lam_x = lam_y = lam
+    ext_x = ext_y = ext
+    hmax_x = hmax_y = hmax
+    if speed > 0:
+        tau = speed * float(omega) / g
+        k2 = g * (1.0 + 2.0 * tau + math.sqrt(1.0 + 4.0 * tau)) / (2.0 * speed**2)
+        lam_x = 2 * math.pi / k2
+        hmax_x = lam_x / panels_per_wavelength
+        hmax_y = min(lam_x, lam) / panels_per_wavelength
+        lat = min_extent if lateral_extent is None else lateral_extent
+        ext_x = max(n_wavelengths * lam_x, min_extent * Lh)
+        ext_y = max(n_wavelengths * lam, lat * Lh)
     hx_b = first_spacing * (xh[-1] - xh[-2])
     hx_s = first_spacing * (xh[1] - xh[0])
-    xf = xh[-1] + _stretched(ext, hx_b, hmax, growth)[1:]
-    xa = xh[0] - _stretched(ext, hx_s, hmax, growth)[1:][::-1]
+    xf = xh[-1] + _stretched(ext_x, hx_b, hmax_x, growth)[1:]
+    xa = xh[0] - _stretched(ext_x, hx_s, hmax_x, growth)[1:][::-1]
     X = np.concatenate([xa, xh, xf])
     ia, ib = len(xa), len(xa) + len(xh) - 1          # hull range X[ia..ib]
     inside = np.zeros(len(X), bool)
@@ -132,7 +162,7 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
 
     cX = [curve_on_X(c) for c in curves]
     ymax_hull = max(c.max() for c in cX)
-    Y = ymax_hull + ext
+    Y = ymax_hull + ext_y
     bounds = [np.zeros(len(X))] + cX + [np.full(len(X), Y)]
     solid_flags = [False]
     # strips alternate: strip m lies between bounds[m] and bounds[m+1]
@@ -152,7 +182,7 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         lo, hi = bounds[m], bounds[m + 1]
         width = hi - lo
         if m == len(bounds) - 2:
-            t = _stretched(Y - ymax_hull, hy0, hmax, growth)
+            t = _stretched(Y - ymax_hull, hy0, hmax_y, growth)
             t = t / t[-1]
         elif strip_nodes[m] is not None:
             yn = np.asarray(strip_nodes[m])
@@ -161,7 +191,10 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
             wmax = float(width.max())
             if wmax <= 0:
                 continue
-            nn = max(2, int(math.ceil(wmax / min(hy0, hmax))))
+            if speed > 0:
+                nn = max(8, int(math.ceil(wmax / hmax_y)))
+            else:
+                nn = max(2, int(math.ceil(wmax / min(hy0, hmax))))
             t = np.linspace(0.0, 1.0, nn + 1)
         for j in range(len(t) - 1):
             row = []
@@ -181,8 +214,9 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
                 row.append(len(panels))
                 panels.append(quad)
                 xc, yc = quad[:, 0].mean(), quad[:, 1].mean()
-                d_edge = min(X[-1] - xc, xc - X[0], Y - yc)
-                beachw.append(float(_beach_weight(d_edge, beach_wavelengths * lam)))
+                w_x = _beach_weight(min(X[-1] - xc, xc - X[0]), beach_wavelengths * lam_x)
+                w_y = _beach_weight(Y - yc, beach_wavelengths * lam_y)
+                beachw.append(float(max(w_x, w_y)))
                 c = wp.cushion if cushion is None else cushion
                 cush.append(1.0 if (c is not None and c[0] < xc < c[1] and yc < c[2]) else 0.0)
             rows.append(row)

@@ -134,3 +134,60 @@ def test_dataset_passes_project_validation():
     m = H.barge(2.0, 1.0, 0.5, nx=4, ny=2, nz=1)
     ds = H.solve(m, [3.0, 4.0], panels_per_wavelength=4, n_wavelengths=1, beach_wavelengths=0.5)
     hd.validate_hydro_dataset(ds)
+
+
+def _model_hydroses():
+    """HYDROSES side hulls at 1:76.5 (L = 2 m), Froude number 0.598, tau = U omega / g = 2.36."""
+    s = 2.0 / 153.0
+    m = H.catamaran(30.5 * s, "wigley", length=2.0, beam=4.5 * s, draft=1.2 * s, nx=16, nz=2)
+    U = 0.598 * np.sqrt(G * 2.0)
+    return m, U, 2.36 * G / U
+
+
+def test_forward_speed_grid_is_sized_by_the_track_and_lateral_waves():
+    """free_surface_grid(speed=U): far-field x spacing lambda_x / ppw with lambda_x = 2 pi / k_2, k_2 the
+    largest root of (omega - U k)^2 = g k; y spacing min(lambda_x, 2 pi g / omega^2) / ppw; speed = 0 leaves
+    the isotropic grid unchanged."""
+    m, U, w = _model_hydroses()
+    tau = U * w / G
+    lam_x = 2 * np.pi / (G * (1 + 2 * tau + np.sqrt(1 + 4 * tau)) / (2 * U**2))
+    lam_y = 2 * np.pi * G / w**2
+    fs = H.free_surface_grid(m, w, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0,
+                             min_extent=0.5, speed=U)
+    v = np.asarray(fs.vertices)
+    dx = v[:, :, 0].max(axis=1) - v[:, :, 0].min(axis=1)
+    dy = v[:, :, 1].max(axis=1) - v[:, :, 1].min(axis=1)
+    ahead_astern = np.abs(v[:, :, 0].mean(axis=1)) > 1.0          # beyond the hull ends (L = 2 m)
+    outside = v[:, :, 1].mean(axis=1) > 0.5 * 30.5 / 76.5           # beyond the hulls' centre planes
+    # the far field reaches the target spacing h (within 1 %: the rows follow the waterline); the last
+    # interval of a stretched row lies in [h/2, 3h/2] (it ends on the grid edge)
+    for d, h in ((dx[ahead_astern], lam_x / 6), (dy[outside], min(lam_x, lam_y) / 6)):
+        assert np.sum(np.abs(d / h - 1) < 1e-2) >= 4
+        assert d.max() <= 1.5 * h * (1 + 1e-9)
+    assert v[:, :, 0].max() - 1.0 >= 0.5 * 2.0 - 1e-9 and v[:, :, 0].max() - 1.0 >= 1.5 * lam_x - 1e-9
+    # (omega - U k_2)^2 = g k_2
+    k2 = 2 * np.pi / lam_x
+    assert abs((w - U * k2) ** 2 / (G * k2) - 1) < 1e-12
+    a = H.free_surface_grid(m, w, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
+    b = H.free_surface_grid(m, w, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0, speed=0.0)
+    np.testing.assert_array_equal(np.asarray(a.vertices), np.asarray(b.vertices))
+    np.testing.assert_array_equal(np.asarray(a.beach), np.asarray(b.beach))
+    with pytest.raises(ValueError, match="speed"):
+        H.free_surface_grid(m, w, speed=-1.0)
+
+
+def test_forward_speed_anisotropic_grid_matches_isotropic():
+    """HYDROSES-like catamaran at Fn 0.6, tau 2.36: the anisotropic grid (1350 panels) gives the same
+    A33, A55, B33, B55 as an isotropic grid of the same extent (1400 panels, 5 per lateral wavelength).
+    Measured: 0.16, 0.24, 0.22, 0.45 %; 6 -> 9 panels per wavelength changes them by < 0.03 %.
+    (Full scale, omega_e = 1 rad/s, 2856 vs 10126 panels: 0.2, 0.4, 0.25, 0.7 %.)"""
+    m, U, w = _model_hydroses()
+    out = {}
+    for key, kw in {"aniso": dict(panels_per_wavelength=6, speed=U), "iso": dict(panels_per_wavelength=5)}.items():
+        fs = H.free_surface_grid(m, w, n_wavelengths=1.5, beach_wavelengths=1.0, min_extent=0.5, **kw)
+        ds = H.solve(m, [w], speed=U, free_surface=fs, wave_directions=("head",))
+        A, B = ds.added_mass.values[0], ds.radiation_damping.values[0]
+        out[key] = np.array([A[0, 0], A[1, 1], B[0, 0], B[1, 1]])
+    rel = np.abs(out["aniso"] / out["iso"] - 1)
+    print("relative differences A33, A55, B33, B55:", rel)
+    assert np.all(rel < 0.015)
