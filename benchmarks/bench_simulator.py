@@ -5,9 +5,17 @@
 Figures printed:
 * compile time and warm time of one jit-compiled vmapped HYDROSES sweep, 4 steepnesses x n_omega
   frequencies, full nonlinear model, `--periods` encounter periods analysed after the transient;
-* jax.grad of a least-squares loss over the same sweep (w.r.t. leakage and fan parameters) as a ratio to
-  the warm forward time;
-* peak resident memory of the process;
+* the exact gradient of a least-squares loss over the same sweep (w.r.t. leakage and fan parameters): its
+  trace+lower and compile times and its run time as a ratio to the warm forward time. `--grad-mode
+  forward` (default): forward mode, jax.jacfwd over the n_p = 3 parameters, with diffrax.ForwardMode
+  (Settings(adjoint="forward")); the n_p tangents ride along the same solver steps (1 x 2 HYDROSES sweep,
+  1 + 2 periods, loaded 2-core machine: run 0.44 s against 0.27 s forward, compile 168 s against 69 s).
+  `--grad-mode reverse`: jax.grad through diffrax.RecursiveCheckpointAdjoint (`--checkpoints`); its
+  compile is impractical on a small machine (the same 1 x 2 sweep did not finish tracing and compiling in
+  23 min and grew past 14 GB on 2 loaded cores). The gradient is compiled ahead of time
+  (jit(...).lower(x).compile()), so its run time contains no compilation;
+* peak resident memory of the process after the forward sweep and at the end (the gradient's compile
+  included);
 * the baseline: the same equations integrated by scipy.integrate.solve_ivp (RK45, same tolerances), one
   condition at a time from Python, with the right-hand side evaluated by NumPy calls into the same model
   function (jitted per call: the straightforward way to drive these equations from SciPy). The baseline
@@ -46,6 +54,10 @@ def main(argv=None):
     ap.add_argument("--transient", type=int, default=5)
     ap.add_argument("--baseline-conditions", type=int, default=4)
     ap.add_argument("--skip-grad", action="store_true")
+    ap.add_argument("--grad-mode", choices=["forward", "reverse"], default="forward",
+                    help="forward: jax.jacfwd with diffrax.ForwardMode; reverse: jax.grad, RecursiveCheckpointAdjoint")
+    ap.add_argument("--checkpoints", type=int, default=None,
+                    help="RecursiveCheckpointAdjoint checkpoints for --grad-mode reverse (default: diffrax's)")
     ap.add_argument("--warm-time", type=float, default=None,
                     help="skip the jaxses sweep and compare the baseline with this measured warm sweep time [s]")
     args = ap.parse_args(argv)
@@ -76,26 +88,35 @@ def main(argv=None):
         t_warm = args.warm_time
         print(f"sweep: using the given warm time {t_warm:.2f} s")
 
+    rss_forward = peak_rss_gb()
     if not args.skip_grad and args.warm_time is None:
         target = jax.lax.stop_gradient(jnp.abs(r.heave))
         names = ["leakage.bow_coefficient", "leakage.stern_coefficient", "fan_cushion.slope"]
         x0 = {nm: jaxses.get_parameter(vessel, nm) for nm in names}
+        forward = args.grad_mode == "forward"
+        gset = Settings(n_transient=args.transient, n_periods=args.periods, samples_per_period=32,
+                        adjoint="forward" if forward else "recursive", checkpoints=args.checkpoints)
 
-        @jax.jit
         def loss(x):
             v = set_parameters(vessel, x)
-            rr = response_grid(v, W, A, settings)
+            rr = response_grid(v, W, A, gset)
             return jnp.sum((jnp.abs(rr.heave) * 1.01 - target) ** 2)
 
-        g = jax.jit(jax.grad(loss))
+        g = jax.jit(jax.jacfwd(loss) if forward else jax.grad(loss))
         t0 = time.perf_counter()
-        jax.block_until_ready(g(x0))
+        lowered = g.lower(x0)
+        t_gl = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        compiled = lowered.compile()
         t_gc = time.perf_counter() - t0
         t0 = time.perf_counter()
-        jax.block_until_ready(g(x0))
+        grad = jax.block_until_ready(compiled(x0))
         t_g = time.perf_counter() - t0
-        print(f"gradient of the least-squares loss: compile+first {t_gc:.1f} s, warm {t_g:.2f} s "
-              f"= {t_g / t_warm:.2f} x the warm forward sweep")
+        how = (f"forward mode, jax.jacfwd over {len(names)} parameters, diffrax.ForwardMode" if forward else
+               f"reverse mode, jax.grad, diffrax.RecursiveCheckpointAdjoint(checkpoints={args.checkpoints})")
+        print(f"gradient of the least-squares loss over the same {n}-run sweep ({how}): trace+lower {t_gl:.1f} s, "
+              f"compile {t_gc:.1f} s, run {t_g:.2f} s = {t_g / t_warm:.2f} x the warm forward sweep")
+        print("  d loss / d " + ", ".join(f"{nm} = {float(grad[nm]):.6g}" for nm in names))
 
     # Baseline: scipy solve_ivp, one condition at a time.
     from scipy.integrate import solve_ivp
@@ -123,7 +144,7 @@ def main(argv=None):
     t_base = (time.perf_counter() - t0) * n / m
     print(f"baseline scipy solve_ivp(RK45): {m} runs in {t_base * m / n:.1f} s ({nfev} RHS calls) "
           f"-> {t_base:.1f} s for the full sweep (scaled); jaxses warm sweep is {t_base / t_warm:.1f} x faster")
-    print(f"peak resident memory: {peak_rss_gb():.2f} GB")
+    print(f"peak resident memory: {rss_forward:.2f} GB after the forward sweep, {peak_rss_gb():.2f} GB at the end")
     print("targets: warm sweep <= 20 s, >= 30x baseline, gradient <= 5x forward, memory <= 4 GB")
 
 

@@ -42,6 +42,7 @@ from .linear import linear_state
 
 
 SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
+ADJOINTS = ("recursive", "forward")
 
 
 class Settings(eqx.Module):
@@ -49,7 +50,12 @@ class Settings(eqx.Module):
     samples_per_period: output points per period; rtol, atol: step control on the scaled state;
     max_steps: solver step budget; warm_start: start from the linear steady state; solver: "tsit5" or
     "kvaerno5"; bag_iterations: Newton iterations of the stern-bag solve per right-hand side, warm-started
-    from the bag solution carried along the trajectory (see `simulate`)."""
+    from the bag solution carried along the trajectory (see `simulate`); adjoint: how the solve is
+    differentiated, "recursive" (reverse mode for jax.grad/vjp: diffrax.RecursiveCheckpointAdjoint with
+    `checkpoints`, None = diffrax's choice from max_steps) or "forward" (forward mode for jax.jvp/jacfwd:
+    diffrax.ForwardMode, the tangents are integrated along the same steps). Both give the same forward run
+    and the derivative of the same discrete solution; forward mode compiles far faster here (see
+    benchmarks/bench_simulator.py) and costs about one tangent run per parameter."""
 
     n_transient: int = eqx.field(static=True, default=5)
     n_periods: int = eqx.field(static=True, default=30)
@@ -60,6 +66,8 @@ class Settings(eqx.Module):
     warm_start: bool = eqx.field(static=True, default=True)
     solver: str = eqx.field(static=True, default="tsit5")
     bag_iterations: int = eqx.field(static=True, default=6)
+    adjoint: str = eqx.field(static=True, default="recursive")
+    checkpoints: int | None = eqx.field(static=True, default=None)
 
 
 class Run(eqx.Module):
@@ -122,6 +130,8 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     """Integrate the nonlinear model under `forcing` (jaxses.dynamics.make_forcing) with diffrax."""
     if settings.solver not in SOLVERS:
         raise ValueError(f"settings.solver must be one of {sorted(SOLVERS)}, got {settings.solver!r}")
+    if settings.adjoint not in ADJOINTS:
+        raise ValueError(f"settings.adjoint must be one of {ADJOINTS}, got {settings.adjoint!r}")
     eq = equilibrium(vessel) if eq is None else eq
     layout = layout_of(vessel)
     args = (vessel, layout, forcing)
@@ -179,11 +189,19 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-7 * T,
                                                   force_dtmin=False),
         max_steps=settings.max_steps, throw=False, event=diffrax.Event((left_physics, left_bag_model)),
+        adjoint=_adjoint(settings),
     )
     event = sol.result == diffrax.RESULTS.event_occurred
     ok = sol.result == diffrax.RESULTS.successful
     return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], event & sol.event_mask[0],
                      event & sol.event_mask[1], sol.ys[1][0])
+
+
+def _adjoint(settings: Settings):
+    """The diffrax adjoint of `settings.adjoint` (see Settings)."""
+    if settings.adjoint == "forward":
+        return diffrax.ForwardMode()
+    return diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints)
 
 
 def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None) -> Run:

@@ -98,6 +98,27 @@ def test_gradient_of_simulated_pressure_rao_matches_finite_differences(dutses, d
 
 
 @pytest.mark.slow
+def test_forward_mode_gradient_matches_finite_differences(dutses):
+    """Settings(adjoint="forward") (diffrax.ForwardMode, what the benchmark's gradient uses): the same forward
+    run as the default adjoint, and jax.jacfwd over two parameters == central differences."""
+    names = ["leakage.stern_coefficient", "fan_cushion.slope"]
+    x0 = {nm: get_parameter(dutses, nm) for nm in names}
+    fwd_settings = Settings(n_transient=2, n_periods=4, samples_per_period=32, rtol=1e-8, atol=1e-10,
+                            adjoint="forward")
+
+    def amp(x, settings):
+        return jnp.abs(response(set_parameters(dutses, x), 4.0, 0.005, settings).cushion_pressure)
+
+    f = jax.jit(lambda x: amp(x, SETTINGS))
+    assert float(jax.jit(lambda x: amp(x, fwd_settings))(x0)) == float(f(x0))
+    g = jax.jit(jax.jacfwd(lambda x: amp(x, fwd_settings)))(x0)
+    for name in names:
+        h = 1e-4 * abs(float(x0[name]))
+        fd = (float(f({**x0, name: x0[name] + h})) - float(f({**x0, name: x0[name] - h}))) / (2 * h)
+        assert float(g[name]) == pytest.approx(fd, rel=1e-5), (name, float(g[name]), fd)
+
+
+@pytest.mark.slow
 def test_vmap_sweep_equals_loop(dutses, dutses_eq, run_one):
     w = jnp.array([3.0, 5.0])
     a = jnp.array([0.005, 0.01])
