@@ -2,7 +2,8 @@
 
 DESIGN.md section 3.1. The linear radiation force on the hull for the dofs ("heave", "pitch") is
 
-    F_rad(t) = -A_inf eta''(t) - B_inf eta'(t) - int_0^t K(t - tau) eta'(tau) dtau       (Cummins 1962)
+    F_rad(t) = -A_inf eta''(t) - B_inf eta'(t) - C_inf (eta(t) - eta_0) - int_0^t K(t - tau) eta'(tau) dtau
+                                                                         (Cummins 1962; at U > 0 Ogilvie 1964)
 
 with the retardation (memory) kernel
 
@@ -10,7 +11,12 @@ with the retardation (memory) kernel
 
 and, conversely,
 
-    A(w) = A_inf - (1/w) int_0^inf K(t) sin(w t) dt,   B(w) = B_inf + int_0^inf K(t) cos(w t) dt.
+    A(w) = A_inf - C_inf / w^2 - (1/w) int_0^inf K(t) sin(w t) dt,   B(w) = B_inf + int_0^inf K(t) cos(w t) dt.
+
+C_inf is a radiation restoring term that only forward speed produces (eta_0: the calm-water position about
+which the coefficients are linear): in a forward-speed table A(w) grows like -C_inf / w^2 at low frequency,
+e.g. the slender-body pitch term of Salvesen, Tuck & Faltinsen (1970), A55 ~ U^2 A33 / w^2, i.e.
+C55_inf ~ -U^2 A33 (the Munk moment). At U = 0, C_inf = 0 and B_inf = 0.
 
 Conventions (DESIGN.md section 2): x forward, y to port, z up, origin on the calm water above the CG;
 dof order ("heave", "pitch"); heave up positive [m], pitch bow-down positive [rad] (right-handed about +y);
@@ -45,6 +51,11 @@ Numerical choices (stated here once, tested in tests/test_radiation.py):
   ``tail="none"`` sets B - B_inf = 0 beyond w_max.
 * B_inf: zero at zero forward speed (default). At forward speed, `radiation_model_from_dataset` takes
   B_inf = B(w_max), the value at the highest tabulated frequency (then the power tail is identically 0).
+* A_inf (and C_inf): each tabulated frequency gives A(w) + (1/w) int K sin(w t) dt. At zero speed that is
+  A_inf, and the median over the table is taken (robust to under-resolved resonances). At forward speed it is
+  A_inf - C_inf / w^2, fitted per entry by least squares over the table (`infinite_frequency_terms`).
+  In the state space C_inf enters as two integrator states x' = v, F = C_inf x (x = eta - eta_0 when the
+  run starts from the calm equilibrium); the direct convolution adds C_inf (eta - eta_0) itself.
 * Truncation: K is computed on t = 0, dt, ..., t_max; an optional cosine taper over the last
   `taper` fraction of [0, t_max] brings it smoothly to 0 at t_max (default 0: plain truncation).
 * State space: each K_ij is fitted by the matrix-pencil method (Hua & Sarkar 1990) as a sum of `order`
@@ -67,6 +78,7 @@ import scipy.interpolate
 __all__ = [
     "retardation_kernel",
     "added_mass_infinity",
+    "infinite_frequency_terms",
     "coefficients_from_kernel",
     "fit_state_space",
     "evaluate_state_space_kernel",
@@ -330,6 +342,38 @@ def added_mass_infinity(omega, added_mass, t, K, weights="uniform", return_all=F
     return ainf
 
 
+def infinite_frequency_terms(omega, added_mass, t, K, return_residual=False):
+    """A_inf and the forward-speed radiation restoring C_inf by least squares over the table (Ogilvie 1964
+    with a restoring term; module docstring):
+
+        A(w) + (1/w) int_0^tmax K(t) sin(w t) dt = A_inf - C_inf / w^2     for every tabulated w.
+
+    Args: as `added_mass_infinity`. Returns (A_inf, C_inf), each (...) [kg ...], [N/m, N/rad; N, N m/rad];
+    Entry (i, j) is fitted with weights 1 / sqrt(|A_ii(w) A_jj(w)|) (relative misfit); with return_residual
+    also the largest weighted misfit over the table, per entry.
+    """
+    omega = np.asarray(omega, float)
+    Am, shape = _as_entries(added_mass)
+    Kf, _ = _as_entries(K)
+    est = Am + _fourier_pl(t, Kf, omega, "sin") / omega[:, None]
+    G = np.stack([np.ones_like(omega), -1.0 / omega**2], axis=1)
+    # relative weights: entry (i, j) at w weighted by 1 / sqrt(|A_ii(w) A_jj(w)|), so that the large
+    # low-frequency values (~ C_inf / w^2) do not decide the fit alone
+    n = int(round(math.sqrt(Am.shape[1]))) if Am.shape[1] > 1 else 1
+    diag = np.abs(Am[:, [i * n + i for i in range(n)]]) + 1e-300
+    coef = np.empty((2, Am.shape[1]))
+    res = np.empty(Am.shape[1])
+    for e in range(Am.shape[1]):
+        i, j = divmod(e, n)
+        wt = 1.0 / np.sqrt(diag[:, i] * diag[:, j])
+        coef[:, e] = np.linalg.lstsq(G * wt[:, None], est[:, e] * wt, rcond=None)[0]
+        res[e] = np.max(np.abs(G @ coef[:, e] - est[:, e]) * wt)
+    ainf, cinf = coef[0].reshape(shape), coef[1].reshape(shape)
+    if return_residual:
+        return ainf, cinf, res.reshape(shape)
+    return ainf, cinf
+
+
 # ------------------------------------------------------------------------------------------------------
 # State-space realisation (matrix pencil), NumPy set-up
 # ------------------------------------------------------------------------------------------------------
@@ -460,6 +504,8 @@ class RadiationModel(eqx.Module):
     Fields (all float64 JAX arrays unless noted; entry [i, j] = force on dof i from motion of dof j):
         A_inf: (2, 2) infinite-frequency added mass [kg, kg m; kg m, kg m^2].
         B_inf: (2, 2) constant damping term of Cummins' equation [kg/s ...] (0 at U = 0; B(w_max) at U > 0).
+        C_inf: (2, 2) forward-speed radiation restoring [N/m, N/rad; N, N m/rad] (0 at U = 0); it is
+            already part of the state space (two integrator states), listed here for the direct convolution.
         kernel: (n_k, 2, 2) retardation kernel K(k dt), k = 0..n_k-1 [kg/s^2 ...].
         kernel_dt: float, static: time step dt of `kernel` [s] (the direct-convolution step).
         ss_A (n_s, n_s) [1/s], ss_B (n_s, 2) [1], ss_C (2, n_s) [kg/s^2 ...]: state-space kernel.
@@ -473,6 +519,7 @@ class RadiationModel(eqx.Module):
 
     A_inf: jnp.ndarray
     B_inf: jnp.ndarray
+    C_inf: jnp.ndarray
     kernel: jnp.ndarray
     ss_A: jnp.ndarray
     ss_B: jnp.ndarray
@@ -493,6 +540,11 @@ class RadiationModel(eqx.Module):
     def n_states(self) -> int:
         return self.ss_A.shape[0]
 
+    @property
+    def n_integrators(self) -> int:
+        """The last 2 states of the state space are the C_inf integrators (x = eta - eta_0) at U > 0."""
+        return 0 if self.forward_speed == 0.0 or self.ss_A.shape[0] == 0 else 2
+
 
 def radiation_model_from_dataset(
     ds,
@@ -506,6 +558,7 @@ def radiation_model_from_dataset(
     interpolation: str = "spline",
     n_tail_fit: int = 5,
     check_rtol: float = 0.05,
+    low: str | None = None,
 ) -> RadiationModel:
     """Build a `RadiationModel` from a hydro Dataset (jaxses.hydro_data conventions); DESIGN 3.1.
 
@@ -518,7 +571,9 @@ def radiation_model_from_dataset(
         dt: kernel time step [s]; t_max: kernel length [s]; order: exponentials per kernel entry
             (HYDROSES at U = 0: dt = 0.05, t_max = 800 s, order 40 -> 80 states, kernel fit 0.04 %).
         wave_direction: "head", "following" or radians (pi = head) for the excitation table.
-        tail, taper, interpolation, n_tail_fit: passed to `retardation_kernel`.
+        tail, taper, interpolation, n_tail_fit, low: passed to `retardation_kernel`; low defaults to "power"
+            at zero speed (B -> 0 as w -> 0 for a 3-D body) and to "constant" at forward speed, where the damping
+            does not vanish at low encounter frequency.
         check_rtol: warn (UserWarning) if B rebuilt from the truncated K, or the state-space kernel, is off
             by more than this fraction of max |B_ii| / max |K_ii|.
     """
@@ -536,9 +591,15 @@ def radiation_model_from_dataset(
     damping_inf = np.asarray(damping_inf, float)
     n_k = int(round(t_max / dt)) + 1
     t = dt * np.arange(n_k)
+    if low is None:
+        low = "power" if U == 0.0 else "constant"
     K = retardation_kernel(omega, B, t, damping_inf=damping_inf, tail=tail, taper=taper,
-                           interpolation=interpolation, n_tail_fit=n_tail_fit)
-    A_inf = added_mass_infinity(omega, A, t, K, weights="median")
+                           interpolation=interpolation, n_tail_fit=n_tail_fit, low=low)
+    if U == 0.0:
+        A_inf = added_mass_infinity(omega, A, t, K, weights="median")
+        C_inf = np.zeros((2, 2))
+    else:
+        A_inf, C_inf = infinite_frequency_terms(omega, A, t, K)
     Ar, Br, Cr = fit_state_space(t, K, order=order)
     # Self-checks (warnings, not errors): the truncated kernel must give back B(w), the fit must match K.
     _, B_rec = coefficients_from_kernel(t, K, omega, A_inf, damping_inf)
@@ -555,12 +616,29 @@ def radiation_model_from_dataset(
         if e_K > check_rtol:
             warnings.warn(f"radiation state space ({name}): fit error {e_K:.1%} of max|K| with order {order}; "
                           "increase order", UserWarning, stacklevel=2)
+    if U != 0.0:
+        A_rec, _ = coefficients_from_kernel(t, K, omega, A_inf, damping_inf)
+        A_rec = A_rec - C_inf[None] / omega[:, None, None] ** 2
+        w2 = omega[:, None, None] ** 2
+        Z = np.abs(-w2 * A + 1j * omega[:, None, None] * B)          # radiation impedance |F / eta|
+        for i, name in enumerate(DOFS):
+            e_A = np.max(w2[:, 0, 0] * np.abs(A_rec[:, i, i] - A[:, i, i])) / (np.max(Z[:, i, i]) or 1.0)
+            if e_A > check_rtol:
+                warnings.warn(f"radiation ({name}): A_inf - C_inf/w^2 - (1/w) int K sin reproduces the forward-speed "
+                              f"w^2 A(w) only to {e_A:.1%} of the largest radiation impedance |-w^2 A + i w B|",
+                              UserWarning, stacklevel=2)
+        # C_inf as two integrator states x' = v (x = eta - eta_0 from the calm equilibrium), F_mem += C_inf x
+        n_s = Ar.shape[0]
+        Ar = np.block([[Ar, np.zeros((n_s, 2))], [np.zeros((2, n_s)), np.zeros((2, 2))]])
+        Br = np.concatenate([Br, np.eye(2)], axis=0)
+        Cr = np.concatenate([Cr, C_inf], axis=1)
     beta = hydro_data.wave_direction_to_radians(wave_direction)
     X = hydro_data.select_heading(ds["excitation_force"], beta).transpose("omega", "influenced_dof").sel(
         influenced_dof=list(DOFS)).values
     return RadiationModel(
         A_inf=jnp.asarray(A_inf),
         B_inf=jnp.asarray(damping_inf),
+        C_inf=jnp.asarray(C_inf),
         kernel=jnp.asarray(K),
         ss_A=jnp.asarray(Ar),
         ss_B=jnp.asarray(Br),

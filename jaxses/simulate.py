@@ -109,7 +109,11 @@ def state_scale(vessel, layout):
         rad = vessel.hulls.radiation
         # memory force C x ~ 1e-3 W  ->  x ~ 1e-3 W / |C|
         cnorm = jnp.max(jnp.abs(rad.ss_C), axis=0) + 1e-300
-        scale = jnp.concatenate([scale, 1e-3 * vessel.weight / cnorm])
+        x_scale = 1e-3 * vessel.weight / cnorm
+        if rad.n_integrators:
+            # the C_inf integrators hold eta - eta_0 [m, rad]: the scales of heave and pitch
+            x_scale = x_scale.at[-2:].set(jnp.stack([jnp.asarray(zd, float), jnp.asarray(zd / L, float)]))
+        scale = jnp.concatenate([scale, x_scale])
     return scale
 
 
@@ -271,10 +275,14 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
     def velocity(t, y):
         return forcing.motion(t, y)[1]
 
+    eta_0 = eq.eta if forcing.mode == "free" else forcing.hold
+
     def step(carry, n):
         z, hist = carry
         t0 = n * dt
-        f_mem = memory_force_direct(K, hist, dt)
+        # memory (trapezoid convolution) plus the forward-speed restoring C_inf (eta - eta_0) (radiation.py),
+        # eta_0 the position the state-space integrators refer to: the equilibrium when free, else the hold
+        f_mem = memory_force_direct(K, hist, dt) + rad.C_inf @ (forcing.motion(t0, z * scale)[0] - eta_0)
         a = (stripped, layout, forcing, f_mem)
         state = solver.init(term, t0, t0 + dt, z, a)
         z1, _, _, _, res = solver.step(term, t0, t0 + dt, z, a, state, made_jump=False)

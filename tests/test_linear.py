@@ -30,19 +30,43 @@ def hydroses_linear(hydroses):
     return f
 
 
+def _zero_speed_hydroses():
+    from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+
+    d = read_vessel_dict("HYDROSES")
+    d["vessel"]["hydro"] = "hydroses_hulls.nc"          # the shipped zero-speed Capytaine table
+    return vessel_from_dict(d)
+
+
 def test_long_waves_heave_and_pitch_raos_tend_to_one(hydroses_linear):
-    """In waves much longer than the ship the SES follows the surface: RAOs -> 1 (DESIGN 5.5)."""
-    exact, _, k = hydroses_linear(0.1, True)   # lambda = 6.2 km vs L = 153 m
+    """In waves much longer than the ship the SES follows the surface: RAOs -> 1 (DESIGN 5.5).
+
+    At omega = 0.1 rad/s (lambda = 6.2 km vs L = 153 m) with the zero-speed hull table, whose excitation is
+    looked up at the wave frequency. The shipped forward-speed table starts at omega_e = 0.2 rad/s
+    (omega = 0.148 rad/s, lambda = 2.8 km; below it tau = U omega_e / g approaches the 1/4 singularity): there
+    the RAOs are measured 0.963 (heave) and 1.062 (pitch), and must lie between that zero-speed limit and
+    the omega = 0.2 rad/s values (0.961, 1.101)."""
+    v0 = _zero_speed_hydroses()
+    eq = equilibrium(v0)
+    fo = make_forcing(v0, 0.1, 1.0, bag_guess=eq.bag_solution)
+    exact = linear_diagnostics(v0, fo, eq, radiation="exact")[1]
     assert abs(exact.eta[0]) == pytest.approx(1.0, abs=0.03)
-    assert abs(exact.eta[1]) / float(k) == pytest.approx(1.0, abs=0.05)
+    assert abs(exact.eta[1]) / float(fo.wave.k) == pytest.approx(1.0, abs=0.05)
+    w0 = 0.148
+    exact, _, k = hydroses_linear(w0, True)
+    print("forward-speed table, omega = 0.148 rad/s: heave, pitch RAO", abs(exact.eta[0]), abs(exact.eta[1]) / float(k))
+    assert abs(exact.eta[0]) == pytest.approx(1.0, abs=0.05)
+    assert abs(exact.eta[1]) / float(k) == pytest.approx(1.0, abs=0.1)
 
 
 @pytest.mark.parametrize("omega", [
     0.3,
-    # Known discrepancy, measured 2026-12-14: heave differs by 8% at omega_e = 1.09 rad/s, next to the
-    # zero-speed inter-hull gap resonance (0.97 rad/s) of the stand-in coefficients, where the 800 s
-    # kernel and its 40-term fit are least accurate. Kept visible until the fit or the coefficients change.
-    pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason="8% heave difference near the gap resonance")),
+    # Known discrepancy, measured 2026-12-15 with the forward-speed table: at omega = 0.5 rad/s (omega_e =
+    # 1.09 rad/s, the pitch peak) heave differs by 1.2 %, pitch by 2.7 %, p_c by 0.9 %. The time-domain
+    # radiation model represents A(w) as A_inf - C_inf/w^2 - (1/w) int K sin, which fits the Rankine A55 only
+    # to 19 % at the table's low end (w^2 A against the largest impedance: 2 %); the frequency-domain
+    # "exact" model uses the table itself. (With the zero-speed table it was 8 % in heave at the gap resonance.)
+    pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason="1.2% heave, 2.7% pitch difference at the pitch peak")),
     0.7,
     0.85,
 ])  # omega_e inside the 0.1-3 rad/s table

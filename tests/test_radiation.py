@@ -74,6 +74,38 @@ def test_ogilvie_added_mass_and_reconstruction(lorentz):
     assert np.max(np.abs(A[:, 0, 0] - L["A"])) / np.max(np.abs(L["A"] - L["ainf"])) < 1e-3
 
 
+def test_forward_speed_restoring_and_state_space(lorentz):
+    """A forward-speed table A(w) = A_inf - C_inf/w^2 - b0 a/(a^2 + w^2), B = B_inf + b0/(1 + (w/a)^2)
+    (closed form: K = b0 a exp(-a t)). radiation_model_from_dataset recovers A_inf and C_inf, and its state
+    space (kernel poles plus the two C_inf integrators) reproduces the radiation impedance
+    -w^2 A(w) + i w B(w) = -w^2 A_inf + i w B_inf + C_inf + i w H(i w), H(s) = C (s - A_ss)^-1 B_ss.
+    Measured: A_inf to 5e-5, C_inf to 1.1e-4, impedance to 5.4e-5 (relative)."""
+    L = lorentz
+    w = L["w"]           # from 0.02 rad/s: K below the table is extrapolated (B constant), 0.1 would cost 3 % in C_inf
+    cinf = np.array([[-2.0e5, 3.0e4], [-1.0e4, -8.0e5]])
+    binf = np.array([[4.0e4, 1.0e3], [2.0e3, 9.0e4]])
+    shape = np.array([[1.0, 0.1], [0.1, 2.0]])
+    B = binf + (L["b0"] / (1 + (w / L["a"]) ** 2))[:, None, None] * shape
+    A = L["ainf"] * shape - cinf / w[:, None, None] ** 2 - (L["b0"] * L["a"] / (L["a"] ** 2 + w**2))[:, None, None] * shape
+    X = np.ones((w.size, 1, 2), complex)
+    ds = hydro_data.make_hydro_dataset(w, A, B, X, wave_direction=["head"], forward_speed=5.0)
+    m = radiation.radiation_model_from_dataset(ds, dt=0.05, t_max=60.0, order=6, damping_inf=binf)
+    assert _rel(m.A_inf, L["ainf"] * shape) < 2e-3
+    assert np.max(np.abs(np.asarray(m.C_inf) - cinf)) / np.max(np.abs(cinf)) < 2e-3
+    assert m.n_integrators == 2
+    Ass, Bss, Css = (np.asarray(x) for x in (m.ss_A, m.ss_B, m.ss_C))
+    Z = np.stack([-wi**2 * np.asarray(m.A_inf) + 1j * wi * binf
+                  + 1j * wi * (Css @ np.linalg.solve(1j * wi * np.eye(Ass.shape[0]) - Ass, Bss)) for wi in w])
+    Zex = -w[:, None, None] ** 2 * A + 1j * w[:, None, None] * B
+    err = np.max(np.abs(Z - Zex)) / np.max(np.abs(Zex))
+    print("impedance error", err)
+    assert err < 5e-3
+    # zero speed: no restoring term, no integrator states
+    ds0 = hydro_data.make_hydro_dataset(w, A + cinf / w[:, None, None] ** 2, B - binf, X, wave_direction=["head"])
+    m0 = radiation.radiation_model_from_dataset(ds0, dt=0.05, t_max=60.0, order=6)
+    assert m0.n_integrators == 0 and not np.any(np.asarray(m0.C_inf))
+
+
 def test_taper_goes_to_zero():
     w = np.linspace(0.1, 3.0, 40)
     t = np.arange(0.0, 20.0 + 1e-9, 0.1)

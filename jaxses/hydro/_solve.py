@@ -113,6 +113,42 @@ def influence(hull_v, fs_v, depth=math.inf, desingularise=0.0, hull_lid=True):
             jnp.concatenate([Dxh, Dxq], axis=1))
 
 
+def incident_wave(ch, nh, omega, speed, depth, g, headings):
+    """Incident regular wave of unit amplitude at encounter frequency omega [rad/s] on the panel centres
+    ch (n, 3) with normals nh: per heading (phi_I, d phi_I/dx, d phi_I/dn), phi_I = (i g / w_0) f(z) e^{i k x}
+    (head seas; e^{-i k x} following), f = e^{k z} (deep) or cosh k(z + h) / cosh k h, w_0 the wave
+    frequency of that encounter frequency (DESIGN 2, 3.5)."""
+    inc = []
+    for hd in headings:
+        w0 = omega0_from_encounter(omega, speed, depth, g, hd)
+        kk = dispersion_k(w0, depth, g)
+        kx = 1.0 if hd == "head" else -1.0          # e^{i kx k x}
+        if depth is None or math.isinf(depth):
+            fz = jnp.exp(kk * ch[:, 2])
+            dfz = kk * fz
+        else:
+            fz = jnp.cosh(kk * (ch[:, 2] + depth)) / jnp.cosh(kk * depth)
+            dfz = kk * jnp.sinh(kk * (ch[:, 2] + depth)) / jnp.cosh(kk * depth)
+        e = jnp.exp(1j * kx * kk * ch[:, 0])
+        phiI = 1j * g / w0 * fz * e
+        gradI = jnp.stack([1j * kx * kk * phiI, jnp.zeros_like(phiI), 1j * g / w0 * dfz * e], axis=1)
+        inc.append((phiI, gradI[:, 0], jnp.sum(gradI * nh, axis=1)))
+    return inc
+
+
+def froude_krylov(mesh: Mesh, omega, speed=0.0, depth=math.inf, rho=1025.0, g=9.81, dofs=_DOFS,
+                  headings=("head",)):
+    """Froude-Krylov force (n_head, ndof) per unit wave amplitude [N/m, N m/m] on ``mesh`` (the whole hull,
+    e^{+i omega t}): the direct integral -int p_I n_k dS, p_I = -rho (i omega - U d/dx) phi_I, exactly what
+    `hydro_core` returns as FK (no linear solve)."""
+    ch, nh, ah = mesh.centers, mesh.normals, mesh.areas
+    nj = _gen_normals(ch, nh, dofs)
+    iw = 1j * omega
+    out = [rho * jnp.sum(((iw * phi - speed * phix) * ah)[:, None] * nj, axis=0)
+           for phi, phix, _ in incident_wave(ch, nh, omega, speed, depth, g, headings)]
+    return jnp.stack(out)
+
+
 def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf,
                rho=1025.0, g=9.81, dofs=_DOFS, beach_strength=1.0, headings=("head", "following"),
                force_form="tuck", beach_form="kinematic", desingularise=0.0, hull_lid=True):
@@ -153,25 +189,9 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
     rhs = [jnp.concatenate([iw * nj[:, j] + U * mj[:, j], jnp.zeros(nf)]) for j in range(ndof)]
     dxH = apply_dx(cols, coef, cushion)
     rhs.append(jnp.concatenate([jnp.zeros(nb, complex), -(iw * cushion - U * dxH) / rho]))
-    k = dispersion_k(omega, depth, g) if (isinstance(U, (int, float)) and U == 0.0) else None
-    inc = []
-    for hd in headings:
-        w0 = omega0_from_encounter(omega, U, depth, g, hd)
-        kk = dispersion_k(w0, depth, g)
-        kx = 1.0 if hd == "head" else -1.0          # e^{i kx k x}
-        if depth is None or math.isinf(depth):
-            fz = jnp.exp(kk * ch[:, 2])
-            dfz = kk * fz
-        else:
-            fz = jnp.cosh(kk * (ch[:, 2] + depth)) / jnp.cosh(kk * depth)
-            dfz = kk * jnp.sinh(kk * (ch[:, 2] + depth)) / jnp.cosh(kk * depth)
-        e = jnp.exp(1j * kx * kk * ch[:, 0])
-        phiI = 1j * g / w0 * fz * e
-        gradI = jnp.stack([1j * kx * kk * phiI, jnp.zeros_like(phiI), 1j * g / w0 * dfz * e], axis=1)
-        dndI = jnp.sum(gradI * nh, axis=1)
-        inc.append((phiI, gradI[:, 0]))
+    inc = incident_wave(ch, nh, omega, U, depth, g, headings)
+    for _, _, dndI in inc:
         rhs.append(jnp.concatenate([-dndI, jnp.zeros(nf, complex)]))
-    del k
     B = jnp.stack(rhs, axis=1)
     sig, lu = lu_solve_implicit(A, B)
     cond = condition_estimate(A, lu)
@@ -197,14 +217,19 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
     else:
         F_cush = force(phi_h[:, ndof], phix_h[:, ndof])
     X, FK = [], []
-    for h, (phiI, phixI) in enumerate(inc):
+    for h, (phiI, phixI, _) in enumerate(inc):
         jcol = ndof + 1 + h
+        # Froude-Krylov: always the direct integral of the incident-wave pressure, -rho (i w_e - U d/dx)
+        # phi_I = -rho i w_0 phi_I, i.e. the zero-speed force of the same wave. Tuck's theorem does not
+        # apply to phi_I (it does not decay along the hull ends: the waterline and end terms the theorem
+        # drops are not small); with it the FK pitch moment of HYDROSES at omega_e = 0.3 rad/s came out
+        # 22 times too large. The diffraction force follows force_form (Salvesen, Tuck & Faltinsen 1970
+        # use the same split: FK from the incident pressure, diffraction by Tuck's theorem).
+        FK.append(force(phiI, phixI))
         if force_form == "tuck":
-            FK.append(force_tuck(phiI))
-            X.append(force_tuck(phiI + phi_h[:, jcol]))
+            X.append(FK[-1] + force_tuck(phi_h[:, jcol]))
         else:
-            FK.append(force(phiI, phixI))
-            X.append(force(phiI + phi_h[:, jcol], phixI + phix_h[:, jcol]))
+            X.append(FK[-1] + force(phi_h[:, jcol], phix_h[:, jcol]))
     X = jnp.stack(X)
     FK = jnp.stack(FK)
     # free-surface elevation zeta = -[(i w - U d/dx) phi + p H / rho] / g (DESIGN 3.5)
@@ -242,7 +267,9 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     the form obtained with Tuck's theorem (Ogilvie & Tuck 1969) for which the Timman-Newman
     relations A_jk(U) = A_kj(-U) hold; "direct" integrates the linear pressure
     -rho (i omega - U d/dx) phi (identical at U = 0; differs at U > 0 because the uniform
-    stream is not tangent to the hull).
+    stream is not tangent to the hull). force_form applies to the radiation and diffraction
+    potentials; the Froude-Krylov force is always the direct integral of the incident-wave
+    pressure (exactly the zero-speed force of the same wave).
     ``desingularise``: 0 puts the free-surface sources on z = 0 as constant-strength panels
     (valid at any speed); alpha > 0 raises them alpha sqrt(panel area) above the surface
     (see `influence`), more accurate at U = 0 (hemisphere vs Hulme 1982 within 2% for

@@ -1,0 +1,85 @@
+"""The shipped HYDROSES forward-speed hull table (jaxses/vessels/hydroses_hulls_rankine.nc, made by
+jaxses/vessels/generate_hydroses_rankine.py with the jaxses Rankine panel method): consistency relations
+that a wrong table would break."""
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import jaxses
+import jaxses.hydro as H
+from jaxses import hydro_data, radiation
+from jaxses.vessel_io import read_vessel_dict
+from jaxses.vessels import generate_hydroses_rankine as gen
+
+VESSELS = Path(jaxses.__file__).parent / "vessels"
+
+
+@pytest.fixture(scope="module")
+def table():
+    return hydro_data.load_hydro_dataset(VESSELS / "hydroses_hulls_rankine.nc")
+
+
+def test_table_is_the_vessels_and_covers_its_waves(table):
+    d = read_vessel_dict("HYDROSES")
+    assert d["vessel"]["hydro"] == "hydroses_hulls_rankine.nc"
+    assert table.attrs["forward_speed"] == pytest.approx(d["vessel"]["speed"]["value"])
+    # the CLI's HYDROSES range, omega = 0.2..1.4 rad/s in head seas, in encounter frequency
+    U, g = table.attrs["forward_speed"], table.attrs["g"]
+    we = np.array([0.2, 1.4]) + np.array([0.2, 1.4]) ** 2 * U / g
+    assert table.omega.values[0] <= we[0] and table.omega.values[-1] >= we[1]
+    np.testing.assert_allclose(table.omega.values, gen.OMEGA)
+
+
+def test_timman_newman_relations(table):
+    """Fore-aft symmetric hulls: A35(U) = -A53(U), B35(U) = -B53(U) (Timman & Newman 1962), which the
+    Tuck-form forces satisfy to the discretisation error. Measured: 0.31 % (A), 0.75 % (B) of the largest
+    cross-coupling."""
+    A, B = table.added_mass.values, table.radiation_damping.values
+    eA = np.max(np.abs(A[:, 0, 1] + A[:, 1, 0])) / np.max(np.abs(A[:, 0, 1]))
+    eB = np.max(np.abs(B[:, 0, 1] + B[:, 1, 0])) / np.max(np.abs(B[:, 0, 1]))
+    print(f"Timman-Newman: max|A35 + A53| / max|A35| = {eA:.3g}, B: {eB:.3g}")
+    assert eA < 0.01 and eB < 0.02
+
+
+def test_grid_checks_stored_in_the_file(table):
+    checks = json.loads(table.attrs["grid_check"])
+    assert len(checks) == len(gen.CHECKS)
+    worst = max(max(c["relative_change"].values()) for c in checks)
+    print("grid checks:", checks)
+    assert worst < 0.03
+
+
+def test_radiation_model_reproduces_the_table(table):
+    """K(t) from B(w) with B_inf = B(w_max), A_inf and the forward-speed restoring C_inf fitted: A and B are
+    reproduced within the model's 5 % self-checks (no warning; A as w^2 A against the largest radiation
+    impedance), and C55_inf is the destabilising Munk-type
+    moment of slender-body theory, of the order of -U^2 A33(w -> 0) (Salvesen, Tuck & Faltinsen 1970)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        m = radiation.radiation_model_from_dataset(table, dt=0.05, t_max=400.0, order=40)
+    C = np.asarray(m.C_inf)
+    U = table.attrs["forward_speed"]
+    munk = -U**2 * float(table.added_mass.values[0, 0, 0])
+    print("C_inf =", C, " -U^2 A33(w_min) =", munk)   # measured: C55 = -3.28e9 N m/rad, -U^2 A33 = -2.42e9
+    assert C[1, 1] < 0 and 0.5 < C[1, 1] / munk < 2.0
+    assert abs(C[0, 1] + C[1, 0]) < 0.05 * abs(C[0, 1])      # antisymmetric, as A35 and A53
+
+
+@pytest.mark.slow
+def test_zero_speed_limit_joins_capytaine():
+    """The same hulls at U = 0, omega = 1 rad/s (kL = 15.6): the jaxses panel method on the table's hull mesh
+    agrees with the shipped zero-speed Capytaine stand-in (hydroses_hulls.nc, 720 panels per hull side)."""
+    cap = hydro_data.load_hydro_dataset(VESSELS / "hydroses_hulls.nc").sel(omega=1.0)
+    mesh = gen.hydroses_hulls()
+    fs = H.free_surface_grid(mesh, 1.0, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0,
+                             min_extent=0.5)
+    ds = H.solve(mesh, [1.0], free_surface=fs, wave_directions=("head",))
+    for var in ("added_mass", "radiation_damping"):
+        for i in range(2):
+            a, b = float(ds[var].values[0, i, i]), float(cap[var].values[i, i])
+            print(var, i, a, b, a / b - 1)
+            assert abs(a / b - 1) < 0.05
