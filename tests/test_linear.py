@@ -47,11 +47,16 @@ def test_long_waves_heave_and_pitch_raos_tend_to_one(hydroses_linear):
     the RAOs are measured 0.963 (heave) and 1.062 (pitch), and must lie between that zero-speed limit and
     the omega = 0.2 rad/s values (0.961, 1.101)."""
     v0 = _zero_speed_hydroses()
-    eq = equilibrium(v0)
-    fo = make_forcing(v0, 0.1, 1.0, bag_guess=eq.bag_solution)
-    exact = linear_diagnostics(v0, fo, eq, radiation="exact")[1]
+
+    @jax.jit
+    def zero_speed(w):
+        eq = equilibrium(v0)
+        fo = make_forcing(v0, w, 1.0, bag_guess=eq.bag_solution)
+        return linear_diagnostics(v0, fo, eq, radiation="exact")[1], fo.wave.k
+
+    exact, k = zero_speed(0.1)
     assert abs(exact.eta[0]) == pytest.approx(1.0, abs=0.03)
-    assert abs(exact.eta[1]) / float(fo.wave.k) == pytest.approx(1.0, abs=0.05)
+    assert abs(exact.eta[1]) / float(k) == pytest.approx(1.0, abs=0.05)
     w0 = 0.148
     exact, _, k = hydroses_linear(w0, True)
     print("forward-speed table, omega = 0.148 rad/s: heave, pitch RAO", abs(exact.eta[0]), abs(exact.eta[1]) / float(k))

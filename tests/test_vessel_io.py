@@ -137,6 +137,7 @@ def _table(path, speed, omega=(1.0, 2.0, 4.0, 8.0, 16.0)):
     save_hydro_dataset(make_hydro_dataset(w, A, B, X, wave_direction=["head"], forward_speed=speed), path)
 
 
+@pytest.mark.filterwarnings("ignore:radiation")  # the 5-point toy table is no fit test for the kernel
 def test_hull_table_must_match_the_vessel_speed_and_the_waves(tmp_path, dutses):
     """A forward-speed table is computed at one speed: another vessel speed is refused; the sweep refuses
     waves whose encounter frequency lies outside the excitation table (it is interpolated, never

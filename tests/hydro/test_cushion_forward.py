@@ -199,14 +199,14 @@ def test_froude_krylov_at_speed_is_the_zero_speed_force_of_the_same_wave():
     (to rounding), and `froude_krylov` (no solve) equals what `solve` returns."""
     from jaxses.hydro._solve import froude_krylov, omega0_from_encounter
 
-    m = H.wigley(2.0, 0.2, 0.125, nx=16, nz=4)
+    m = H.wigley(2.0, 0.2, 0.125, nx=8, nz=2)
     U, we = 0.6, 5.0
     w0 = float(omega0_from_encounter(we, U, np.inf, G, "head"))
     fk_u = np.asarray(froude_krylov(m, we, U))
     fk_0 = np.asarray(froude_krylov(m, w0, 0.0))
     np.testing.assert_allclose(fk_u, fk_0, rtol=1e-12)
-    fs = H.free_surface_grid(m, we, panels_per_wavelength=4, n_wavelengths=1.0, beach_wavelengths=0.5,
-                             min_extent=0.5, speed=U)
+    fs = H.free_surface_grid(m, we, panels_per_wavelength=3, n_wavelengths=1.0, beach_wavelengths=0.5,
+                             min_extent=0.3, speed=U, growth=1.5)
     ds = H.solve(m, [we], speed=U, free_surface=fs, wave_directions=("head",))
     np.testing.assert_allclose(ds.Froude_Krylov_force.values[0], fk_u, rtol=1e-10)
     np.testing.assert_allclose(ds.excitation_force.values[0], ds.Froude_Krylov_force.values[0]
