@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     from .problem import frequency_range, make_problem
     from .report import plot_fit, report_dict, save_fitted_vessel, write_report, write_text_atomic
     from .tankdata import TankDataError, load
-    from .uncertainty import NonIdentifiableWarning, gauss_newton
+    from .uncertainty import NonIdentifiableWarning, competing_minima, gauss_newton
 
     def fail(msg):
         print(f"jaxses calibrate: error: {msg}", file=sys.stderr)
@@ -191,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonIdentifiableWarning)
         unc = gauss_newton(problem, result.z, scale_by_chi2=args.scale_by_chi2)
+        competing_minima(problem, result, unc)
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     true = data.true_parameters

@@ -27,7 +27,7 @@ import numpy as np
 from .parameters import physical_jacobian_diag
 from .problem import Problem, evaluate
 
-__all__ = ["Uncertainty", "NonIdentifiableWarning", "gauss_newton"]
+__all__ = ["Uncertainty", "NonIdentifiableWarning", "gauss_newton", "competing_minima"]
 
 
 class NonIdentifiableWarning(UserWarning):
@@ -123,3 +123,34 @@ def gauss_newton(problem: Problem, z, *, scale_by_chi2: bool = False, max_condit
             warnings.warn(msg, NonIdentifiableWarning, stacklevel=2)
     return Uncertainty(names=list(names), values=x, std_error=std, covariance=cov, correlation=corr,
                        condition=cond, chi2=chi2, dof=dof, identifiable=ok, messages=msgs)
+
+
+def competing_minima(problem: Problem, result, unc: Uncertainty, *, delta_chi2: float = 4.0, n_se: float = 2.0,
+                     warn: bool = True) -> list:
+    """Other starts of a multi-start fit (`calibration.fit.FitResult`) that converged to a different minimum
+    nearly as good as the best: chi2_k - chi2_best < delta_chi2 (4: the two-standard-error level of one
+    parameter, chi2 = 2 x loss) with some parameter more than n_se Gauss-Newton standard errors from the best
+    value. The Gauss-Newton standard errors (a quadratic model of one minimum) then understate the
+    uncertainty. The messages are appended to ``unc.messages`` and returned; each is also warned
+    (NonIdentifiableWarning) unless warn=False.
+    """
+    best = 2.0 * float(result.loss)
+    msgs = []
+    for k, st in enumerate(result.starts):
+        chi2_k = 2.0 * float(st.loss)
+        if not (st.converged and np.isfinite(chi2_k)) or chi2_k - best >= delta_chi2:
+            continue
+        xk = np.array(list(problem.physical(np.asarray(st.z, float)).values()), dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dev = (xk - unc.values) / unc.std_error
+        far = np.nonzero(np.isfinite(dev) & (np.abs(dev) > n_se))[0]
+        if far.size:
+            where = ", ".join(f"{unc.names[j]} = {xk[j]:.5g} ({dev[j]:+.1f} se)" for j in far)
+            msgs.append(f"start {k + 1} converged to another minimum with chi2 only {chi2_k - best:.3g} above the "
+                        f"best ({chi2_k:.5g} vs {best:.5g}) at {where}: the Gauss-Newton standard errors describe "
+                        "one minimum and understate the uncertainty; the data do not single out one answer")
+    unc.messages.extend(msgs)
+    if warn:
+        for msg in msgs:
+            warnings.warn(msg, NonIdentifiableWarning, stacklevel=2)
+    return msgs

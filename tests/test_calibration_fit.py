@@ -190,6 +190,47 @@ def test_twin_noisy_within_two_standard_errors(noisy):
     assert np.allclose(np.diag(unc.correlation), 1.0) and np.all(np.abs(unc.correlation) <= 1 + 1e-12)
 
 
+def test_competing_minimum_is_reported(noisy):
+    """competing_minima: another converged start within delta chi2 = 4 of the best but more than 2 se away is
+    reported (message and NonIdentifiableWarning); one that is worse by more, or close to the best, is not."""
+    import dataclasses
+
+    from calibration.uncertainty import competing_minima
+
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100))
+    unc = gauss_newton(pr, res.z)
+    names = list(pr.physical(res.z))
+    j = names.index("body.mass")
+    x = dict(pr.physical(res.z))
+
+    def start_at(n_se, dchi2):
+        # a fake converged start: body.mass moved by n_se standard errors, its loss dchi2/2 above the best
+        z = np.array(res.z, float)
+        z_lo, z_hi = z.copy(), z.copy()
+        target = x["body.mass"] + n_se * unc.std_error[j]
+        z_hi[j] += 1.0
+        for _ in range(60):  # bisection on z_j for the physical target (monotone transform)
+            zm = z.copy()
+            zm[j] = 0.5 * (z_lo[j] + z_hi[j])
+            if pr.physical(zm)["body.mass"] < target:
+                z_lo[j] = zm[j]
+            else:
+                z_hi[j] = zm[j]
+        return dataclasses.replace(res.best, z=zm, loss=res.loss + 0.5 * dchi2, converged=True)
+
+    for n_se, dchi2, flagged in ((3.0, 1.0, True), (3.0, 6.0, False), (1.0, 1.0, False)):
+        r = dataclasses.replace(res, starts=[res.best, start_at(n_se, dchi2)])
+        u = dataclasses.replace(unc, messages=[])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", NonIdentifiableWarning)
+            msgs = competing_minima(pr, r, u)
+        assert bool(msgs) == flagged, (n_se, dchi2, msgs)
+        assert len(caught) == len(msgs) and u.messages == msgs
+        if flagged:
+            assert "start 2" in msgs[0] and "body.mass" in msgs[0] and "+3.0 se" in msgs[0]
+
+
 def _jittery_response(v, omega, amplitude, settings=None):
     """toy_response with evaluation noise of relative size 1e-9 in the values only (exact tangents), like a
     model with implicit solves converged to a tolerance."""
