@@ -3,7 +3,7 @@
 DESIGN.md section 3.1. The linear radiation force on the hull for the dofs ("heave", "pitch") is
 
     F_rad(t) = -A_inf eta''(t) - B_inf eta'(t) - C_inf (eta(t) - eta_0) - int_0^t K(t - tau) eta'(tau) dtau
-                                                                         (Cummins 1962; at U > 0 Ogilvie 1964)
+                                       (Cummins 1962; the restoring term C_inf appears at forward speed only)
 
 with the retardation (memory) kernel
 
@@ -53,7 +53,7 @@ Numerical choices (stated here once, tested in tests/test_radiation.py):
   B_inf = B(w_max), the value at the highest tabulated frequency (then the power tail is identically 0).
 * A_inf (and C_inf): each tabulated frequency gives A(w) + (1/w) int K sin(w t) dt. At zero speed that is
   A_inf, and the median over the table is taken (robust to under-resolved resonances). At forward speed it is
-  A_inf - C_inf / w^2, fitted per entry by least squares over the table (`infinite_frequency_terms`).
+  A_inf - C_inf / w^2, fitted per entry by weighted least squares over the table (`infinite_frequency_terms`).
   In the state space C_inf enters as two integrator states x' = v, F = C_inf x (x = eta - eta_0 when the
   run starts from the calm equilibrium); the direct convolution adds C_inf (eta - eta_0) itself.
 * Truncation: K is computed on t = 0, dt, ..., t_max; an optional cosine taper over the last
@@ -348,7 +348,7 @@ def infinite_frequency_terms(omega, added_mass, t, K, return_residual=False):
 
         A(w) + (1/w) int_0^tmax K(t) sin(w t) dt = A_inf - C_inf / w^2     for every tabulated w.
 
-    Args: as `added_mass_infinity`. Returns (A_inf, C_inf), each (...) [kg ...], [N/m, N/rad; N, N m/rad];
+    Args: as `added_mass_infinity`. Returns (A_inf, C_inf), each (...) [kg ...], [N/m, N/rad; N, N m/rad].
     Entry (i, j) is fitted with weights 1 / sqrt(|A_ii(w) A_jj(w)|) (relative misfit); with return_residual
     also the largest weighted misfit over the table, per entry.
     """
