@@ -122,7 +122,8 @@ _HYDROSES_MINIMA_NOTE = (
     "measured 2026-12-15 after the switch to forward-speed hull coefficients (data regenerated): the best of 6 "
     "starts puts leakage.stern_coefficient at 0.5078 +- 0.0063 (+3.14 se; chi2/dof 26.4/34 = 0.78), but the "
     "loss has several minima and one of them lies only 1.02 higher in chi2 (27.41), so the quadratic "
-    "Gauss-Newton standard error understates the uncertainty; undiagnosed beyond that (issue 4)")
+    "Gauss-Newton standard error understates the uncertainty; jaxses calibrate now says so (competing_minima: "
+    "three starts at fan_cushion.slope = -0.0353, +5.0 se, chi2 27.41), which this test also counts as a warning")
 _XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE, "hydroses_free": _HYDROSES_MINIMA_NOTE}
 
 
