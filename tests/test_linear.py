@@ -41,11 +41,21 @@ def _zero_speed_hydroses():
 def test_long_waves_heave_and_pitch_raos_tend_to_one(hydroses_linear):
     """In waves much longer than the ship the SES follows the surface: RAOs -> 1 (DESIGN 5.5).
 
-    At omega = 0.1 rad/s (lambda = 6.2 km vs L = 153 m) with the zero-speed hull table, whose excitation is
-    looked up at the wave frequency. The shipped forward-speed table starts at omega_e = 0.2 rad/s
-    (omega = 0.148 rad/s, lambda = 2.8 km; below it tau = U omega_e / g approaches the 1/4 singularity): there
-    the RAOs are measured 0.963 (heave) and 1.062 (pitch), and must lie between that zero-speed limit and
-    the omega = 0.2 rad/s values (0.961, 1.101)."""
+    The shipped forward-speed table starts at omega_e = 0.2 rad/s (omega = 0.148 rad/s, lambda = 2.8 km vs
+    L = 153 m; below it tau = U omega_e / g approaches the 1/4 singularity). Measured there: 0.988 (heave),
+    1.066 (pitch); at omega = 0.2 rad/s 0.961, 1.101. The tighter check at omega = 0.1 rad/s with the
+    zero-speed table is `test_long_waves_zero_speed_table` (slow)."""
+    w0 = 0.148
+    exact, _, k = hydroses_linear(w0, True)
+    print("forward-speed table, omega = 0.148 rad/s: heave, pitch RAO", abs(exact.eta[0]), abs(exact.eta[1]) / float(k))
+    assert abs(exact.eta[0]) == pytest.approx(1.0, abs=0.05)
+    assert abs(exact.eta[1]) / float(k) == pytest.approx(1.0, abs=0.1)
+
+
+@pytest.mark.slow
+def test_long_waves_zero_speed_table():
+    """RAOs -> 1 at omega = 0.1 rad/s (lambda = 6.2 km) with the zero-speed hull table, whose excitation is
+    looked up at the wave frequency (slow: a second vessel with an 800 s kernel, about 60 s)."""
     v0 = _zero_speed_hydroses()
 
     @jax.jit
@@ -57,11 +67,6 @@ def test_long_waves_heave_and_pitch_raos_tend_to_one(hydroses_linear):
     exact, k = zero_speed(0.1)
     assert abs(exact.eta[0]) == pytest.approx(1.0, abs=0.03)
     assert abs(exact.eta[1]) / float(k) == pytest.approx(1.0, abs=0.05)
-    w0 = 0.148
-    exact, _, k = hydroses_linear(w0, True)
-    print("forward-speed table, omega = 0.148 rad/s: heave, pitch RAO", abs(exact.eta[0]), abs(exact.eta[1]) / float(k))
-    assert abs(exact.eta[0]) == pytest.approx(1.0, abs=0.05)
-    assert abs(exact.eta[1]) / float(k) == pytest.approx(1.0, abs=0.1)
 
 
 @pytest.mark.parametrize("omega", [
