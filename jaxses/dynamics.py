@@ -272,12 +272,9 @@ def excitation(vessel: Vessel, wave: RegularWave, t):
     dF_z = rho g b(x) exp(-k d(x)) zeta(x, t) dx (pressure at the keel)."""
     rad = vessel.hulls.radiation
     if rad is not None:
-        from .radiation import excitation_coefficients
+        from .radiation import excitation_coefficients, excitation_frequency
 
-        # A table computed at the vessel's speed is indexed by encounter frequency. A zero-speed table
-        # (the shipped stand-in) is looked up at the wave frequency, i.e. at the true wavelength: the
-        # excitation of a slender hull depends on k, and omega_e^2/g would overstate k by (omega_e/omega)^2.
-        X = excitation_coefficients(rad, wave.omega if rad.forward_speed == 0.0 else wave.omega_e)
+        X = excitation_coefficients(rad, excitation_frequency(rad, wave.omega, wave.omega_e))
         f = jnp.real(X * wave.amplitude * jnp.exp(1j * wave.omega_e * t))
         return f[0], f[1]
     env, h = vessel.environment, vessel.hulls

@@ -88,6 +88,7 @@ __all__ = [
     "push_velocity",
     "memory_force_state_space",
     "memory_state_derivative",
+    "excitation_frequency",
     "excitation_coefficients",
     "added_mass_coefficients",
     "damping_coefficients",
@@ -359,12 +360,12 @@ def infinite_frequency_terms(omega, added_mass, t, K, return_residual=False):
     G = np.stack([np.ones_like(omega), -1.0 / omega**2], axis=1)
     # relative weights: entry (i, j) at w weighted by 1 / sqrt(|A_ii(w) A_jj(w)|), so that the large
     # low-frequency values (~ C_inf / w^2) do not decide the fit alone
-    n = int(round(math.sqrt(Am.shape[1]))) if Am.shape[1] > 1 else 1
-    diag = np.abs(Am[:, [i * n + i for i in range(n)]]) + 1e-300
+    A3 = Am.reshape((omega.size,) + (shape if len(shape) == 2 else (1, 1)))
+    diag = np.abs(np.diagonal(A3, axis1=1, axis2=2)) + 1e-300      # (n_w, n) |A_ii(w)|
     coef = np.empty((2, Am.shape[1]))
     res = np.empty(Am.shape[1])
     for e in range(Am.shape[1]):
-        i, j = divmod(e, n)
+        i, j = np.unravel_index(e, A3.shape[1:])
         wt = 1.0 / np.sqrt(diag[:, i] * diag[:, j])
         coef[:, e] = np.linalg.lstsq(G * wt[:, None], est[:, e] * wt, rcond=None)[0]
         res[e] = np.max(np.abs(G @ coef[:, e] - est[:, e]) * wt)
@@ -601,8 +602,9 @@ def radiation_model_from_dataset(
     else:
         A_inf, C_inf = infinite_frequency_terms(omega, A, t, K)
     Ar, Br, Cr = fit_state_space(t, K, order=order)
-    # Self-checks (warnings, not errors): the truncated kernel must give back B(w), the fit must match K.
-    _, B_rec = coefficients_from_kernel(t, K, omega, A_inf, damping_inf)
+    # Self-checks (warnings, not errors): the truncated kernel must give back B(w) (and at U > 0 A(w)), the
+    # fit must match K.
+    A_rec, B_rec = coefficients_from_kernel(t, K, omega, A_inf, damping_inf)
     Kss = evaluate_state_space_kernel(Ar, Br, Cr, t)
     for i, name in enumerate(DOFS):
         scale_B = np.max(np.abs(B[:, i, i])) or 1.0
@@ -617,7 +619,6 @@ def radiation_model_from_dataset(
             warnings.warn(f"radiation state space ({name}): fit error {e_K:.1%} of max|K| with order {order}; "
                           "increase order", UserWarning, stacklevel=2)
     if U != 0.0:
-        A_rec, _ = coefficients_from_kernel(t, K, omega, A_inf, damping_inf)
         A_rec = A_rec - C_inf[None] / omega[:, None, None] ** 2
         w2 = omega[:, None, None] ** 2
         Z = np.abs(-w2 * A + 1j * omega[:, None, None] * B)          # radiation impedance |F / eta|
@@ -692,6 +693,13 @@ def _interp_table(omega_table, table, omega_e):
     interp = lambda col: jnp.interp(omega_e, omega_table, col)
     return jnp.stack([interp(flat[:, k]) for k in range(flat.shape[1])], axis=-1).reshape(
         jnp.shape(omega_e) + table.shape[1:])
+
+
+def excitation_frequency(model: RadiationModel, omega, omega_e):
+    """The frequency the excitation table is indexed by: the encounter frequency omega_e for a table computed
+    at forward speed, the wave frequency omega for a zero-speed table (looked up at the true wavelength: the
+    excitation of a slender hull depends on k, and omega_e^2/g would overstate k by (omega_e/omega)^2)."""
+    return omega if model.forward_speed == 0.0 else omega_e
 
 
 def excitation_coefficients(model: RadiationModel, omega_e):

@@ -22,7 +22,7 @@ from .analysis import harmonics, period_to_period_change
 from .dynamics import diagnostics, layout_of, make_forcing
 from .equilibrium import Equilibrium, _state_from, check_equilibrium, equilibrium
 from .simulate import PhysicsError, Run, Settings, describe_failures, simulate
-from .waves import check_wave_inputs
+from .waves import HEADINGS, check_wave_inputs
 
 
 class Response(eqx.Module):
@@ -139,22 +139,23 @@ def check_hull_table(vessel, omega, k, heading) -> None:
 
     The excitation table holds one heading and is interpolated without extrapolation (jaxses.radiation:
     clamped under jit), at the encounter frequency for a table computed at forward speed and at the wave
-    frequency for a zero-speed table (see dynamics.excitation); the radiation force extrapolates the
+    frequency for a zero-speed table (radiation.excitation_frequency); the radiation force extrapolates the
     damping beyond the table by its power tail, to at most 4 times the table's top frequency.
     ValueError naming the frequencies otherwise.
     """
+    from .hydro_data import wave_direction_to_radians
+    from .radiation import excitation_frequency
+
     rad = vessel.hulls.radiation
     if rad is None:
         return
-    want = np.pi if heading == "head" else 0.0
-    if abs(np.cos(want) - np.cos(rad.wave_direction)) > 1e-6:
+    if abs(np.cos(wave_direction_to_radians(heading)) - np.cos(rad.wave_direction)) > 1e-6:
         raise ValueError(
             f"heading = {heading!r}: the vessel's hull-coefficient table was loaded for wave_direction = "
             f"{rad.wave_direction:.4g} rad (pi = head seas); a table with this heading is needed")
-    s = 1.0 if heading == "head" else -1.0
-    we = omega + s * k * float(vessel.speed)
+    we = omega + HEADINGS[heading] * k * float(vessel.speed)       # waves.encounter_frequency, given k
     lo, hi = float(rad.omega_table[0]), float(rad.omega_table[-1])
-    wx = omega if rad.forward_speed == 0.0 else we
+    wx = excitation_frequency(rad, omega, we)
     kind = "wave" if rad.forward_speed == 0.0 else "encounter"
     bad = (wx < lo) | (wx > hi)
     if np.any(bad):

@@ -200,24 +200,13 @@ def test_competing_minimum_is_reported(noisy):
     pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START)
     res = fit(pr, FitOptions(optimizer="lm", max_iter=100))
     unc = gauss_newton(pr, res.z)
-    names = list(pr.physical(res.z))
-    j = names.index("body.mass")
+    j = pr.names.index("body.mass")
     x = dict(pr.physical(res.z))
 
     def start_at(n_se, dchi2):
         # a fake converged start: body.mass moved by n_se standard errors, its loss dchi2/2 above the best
-        z = np.array(res.z, float)
-        z_lo, z_hi = z.copy(), z.copy()
-        target = x["body.mass"] + n_se * unc.std_error[j]
-        z_hi[j] += 1.0
-        for _ in range(60):  # bisection on z_j for the physical target (monotone transform)
-            zm = z.copy()
-            zm[j] = 0.5 * (z_lo[j] + z_hi[j])
-            if pr.physical(zm)["body.mass"] < target:
-                z_lo[j] = zm[j]
-            else:
-                z_hi[j] = zm[j]
-        return dataclasses.replace(res.best, z=zm, loss=res.loss + 0.5 * dchi2, converged=True)
+        z = pr.unconstrained({**x, "body.mass": x["body.mass"] + n_se * unc.std_error[j]})
+        return dataclasses.replace(res.best, z=z, loss=res.loss + 0.5 * dchi2, converged=True)
 
     for n_se, dchi2, flagged in ((3.0, 1.0, True), (3.0, 6.0, False), (1.0, 1.0, False)):
         r = dataclasses.replace(res, starts=[res.best, start_at(n_se, dchi2)])

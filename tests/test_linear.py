@@ -74,7 +74,7 @@ def test_long_waves_zero_speed_table():
     # Known discrepancy, measured 2026-12-15 with the forward-speed table: at omega = 0.5 rad/s (omega_e =
     # 1.09 rad/s, the pitch peak) heave differs by 1.2 %, pitch by 2.7 %, p_c by 0.9 %. The time-domain
     # radiation model represents A(w) as A_inf - C_inf/w^2 - (1/w) int K sin, which fits the Rankine A55 only
-    # to 19 % at the table's low end (w^2 A against the largest impedance: 2 %); the frequency-domain
+    # to 19 % at the table's low end (w^2 A against the largest impedance: 1.7 %); the frequency-domain
     # "exact" model uses the table itself. (With the zero-speed table it was 8 % in heave at the gap resonance.)
     pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason="1.2% heave, 2.7% pitch difference at the pitch peak")),
     0.7,

@@ -79,7 +79,7 @@ def test_forward_speed_restoring_and_state_space(lorentz):
     (closed form: K = b0 a exp(-a t)). radiation_model_from_dataset recovers A_inf and C_inf, and its state
     space (kernel poles plus the two C_inf integrators) reproduces the radiation impedance
     -w^2 A(w) + i w B(w) = -w^2 A_inf + i w B_inf + C_inf + i w H(i w), H(s) = C (s - A_ss)^-1 B_ss.
-    Measured: A_inf to 5e-5, C_inf to 1.1e-4, impedance to 5.4e-5 (relative)."""
+    Measured (weighted fit): A_inf to 2.9e-6, C_inf to 7.9e-5, impedance to 1.0e-6 (relative)."""
     L = lorentz
     w = L["w"]           # from 0.02 rad/s: K below the table is extrapolated (B constant), 0.1 would cost 3 % in C_inf
     cinf = np.array([[-2.0e5, 3.0e4], [-1.0e4, -8.0e5]])
@@ -180,26 +180,28 @@ def _velocity(t):
 
 
 def _simulate_memory(model, n_steps):
-    """Direct (history buffer in lax.scan) and state-space (RK4 on x' = Ar x + Br v) memory forces."""
+    """Direct (history buffer in lax.scan, plus the forward-speed restoring C_inf eta, zero at U = 0) and
+    state-space (RK4 on x' = Ar x + Br v, which holds the C_inf integrators) memory forces, from rest."""
     dt = model.kernel_dt
 
     def step(carry, n):
-        hist, x = carry
+        hist, x, eta = carry
         t = n * dt
         hist = radiation.push_velocity(hist, _velocity(t))
-        f_dir = radiation.memory_force_direct(model.kernel, hist, dt)
+        f_dir = radiation.memory_force_direct(model.kernel, hist, dt) + model.C_inf @ eta
         f_ss = radiation.memory_force_state_space(model, x)
-        # advance x from t to t + dt (RK4 with the analytic velocity)
+        # advance x and eta from t to t + dt (RK4 / Simpson with the analytic velocity)
         k1 = radiation.memory_state_derivative(model, x, _velocity(t))
         k2 = radiation.memory_state_derivative(model, x + 0.5 * dt * k1, _velocity(t + 0.5 * dt))
         k3 = radiation.memory_state_derivative(model, x + 0.5 * dt * k2, _velocity(t + 0.5 * dt))
         k4 = radiation.memory_state_derivative(model, x + dt * k3, _velocity(t + dt))
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return (hist, x), (f_dir, f_ss)
+        eta = eta + dt / 6 * (_velocity(t) + 4 * _velocity(t + 0.5 * dt) + _velocity(t + dt))
+        return (hist, x, eta), (f_dir, f_ss)
 
     hist0 = jnp.zeros((model.n_kernel, 2))
     x0 = jnp.zeros(model.n_states)
-    _, (fd, fs) = jax.lax.scan(step, (hist0, x0), jnp.arange(n_steps))
+    _, (fd, fs) = jax.lax.scan(step, (hist0, x0, jnp.zeros(2)), jnp.arange(n_steps))
     return fd, fs
 
 
@@ -209,6 +211,16 @@ def test_direct_vs_state_space_convolution(hydroses):
     for i in range(2):
         e = _rel(fs[:, i], fd[:, i])
         print(f"direct vs state space, dof {i}: max diff / max |F| = {e:.2e}")
+        assert e < 1e-2, (i, e)
+
+
+def test_direct_vs_state_space_convolution_forward_speed(hydroses_rankine_model):
+    """The shipped forward-speed table: direct convolution plus C_inf (eta - eta_0) equals the state space
+    with its two C_inf integrators (measured: 4.2e-4 heave, 3.9e-5 pitch)."""
+    fd, fs = jax.jit(_simulate_memory, static_argnums=1)(hydroses_rankine_model, 3000)  # 150 s
+    for i in range(2):
+        e = _rel(fs[:, i], fd[:, i])
+        print(f"direct + C_inf eta vs state space, dof {i}: max diff / max |F| = {e:.2e}")
         assert e < 1e-2, (i, e)
 
 

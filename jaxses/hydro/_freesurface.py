@@ -94,8 +94,8 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     problem at encounter frequency omega, tau = U omega / g: along x by the shortest wave on
     the track, lambda_x = 2 pi / k_2 with k_2 = g (1 + 2 tau + sqrt(1 + 4 tau)) / (2 U^2)
     (the larger deep-water root of (omega - U k)^2 = g k, the waves trailing the hull; Newman
-    1977, section 6.19), across by the
-    shorter of lambda_x and the lateral wave lambda_y = 2 pi / k(omega); the beach lengths
+    1977, section 6.19), across by the shorter of lambda_x and the lateral wave
+    lambda_y = 2 pi / k(omega); the beach lengths
     follow (beach_wavelengths * lambda_x at the x ends, * lambda_y at the outer y edge), the
     lateral extent is max(n_wavelengths * lambda_y, lateral_extent * hull length) (default
     ``lateral_extent`` = ``min_extent``), and the strip between the hulls gets at least 8

@@ -143,10 +143,13 @@ def froude_krylov(mesh: Mesh, omega, speed=0.0, depth=math.inf, rho=1025.0, g=9.
     `hydro_core` returns as FK (no linear solve)."""
     ch, nh, ah = mesh.centers, mesh.normals, mesh.areas
     nj = _gen_normals(ch, nh, dofs)
-    iw = 1j * omega
-    out = [rho * jnp.sum(((iw * phi - speed * phix) * ah)[:, None] * nj, axis=0)
-           for phi, phix, _ in incident_wave(ch, nh, omega, speed, depth, g, headings)]
-    return jnp.stack(out)
+    return jnp.stack([_direct_force(phi, phix, ah, nj, omega, speed, rho)
+                      for phi, phix, _ in incident_wave(ch, nh, omega, speed, depth, g, headings)])
+
+
+def _direct_force(phi, phix, area, nj, omega, speed, rho):
+    """F_k = -int p n_k dS with the linear pressure p = -rho (i omega - U d/dx) phi (panel sums)."""
+    return rho * jnp.sum(((1j * omega * phi - speed * phix) * area)[:, None] * nj, axis=0)
 
 
 def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf,
@@ -201,8 +204,8 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
     phix_f = Dx[nb:] @ sig
 
     def force(phi, phix):
-        # F_k = -int p n_k dS, p = -rho (i w - U d/dx) phi; factor 2: both halves
-        return 2.0 * rho * jnp.sum(((iw * phi - U * phix) * ah)[:, None] * nj, axis=0)
+        # factor 2: both halves
+        return 2.0 * _direct_force(phi, phix, ah, nj, omega, U, rho)
 
     def force_tuck(phi):
         # Tuck's theorem form (Ogilvie & Tuck 1969): F_k = rho int phi (i w n_k - U m_k) dS

@@ -30,6 +30,8 @@ BEAM = 4.5  # waterline beam of one hull [m]
 DRAFT = 1.2  # [m]
 HULL_Y = 15.25  # centre-plane offset of each hull [m]
 OUT = Path(__file__).with_name("hydroses_hulls.nc")
+GEOMETRY = (f"two Wigley hulls y - yc = +-(b/2)(1-(2x/L)^2)(1-(z/T)^2), L = {LENGTH} m, b = {BEAM} m, "
+            f"T = {DRAFT} m, yc = +-{HULL_Y} m")
 
 
 def wigley_quarter_mesh(nx: int, nz: int, length=LENGTH, beam=BEAM, draft=DRAFT, hull_y=HULL_Y):
@@ -140,8 +142,7 @@ def generate(nx: int = 90, nz: int = 4, omega=None, out: Path = OUT, rho: float 
         title="HYDROSES side hulls: zero-speed hull coefficients (stand-in for jaxses.hydro)",
         source=f"Capytaine {cpt.__version__} (BEM, Delhommeau Green function), forward_speed = 0, deep water",
         warning="zero-speed stand-in: forward-speed effects are NOT included; to be replaced by jaxses.hydro",
-        geometry=(f"two Wigley hulls y - yc = +-(b/2)(1-(2x/L)^2)(1-(z/T)^2), L = {LENGTH} m, b = {BEAM} m, "
-                  f"T = {DRAFT} m, yc = +-{HULL_Y} m"),
+        geometry=GEOMETRY,
         mesh=(f"{body.mesh.nb_faces} quadrilateral panels ({nx} x {nz} per quarter side x 2 sides x 4 quarters), "
               f"dx = {dx:.3f} m (wavelength/8 at omega_max = {lam_top / 8:.3f} m), xOz and yOz symmetry, no lid"),
         panel_count=int(body.mesh.nb_faces),

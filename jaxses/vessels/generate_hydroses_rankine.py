@@ -48,10 +48,8 @@ from pathlib import Path
 
 import numpy as np
 
-LENGTH = 153.0  # [m]
-BEAM = 4.5  # waterline beam of one hull [m]
-DRAFT = 1.2  # [m]
-HULL_Y = 15.25  # centre-plane offset of each hull [m]
+from jaxses.vessels.generate_hydroses_hydro import BEAM, DRAFT, GEOMETRY, HULL_Y, LENGTH  # the same hulls as the stand-in
+
 SPEED = 23.15  # [m/s], 45 knots
 OUT = Path(__file__).with_name("hydroses_hulls_rankine.nc")
 # Encounter frequencies [rad/s]: the HYDROSES wave range 0.2..1.4 rad/s in head seas at 45 kn maps to
@@ -138,8 +136,7 @@ def generate(nx: int = 40, nz: int = 3, grid: dict = GRID, omega=OMEGA, out: Pat
     ds.attrs.update(
         title="HYDROSES side hulls: forward-speed hull coefficients (jaxses Rankine panel method)",
         source=f"jaxses {jaxses.__version__} jaxses.hydro.solve, U = {SPEED} m/s, deep water, head seas",
-        geometry=(f"two Wigley hulls y - yc = +-(b/2)(1-(2x/L)^2)(1-(z/T)^2), L = {LENGTH} m, b = {BEAM} m, "
-                  f"T = {DRAFT} m, yc = +-{HULL_Y} m"),
+        geometry=GEOMETRY,
         mesh=(f"{int(mesh.n_panels)} hull panels ({nx} cosine-spaced stations x {nz} over the draft x 2 sides "
               "x 2 hulls); free surface per frequency: jaxses.hydro.free_surface_grid(speed = U, "
               f"{', '.join(f'{k} = {v:g}' for k, v in grid.items())}), "
@@ -164,8 +161,6 @@ def refresh_froude_krylov(path: Path = OUT, nx: int = 40, nz: int = 3) -> None:
     diffraction force; the diffraction and radiation results do not depend on how FK is integrated, so
     the file then equals a regenerated one. Used once on the first table (its FK had been integrated with
     Tuck's theorem, which does not hold for the incident wave)."""
-    import jax.numpy as jnp
-
     from jaxses import hydro_data
     from jaxses.hydro._solve import froude_krylov
 
@@ -173,7 +168,7 @@ def refresh_froude_krylov(path: Path = OUT, nx: int = 40, nz: int = 3) -> None:
     mesh = hydroses_hulls(nx, nz)
     U, rho, g = ds.attrs["forward_speed"], ds.attrs["rho"], ds.attrs["g"]
     fk = np.stack([np.asarray(froude_krylov(mesh, float(w), U, rho=rho, g=g)) for w in ds.omega.values])
-    ds["Froude_Krylov_force"] = (("omega", "wave_direction", "influenced_dof"), fk.astype(jnp.complex128))
+    ds["Froude_Krylov_force"] = (("omega", "wave_direction", "influenced_dof"), fk.astype(np.complex128))
     ds["excitation_force"] = ds["Froude_Krylov_force"] + ds["diffraction_force"]
     ds.attrs["froude_krylov"] = ("direct integral of the incident-wave pressure (refresh_froude_krylov, "
                                  + datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds") + ")")

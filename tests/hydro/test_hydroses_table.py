@@ -3,7 +3,6 @@ jaxses/vessels/generate_hydroses_rankine.py with the jaxses Rankine panel method
 that a wrong table would break."""
 
 import json
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,7 @@ import pytest
 
 import jaxses
 import jaxses.hydro as H
-from jaxses import hydro_data, radiation
+from jaxses import hydro_data
 from jaxses.vessel_io import read_vessel_dict
 from jaxses.vessels import generate_hydroses_rankine as gen
 
@@ -19,8 +18,8 @@ VESSELS = Path(jaxses.__file__).parent / "vessels"
 
 
 @pytest.fixture(scope="module")
-def table():
-    return hydro_data.load_hydro_dataset(VESSELS / "hydroses_hulls_rankine.nc")
+def table(hydroses_rankine_table):
+    return hydroses_rankine_table
 
 
 def test_table_is_the_vessels_and_covers_its_waves(table):
@@ -54,10 +53,8 @@ def test_grid_checks_stored_in_the_file(table):
 
 
 @pytest.fixture(scope="module")
-def model(table):
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", UserWarning)   # the model's self-checks (A, B, state-space fit) pass
-        return radiation.radiation_model_from_dataset(table, dt=0.05, t_max=400.0, order=40)
+def model(hydroses_rankine_model):
+    return hydroses_rankine_model      # built with the self-checks (A, B, state-space fit) as errors
 
 
 def test_radiation_model_reproduces_the_table(table, model):
@@ -95,39 +92,3 @@ def test_zero_speed_limit_joins_capytaine():
         print("B", i, a, b, a / b - 1, (a - b) / bmax)
         assert abs(a - b) < 0.03 * bmax
 
-
-def test_direct_convolution_plus_restoring_equals_state_space(model):
-    """The two time-domain forms of the forward-speed radiation force agree: the state space (kernel poles
-    and the two C_inf integrators) and the direct convolution of K over the velocity history plus
-    C_inf (eta - eta_0), for a prescribed heave/pitch motion from rest (pulse plus ramped sine, 150 s)."""
-    import jax
-    import jax.numpy as jnp
-
-    dt = model.kernel_dt
-
-    def vel(t):
-        ramp = 1 - jnp.exp(-t / 5.0)
-        return jnp.stack([0.5 * jnp.exp(-(((t - 10.0) / 2.0) ** 2)) + 0.3 * jnp.sin(0.8 * t) * ramp,
-                          0.004 * jnp.exp(-(((t - 15.0) / 3.0) ** 2)) + 0.002 * jnp.sin(1.3 * t + 0.4) * ramp], -1)
-
-    def step(carry, n):
-        hist, x, eta = carry
-        t = n * dt
-        hist = radiation.push_velocity(hist, vel(t))
-        f_dir = radiation.memory_force_direct(model.kernel, hist, dt) + model.C_inf @ eta
-        f_ss = radiation.memory_force_state_space(model, x)
-        k1 = radiation.memory_state_derivative(model, x, vel(t))
-        k2 = radiation.memory_state_derivative(model, x + 0.5 * dt * k1, vel(t + 0.5 * dt))
-        k3 = radiation.memory_state_derivative(model, x + 0.5 * dt * k2, vel(t + 0.5 * dt))
-        k4 = radiation.memory_state_derivative(model, x + dt * k3, vel(t + dt))
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        eta = eta + dt / 6 * (vel(t) + 4 * vel(t + 0.5 * dt) + vel(t + dt))
-        return (hist, x, eta), (f_dir, f_ss)
-
-    run = jax.jit(lambda: jax.lax.scan(step, (jnp.zeros((model.n_kernel, 2)), jnp.zeros(model.n_states),
-                                              jnp.zeros(2)), jnp.arange(3000))[1])
-    fd, fs = run()
-    for i in range(2):
-        e = float(jnp.max(jnp.abs(fs[:, i] - fd[:, i])) / jnp.max(jnp.abs(fd[:, i])))
-        print(f"direct + C_inf eta vs state space, dof {i}: {e:.2e}")
-        assert e < 1e-2
