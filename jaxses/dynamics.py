@@ -141,7 +141,7 @@ def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading
 
 def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None):
     """Bow finger seal and stern bag responses at displacement q = (eta3, eta5), pressures p = (p_c, p_s).
-    bag_guess (8,): scaled bag unknowns of a nearby state to warm-start the bag Newton solve with
+    bag_guess (N_UNKNOWNS = 9,): scaled bag unknowns of a nearby state to warm-start the bag Newton solve with
     bag_iterations iterations (jaxses.seals.stern_bag.stern_bag_response)."""
     xb, xs = vessel.bow_seal.x_attach, vessel.stern_seal.x_front
     bow = bow_seal_response(vessel.bow_seal, q[0], q[1], p[0], wave.elevation(xb, t), wave.slope(xb, t),
@@ -174,7 +174,7 @@ def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_g
 
 def volumes_and_derivatives(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None):
     """Volumes (2,), their Jacobian d(V_c, V_s)/d(eta3, eta5, p_c, p_s, t) (2, 5), the seal responses and
-    the Jacobian of the bag's scaled unknowns d u_bag/d(eta3, eta5, p_c, p_s, t) (8, 5), from ONE seal
+    the Jacobian of the bag's scaled unknowns d u_bag/d(eta3, eta5, p_c, p_s, t) (9, 5), from ONE seal
     solve (forward mode through the implicit seal solutions)."""
 
     def fn(z):
@@ -302,7 +302,7 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     du/dt = du/dq q' + du/dp p' + du/dt|_q,p (implicit function theorem through the bag solve). A time
     integration that carries u as extra states (jaxses.simulate) keeps the guess within one step of
     the solution, so a few Newton iterations suffice and the solve follows the contact branch.
-    u (8,) is the bag solution found at (t, y)."""
+    u (9,) is the bag solution found at (t, y)."""
     vessel, layout, forcing = args[:3]
     env = vessel.environment
     ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True, bag_guess=bag_guess,

@@ -36,7 +36,18 @@ CASES = {
     "full_design": (FULL, dict(p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)),
     "full_down": (FULL, dict(heave=-2.0, p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)),
     "full_up": (FULL, dict(heave=2.0, pitch=0.01, p_c=1.1 * FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)),
+    # The contact straddles the web junction (slack web, flat on both spans).
+    "full_straddle": (FULL, dict(heave=-2.9, p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)),
+    "full_straddle_pitch": (FULL, dict(heave=-2.0, pitch=-0.03, h=0.05, s=0.01, p_c=0.9 * FULL_PC,
+                                       p_s=FULL_PS, beam=FULL_BEAM)),
 }
+
+
+def _flats(r, sh):
+    """The two flat pieces on the water: front (T_f1 -> J) and aft (T1 -> T2), as (2, 2) arrays."""
+    j = np.array([float(r.x_J), float(r.z_J)])
+    front, aft1, aft2 = (np.asarray(sh[k]) for k in ("front", "aft1", "aft2"))
+    return np.stack([front[-1], j]), np.stack([aft1[-1], aft2[0]])
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))
@@ -75,11 +86,11 @@ def test_whole_membrane_force_and_moment_balance(case):
 
     front = np.asarray(sh["front"])
     aft1, aft2 = np.asarray(sh["aft1"]), np.asarray(sh["aft2"])
-    flat = np.stack([aft1[-1], aft2[0]])
     load = pressure_load(front, p_s - p_c) + pressure_load(aft1, p_s) + pressure_load(aft2, p_s)
-    # On the flat: p_s inside, ambient outside, plus the water reaction p_s (normal, upward): net 0,
-    # but write both to test the contact geometry (the flat must lie on the water line).
-    load += pressure_load(flat, p_s) + pressure_load(flat[::-1], p_s)
+    # On the flats: p_s inside, plus the water reaction p_s (normal, upward): net 0, but write both
+    # to test the contact geometry (the flats must lie on the water line).
+    for flat in _flats(r, sh):
+        load += pressure_load(flat, p_s) + pressure_load(flat[::-1], p_s)
     conn = np.array([float(r.Fx_connection), float(r.Fz_connection), float(r.My_connection)])
     total = load - conn  # the vessel acts on the membrane with -conn
     scale = p_s * beam * (seal.length_front + seal.length_aft)
@@ -101,7 +112,8 @@ def test_total_force_is_outside_pressure_plus_water(case):
         fx, fz = p_out * d[:, 1], -p_out * d[:, 0]
         return np.array([fx.sum(), fz.sum(), (mid[:, 1] * fx - mid[:, 0] * fz).sum()]) * beam
 
-    expected = load(front, p_c) + load(np.stack([aft1[-1], aft2[0]]), p_s)
+    flat_front, flat_aft = _flats(r, sh)
+    expected = load(front, p_c) + load(flat_front, p_s) + load(flat_aft, p_s)
     got = np.array([float(r.Fx), float(r.Fz), float(r.My)])
     scale = p_s * beam * (seal.length_front + seal.length_aft)
     arm = abs(float(r.x_A)) + abs(float(r.z_A)) + seal.length_front + seal.length_aft
@@ -122,15 +134,17 @@ def _richardson_length(seal, r, piece):
 
 def test_arc_lengths_equal_given_lengths(case):
     name, seal, kw, r, sh = case
-    lf = _richardson_length(seal, r, "front")
-    la = (_richardson_length(seal, r, "aft1") + float(r.contact_length)
+    l_front = float(r.contact_length_front)
+    lf = _richardson_length(seal, r, "front") + l_front
+    la = (_richardson_length(seal, r, "aft1") + float(r.contact_length) - l_front
           + _richardson_length(seal, r, "aft2"))
     assert abs(lf - seal.length_front) < 1e-10 * seal.length_front, (name, lf)
     assert abs(la - seal.length_aft) < 1e-10 * seal.length_aft, (name, la)
-    # The pieces join: front ends at J, aft1 starts at J, aft2 ends at C.
+    # The pieces join: the front flat (length l_f, on the water) ends at J, aft1 starts at J, aft2
+    # ends at C.
     front, aft1, aft2 = (np.asarray(sh[k]) for k in ("front", "aft1", "aft2"))
     j = np.array([float(r.x_J), float(r.z_J)])
-    np.testing.assert_allclose(front[-1], j, atol=1e-12 * seal.length_aft)
+    assert np.hypot(*(front[-1] - j)) == pytest.approx(l_front, abs=1e-12 * seal.length_aft)
     np.testing.assert_allclose(aft1[0], j, atol=1e-12 * seal.length_aft)
     np.testing.assert_allclose(aft2[-1], [float(r.x_C), float(r.z_C)], atol=1e-12 * seal.length_aft)
     # Web: taut at its length, or slack with zero tension.
@@ -150,7 +164,7 @@ def test_volume_closed_form_vs_shoelace(case):
     assert float(r.volume) == pytest.approx(area * kw["beam"], rel=1e-6), name
     # Cushion area: between the front span and the vertical through A, closed at z_J.
     front = np.asarray(sh["front"])
-    loop = np.concatenate([front, [[float(r.x_A), float(r.z_J)]]], 0)
+    loop = np.concatenate([front, [[float(r.x_J), float(r.z_J)], [float(r.x_A), float(r.z_J)]]], 0)
     x, z = loop[:, 0], loop[:, 1]
     ca = -0.5 * np.sum(x * np.roll(z, -1) - np.roll(x, -1) * z)
     scale = seal.length_front**2
@@ -170,10 +184,22 @@ def test_contact_geometry_and_no_penetration(case):
         t_in = aft1[-1] - aft1[-2]
         t_out = aft2[1] - aft2[0]
         e_w = -np.array([1.0, float(r.water_slope)]) / np.hypot(1.0, float(r.water_slope))
-        for t in (t_in, t_out):
+        # (aft1 has zero length when the contact straddles J: the front arc's tangent is checked below)
+        for t in ((t_in, t_out) if float(r.s_bottom) > tol else (t_out,)):
             t = t / np.linalg.norm(t)
             assert abs(t[0] * e_w[1] - t[1] * e_w[0]) < 1e-3
         assert float(r.clearance) < 0
+        if float(r.contact_length_front) > 0:
+            # Contact over J: the front flat lies on the water, the front arc meets it tangentially,
+            # the web is slack and the tension is continuous through J (no point load there).
+            fl = _flats(r, sh)[0]
+            assert abs(_height(fl[0], r)) < tol and abs(_height(fl[1], r)) < tol
+            front = np.asarray(sh["front"])
+            t = (front[-1] - front[-2]) / np.linalg.norm(front[-1] - front[-2])
+            assert abs(t[0] * e_w[1] - t[1] * e_w[0]) < 1e-3
+            assert float(r.s_bottom) < tol
+            assert abs(float(r.tension_web)) < 1e-9 * float(r.tension_aft)
+            assert float(r.tension_front) == pytest.approx(float(r.tension_aft), rel=1e-9)
     else:
         assert float(r.clearance) == pytest.approx(hgt.min(), abs=1e-9 * seal.length_aft)
 
@@ -213,7 +239,7 @@ def test_analytic_single_arc_with_slack_web():
         lo, hi = (mid, hi) if np.sin(mid) / mid > 1 / 1.6 else (lo, mid)
     x = 0.5 * (lo + hi)
     radius = 1.6 / (2 * x)
-    assert bool(r.converged) and float(r.tension_web) == 0.0
+    assert bool(r.converged) and abs(float(r.tension_web)) < 1e-12 * p_s * radius
     assert float(r.tension_front) == pytest.approx(p_s * radius, rel=1e-9)
     assert float(r.tension_aft) == pytest.approx(p_s * radius, rel=1e-9)
     assert float(r.x_J) == pytest.approx(-0.5, abs=1e-9)
@@ -278,12 +304,49 @@ def test_operating_range_converges():
     assert bool(jnp.all(ff(hs, pcs)))
 
 
+@pytest.mark.parametrize("name", ["full_straddle", "full_straddle_pitch"])
+def test_straddle_cases_straddle(name):
+    """The straddle cases above are what they claim: flat on both sides of J, web slack."""
+    geom, kw = CASES[name]
+    r = _solve(SternBagSeal(**geom), **kw)
+    assert float(r.contact_length_front) > 0.1
+    assert float(r.contact_length) - float(r.contact_length_front) > 0.1
+    assert float(r.tension_web) < 1e-9 * float(r.tension_aft)
+
+
+def test_contact_over_the_junction_is_continuous():
+    """Heave through the onset of contact over J (FULL, about -2.86 m): every state solves from
+    scratch and volume, cushion area, forces and the contact lengths change without jumps; the front
+    flat grows from zero (its onset is where the aft flat reaches J, s_bottom -> 0)."""
+    seal = SternBagSeal(**FULL)
+    f = jax.jit(jax.vmap(lambda h: stern_bag_response(seal, h, 0.0, FULL_PC, FULL_PS, 0.0, 0.0,
+                                                      FULL_BEAM)))
+    heaves = jnp.linspace(-2.80, -2.92, 121)
+    r = f(heaves)
+    assert bool(jnp.all(r.converged))
+    lff = np.asarray(r.contact_length_front)
+    onset = np.argmax(lff > 0)
+    assert 10 < onset < 110 and np.all(lff[:onset] == 0) and np.all(np.diff(lff[onset:]) > 0)
+    assert np.asarray(r.s_bottom)[onset - 1] < 2e-3 * seal.length_aft
+    for q in ("volume", "cushion_area", "Fz", "My", "Fx", "contact_length"):
+        v = np.asarray(getattr(r, q))
+        d = np.abs(np.diff(v))
+        # No jump: the largest step is within a few typical steps (a kink in slope is allowed).
+        assert d.max() <= 5 * np.median(d) + 1e-12 * np.abs(v).max(), (q, d.max(), np.median(d))
+
+
 def test_states_outside_the_model_are_flagged():
     # Model scale: at heave -0.04 the aft attachment (z = 0.03) is below the water: not converged.
     r = _solve(_model(), heave=-0.04)
     assert not bool(r.converged)
     # A state inside the range is converged (control).
     assert bool(_solve(_model(), heave=-0.02).converged)
+    full = SternBagSeal(**FULL)
+    # The wet deck (A, z = 3 m) below the water: the flat would reach A (with contact over J at
+    # p_c < p_s; with a concave front span, p_c > p_s, J stays clear up to there).
+    for heave, p_c in ((-3.05, FULL_PC), (-3.05, 1.1 * FULL_PS)):
+        assert not bool(_solve(full, heave=heave, p_c=p_c, p_s=FULL_PS, beam=FULL_BEAM).converged)
+    assert bool(_solve(full, heave=-2.9, p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM).converged)
 
 
 FIELDS = list(MODEL)
@@ -305,7 +368,7 @@ _GRAD_FZ = jax.jit(jax.grad(lambda t, e: _theta_out(t, e)[2]))
 _FV = jax.jit(jax.vmap(_theta_out, (0, None)))
 
 
-@pytest.mark.parametrize("name", ["model_clear", "model_contact", "model_concave", "full_down"])
+@pytest.mark.parametrize("name", ["model_clear", "model_contact", "model_concave", "full_down", "full_straddle"])
 def test_gradients_vs_central_differences(name):
     geom, kw = CASES[name]
     kw = {"p_c": MODEL_PC, "p_s": MODEL_PS, "beam": MODEL_BEAM, **kw}

@@ -26,15 +26,27 @@ the flat part and shifting the aft piece by +l e_w (e_w the unit vector along th
 leaves one circular arc J -> C + l e_w of length length_aft - l whose lowest point (relative to the
 water line) is where the flat part is inserted. The complementarity min(l, h_min) = 0 (h_min: the
 lowest height of that arc above the water) switches contact on and off continuously (the contact
-length grows from zero at lift-off). LIMITATION: contact is modelled on the aft span only (the bag
-lobe between the web junction and the aft attachment, which is the lowest part of the membrane for the
-geometries recommended in the module docs / report); if the front span or J would go below the water,
-``converged`` is False (and ``clearance`` reports the negative penetration of those parts).
+length grows from zero at lift-off).
 
-Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l) (8, scaled by L_s = length_front +
+Contact over the web junction (deep immersion): when the flat reaches J it continues forward onto the
+front span, a flat of length l_f >= 0 ending at J. J then lies on the water; no point force can act
+there (the water carries no concentrated load and both membrane tangents lie along the water), so the
+force balance at J makes the web slack (T_w = 0) and T_f = T_a. The front span is then a circular arc
+A -> T_f1 = J + l_f e_w of length L_f - l_f (outside p_c: the cushion ends where the membrane meets
+the water), meeting the water tangentially. The switch is the complementarity min(l_f, phi) = 0,
+with phi the angle [rad] through which the aft arc must turn from J to become parallel to the water
+(phi > 0: the aft arc descends from J, as it must while J is clear; phi = 0: its tangent at J lies
+along the water). The contact condition becomes min(l + l_f, h_min) = 0. The transition is
+continuous: phi -> 0 as the aft flat reaches J, and l_f grows from zero.
+LIMITATIONS (flagged by ``converged`` = False): the front span touching the water away from J (it
+would enclose a pocket at ambient pressure under the bag); contact over J with a concave front span
+(p_c > p_s: the front arc would approach the water from below); the flat reaching A or C; the aft
+flat length l < 0 in the straddling state (the flat would lie on the front span only).
+
+Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l, l_f) (9, scaled by L_s = length_front +
 length_aft and p_ref = max(|p_s|, |p_c|, 1 Pa)): front and aft chord-length constraints
 chord = L sinc(kappa L / 2), the web condition, force balance at J (2), T kappa = dp (2; regular
-through dp = 0 and through T = 0), contact complementarity. Solved by a damped Newton method with fixed
+through dp = 0 and through T = 0), two contact complementarities. Solved by a damped Newton method with fixed
 iteration counts (trust region per unknown, best of a few trial step lengths, tensions projected to
 T >= 0 so the unphysical compressive branch of T kappa = dp is never entered). Initial guess: a
 geometric free-hanging guess for a water line lowered below the bag, followed by continuation of the
@@ -87,7 +99,8 @@ _N_NEWTON_WARM = 10  # iterations from a warm start (``guess``), e.g. inside a t
 _DP_BIAS = 1e-10
 _T_MIN = 1e-13  # smallest membrane tension in Newton iterates [scaled by p_ref (L_f + L_a)]
 # Largest Newton step per unknown (scaled units; at least half the unknown's magnitude).
-_CAPS = np.array([0.5, 0.5, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5])  # iterations of the final (implicitly differentiated) solve
+_CAPS = np.array([0.5, 0.5, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5])
+N_UNKNOWNS = _CAPS.size  # size of ``SternBagResponse.solution``
 _STEPS = (1.0, 0.5, 0.25, 0.1, 0.03)
 
 
@@ -142,22 +155,30 @@ def _arc_point(p0, e, length, kappa, s):
     return (p0[0] + f * d[0], p0[1] + f * d[1])
 
 
-def _arc_lowest_s(e, length, kappa, slope):
-    """Arc length in [0, L] of the lowest point of the arc relative to a line of slope ``slope``.
+def _arc_bottom_angle(e, length, kappa, slope):
+    """Turning angle [rad] from the start of the arc to its point parallel to the water line.
 
     The tangent angle is alpha(sigma) = alpha0 - kappa sigma, alpha0 = angle(e) + kappa L / 2. The
-    height above the line is stationary-minimum where the tangent is -e_w (kappa > 0, moving aft
-    along the bottom) or +e_w (kappa < 0). The first such sigma >= 0 is clipped to [0, L] (then the
-    minimum over the arc is the min over this point and the two ends).
+    height above the line of slope ``slope`` is stationary-minimum where the tangent is -e_w
+    (kappa > 0, moving aft along the bottom) or +e_w (kappa < 0). The angle still to turn,
+    sgn(kappa) (alpha0 - target), is wrapped into [-pi/2, 3 pi/2): negative means the arc already
+    rises from its start (by less than a right angle), so its start is its lowest point; it is
+    continuous through 0 (the start parallel to the water).
     """
     beta = jnp.arctan2(slope, 1.0)
     alpha0 = jnp.arctan2(e[1], e[0]) + 0.5 * kappa * length
     pos = kappa >= 0
     target = jnp.where(pos, beta + jnp.pi, beta)
     sgn = jnp.where(pos, 1.0, -1.0)
-    dangle = jnp.mod(sgn * (alpha0 - target), 2 * jnp.pi)
+    return jnp.mod(sgn * (alpha0 - target) + 0.5 * jnp.pi, 2 * jnp.pi) - 0.5 * jnp.pi
+
+
+def _arc_lowest_s(e, length, kappa, slope):
+    """Arc length in [0, L] of the lowest point of the arc relative to a line of slope ``slope``:
+    the turning angle of ``_arc_bottom_angle`` over |kappa|, clipped to [0, L] (then the minimum over
+    the arc is the min over this point and the two ends)."""
     kabs = jnp.maximum(jnp.abs(kappa), 1e-12)
-    return jnp.clip(dangle / kabs, 0.0, length)
+    return jnp.clip(_arc_bottom_angle(e, length, kappa, slope) / kabs, 0.0, length)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -256,7 +277,9 @@ class SternBagResponse(eqx.Module):
             the free aft circle of the current curvature would cut the water line over the contact
             chord l (parabolic sagitta). It is continuous through lift-off with a slope of about 1 in
             the immersion on both sides; use the softplus-smoothed max(clearance, 0) as the gap.
-        contact_length: length of membrane lying flat on the water [m] (>= 0).
+        contact_length: length of membrane lying flat on the water [m] (>= 0), in all.
+        contact_length_front: the part of it on the front span, forward of J [m] (> 0 only when the
+            contact straddles the web junction; the web is then slack).
         volume: bag air volume [m^3] between the hull boundary A-W-C, membrane and water, x beam.
         cushion_area: x-z area [m^2] enclosed between the front span and the earth vertical through A
             (closed horizontally at the height of J), positive where the bag bulges FORWARD of that
@@ -268,18 +291,20 @@ class SternBagResponse(eqx.Module):
         tension_front, tension_aft, tension_web: [N/m] (per unit beam).
         kappa_front, kappa_aft: span curvatures [1/m], > 0 bulging outward of the bag.
         x_J, z_J: junction (earth) [m]. x_A, z_A, x_C, z_C, x_W, z_W: attachments (earth) [m].
-        s_bottom: arc length from J along the aft arc to the start of the flat/lowest point [m].
+        s_bottom: arc length from J along the aft arc to the start of the flat/lowest point [m]
+            (0 when the contact straddles J).
         water_height, water_slope, x_ref: the water line used [m], [-], [m].
         residual: max-norm of the scaled residual at the solution [-].
         converged: True when the solution is valid (bool): residual < 1e-9, both membrane tensions
             positive, the contact flat strictly inside the aft lobe (it has not reached J or the aft
             attachment C) and neither the front span nor J below the water line. False flags a
             state outside the model (e.g. the aft attachment or J immersed); do not trust it.
-        solution: the scaled unknowns (8,) of the solve, to warm-start a nearby solve (``guess``).
+        solution: the scaled unknowns (N_UNKNOWNS = 9,) of the solve, to warm-start a nearby solve (``guess``).
     """
 
     clearance: Array
     contact_length: Array
+    contact_length_front: Array
     volume: Array
     cushion_area: Array
     Fx_connection: Array
@@ -334,17 +359,20 @@ def _height(p, prm: _Params):
 def _unpack(u, prm: _Params):
     ts = prm.pr * prm.ls
     j = (prm.a[0] + u[0] * prm.ls, prm.a[1] + u[1] * prm.ls)
-    return j, u[2] / prm.ls, u[3] / prm.ls, u[4] * ts, u[5] * ts, u[6] * ts, u[7] * prm.ls
+    return j, u[2] / prm.ls, u[3] / prm.ls, u[4] * ts, u[5] * ts, u[6] * ts, u[7] * prm.ls, u[8] * prm.ls
 
 
 def _geometry(u, prm: _Params):
     """All derived geometry of a state u (used by the residual and the outputs)."""
-    j, kf, ka, tf, ta, tw, l = _unpack(u, prm)
+    j, kf, ka, tf, ta, tw, l, lff = _unpack(u, prm)
     a, c, w = prm.a, prm.c, prm.w
     nrm = jnp.sqrt(1.0 + prm.slope**2)
     e_w = (1.0 / nrm, prm.slope / nrm)
-    # Front span A -> J.
-    vf = (j[0] - a[0], j[1] - a[1])
+    # Front arc A -> T_f1 = J + l_f e_w of length L_f - l_f (the flat T_f1 -> J, l_f > 0 only when the
+    # contact straddles J).
+    lfr = prm.lf - lff
+    tf1 = (j[0] + lff * e_w[0], j[1] + lff * e_w[1])
+    vf = (tf1[0] - a[0], tf1[1] - a[1])
     cf = _norm(vf)
     ef = (vf[0] / cf, vf[1] / cf)
     # Reduced aft arc J -> C' = C + l e_w of length L_a - l (flat part removed).
@@ -353,6 +381,7 @@ def _geometry(u, prm: _Params):
     va = (cp[0] - j[0], cp[1] - j[1])
     ca = _norm(va)
     ea = (va[0] / ca, va[1] / ca)
+    phi = _arc_bottom_angle(ea, lr, ka, prm.slope)  # > 0 while the aft arc descends from J
     s1 = _arc_lowest_s(ea, lr, ka, prm.slope)
     t1 = _arc_point(j, ea, lr, ka, s1)
     t2 = (t1[0] - l * e_w[0], t1[1] - l * e_w[1])
@@ -360,30 +389,35 @@ def _geometry(u, prm: _Params):
     vw = (w[0] - j[0], w[1] - j[1])
     dw = _norm(vw)
     uw = (vw[0] / dw, vw[1] / dw)
-    return dict(j=j, kf=kf, ka=ka, tf=tf, ta=ta, tw=tw, l=l, cf=cf, ef=ef, lr=lr, cp=cp, ca=ca,
-                ea=ea, s1=s1, t1=t1, t2=t2, dw=dw, uw=uw, e_w=e_w)
+    return dict(j=j, kf=kf, ka=ka, tf=tf, ta=ta, tw=tw, l=l, lff=lff, lfr=lfr, tf1=tf1, cf=cf, ef=ef,
+                lr=lr, cp=cp, ca=ca, ea=ea, phi=phi, s1=s1, t1=t1, t2=t2, dw=dw, uw=uw, e_w=e_w)
 
 
-def _residual(u, prm: _Params):
-    """Scaled residual of the bag equations (DESIGN 3.4; paper 2.5; Moulijn 1997), 8 components:
+def _residual(u, prm: _Params, straddle=True):
+    """Scaled residual of the bag equations (DESIGN 3.4; paper 2.5; Moulijn 1997), 9 components:
 
-    1. |J - A| - L_f sinc(kappa_f L_f / 2)                     front chord (arc length L_f)
+    1. |T_f1 - A| - (L_f - l_f) sinc(kappa_f (L_f - l_f) / 2)  front chord, T_f1 = J + l_f e_w
     2. |C' - J| - (L_a - l) sinc(kappa_a (L_a - l) / 2)        reduced aft chord, C' = C + l e_w
     3. min(T_w, L_w - |J - W|)                                 tension-only web (taut or slack)
     4-5. -T_f t_f(J) + T_a t_a(J) + T_w (W - J)/|W - J| = 0    force balance of the junction
     6. T_f kappa_f - (p_s - p_c)                               front arc radius T/dp
     7. T_a kappa_a - p_s                                       aft arc radius T/p_s
-    8. min(l, h_min)                                           contact complementarity (aft lobe)
+    8. min(l + l_f, h_min)                                     contact complementarity
+    9. min(l_f, phi)                                           contact over J (module docstring)
+
+    t_f(J) is the front arc's end tangent (carried along the flat T_f1 -> J when l_f > 0).
+    ``straddle=False`` (static) replaces 9 by l_f = 0: the aft-lobe contact model alone, used for the
+    continuation that builds the initial guess.
 
     Lengths scaled by L_s, tensions by p_ref L_s, pressures by p_ref. Tangents of an arc traversed
     from P0 to P1 with outward-bulge curvature kappa: t(P0) = R(+kappa L/2) e, t(P1) = R(-kappa L/2) e.
     """
     g = _geometry(u, prm)
     ts = prm.pr * prm.ls
-    r_front = (g["cf"] - prm.lf * _sinc(0.5 * g["kf"] * prm.lf)) / prm.ls
+    r_front = (g["cf"] - g["lfr"] * _sinc(0.5 * g["kf"] * g["lfr"])) / prm.ls
     r_aft = (g["ca"] - g["lr"] * _sinc(0.5 * g["ka"] * g["lr"])) / prm.ls
     r_web = jnp.minimum(g["tw"] / ts, (prm.lw - g["dw"]) / prm.ls)
-    tfj = _rot(g["ef"], -0.5 * g["kf"] * prm.lf)  # front tangent at J (traversal direction)
+    tfj = _rot(g["ef"], -0.5 * g["kf"] * g["lfr"])  # front tangent at J (traversal direction)
     taj = _rot(g["ea"], 0.5 * g["ka"] * g["lr"])  # aft tangent at J
     fx = -g["tf"] * tfj[0] + g["ta"] * taj[0] + g["tw"] * g["uw"][0]
     fz = -g["tf"] * tfj[1] + g["ta"] * taj[1] + g["tw"] * g["uw"][1]
@@ -392,8 +426,9 @@ def _residual(u, prm: _Params):
     r_tf = (g["tf"] * g["kf"] - prm.dpf) / prm.pr
     r_ta = (g["ta"] * g["ka"] - prm.dpa) / prm.pr
     hmin = _height(g["t1"], prm)
-    r_contact = jnp.minimum(g["l"], hmin) / prm.ls
-    return jnp.stack([r_front, r_aft, r_web, fx / ts, fz / ts, r_tf, r_ta, r_contact])
+    r_contact = jnp.minimum(g["l"] + g["lff"], hmin) / prm.ls
+    r_straddle = jnp.minimum(g["lff"] / prm.ls, g["phi"]) if straddle else g["lff"] / prm.ls
+    return jnp.stack([r_front, r_aft, r_web, fx / ts, fz / ts, r_tf, r_ta, r_contact, r_straddle])
 
 
 def _inv_sinc(r):
@@ -458,7 +493,7 @@ def _initial_guess(prm: _Params):
     l0 = jnp.minimum(2.0 * jnp.sqrt(jnp.maximum(2.0 * depth / ka - depth**2, 0.0)), 0.8 * prm.la)
     ts = prm.pr * prm.ls
     return jnp.stack([(j[0] - a[0]) / prm.ls, (j[1] - a[1]) / prm.ls, kf * prm.ls, ka * prm.ls,
-                      tf / ts, ta / ts, tw / ts, l0 / prm.ls])
+                      tf / ts, ta / ts, tw / ts, l0 / prm.ls, jnp.zeros_like(l0)])
 
 
 def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL):
@@ -516,11 +551,11 @@ def _continuation_guess(prm: _Params):
     hlow = jnp.minimum(_height(g["t1"], prm), _height(g["j"], prm))
     drop = jnp.maximum(0.1 * prm.ls - hlow, 0.0)
     prm0 = prm._replace(h=prm.h - drop)
-    u = _newton_solve(lambda v: _residual(v, prm0), _initial_guess(prm0), _N_NEWTON)
+    u = _newton_solve(lambda v: _residual(v, prm0, False), _initial_guess(prm0), _N_NEWTON)
 
     def stage(i, u):
         prm_i = prm._replace(h=prm.h - drop * (1.0 - i / _N_STAGES))
-        return _newton_solve(lambda v: _residual(v, prm_i), u, _N_STAGE_ITERS)
+        return _newton_solve(lambda v: _residual(v, prm_i, False), u, _N_STAGE_ITERS)
 
     return jax.lax.fori_loop(1, _N_STAGES + 1, stage, u)
 
@@ -570,7 +605,7 @@ def stern_bag_response(
         water_height: mean water height at the seal [m] (earth z of the water line at x = x_front).
         water_slope: mean water slope dz_w/dx at the seal [-].
         beam: cushion beam [m] (the bag spans it).
-        guess: optional ``solution`` of a nearby state (8,): skips the continuation and runs a short
+        guess: optional ``solution`` of a nearby state (N_UNKNOWNS,): skips the continuation and runs a short
             warm-started Newton solve (much cheaper; used inside time integrations).
         iterations: Newton iterations from ``guess`` (static; default 10). A guess that tracks the
             solution along a trajectory (jaxses.simulate carries it as extra ODE states) needs about 6.
@@ -578,8 +613,8 @@ def stern_bag_response(
     Returns:
         SternBagResponse; ``converged`` flags a failed solve (do not trust the outputs then).
 
-    Closed forms (given the solved state): volume = beam [area of the polygon A, J, T1, T2, C, W
-    + circular segments (phi - sin phi)/(2 kappa^2) of the front arc and of the two aft arc pieces];
+    Closed forms (given the solved state): volume = beam [area of the polygon A, T_f1, J, T1, T2, C,
+    W + circular segments (phi - sin phi)/(2 kappa^2) of the front arc and of the two aft arc pieces];
     connection forces: T_f t_f(A) at A, -T_a t_a(C) at C, T_w (J - W)/|J - W| at W, times beam;
     hull pressure on a segment P -> Q of the loop C -> W -> A: p_s (-(Q - P)_z, (Q - P)_x) beam at
     its midpoint (pressure pushes the hull away from the bag).
@@ -598,19 +633,19 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
     res = jnp.max(jnp.abs(_residual(u, prm)))
     g = _geometry(u, prm)
     a, c, w, j = prm.a, prm.c, prm.w, g["j"]
-    kf, ka, tf, ta, tw, l = g["kf"], g["ka"], g["tf"], g["ta"], g["tw"], g["l"]
-    lf, lr, s1 = prm.lf, g["lr"], g["s1"]
-    t1, t2 = g["t1"], g["t2"]
+    kf, ka, tf, ta, tw, l, lff = g["kf"], g["ka"], g["tf"], g["ta"], g["tw"], g["l"], g["lff"]
+    lfr, lr, s1 = g["lfr"], g["lr"], g["s1"]
+    t1, t2, tf1 = g["t1"], g["t2"], g["tf1"]
 
-    # Volume: the region is on the right of A -> J -> T1 -> T2 -> C -> W -> A (clockwise).
-    area = -_polygon_area([a, j, t1, t2, c, w])
-    area = area + _segment_area(lf, kf) + _segment_area(s1, ka) + _segment_area(lr - s1, ka)
-    # Cushion area between the front span and the vertical through A, closed at z_J.
+    # Volume: the region is on the right of A -> T_f1 -> J -> T1 -> T2 -> C -> W -> A (clockwise).
+    area = -_polygon_area([a, tf1, j, t1, t2, c, w])
+    area = area + _segment_area(lfr, kf) + _segment_area(s1, ka) + _segment_area(lr - s1, ka)
+    # Cushion area between the front span (arc and flat) and the vertical through A, closed at z_J.
     p_corner = (a[0], j[1])
-    cushion_area = _segment_area(lf, kf) - _polygon_area([a, j, p_corner])
+    cushion_area = _segment_area(lfr, kf) - _polygon_area([a, tf1, j, p_corner])
 
     # Connection forces on the vessel (per unit beam first).
-    tfa = _rot(g["ef"], 0.5 * kf * lf)  # front tangent at A
+    tfa = _rot(g["ef"], 0.5 * kf * lfr)  # front tangent at A
     tac = _rot(g["ea"], -0.5 * ka * lr)  # aft tangent at C
     forces = [
         (a, (tf * tfa[0], tf * tfa[1])),
@@ -631,21 +666,26 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
 
     # Clearance: min height over the membrane (front arc, aft arc); in contact the (negative)
     # sagitta -kappa_a l^2 / 8 of the contact chord (see SternBagResponse.clearance).
-    sf = _arc_lowest_s(g["ef"], lf, kf, prm.slope)
-    h_front = _height(_arc_point(a, g["ef"], lf, kf, sf), prm)
+    sf = _arc_lowest_s(g["ef"], lfr, kf, prm.slope)
+    # lowest point of the front arc: the stationary point or one of its ends (A, T_f1)
+    h_front = jnp.minimum(_height(_arc_point(a, g["ef"], lfr, kf, sf), prm),
+                          jnp.minimum(_height(a, prm), _height(tf1, prm)))
     h_aft = jnp.minimum(_height(t1, prm), jnp.minimum(_height(j, prm), _height(c, prm)))
-    h_min = jnp.minimum(jnp.minimum(h_front, h_aft), _height(a, prm))
-    clearance = h_min - 0.125 * ka * l**2
+    h_min = jnp.minimum(h_front, h_aft)
+    l_total = l + lff
+    clearance = h_min - 0.125 * ka * l_total**2
 
-    # Valid only inside the model: contact strictly inside the aft lobe (not reaching J or C) and
-    # no penetration of the water by the front span or the junction.
+    # Valid only inside the model (module docstring): the contact not reaching C or A, a non-negative
+    # aft flat, no penetration of the water by the front arc or the junction (this also excludes
+    # contact over J with a concave front span, which would approach the water from below).
     tol = 1e-6 * prm.ls
-    contact_ok = (l <= 0) | ((s1 > tol) & (lr - s1 > tol))
+    contact_ok = (l_total <= 0) | ((lr - s1 > tol) & (l > -tol) & (lfr > tol))
     no_penetration = (jnp.minimum(h_front, _height(j, prm)) > -tol)
     converged = ((res < 1e-9) & (tf > 0) & (ta > 0) & jnp.isfinite(res) & contact_ok
                  & no_penetration)
     return SternBagResponse(
-        clearance=clearance, contact_length=l, volume=area * beam, cushion_area=cushion_area,
+        clearance=clearance, contact_length=l_total, contact_length_front=lff, volume=area * beam,
+        cushion_area=cushion_area,
         Fx_connection=fxc, Fz_connection=fzc, My_connection=myc,
         Fx=fxc + fxh, Fz=fzc + fzh, My=myc + myh,
         tension_front=tf, tension_aft=ta, tension_web=tw, kappa_front=kf, kappa_aft=ka,
@@ -666,9 +706,10 @@ def stern_bag_shape(seal: SternBagSeal, response_or_inputs, n: int = 200):
 
     Returns:
         dict of arrays: ``membrane`` [3n, 2] from A through J, the contact flat and C
-        (front arc n points, aft arc piece 1 n points, the flat as its two ends, aft piece 2 n
-        points); ``web`` [2, 2] from W to J; ``front``, ``aft1``, ``aft2`` the arc pieces;
-        ``hull`` [3, 2] the points C, W, A closing the bag.
+        (front arc n points, aft arc piece 1 n points, aft piece 2 n points; the flats T_f1 -> J and
+        T1 -> T2 are the polyline's segments between them); ``web`` [2, 2] from W to J; ``front``,
+        ``aft1``, ``aft2`` the arc pieces (``front`` ends at T_f1 = J + l_f e_w, which is J unless the
+        contact straddles J); ``hull`` [3, 2] the points C, W, A closing the bag.
     """
     r = response_or_inputs
     if not isinstance(r, SternBagResponse):
@@ -678,9 +719,12 @@ def stern_bag_shape(seal: SternBagSeal, response_or_inputs, n: int = 200):
     nrm = jnp.sqrt(1.0 + r.water_slope**2)
     e_w = (1.0 / nrm, r.water_slope / nrm)
     a, c, j = (r.x_A, r.z_A), (r.x_C, r.z_C), (r.x_J, r.z_J)
-    l = r.contact_length
+    lff = r.contact_length_front
+    l = r.contact_length - lff
     lr = la - l
-    vf = (j[0] - a[0], j[1] - a[1])
+    lfr = lf - lff
+    tf1 = (j[0] + lff * e_w[0], j[1] + lff * e_w[1])
+    vf = (tf1[0] - a[0], tf1[1] - a[1])
     ef = (vf[0] / _norm(vf), vf[1] / _norm(vf))
     cp = (c[0] + l * e_w[0], c[1] + l * e_w[1])
     va = (cp[0] - j[0], cp[1] - j[1])
@@ -691,7 +735,7 @@ def stern_bag_shape(seal: SternBagSeal, response_or_inputs, n: int = 200):
         x, z = _arc_point(p0, e, length, kappa, s)
         return jnp.stack([x, z], -1)
 
-    front = arc(a, ef, lf, r.kappa_front, t * lf)
+    front = arc(a, ef, lfr, r.kappa_front, t * lfr)
     aft1 = arc(j, ea, lr, r.kappa_aft, t * r.s_bottom)
     s2 = r.s_bottom + t * (lr - r.s_bottom)
     aft2 = arc(j, ea, lr, r.kappa_aft, s2) - l * jnp.stack(e_w)
