@@ -34,29 +34,62 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from ._influence import panel_geometry, panel_integrals_pre
+from ._influence import FAR_RATIO, gauss_points, pair_integrals, pair_table, panel_geometry, panel_integrals_pre
 
 _INV4PI = 1.0 / (4.0 * math.pi)
 
 
-def _images(verts, depth, lid=False):
+def _images(verts, depth, lid=False, xp=jnp):
     """Source panel images: identity, port/starboard mirror, with ``lid`` the mirror images
     above the calm-water plane (z -> -z) of both, and for finite depth the bottom images of
     all of them (Newman 1986 for the panels; the image z -> -2h - z gives dphi/dz = 0 at
-    z = -h)."""
-    my = jnp.array([1.0, -1.0, 1.0])
+    z = -h). ``xp``: jax.numpy, or numpy for concrete arrays (`near_pairs`)."""
+    my = xp.array([1.0, -1.0, 1.0])
     out = [verts, verts * my]
     if lid:
-        out += [v * jnp.array([1.0, 1.0, -1.0]) for v in out]
+        out += [v * xp.array([1.0, 1.0, -1.0]) for v in out]
     if depth is not None and not math.isinf(depth):
-        def bottom(v):
-            return v.at[..., 2].set(-2.0 * depth - v[..., 2])
-        out += [bottom(v) for v in out]
+        bz = xp.array([0.0, 0.0, -2.0 * depth])
+        out += [v * xp.array([1.0, 1.0, -1.0]) + bz for v in out]
     return out
 
 
+def near_pairs(col_pts, src_verts, depth=math.inf, lid=False, far_ratio=FAR_RATIO, chunk=2048):
+    """Static near-pair list for `assemble`, from concrete geometry (NumPy, before tracing).
+
+    The (collocation point i, source panel q) pairs with |P_i - c_q| <= far_ratio d_q, over
+    the source images of `_images` (q = k ns + j for panel j of image k; c_q the mean of the
+    corners, d_q twice the largest centroid-corner distance, as in `panel_integrals`): the
+    pairs where `assemble` evaluates the exact integrals; all others get the 2x2 Gauss
+    rule. Returns (rows (m,), q (m,), valid (m,)), m padded to a multiple of ``chunk``
+    (padding repeats the first pair with valid = 0), so the shapes depend on the count only
+    through m. The list is a discrete choice made once: jax.grad through `assemble` with it
+    differentiates both formulas with the selection held fixed (as `jnp.where` does).
+    """
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(col_pts, dtype=float)
+    V = np.concatenate(_images(np.asarray(src_verts, dtype=float), depth, lid, xp=np), axis=0)
+    cen = V.mean(axis=1)
+    rad = far_ratio * 2.0 * np.max(np.linalg.norm(V - cen[:, None, :], axis=-1), axis=1)
+    # k-d tree ball query (Bentley 1975): for each source panel q the points within rad_q
+    hits = cKDTree(P).query_ball_point(cen, r=rad, return_sorted=False)
+    cnt = np.fromiter((len(h) for h in hits), int, len(hits))
+    q = np.repeat(np.arange(len(hits)), cnt)
+    rows = np.concatenate([np.asarray(h, int) for h in hits]) if cnt.sum() else np.zeros(0, int)
+    order = np.lexsort((q, rows))                    # row-major: contiguous scatter targets
+    rows, q = rows[order].astype(np.int32), q[order].astype(np.int32)
+    m = rows.size
+    mp = max(1, -(-m // chunk)) * chunk
+    r0, q0 = (rows[0], q[0]) if m else (0, 0)
+    valid = np.zeros(mp)
+    valid[:m] = 1.0
+    return (np.concatenate([rows, np.full(mp - m, r0, np.int32)]),
+            np.concatenate([q, np.full(mp - m, q0, np.int32)]), valid)
+
+
 def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, batch_size=32,
-             lid=False, self_offset=0):
+             lid=False, self_offset=0, near=None, chunk=2048):
     """Influence matrices of unit sources on collocation points.
 
     col_pts (Nc,3) [m], col_nrm (Nc,3) direction of the derivative, side (Nc,) +1 when the
@@ -65,8 +98,20 @@ def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, bat
     collocation panels themselves (self terms). Returns S (Nc,Ns) [m] potential per unit
     sigma, Dn (Nc,Ns) [-] derivative along col_nrm, and Dx (Nc,Ns) [-] the x-derivative.
     Self term: +-1/2 from the solid angle +-2 pi (Hess & Smith 1964).
+
+    Exact panel integrals within `FAR_RATIO` panel diameters, the 2x2 Gauss rule beyond
+    (`_influence`). ``near`` = None evaluates both for every pair and selects (any traced
+    geometry); ``near`` = `near_pairs(col_pts, src_verts, depth, lid)` (concrete geometry;
+    the list must match src_verts, depth and lid)
+    evaluates the Gauss rule for every pair as N x 4 point sources and the exact integrals
+    only on the listed pairs, added as (exact - Gauss) corrections: the same values to
+    rounding (tests/hydro/test_influence.py), several times faster.
     """
     imgs = _images(src_verts, depth, lid)
+    if near is not None:
+        if len(near) != 3:
+            raise ValueError("near must be near_pairs(col_pts, src_verts, depth, lid): (rows, q, valid)")
+        return _assemble_near(col_pts, col_nrm, side, imgs, near, self_offset, batch_size, chunk)
     geoms = [panel_geometry(V) for V in imgs]
     ns = src_verts.shape[0]
     # own-panel normals for the self term
@@ -92,6 +137,51 @@ def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, bat
     nc = col_pts.shape[0]
     idx = jnp.arange(nc)
     S, Dn, Dx = lax.map(row, (col_pts, col_nrm, idx, side), batch_size=batch_size)
+    return S, Dn, Dx
+
+
+def _assemble_near(col_pts, col_nrm, side, imgs, near, self_offset, batch_size, chunk):
+    """`assemble` with a static near-pair list: Gauss far field for all pairs, exact near."""
+    rows, q, valid = (jnp.asarray(a) for a in near)
+    ns = imgs[0].shape[0]
+    XW = [gauss_points(V) for V in imgs]
+    Q = jnp.concatenate([X.transpose(1, 0, 2) for X, _ in XW], axis=0)      # (4 nimg, ns, 3)
+    W = jnp.concatenate([w.T for _, w in XW], axis=0)                       # (4 nimg, ns)
+    Qx, Qy, Qz = Q[..., 0], Q[..., 1], Q[..., 2]
+
+    def row(args):
+        # point sources W/|P - Q|: S = -(1/4pi) sum W/r, grad = (1/4pi) sum W (P - Q)/r^3
+        P, nP = args
+        dx, dy, dz = P[0] - Qx, P[1] - Qy, P[2] - Qz
+        ir = lax.rsqrt(dx * dx + dy * dy + dz * dz)
+        wir = W * ir
+        wir3 = wir * ir * ir
+        return (-_INV4PI * jnp.sum(wir, axis=0),
+                _INV4PI * jnp.sum(wir3 * (dx * nP[0] + dy * nP[1] + dz * nP[2]), axis=0),
+                _INV4PI * jnp.sum(wir3 * dx, axis=0))
+
+    S, Dn, Dx = lax.map(row, (col_pts, col_nrm), batch_size=batch_size)
+    T = jnp.concatenate([pair_table(V) for V in imgs], axis=0)             # (nimg ns, 47)
+
+    def pairs(args):
+        r, qq, val = args
+        Tq = T[qq]
+        Ie, ge, om, Ig, gg = pair_integrals(col_pts[r], Tq)
+        # self term (image 0 only): solid angle 2 pi on the side the point is approached from
+        me = ((qq < ns) & (qq + self_offset == r)) * (om - 2.0 * jnp.pi * side[r])
+        dG = [ge[a] - gg[a] + me * Tq[:, 12 + a] for a in range(3)]
+        nP = col_nrm[r]
+        w = -_INV4PI * val
+        return (w * (Ie - Ig), w * (dG[0] * nP[:, 0] + dG[1] * nP[:, 1] + dG[2] * nP[:, 2]), w * dG[0])
+
+    c = min(chunk, rows.shape[0])
+    if rows.shape[0] % c:
+        raise ValueError("near list length must be a multiple of chunk; build it with near_pairs")
+    dS, dDn, dDx = lax.map(pairs, (rows.reshape(-1, c), q.reshape(-1, c), valid.reshape(-1, c)))
+    j = q % ns
+    S = S.at[rows, j].add(dS.ravel())
+    Dn = Dn.at[rows, j].add(dDn.ravel())
+    Dx = Dx.at[rows, j].add(dDx.ravel())
     return S, Dn, Dx
 
 

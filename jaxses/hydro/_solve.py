@@ -25,8 +25,8 @@ import xarray as xr
 
 from ._freesurface import FreeSurface, check_encloses, free_surface_grid, wavenumber_np
 from ._mesh import Mesh
-from ._rankine import (apply_dx, assemble, assemble_points, central_dx, condition_estimate, dispersion_k,
-                       lu_solve_implicit, upwind_dx)
+from ._rankine import (FAR_RATIO, apply_dx, assemble, assemble_points, central_dx, condition_estimate,
+                       dispersion_k, lu_solve_implicit, near_pairs, upwind_dx)
 
 _DOFS = ("heave", "pitch")
 _COND_LIMIT = 1e7
@@ -69,7 +69,43 @@ def omega0_from_encounter(omega_e, speed, depth, g, heading):
     return w
 
 
-def influence(hull_v, fs_v, depth=math.inf, desingularise=0.0, hull_lid=True):
+def _collocation(hull_v, fs_v):
+    """Collocation points (panel centroids, hull first), their normals and sides (`assemble`)."""
+    hull = Mesh(hull_v)
+    fsm = Mesh(fs_v)
+    nf = fs_v.shape[0]
+    col = jnp.concatenate([hull.centers, fsm.centers], axis=0)
+    cn = jnp.concatenate([hull.normals, jnp.tile(jnp.array([0.0, 0.0, 1.0]), (nf, 1))], axis=0)
+    side = jnp.concatenate([jnp.ones(hull_v.shape[0]), -jnp.ones(nf)])
+    return col, cn, side
+
+
+def _centroids_np(v):
+    """`Mesh.centers` in NumPy (area-weighted centroid of the triangles 012 and 023) [m]."""
+    a1 = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=-1)
+    a2 = 0.5 * np.linalg.norm(np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]), axis=-1)
+    c1 = (v[:, 0] + v[:, 1] + v[:, 2]) / 3.0
+    c2 = (v[:, 0] + v[:, 2] + v[:, 3]) / 3.0
+    w = a1 + a2
+    return (a1[:, None] * c1 + a2[:, None] * c2) / np.where(w > 0, w, 1.0)[:, None]
+
+
+def influence_near(hull_v, fs_v, depth=math.inf, desingularise=0.0, hull_lid=True, far_ratio=FAR_RATIO):
+    """The static near-pair lists (`near_pairs`) that `influence` (``near=``) and `hydro_core`
+    use for the fast assembly, from concrete hull and free-surface vertices (NumPy; call it
+    outside jit). Under jax.grad w.r.t. the geometry, pass the lists of the undisturbed
+    geometry: the selection of exact vs Gauss pairs is then held fixed."""
+    hull_v, fs_v = np.asarray(hull_v, dtype=float), np.asarray(fs_v, dtype=float)
+    col = np.concatenate([_centroids_np(hull_v), _centroids_np(fs_v)], axis=0)
+    if desingularise == 0 and not hull_lid:
+        return (near_pairs(col, np.concatenate([hull_v, fs_v], axis=0), depth, far_ratio=far_ratio),)
+    nh = near_pairs(col, hull_v, depth, lid=hull_lid, far_ratio=far_ratio)
+    if desingularise > 0:
+        return (nh,)
+    return (nh, near_pairs(col, fs_v, depth, far_ratio=far_ratio))
+
+
+def influence(hull_v, fs_v, depth=math.inf, desingularise=0.0, hull_lid=True, near=None):
     """Influence matrices of the hull and free-surface sources on the hull and free-surface
     collocation points (panel centroids; hull first): S [m] potential, Dn [-] derivative
     along the collocation normal (hull: into the water; free surface: +z), Dx [-] the
@@ -93,22 +129,25 @@ def influence(hull_v, fs_v, depth=math.inf, desingularise=0.0, hull_lid=True):
       under the free surface against the exact wave Green function, K = 3, 10 panels per
       wavelength: wave amplitude error -4% with panels, <1% with alpha = 2;
       tests/hydro/test_freesurface.py).
+
+    ``near``: None evaluates the exact panel integrals and the Gauss far field for every pair
+    and selects (works for any traced geometry); `influence_near` of concrete vertices gives
+    the same matrices to rounding with the exact integrals on the near pairs only (`assemble`;
+    measured speed-up in benchmarks/bench_hydro.py).
     """
-    hull = Mesh(hull_v)
     fsm = Mesh(fs_v)
-    nb, nf = hull_v.shape[0], fs_v.shape[0]
+    nb = hull_v.shape[0]
     cf, af = fsm.centers, fsm.areas
-    col = jnp.concatenate([hull.centers, cf], axis=0)
-    cn = jnp.concatenate([hull.normals, jnp.tile(jnp.array([0.0, 0.0, 1.0]), (nf, 1))], axis=0)
-    side = jnp.concatenate([jnp.ones(nb), -jnp.ones(nf)])
+    col, cn, side = _collocation(hull_v, fs_v)
+    nr = (None, None) if near is None else tuple(near) + (None,)
     if desingularise == 0 and not hull_lid:
-        return assemble(col, cn, side, jnp.concatenate([hull_v, fs_v], axis=0), depth)
-    Sh, Dnh, Dxh = assemble(col, cn, side, hull_v, depth, lid=hull_lid)
+        return assemble(col, cn, side, jnp.concatenate([hull_v, fs_v], axis=0), depth, near=nr[0])
+    Sh, Dnh, Dxh = assemble(col, cn, side, hull_v, depth, lid=hull_lid, near=nr[0])
     if desingularise > 0:
         q = cf.at[:, 2].set(desingularise * jnp.sqrt(af))
         Sq, Dnq, Dxq = assemble_points(col, cn, q, af, depth)
     else:
-        Sq, Dnq, Dxq = assemble(col, cn, side, fs_v, depth, self_offset=nb)
+        Sq, Dnq, Dxq = assemble(col, cn, side, fs_v, depth, self_offset=nb, near=nr[1])
     return (jnp.concatenate([Sh, Sq], axis=1), jnp.concatenate([Dnh, Dnq], axis=1),
             jnp.concatenate([Dxh, Dxq], axis=1))
 
@@ -154,7 +193,7 @@ def _direct_force(phi, phix, area, nj, omega, speed, rho):
 
 def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf,
                rho=1025.0, g=9.81, dofs=_DOFS, beach_strength=1.0, headings=("head", "following"),
-               force_form="tuck", beach_form="kinematic", desingularise=0.0, hull_lid=True):
+               force_form="tuck", beach_form="kinematic", desingularise=0.0, hull_lid=True, near=None):
     """All problems at one encounter frequency on fixed meshes (pure function).
 
     hull_v (nb,4,3) half hull y>0 [m]; fs_v (nf,4,3) half free-surface grid [m]; beach (nf,)
@@ -163,13 +202,15 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
     per unit wave amplitude; F_cush (ndof,) hull force per unit cushion pressure [N/Pa, N m/Pa];
     zeta (ndof+1, nf) free-surface elevation per unit mode (last: cushion) [m per unit];
     zeta_D (nhead, nf) diffracted elevation per unit wave amplitude; cond (condition estimate).
+    ``near``: optional `influence_near(hull_v, fs_v, depth, desingularise, hull_lid)` of concrete
+    vertices (the fast assembly, `influence`); None works for any traced geometry.
     """
     nb, nf = hull_v.shape[0], fs_v.shape[0]
     hull = Mesh(hull_v)
     fsm = Mesh(fs_v)
     ch, nh, ah = hull.centers, hull.normals, hull.areas
     af = fsm.areas
-    S, Dn, Dx = influence(hull_v, fs_v, depth, desingularise, hull_lid)
+    S, Dn, Dx = influence(hull_v, fs_v, depth, desingularise, hull_lid, near)
     iw = 1j * omega
     U = speed
     nu = beach_strength * omega * beach
@@ -242,6 +283,11 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
                 zeta_D=zeta[:, ndof + 1:].T, cond=cond, cushion_area=af)
 
 
+# one jit wrapper for all `solve` calls: repeated calls with the same shapes reuse the compiled kernel
+_hydro_core_jit = jax.jit(hydro_core, static_argnames=("depth", "rho", "g", "dofs", "headings", "force_form",
+                                                       "beach_form", "desingularise", "hull_lid"))
+
+
 def _check_symmetric(mesh: Mesh):
     c = np.asarray(mesh.centers)
     key = lambda a: np.round(a * 1e7).astype(np.int64)
@@ -259,7 +305,7 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
           free_surface: FreeSurface | None = None, panels_per_wavelength: float = 10.0,
           n_wavelengths: float = 3.0, beach_wavelengths: float = 1.5, beach_strength: float = 1.0,
           cushion=None, wave_directions=("head", "following"), fs_scheme: str = "auto", first_spacing: float = 1.0, force_form: str = "tuck", beach_form: str = "kinematic",
-          desingularise: float = 0.0, hull_lid: bool = True) -> xr.Dataset:
+          desingularise: float = 0.0, hull_lid: bool = True, far_ratio: float = FAR_RATIO) -> xr.Dataset:
     """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
     problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
 
@@ -280,7 +326,8 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     with the centred free-surface differences it gives erratic forward-speed coefficients
     (Wigley hull, U = 0.3 m/s: B33 from 15 to 100 kg/s depending on alpha and grid), so
     speed > 0 with alpha > 0 is refused. ``hull_lid``: the hull sources' mirror images above
-    z = 0 (see `influence`; on by default).
+    z = 0 (see `influence`; on by default). ``far_ratio``: the exact panel integrals within
+    this many panel diameters of a panel, its 2x2 Gauss rule beyond (`influence_near`).
     Returns an xarray Dataset (Capytaine-like names, DESIGN 3.5) with units
     attributes; complex values in the e^{+i omega t} convention.
     """
@@ -307,8 +354,7 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     half = mesh.half()
     dofs = tuple(dofs)
     headings = tuple(wave_directions)
-    core = jax.jit(hydro_core, static_argnames=("depth", "rho", "g", "dofs", "headings", "force_form",
-                                               "beach_form", "desingularise", "hull_lid"))
+    core = _hydro_core_jit
     res = []
     fs_used = None
     for w in om:
@@ -329,10 +375,13 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
             cols, coef = upwind_dx(fs.vertices, fs.row_next, +1)
         else:
             cols, coef = central_dx(fs.vertices, fs.row_next)
+        near = influence_near(half.vertices, fs.vertices, float(depth), float(desingularise), bool(hull_lid),
+                              float(far_ratio))
         out = core(half.vertices, fs.vertices, fs.beach, fs.cushion, cols, coef, float(w),
                    float(speed), depth=float(depth), rho=rho, g=g, dofs=dofs,
                    beach_strength=beach_strength, headings=headings, force_form=force_form,
-                   beach_form=beach_form, desingularise=float(desingularise), hull_lid=bool(hull_lid))
+                   beach_form=beach_form, desingularise=float(desingularise), hull_lid=bool(hull_lid),
+                   near=near)
         out = jax.tree_util.tree_map(np.asarray, out)
         out["H"] = np.asarray(fs.cushion)
         res.append(out)
