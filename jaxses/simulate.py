@@ -130,6 +130,35 @@ def initial_state(vessel, forcing, eq, layout, warm_start=True):
     return y0
 
 
+def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4, iterations: int = 6):
+    """(u, converged): the stern-bag solution (scaled unknowns) at the initial state y0, t = 0.
+
+    Continuation from the calm-water equilibrium, whose bag solution `eq.bag_solution` is known: in
+    `stages` equal steps s = 1/stages ... 1 the displacement, the pressures and the wave amplitude go
+    linearly from their equilibrium values (calm water) to those of y0, and each step runs `iterations`
+    warm-started Newton iterations (jaxses.seals.stern_bag.stern_bag_response(guess=, iterations=)) from
+    the previous step's solution. One traced bag solve in a lax.fori_loop: far cheaper to compile than the
+    from-scratch solve (geometric guess + continuation in water height + final Newton), with the same
+    solution; a single warm solve from the equilibrium is not enough in steep waves (DUTSES kA = 0.10 at
+    omega = 2.32 rad/s then converges elsewhere). No derivative flows through it: u only seeds the bag
+    solves of the run (see `simulate`)."""
+    nodiff = lambda tree: jax.tree.map(lambda x: jax.lax.stop_gradient(x) if eqx.is_array(x) else x, tree)  # noqa: E731
+    vessel, forcing, y0 = nodiff(vessel), nodiff(forcing), nodiff(y0)
+    q1, _ = forcing.motion(0.0, y0)
+    p1 = y0[jnp.array([I_PC, I_PS])]
+    q_eq, p_eq, u_eq = nodiff((eq.eta, eq.p, eq.bag_solution))
+    wave = forcing.wave
+
+    def stage(i, carry):
+        u, _ = carry
+        s = i / stages
+        wave_s = eqx.tree_at(lambda w: w.amplitude, wave, s * wave.amplitude)
+        bag = seal_states(vessel, q_eq + s * (q1 - q_eq), p_eq + s * (p1 - p_eq), 0.0, wave_s, u, iterations)[1]
+        return bag.solution, bag.converged
+
+    return jax.lax.fori_loop(1, stages + 1, stage, (u_eq, jnp.asarray(False)))
+
+
 def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings()) -> Run:
     """Integrate the nonlinear model under `forcing` (jaxses.dynamics.make_forcing) with diffrax."""
     if settings.solver not in SOLVERS:
@@ -154,8 +183,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     # u stays within one step of u*: the bag solve is cheap and follows the contact branch. u only
     # seeds the solve (no derivative flows through it), so the physics does not depend on it; its
     # scale (1e3 per unit) keeps it out of the step-size control.
-    q0, _ = forcing.motion(0.0, y0)
-    u0 = seal_states(vessel, q0, y0[jnp.array([I_PC, I_PS])], 0.0, forcing.wave)[1].solution
+    u0, _ = initial_bag_solution(vessel, forcing, eq, y0)
     u_scale = 1e3 * (1.0 + jnp.abs(jax.lax.stop_gradient(u0)))
     tau = 1.0 / w
     its = settings.bag_iterations

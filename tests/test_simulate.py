@@ -8,8 +8,8 @@ import pytest
 import jaxses
 from jaxses.equilibrium import equilibrium
 from jaxses.linear import linear_diagnostics
-from jaxses.dynamics import make_forcing
-from jaxses.simulate import PhysicsError, Settings, describe_failures
+from jaxses.dynamics import I_PC, I_PS, layout_of, make_forcing, seal_states
+from jaxses.simulate import PhysicsError, Settings, describe_failures, initial_bag_solution, initial_state
 from jaxses.sweep import response, response_grid
 from jaxses.vessel import get_parameter, set_parameters
 from jaxses.vessel_io import load_vessel
@@ -127,3 +127,23 @@ def test_vmap_sweep_equals_loop(dutses, dutses_eq, run_one):
         single = run_one(w[i], a[i])
         assert abs(batched.cushion_pressure[i] - single.cushion_pressure) < 1e-8 * abs(single.cushion_pressure)
         assert abs(batched.added_resistance[i] - single.added_resistance) < 1e-8 * abs(single.added_resistance) + 1e-12
+
+
+def test_initial_bag_solution_equals_the_from_scratch_solve(dutses, dutses_eq):
+    """The run's initial bag shape, continued from the calm equilibrium's bag solution (cheap to compile),
+    is the from-scratch bag solve (geometric guess + continuation in water height) at the initial state:
+    mild and steep waves; the steep case (omega = 2.32 rad/s, kA = 0.10) is one where a single warm solve
+    from the equilibrium converges elsewhere."""
+    eq, layout = dutses_eq, layout_of(dutses)
+
+    def both(w, ka):
+        a = ka / make_forcing(dutses, w, 1.0).wave.k
+        fo = make_forcing(dutses, w, a, mode="captive", hold=eq.eta, bag_guess=eq.bag_solution)
+        y0 = initial_state(dutses, fo, eq, layout)
+        u, ok = initial_bag_solution(dutses, fo, eq, y0)
+        scratch = seal_states(dutses, fo.motion(0.0, y0)[0], y0[jnp.array([I_PC, I_PS])], 0.0, fo.wave)[1]
+        return u, ok, scratch.solution, scratch.converged
+
+    u, ok, ref, ref_ok = jax.jit(jax.vmap(both))(jnp.array([5.0, 2.0 + 10.0 / 31.0]), jnp.array([0.01, 0.10]))
+    assert bool(jnp.all(ok)) and bool(jnp.all(ref_ok))
+    assert float(jnp.max(jnp.abs(u - ref) / (1.0 + jnp.abs(ref)))) < 1e-10
