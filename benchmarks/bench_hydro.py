@@ -1,16 +1,53 @@
-"""Benchmark of the Rankine panel method (issue 3): assembly and solve time per frequency
-at about 1000/2000/4000 panels vs the NumPy/LAPACK dense LU floor of the same N, and the
-hemisphere heave accuracy-vs-time of jaxses and Capytaine against Hulme (K = 1).
+"""Benchmark of the Rankine panel method (issue 3), all in one run:
 
-    python benchmarks/bench_hydro.py [--sizes 1000 2000 4000] [--skip-capytaine]
+1. assembly and solve time per frequency at about 1000/2000/4000 unknowns (hemisphere and
+   its polar free-surface grid, the default panels on the surface, hull lid images) vs the
+   NumPy/LAPACK dense LU of the same N (the floor); the assembly both with the near-pair
+   lists that `solve` uses (exact panel integrals within `FAR_RATIO` panel diameters, the
+   2x2 Gauss rule as point sources beyond; the list build is shown separately) and, as the
+   "before" figure, with near=None (exact and Gauss for every pair, then selected);
+2. time to reach 1 % against Hulme (1982) for the floating hemisphere in heave, U = 0, deep
+   water, K = omega^2 R / g = 1: a refinement sequence for jaxses and for Capytaine, the
+   first mesh where both A33 and B33 are within 1 %, and the wall time of one frequency there
+   (jaxses after JIT compilation, compile time shown separately; Capytaine on the full mesh
+   and with its xOz reflection symmetry, the symmetry jaxses uses).
 
-Times are wall-clock seconds on this machine, after JIT compilation (compile time shown
-separately). Not a test.
+    nice -n 5 python benchmarks/bench_hydro.py [--sizes 1000 2000 4000] [--K 1.0]
+        [--skip-capytaine] [--skip-dense]
+
+Times are wall-clock seconds on this machine (best of ``--repeat`` runs). Not a test.
+
+Measured (one run, 2-core machine shared with other jobs: load average 6.6 at the start,
+7.5 at the end; jax 0.10.2 CPU, float64):
+
+       N  near list  assembly  asm(None)  solve  LAPACK LU  solve/LU  asm/solve  None/solve
+    1024      0.086     0.171      1.826  0.444      0.268      1.66       0.58        4.11
+    2096      0.064     0.861      5.728  0.945      0.786      1.20       0.98        6.06
+    4336      0.094     3.142     36.036  8.423      6.992      1.20       0.38        4.28
+
+(asm/solve counts the near-list build; exact pairs 5.8 / 2.6 / 1.2 % of all pair-images;
+compile 15.1 / 6.7 / 7.2 s.) Targets: assembly <= solve met at all three N (it was 4.1-6.1x
+the solve with near=None, the previous default); solve within 1.5x LAPACK met at 2096 and
+4336, missed at 1024 (1.66; 1.07 in an earlier run on a quieter machine: at this size the
+timings vary by +-50 % with the load).
+
+Hemisphere heave at K = 1, first mesh within 1 % of Hulme for both A33 and B33:
+  jaxses 12x32 (N = 2640 unknowns, half hull + free surface): A +1.00 % (+0.999 %),
+  B +0.66 %, 4.91 s per frequency (compile 12.6 s); 8x24: +3.94 %, +3.84 %; 16x32 (checked
+  separately): +0.34 %, +0.31 %, 4.45 s.
+  Capytaine 3.0.0 on the same hull panels (no free-surface panels; A converges slowly,
+  +1.17 % at 32x64): 48x64 (3072 panels) A +0.94 %, B -0.44 %, 9.77 s on the full mesh,
+  6.38 s with the xOz reflection symmetry.
+So jaxses reaches 1 % in 0.77x the time of Capytaine with symmetry (0.50x without), i.e.
+the "no slower than Capytaine" target is met at K = 1, by a margin comparable with the
+timing noise of this loaded machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
+import os
 import time
 
 import jax
@@ -20,10 +57,27 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxses.hydro as H  # noqa: E402
-from jaxses.hydro._rankine import lu_solve_implicit  # noqa: E402
-from jaxses.hydro._solve import influence  # noqa: E402
+from jaxses.hydro._rankine import FAR_RATIO, lu_solve_implicit  # noqa: E402
+from jaxses.hydro._solve import influence, influence_near  # noqa: E402
 
-HULME_K1 = (0.4284, 0.2484)
+RHO, G = 1025.0, 9.81
+HULME = {0.5: (0.5861, 0.3391), 1.0: (0.4284, 0.2484), 2.0: (0.3884, 0.1031)}
+JAXSES_MESHES = [(8, 24), (12, 32), (16, 32), (24, 32), (32, 48)]
+CAPY_MESHES = [(8, 24), (12, 32), (16, 32), (24, 32), (24, 48), (32, 48), (32, 64), (48, 64), (48, 96), (64, 128)]
+
+
+def _load():
+    return "load average %.2f %.2f %.2f" % os.getloadavg()
+
+
+def _best(f, repeat):
+    """(best wall time [s], result) of `repeat` calls of f()."""
+    ts, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = f()
+        ts.append(time.perf_counter() - t0)
+    return min(ts), out
 
 
 def _problem(n_target):
@@ -38,72 +92,132 @@ def _problem(n_target):
     return half, fs
 
 
-def bench_sizes(sizes, desingularise=0.0):
-    print(f"influence matrices: hull panels with lid images, free-surface sources "
-          f"{'raised %g sqrt(A)' % desingularise if desingularise > 0 else 'as panels on z = 0'}")
-    print(f"{'N':>6} {'assembly[s]':>12} {'solve[s]':>10} {'LAPACK LU[s]':>13} {'solve/LU':>9} {'asm/solve':>10} {'compile[s]':>11}")
+def bench_sizes(sizes, repeat=2, dense=True):
+    print(f"1. influence matrices (hull panels with lid images, free-surface panels on z = 0) and the"
+          f" complex LU solve (4 right-hand sides); near pairs within {FAR_RATIO:g} panel diameters")
+    print(f"{'N':>6} {'near list':>9} {'assembly':>9} {'asm(None)':>10} {'solve':>7} {'LAPACK LU':>10}"
+          f" {'solve/LU':>9} {'asm/solve':>10} {'None/solve':>11} {'compile':>8} {'near pairs':>11}  [s]")
+    asm = jax.jit(lambda h, f, n: influence(h, f, near=n))
+    asm0 = jax.jit(lambda h, f: influence(h, f))
+    sol = jax.jit(lambda A, B: lu_solve_implicit(A, B)[0])
     for n in sizes:
         half, fs = _problem(n)
-        asm = jax.jit(lambda h, f: influence(h, f, desingularise=desingularise))
+        tn, near = _best(lambda: influence_near(half.vertices, fs.vertices), repeat)
+        npairs = sum(int(x[2].sum()) for x in near)
+        nimg = half.n_panels * 4 + fs.n_panels * 2          # source images per collocation point
         t0 = time.perf_counter()
-        jax.block_until_ready(asm(half.vertices, fs.vertices))
+        jax.block_until_ready(asm(half.vertices, fs.vertices, near))
         tc = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        S, Dn, _ = jax.block_until_ready(asm(half.vertices, fs.vertices))
-        ta = time.perf_counter() - t0
+        ta, (S, Dn, _) = _best(lambda: jax.block_until_ready(asm(half.vertices, fs.vertices, near)), repeat)
+        ta0 = float("nan")
+        if dense:
+            jax.block_until_ready(asm0(half.vertices, fs.vertices))
+            ta0, _ = _best(lambda: jax.block_until_ready(asm0(half.vertices, fs.vertices)), 1)
         A = (Dn + 1j * 1e-3 * S).astype(complex)
         B = jnp.ones((A.shape[0], 4), complex)
-        sol = jax.jit(lambda A, B: lu_solve_implicit(A, B)[0])
         jax.block_until_ready(sol(A, B))
-        t0 = time.perf_counter()
-        jax.block_until_ready(sol(A, B))
-        ts = time.perf_counter() - t0
+        ts, _ = _best(lambda: jax.block_until_ready(sol(A, B)), repeat)
         An, Bn = np.asarray(A), np.asarray(B)
-        t0 = time.perf_counter()
-        np.linalg.solve(An, Bn)
-        tl = time.perf_counter() - t0
+        tl, _ = _best(lambda: np.linalg.solve(An, Bn), repeat)
         N = A.shape[0]
-        print(f"{N:>6} {ta:>12.3f} {ts:>10.3f} {tl:>13.3f} {ts / tl:>9.2f} {ta / ts:>10.2f} {tc:>11.2f}")
+        tot = tn + ta
+        print(f"{N:>6} {tn:>9.3f} {ta:>9.3f} {ta0:>10.3f} {ts:>7.3f} {tl:>10.3f} {ts / tl:>9.2f}"
+              f" {tot / ts:>10.2f} {ta0 / ts:>11.2f} {tc:>8.2f} {npairs / (N * nimg):>10.1%}", flush=True)
+    print("   asm/solve: (near list + assembly) / solve; None/solve: the near=None assembly / solve;"
+          " near pairs: exact pairs / all pair-images")
 
 
-def bench_hemisphere(skip_capytaine):
-    K = 1.0
-    w = np.sqrt(K * 9.81)
-    print("\nhemisphere heave, K = 1 (Hulme A = 0.4284, B = 0.2484); time per frequency incl. grid build")
-    for npol, naz in [(8, 24), (12, 32), (24, 32)]:
-        m = H.hemisphere(1.0, npol, naz)
-        H.solve(m, [w], dofs=("heave",), wave_directions=("head",))   # compile
-        t0 = time.perf_counter()
-        ds = H.solve(m, [w], dofs=("heave",), wave_directions=("head",))
-        t = time.perf_counter() - t0
-        a = float(ds.added_mass[0, 0, 0]) / (1025 * 2 / 3 * np.pi)
-        b = float(ds.radiation_damping[0, 0, 0]) / (1025 * w * 2 / 3 * np.pi)
-        print(f"  jaxses     {npol:>3}x{naz:<3} {t:7.2f} s  errA {100 * (a / HULME_K1[0] - 1):+6.2f}%  errB {100 * (b / HULME_K1[1] - 1):+6.2f}%")
-    if skip_capytaine:
-        return
-    import logging
+def _hulme_err(a_b, K):
+    ra, rb = HULME[K]
+    return a_b[0] / ra - 1, a_b[1] / rb - 1
 
+
+def _jaxses_once(m, w):
+    ds = H.solve(m, [w], dofs=("heave",), wave_directions=("head",))
+    return (float(ds.added_mass[0, 0, 0]) / (RHO * 2 / 3 * np.pi),
+            float(ds.radiation_damping[0, 0, 0]) / (RHO * w * 2 / 3 * np.pi))
+
+
+def _capy_body(m, sym):
     import capytaine as cpt
-    logging.getLogger("capytaine").setLevel(logging.ERROR)
-    for npol, naz in [(8, 24), (12, 32), (24, 48), (32, 64)]:
+    src = m.half() if sym else m
+    v = np.asarray(src.vertices).reshape(-1, 3)
+    mesh = cpt.Mesh(vertices=v, faces=np.arange(len(v)).reshape(-1, 4))
+    if sym:
+        mesh = cpt.ReflectionSymmetricMesh(half=mesh, plane="xOz")
+    return cpt.FloatingBody(mesh=mesh, dofs=cpt.rigid_body_dofs(rotation_center=(0, 0, 0)))
+
+
+def _capy_once(m, w, sym):
+    import capytaine as cpt
+    body = _capy_body(m, sym)
+    s = cpt.BEMSolver()                  # fresh solver: no cached influence matrices
+    t0 = time.perf_counter()
+    r = s.solve(cpt.RadiationProblem(body=body, radiating_dof="Heave", omega=w, rho=RHO, g=G))
+    t = time.perf_counter() - t0
+    return t, (r.added_masses["Heave"] / (RHO * 2 / 3 * np.pi),
+               r.radiation_dampings["Heave"] / (RHO * w * 2 / 3 * np.pi))
+
+
+def bench_hulme(K, skip_capytaine, repeat=2, tol=0.01):
+    w = np.sqrt(K * G)
+    ra, rb = HULME[K]
+    print(f"\n2. hemisphere heave, U = 0, deep water, K = {K:g} (Hulme A = {ra}, B = {rb}): time of one"
+          f" frequency until both errors are within {100 * tol:g} %")
+    print("   jaxses: H.solve(hemisphere(1, n_polar, n_azimuth), [omega], dofs=heave, one heading), default"
+          " free surface (10 panels per wavelength, 3 wavelengths); incl. grid and near-list build")
+    first = {}
+    for npol, naz in JAXSES_MESHES:
         m = H.hemisphere(1.0, npol, naz)
-        v = np.asarray(m.vertices).reshape(-1, 3)
-        body = cpt.FloatingBody(mesh=cpt.Mesh(vertices=v, faces=np.arange(len(v)).reshape(-1, 4)),
-                                dofs=cpt.rigid_body_dofs(rotation_center=(0, 0, 0)))
-        s = cpt.BEMSolver()
         t0 = time.perf_counter()
-        r = s.solve(cpt.RadiationProblem(body=body, radiating_dof="Heave", omega=w, rho=1025.0, g=9.81))
-        t = time.perf_counter() - t0
-        a = r.added_masses["Heave"] / (1025 * 2 / 3 * np.pi)
-        b = r.radiation_dampings["Heave"] / (1025 * w * 2 / 3 * np.pi)
-        print(f"  capytaine  {npol:>3}x{naz:<3} {t:7.2f} s  errA {100 * (a / HULME_K1[0] - 1):+6.2f}%  errB {100 * (b / HULME_K1[1] - 1):+6.2f}%")
+        _jaxses_once(m, w)
+        t1 = time.perf_counter() - t0
+        t, ab = _best(lambda: _jaxses_once(m, w), repeat)
+        ea, eb = _hulme_err(ab, K)
+        ok = abs(ea) < tol and abs(eb) < tol
+        N = m.half().n_panels + H.free_surface_grid(m, w).n_panels
+        print(f"   jaxses          {npol:>3}x{naz:<3} N = {N:>5}  {t:8.2f} s (compile {t1 - t:6.2f} s)"
+              f"  errA {100 * ea:+7.3f} %  errB {100 * eb:+7.3f} %{'  <- first within' if ok and 'jaxses' not in first else ''}",
+              flush=True)
+        if ok and "jaxses" not in first:
+            first["jaxses"] = (npol, naz, t)
+            break
+    if not skip_capytaine:
+        import capytaine as cpt
+        logging.getLogger("capytaine").setLevel(logging.ERROR)
+        print(f"   Capytaine {cpt.__version__}: BEMSolver() defaults (Delhommeau Green function), radiation"
+              " problem only, fresh solver per mesh; the same hemisphere panels")
+        for sym in (False, True):
+            name = "capytaine xOz" if sym else "capytaine full"
+            for npol, naz in CAPY_MESHES:
+                m = H.hemisphere(1.0, npol, naz)
+                _capy_once(H.hemisphere(1.0, 4, 8), w, sym)       # warm-up (tabulation, imports)
+                ts = [_capy_once(m, w, sym) for _ in range(repeat)]
+                t, ab = min(x[0] for x in ts), ts[-1][1]
+                ea, eb = _hulme_err(ab, K)
+                ok = abs(ea) < tol and abs(eb) < tol
+                print(f"   {name:<15} {npol:>3}x{naz:<3} N = {m.n_panels:>5}  {t:8.2f} s"
+                      f"                   errA {100 * ea:+7.3f} %  errB {100 * eb:+7.3f} %"
+                      f"{'  <- first within' if ok else ''}", flush=True)
+                if ok:
+                    first[name] = (npol, naz, t)
+                    break
+    print("   first mesh within %g %%: " % (100 * tol)
+          + "; ".join(f"{k} {v[0]}x{v[1]} {v[2]:.2f} s" for k, v in first.items()))
+    return first
 
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser()
     p.add_argument("--sizes", type=int, nargs="+", default=[1000, 2000, 4000])
+    p.add_argument("--K", type=float, nargs="+", default=[1.0], help=f"K values among {sorted(HULME)}")
+    p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--skip-capytaine", action="store_true")
-    p.add_argument("--desingularise", type=float, default=0.0)
+    p.add_argument("--skip-dense", action="store_true", help="skip the near=None ('before') assembly")
     a = p.parse_args()
-    bench_sizes(a.sizes, a.desingularise)
-    bench_hemisphere(a.skip_capytaine)
+    print(f"start: {_load()}; jax {jax.__version__}, {jax.devices()[0].platform}")
+    if a.sizes and a.sizes[0] > 0:
+        bench_sizes(a.sizes, a.repeat, dense=not a.skip_dense)
+    for K in a.K:
+        bench_hulme(K, a.skip_capytaine, a.repeat)
+    print(f"end: {_load()}")

@@ -344,6 +344,8 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
         raise ValueError("speed must be >= 0 (U > 0 ahead); for astern motion mirror the hull in x")
     if desingularise < 0 or not np.isfinite(desingularise):
         raise ValueError(f"desingularise must be >= 0 (a multiple of the panel size); got {desingularise}")
+    if not (far_ratio >= 0 and np.isfinite(far_ratio)):
+        raise ValueError(f"far_ratio must be finite and >= 0 (panel diameters); got {far_ratio}")
     if desingularise > 0 and speed > 0:
         raise ValueError("desingularise > 0 (free-surface sources raised above the surface) is verified"
                          " at speed = 0 only; at forward speed use desingularise=0 (panels on the surface)")
