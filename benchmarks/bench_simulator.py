@@ -27,6 +27,7 @@ peak memory <= 4 GB.
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import time
 
@@ -41,9 +42,24 @@ from jaxses.simulate import Settings, initial_state, state_scale, valid
 from jaxses.sweep import response_grid
 from jaxses.vessel import set_parameters
 
+GRAD_PARAMETERS = ["leakage.bow_coefficient", "leakage.stern_coefficient", "fan_cushion.slope"]
+
 
 def peak_rss_gb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
+
+
+def say(msg):
+    print(msg, flush=True)
+
+
+def load_average():
+    return "load average {:.2f}, {:.2f}, {:.2f} (1, 5, 15 min) on {} CPUs".format(*os.getloadavg(), os.cpu_count())
+
+
+def sub_sweep(n, m):
+    """m run indices spread evenly over the n runs of the sweep (all of them when m >= n)."""
+    return np.arange(n) if m is None or m >= n else np.unique(np.linspace(0, n - 1, m).round().astype(int))
 
 
 def main(argv=None):
@@ -56,6 +72,11 @@ def main(argv=None):
     ap.add_argument("--skip-grad", action="store_true")
     ap.add_argument("--grad-mode", choices=["forward", "reverse"], default="forward",
                     help="forward: jax.jacfwd with diffrax.ForwardMode; reverse: jax.grad, RecursiveCheckpointAdjoint")
+    ap.add_argument("--grad-params", type=int, default=len(GRAD_PARAMETERS),
+                    help=f"differentiate w.r.t. the first n of {GRAD_PARAMETERS}")
+    ap.add_argument("--grad-runs", type=int, default=None,
+                    help="gradient over this many runs spread over the sweep (default: the whole sweep); the "
+                         "forward sweep of the same runs is then compiled and timed too, for the ratio")
     ap.add_argument("--checkpoints", type=int, default=None,
                     help="RecursiveCheckpointAdjoint checkpoints for --grad-mode reverse (default: diffrax's)")
     ap.add_argument("--warm-time", type=float, default=None,
@@ -70,8 +91,9 @@ def main(argv=None):
     W = jnp.asarray(np.repeat(omega[None, :], 4, 0).ravel())
     A = jnp.asarray((steep[:, None] / k[None, :]).ravel())
     n = W.size
-    print(f"{vessel.name}: {len(steep)} steepnesses x {args.n_omega} frequencies = {n} runs, "
-          f"{args.transient} + {args.periods} encounter periods each, devices {jax.devices()}")
+    say(f"{vessel.name}: {len(steep)} steepnesses x {args.n_omega} frequencies = {n} runs, "
+        f"{args.transient} + {args.periods} encounter periods each, devices {jax.devices()}")
+    say(f"start: {load_average()}")
 
     if args.warm_time is None:
         t0 = time.perf_counter()
@@ -83,42 +105,14 @@ def main(argv=None):
         jax.block_until_ready(r)
         t_warm = time.perf_counter() - t0
         ok = int(np.sum(np.asarray(valid(r))))
-        print(f"sweep: compile+first run {t_first:.1f} s, warm run {t_warm:.2f} s ({ok}/{n} runs valid)")
+        say(f"sweep: compile+first run {t_first:.1f} s, warm run {t_warm:.2f} s ({ok}/{n} runs valid)")
     else:
         t_warm = args.warm_time
-        print(f"sweep: using the given warm time {t_warm:.2f} s")
-
+        say(f"sweep: using the given warm time {t_warm:.2f} s")
     rss_forward = peak_rss_gb()
-    if not args.skip_grad and args.warm_time is None:
-        target = jax.lax.stop_gradient(jnp.abs(r.heave))
-        names = ["leakage.bow_coefficient", "leakage.stern_coefficient", "fan_cushion.slope"]
-        x0 = {nm: jaxses.get_parameter(vessel, nm) for nm in names}
-        forward = args.grad_mode == "forward"
-        gset = Settings(n_transient=args.transient, n_periods=args.periods, samples_per_period=32,
-                        adjoint="forward" if forward else "recursive", checkpoints=args.checkpoints)
+    say(f"peak resident memory after the forward sweep: {rss_forward:.2f} GB")
 
-        def loss(x):
-            v = set_parameters(vessel, x)
-            rr = response_grid(v, W, A, gset)
-            return jnp.sum((jnp.abs(rr.heave) * 1.01 - target) ** 2)
-
-        g = jax.jit(jax.jacfwd(loss) if forward else jax.grad(loss))
-        t0 = time.perf_counter()
-        lowered = g.lower(x0)
-        t_gl = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        compiled = lowered.compile()
-        t_gc = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        grad = jax.block_until_ready(compiled(x0))
-        t_g = time.perf_counter() - t0
-        how = (f"forward mode, jax.jacfwd over {len(names)} parameters, diffrax.ForwardMode" if forward else
-               f"reverse mode, jax.grad, diffrax.RecursiveCheckpointAdjoint(checkpoints={args.checkpoints})")
-        print(f"gradient of the least-squares loss over the same {n}-run sweep ({how}): trace+lower {t_gl:.1f} s, "
-              f"compile {t_gc:.1f} s, run {t_g:.2f} s = {t_g / t_warm:.2f} x the warm forward sweep")
-        print("  d loss / d " + ", ".join(f"{nm} = {float(grad[nm]):.6g}" for nm in names))
-
-    # Baseline: scipy solve_ivp, one condition at a time.
+    # Baseline: scipy solve_ivp, one condition at a time (before the gradient, whose compile is long).
     from scipy.integrate import solve_ivp
 
     eq = jax.jit(equilibrium)(vessel)
@@ -142,10 +136,55 @@ def main(argv=None):
                         t_eval=T * (args.transient + np.arange(args.periods * 32) / 32))
         nfev += sol.nfev
     t_base = (time.perf_counter() - t0) * n / m
-    print(f"baseline scipy solve_ivp(RK45): {m} runs in {t_base * m / n:.1f} s ({nfev} RHS calls) "
-          f"-> {t_base:.1f} s for the full sweep (scaled); jaxses warm sweep is {t_base / t_warm:.1f} x faster")
-    print(f"peak resident memory: {rss_forward:.2f} GB after the forward sweep, {peak_rss_gb():.2f} GB at the end")
-    print("targets: warm sweep <= 20 s, >= 30x baseline, gradient <= 5x forward, memory <= 4 GB")
+    say(f"baseline scipy solve_ivp(RK45): {m} runs in {t_base * m / n:.1f} s ({nfev} RHS calls) "
+        f"-> {t_base:.1f} s for the full sweep (scaled); jaxses warm sweep is {t_base / t_warm:.1f} x faster")
+
+    if not args.skip_grad and args.warm_time is None:
+        sel = sub_sweep(n, args.grad_runs)
+        Wg, Ag = W[sel], A[sel]
+        ng = len(sel)
+        t_ref = t_warm
+        if ng < n:
+            # the ratio needs the forward time of the same runs: compile and time that sub-sweep too
+            rg = jax.block_until_ready(response_grid(vessel, Wg, Ag, settings))
+            t0 = time.perf_counter()
+            rg = jax.block_until_ready(response_grid(vessel, Wg, Ag * 1.0000001, settings))
+            t_ref = time.perf_counter() - t0
+            say(f"gradient on a sub-sweep of {ng} of the {n} runs (indices {sel.tolist()}): its forward sweep "
+                f"runs warm in {t_ref:.2f} s")
+        target = jax.lax.stop_gradient(jnp.abs(r.heave[sel]))
+        names = GRAD_PARAMETERS[: args.grad_params]
+        x0 = {nm: jaxses.get_parameter(vessel, nm) for nm in names}
+        forward = args.grad_mode == "forward"
+        gset = Settings(n_transient=args.transient, n_periods=args.periods, samples_per_period=32,
+                        adjoint="forward" if forward else "recursive", checkpoints=args.checkpoints)
+
+        def loss(x):
+            v = set_parameters(vessel, x)
+            rr = response_grid(v, Wg, Ag, gset)
+            return jnp.sum((jnp.abs(rr.heave) * 1.01 - target) ** 2)
+
+        g = jax.jit(jax.jacfwd(loss) if forward else jax.grad(loss))
+        how = (f"forward mode, jax.jacfwd over {len(names)} parameters, diffrax.ForwardMode" if forward else
+               f"reverse mode, jax.grad, diffrax.RecursiveCheckpointAdjoint(checkpoints={args.checkpoints})")
+        say(f"gradient ({how}) of the least-squares loss over {ng} runs: tracing ({load_average()})")
+        t0 = time.perf_counter()
+        lowered = g.lower(x0)
+        t_gl = time.perf_counter() - t0
+        say(f"  trace+lower {t_gl:.1f} s; compiling")
+        t0 = time.perf_counter()
+        compiled = lowered.compile()
+        t_gc = time.perf_counter() - t0
+        say(f"  compile {t_gc:.1f} s; running ({load_average()})")
+        t0 = time.perf_counter()
+        grad = jax.block_until_ready(compiled(x0))
+        t_g = time.perf_counter() - t0
+        say(f"  run {t_g:.2f} s = {t_g / t_ref:.2f} x the warm forward sweep of the same {ng} runs")
+        say("  d loss / d " + ", ".join(f"{nm} = {float(grad[nm]):.6g}" for nm in names))
+
+    say(f"peak resident memory: {rss_forward:.2f} GB after the forward sweep, {peak_rss_gb():.2f} GB at the end")
+    say(f"end: {load_average()}")
+    say("targets: warm sweep <= 20 s, >= 30x baseline, gradient <= 5x forward, memory <= 4 GB")
 
 
 if __name__ == "__main__":
