@@ -13,13 +13,13 @@ The radiation memory uses the state-space realisation (auxiliary ODE states, ada
 convolution over a stored velocity history needs a fixed step: `simulate_direct` advances a lax.scan
 with a preallocated history buffer and one Kvaerno3 step per time step; the two must agree (tests).
 
-The stern-bag shape (8 scaled unknowns of an implicit Newton solve, DESIGN 3.4) is carried along as
+The stern-bag shape (9 scaled unknowns of an implicit Newton solve, DESIGN 3.4) is carried along as
 extra ODE states with its exact rate from the implicit function theorem, so each right-hand side
 warm-starts the bag solve one step away from its solution and follows the water-contact branch.
 `Settings.bag_iterations` = 6 Newton iterations (10 from the calm-water shape before; 3 are too few
 where the water contact switches on or off, e.g. HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s).
-A second terminating event stops a run whose bag solve fails (the contact reaching the web junction,
-or the front span touching the water: outside the bag model).
+A second terminating event stops a run whose stern bag leaves its model (e.g. the wet deck at the bag
+reaching the water); the message names the reason (jaxses.seals.STATUS_MESSAGES) and the time.
 
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start"),
 so the transient is small; `n_transient` periods are discarded and `n_periods` whole encounter periods
@@ -39,6 +39,7 @@ import numpy as np
 from .dynamics import I_PC, I_PS, Diagnostics, diagnostics, layout_of, rhs, rhs_with_bag_guess, seal_states
 from .equilibrium import Equilibrium, _state_from, equilibrium
 from .linear import linear_state
+from .seals import STATUS_MESSAGES
 
 
 SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
@@ -75,9 +76,10 @@ class Run(eqx.Module):
     leading time axis; omega_e [rad/s]; status flags: solver_ok (the solver finished), finite (no NaN/inf),
     min_pc [Pa] and t_min_pc [s] (lowest cushion pressure), bag_ok (the bag solve converged throughout),
     left_physics (the run was stopped by the terminating event: p_c < 0 or a non-finite state; then
-    t_min_pc is the time it was stopped), left_bag_model (stopped because the stern-bag solve
-    failed: water contact reaching the web junction or the front span touching the water; t_min_pc is
-    again the stop time); t_stop [s]: where the integration ended (t1, an event, or a solver failure)."""
+    t_min_pc is the time it was stopped), left_bag_model (stopped because the stern bag left its model,
+    e.g. the wet deck at the bag reached the water; t_min_pc is again the stop time), bag_status (why:
+    an index into jaxses.seals.STATUS_MESSAGES, the bag's status at the stop; 0 otherwise); t_stop [s]:
+    where the integration ended (t1, an event, or a solver failure)."""
 
     t: jax.Array
     d: Diagnostics
@@ -91,6 +93,7 @@ class Run(eqx.Module):
     left_physics: jax.Array
     left_bag_model: jax.Array
     t_stop: jax.Array
+    bag_status: jax.Array
 
 
 def state_scale(vessel, layout):
@@ -177,7 +180,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     scale = state_scale(vessel, layout)
     y0 = initial_state(vessel, forcing, eq, layout, settings.warm_start)
     n = layout.size
-    # The stern-bag unknowns u ride along as 8 extra states: du/dt = du*/dt + (u* - u)/tau, where u* is
+    # The stern-bag unknowns u ride along as 9 extra states: du/dt = du*/dt + (u* - u)/tau, where u* is
     # the bag solution warm-started from u (settings.bag_iterations Newton steps) and du*/dt its exact
     # rate (implicit function theorem). The relaxation (tau = 1/omega_e) removes integration drift, so
     # u stays within one step of u*: the bag solve is cheap and follows the contact branch. u only
@@ -203,19 +206,24 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         return (y[I_PC] < 0.0) | jnp.any(~jnp.isfinite(z))
 
     def left_bag_model(t, z, args, **kwargs):
-        # Terminating event: the stern-bag solve fails at an accepted step (the water contact reaches the
-        # web junction or the front span touches the water: outside the bag model, DESIGN 3.4).
+        # Terminating event: the stern bag leaves its model at an accepted step (e.g. the wet deck at the
+        # bag reaches the water, DESIGN 3.4; jaxses.seals.STATUS_MESSAGES).
+        return ~bag_at(t, z).converged
+
+    def bag_at(t, z):
         y = z[:n] * scale
         q, _ = forcing.motion(t, y)
-        bag = seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its)[1]
-        return ~bag.converged
+        return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its)[1]
+
+    def at_end(t, z, args):
+        # the final time (the event time when a terminating event fires) and the bag's status there
+        return t, bag_at(t, z).status
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, t1, T / settings.samples_per_period, z0, args,
-        # the recorded outputs, and the final time (the event time when a terminating event fires)
-        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts, fn=save),
-                                    diffrax.SubSaveAt(t1=True, fn=lambda t, z, args: t)]),
+        # the recorded outputs, and the final time and bag status
+        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts, fn=save), diffrax.SubSaveAt(t1=True, fn=at_end)]),
         # dtmin (1e-7 of a period, not forced): a run whose right-hand side stops being finite fails
         # fast with dt_min_reached instead of shrinking its step until max_steps.
         stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-7 * T,
@@ -225,8 +233,9 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     )
     event = sol.result == diffrax.RESULTS.event_occurred
     ok = sol.result == diffrax.RESULTS.successful
+    bag_event = event & sol.event_mask[1]
     return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], event & sol.event_mask[0],
-                     event & sol.event_mask[1], sol.ys[1][0])
+                     bag_event, sol.ys[1][0][0], jnp.where(bag_event, sol.ys[1][1][0], 0))
 
 
 def _adjoint(settings: Settings):
@@ -236,7 +245,7 @@ def _adjoint(settings: Settings):
     return diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints)
 
 
-def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None) -> Run:
+def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None, bag_status=0) -> Run:
     leaves = jax.tree_util.tree_leaves(d)
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.floating)]))
     pc = d.p[..., 0]
@@ -250,7 +259,8 @@ def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, 
     return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite | stopped, min_pc=min_pc,
                t_min_pc=jnp.where(stopped, t_end, ts[i_min]),
                bag_ok=jnp.all(d.bag_converged | ~valid) & ~bag_event, n_steps=n_steps,
-               left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event), t_stop=t_end)
+               left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event), t_stop=t_end,
+               bag_status=jnp.asarray(bag_status, dtype=jnp.int32))
 
 
 def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings(),
@@ -349,9 +359,8 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
         if not flat.finite[i]:
             msgs.append(f"{tag}: the solution diverged (NaN or inf in the recorded signals)")
         if flat.left_bag_model[i]:
-            msgs.append(f"{tag}: the stern bag left the bag model's range at t = {flat.t_min_pc[i]:.4g} s "
-                        "(its water contact reached the web junction or its front span touched the water, "
-                        "i.e. the bag is deeply immersed); the run was stopped there")
+            msgs.append(f"{tag}: the stern bag left the bag model's range at t = {flat.t_min_pc[i]:.4g} s: "
+                        f"{STATUS_MESSAGES[int(flat.bag_status[i])]}; the run was stopped there")
         elif flat.left_physics[i]:
             msgs.append(f"{tag}: the run left the model's physical range at t = {flat.t_min_pc[i]:.4g} s "
                         "(cushion pressure fell below ambient, so the seals collapse, or the state diverged); "

@@ -35,7 +35,7 @@ class Response(eqx.Module):
     minus the calm equilibrium), mean_cushion_pressure [Pa]. omega, omega_e [rad/s], k [rad/m],
     amplitude [m]. steady_state_change [-]: relative change of the heave/pressure first harmonic between
     the first and last analysed period. Status: solver_ok, finite, bag_ok, min_pc [Pa], t_min_pc [s],
-    n_steps (solver steps taken), left_physics, left_bag_model, t_stop (see jaxses.simulate.Run).
+    n_steps (solver steps taken), left_physics, left_bag_model, t_stop, bag_status (see jaxses.simulate.Run).
     """
 
     omega: jax.Array
@@ -66,6 +66,7 @@ class Response(eqx.Module):
     left_physics: jax.Array
     left_bag_model: jax.Array
     t_stop: jax.Array
+    bag_status: jax.Array
 
 
 def calm_diagnostics(vessel, eq: Equilibrium, heading="head"):
@@ -96,7 +97,7 @@ def analyse(run: Run, forcing, eq: Equilibrium, calm, settings: Settings) -> Res
         steady_state_change=jnp.max(change),
         solver_ok=run.solver_ok, finite=run.finite, bag_ok=run.bag_ok, min_pc=run.min_pc, t_min_pc=run.t_min_pc,
         n_steps=run.n_steps, left_physics=run.left_physics, left_bag_model=run.left_bag_model,
-        t_stop=run.t_stop,
+        t_stop=run.t_stop, bag_status=run.bag_status,
     )
 
 

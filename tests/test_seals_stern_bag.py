@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxses.seals import SternBagResponse, SternBagSeal, stern_bag_response, stern_bag_shape
+from jaxses.seals import STATUS_MESSAGES, SternBagResponse, SternBagSeal, stern_bag_response, stern_bag_shape
 
 # DUTSES-like model scale: wet deck 0.05 m above calm water, beam 0.525 m, p_c 300 Pa, p_s 306 Pa.
 MODEL = dict(x_front=-1.5, z_front=0.05, x_aft=-1.62, z_aft=0.03, x_web=-1.60, z_web=0.05,
@@ -338,14 +338,16 @@ def test_contact_over_the_junction_is_continuous():
 def test_states_outside_the_model_are_flagged():
     # Model scale: at heave -0.04 the aft attachment (z = 0.03) is below the water: not converged.
     r = _solve(_model(), heave=-0.04)
-    assert not bool(r.converged)
+    assert not bool(r.converged) and int(r.status) > 0
     # A state inside the range is converged (control).
     assert bool(_solve(_model(), heave=-0.02).converged)
     full = SternBagSeal(**FULL)
     # The wet deck (A, z = 3 m) below the water: the flat would reach A (with contact over J at
     # p_c < p_s; with a concave front span, p_c > p_s, J stays clear up to there).
     for heave, p_c in ((-3.05, FULL_PC), (-3.05, 1.1 * FULL_PS)):
-        assert not bool(_solve(full, heave=heave, p_c=p_c, p_s=FULL_PS, beam=FULL_BEAM).converged)
+        r = _solve(full, heave=heave, p_c=p_c, p_s=FULL_PS, beam=FULL_BEAM)
+        assert not bool(r.converged)
+        assert "wet deck" in STATUS_MESSAGES[int(r.status)], (heave, p_c, int(r.status))
     assert bool(_solve(full, heave=-2.9, p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM).converged)
 
 

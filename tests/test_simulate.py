@@ -1,6 +1,7 @@
 """Time-domain simulation (issue 2 items 8-12): consistency with the linear model at small amplitude,
 physics checks in words, vmap == loop, gradients of simulated RAOs == finite differences."""
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import pytest
@@ -8,6 +9,7 @@ import pytest
 import jaxses
 from jaxses.equilibrium import equilibrium
 from jaxses.linear import linear_diagnostics
+from jaxses.seals import STATUS_MESSAGES
 from jaxses.dynamics import I_PC, I_PS, layout_of, make_forcing, seal_states
 from jaxses.simulate import PhysicsError, Settings, describe_failures, initial_bag_solution, initial_state
 from jaxses.sweep import response, response_grid
@@ -69,6 +71,16 @@ def test_large_waves_leave_physics_in_words(run_one, dutses):
     assert any(" s " in m and "t = " in m for m in msgs), msgs  # the time is named
     with pytest.raises(PhysicsError, match="A=0.2 m"):
         jaxses.check_run(r, "A=0.2 m")
+
+
+def test_bag_stop_names_the_reason(run_one):
+    """A run stopped by the stern-bag event says why in words (jaxses.seals.STATUS_MESSAGES), with the time."""
+    r = run_one(4.0, 2e-4)
+    stopped = eqx.tree_at(lambda x: (x.left_bag_model, x.bag_status, x.t_min_pc), r,
+                          (jnp.asarray(True), jnp.asarray(4, dtype=jnp.int32), jnp.asarray(1.25)))
+    msgs = describe_failures(stopped, "case")
+    assert any(STATUS_MESSAGES[4] in m and "t = 1.25 s" in m for m in msgs), msgs
+    assert int(r.bag_status) == 0 and not describe_failures(r)
 
 
 def test_raos_refuses_bad_arguments(dutses):

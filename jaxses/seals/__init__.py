@@ -12,6 +12,7 @@ from .bow_finger import BowFingerSeal as BowFingerSeal
 from .bow_finger import BowSealResponse as BowSealResponse
 from .bow_finger import body_to_earth as body_to_earth
 from .bow_finger import bow_seal_response as bow_seal_response
+from .stern_bag import STATUS_MESSAGES as STATUS_MESSAGES
 from .stern_bag import SternBagResponse as SternBagResponse
 from .stern_bag import SternBagSeal as SternBagSeal
 from .stern_bag import stern_bag_response as stern_bag_response

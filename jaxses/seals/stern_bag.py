@@ -83,6 +83,7 @@ from jaxtyping import Array, ArrayLike, Float
 from .bow_finger import _check, _is_concrete, body_to_earth
 
 __all__ = [
+    "STATUS_MESSAGES",
     "SternBagSeal",
     "SternBagResponse",
     "stern_bag_response",
@@ -101,6 +102,16 @@ _T_MIN = 1e-13  # smallest membrane tension in Newton iterates [scaled by p_ref 
 # Largest Newton step per unknown (scaled units; at least half the unknown's magnitude).
 _CAPS = np.array([0.5, 0.5, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5])
 N_UNKNOWNS = _CAPS.size  # size of ``SternBagResponse.solution``
+# ``SternBagResponse.status``: why a state is outside the bag model (0: inside it).
+STATUS_MESSAGES = (
+    "inside the bag model",
+    "the bag shape solve did not converge",
+    "a membrane tension fell to zero",
+    "the water contact reached the aft attachment (transom)",
+    "the wet deck at the bag's forward attachment reached the water",
+    "the water contact over the web junction left the aft span",
+    "the front span or the web junction went below the water line away from the contact",
+)
 _STEPS = (1.0, 0.5, 0.25, 0.1, 0.03)
 
 
@@ -296,9 +307,11 @@ class SternBagResponse(eqx.Module):
         water_height, water_slope, x_ref: the water line used [m], [-], [m].
         residual: max-norm of the scaled residual at the solution [-].
         converged: True when the solution is valid (bool): residual < 1e-9, both membrane tensions
-            positive, the contact flat strictly inside the aft lobe (it has not reached J or the aft
-            attachment C) and neither the front span nor J below the water line. False flags a
-            state outside the model (e.g. the aft attachment or J immersed); do not trust it.
+            positive, the contact flat reaching neither the aft attachment C nor the forward one A
+            (the wet deck), a non-negative aft flat, and neither the front arc nor J below the water
+            line. False flags a state outside the model (e.g. C or A immersed); do not trust it.
+        status: why a state is outside the model (int32; 0 when converged): the index into
+            ``STATUS_MESSAGES`` of the first failed check.
         solution: the scaled unknowns (N_UNKNOWNS = 9,) of the solve, to warm-start a nearby solve (``guess``).
     """
 
@@ -332,6 +345,7 @@ class SternBagResponse(eqx.Module):
     x_ref: Array
     residual: Array
     converged: Array
+    status: Array
     solution: Array
 
 
@@ -679,10 +693,20 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
     # aft flat, no penetration of the water by the front arc or the junction (this also excludes
     # contact over J with a concave front span, which would approach the water from below).
     tol = 1e-6 * prm.ls
-    contact_ok = (l_total <= 0) | ((lr - s1 > tol) & (l > -tol) & (lfr > tol))
-    no_penetration = (jnp.minimum(h_front, _height(j, prm)) > -tol)
-    converged = ((res < 1e-9) & (tf > 0) & (ta > 0) & jnp.isfinite(res) & contact_ok
-                 & no_penetration)
+    in_contact = l_total > 0
+    checks = [  # (state is outside the model, STATUS code); the first that fails is reported
+        (~(_height(a, prm) > -tol), 4),  # known from the inputs alone, whatever the solve did
+        (~((res < 1e-9) & jnp.isfinite(res)), 1),
+        (~((tf > 0) & (ta > 0)), 2),
+        (in_contact & ~(lr - s1 > tol), 3),
+        (in_contact & ~(lfr > tol), 4),
+        (in_contact & ~(l > -tol), 5),
+        (~(jnp.minimum(h_front, _height(j, prm)) > -tol), 6),
+    ]
+    status = jnp.int32(0)
+    for bad, code in reversed(checks):
+        status = jnp.where(bad, jnp.int32(code), status)
+    converged = status == 0
     return SternBagResponse(
         clearance=clearance, contact_length=l_total, contact_length_front=lff, volume=area * beam,
         cushion_area=cushion_area,
@@ -691,7 +715,7 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
         tension_front=tf, tension_aft=ta, tension_web=tw, kappa_front=kf, kappa_aft=ka,
         x_J=j[0], z_J=j[1], x_A=a[0], z_A=a[1], x_C=c[0], z_C=c[1], x_W=w[0], z_W=w[1],
         s_bottom=s1, water_height=prm.h, water_slope=prm.slope, x_ref=prm.xref,
-        residual=res, converged=converged, solution=u,
+        residual=res, converged=converged, status=status, solution=u,
     )
 
 
