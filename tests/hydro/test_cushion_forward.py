@@ -117,8 +117,9 @@ def test_forward_speed_convergence():
 @pytest.mark.slow
 def test_timman_newman_wigley():
     """Slender Wigley hull, U = 0.3 m/s, omega = 4 rad/s: A35 = -A53, B35 = -B53 (fore-aft
-    symmetric hull). Measured: A35, A53 = 3.157, -3.162; B35, B53 = -6.815, 6.815 (without the
-    hull's lid images 3.10, -3.08 and -6.84, 6.83)."""
+    symmetric hull). Measured: A35, A53 = 3.155, -3.153; B35, B53 = -6.813, 6.803 (far_ratio 6:
+    3.155, -3.153, -6.814, 6.802; this docstring said 3.157, -3.162, -6.815, 6.815 before; without
+    the hull's lid images 3.10, -3.08 and -6.84, 6.83)."""
     m = H.wigley(2.0, 0.2, 0.125, nx=16, nz=4)
     fs = H.free_surface_grid(m, 4.0, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
     ds = H.solve(m, [4.0], speed=0.3, free_surface=fs, wave_directions=("head",))
