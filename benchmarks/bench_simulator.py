@@ -1,25 +1,39 @@
 """Benchmark of the nonlinear simulator (issue 2): prints ratios against baselines measured in the same run.
 
     python benchmarks/bench_simulator.py [--n-omega 32] [--periods 30] [--baseline-conditions 4]
+        [--grad-runs N] [--grad-params n] [--skip-grad]
 
-Figures printed:
+Figures printed, each as soon as it is known (the load average at start and end too: the figures are
+only comparable on a quiet machine):
 * compile time and warm time of one jit-compiled vmapped HYDROSES sweep, 4 steepnesses x n_omega
   frequencies, full nonlinear model, `--periods` encounter periods analysed after the transient;
-* the exact gradient of a least-squares loss over the same sweep (w.r.t. leakage and fan parameters): its
-  trace+lower and compile times and its run time as a ratio to the warm forward time. `--grad-mode
-  forward` (default): forward mode, jax.jacfwd over the n_p = 3 parameters, with diffrax.ForwardMode
-  (Settings(adjoint="forward")); the n_p tangents ride along the same solver steps (1 x 2 HYDROSES sweep,
-  1 + 2 periods, loaded 2-core machine: run 0.44 s against 0.27 s forward, compile 168 s against 69 s).
-  `--grad-mode reverse`: jax.grad through diffrax.RecursiveCheckpointAdjoint (`--checkpoints`); its
-  compile is impractical on a small machine (the same 1 x 2 sweep did not finish tracing and compiling in
-  23 min and grew past 14 GB on 2 loaded cores). The gradient is compiled ahead of time
-  (jit(...).lower(x).compile()), so its run time contains no compilation;
 * peak resident memory of the process after the forward sweep and at the end (the gradient's compile
   included);
 * the baseline: the same equations integrated by scipy.integrate.solve_ivp (RK45, same tolerances), one
   condition at a time from Python, with the right-hand side evaluated by NumPy calls into the same model
   function (jitted per call: the straightforward way to drive these equations from SciPy). The baseline
-  runs `--baseline-conditions` conditions and is scaled to the full sweep (stated in the output).
+  runs `--baseline-conditions` conditions and is scaled to the full sweep (stated in the output). It runs
+  before the gradient, so its figures survive a gradient that takes too long;
+* the exact gradient of a least-squares loss over the same sweep (w.r.t. leakage and fan parameters,
+  `--grad-params` of them): its trace+lower and compile times and its run time as a ratio to the warm
+  forward time. `--grad-runs N`: the gradient over N runs spread over the sweep instead; the forward
+  sweep of those runs is then compiled and timed too, and the ratio is to it (the output says so).
+  `--grad-mode forward` (default): forward mode, jax.jacfwd over the parameters, with diffrax.ForwardMode
+  (Settings(adjoint="forward")); the tangents ride along the same solver steps (1 x 2 HYDROSES sweep,
+  1 + 2 periods, loaded 2-core machine: run 0.44 s against 0.27 s forward, compile 168 s against 69 s).
+  `--grad-mode reverse`: jax.grad through diffrax.RecursiveCheckpointAdjoint (`--checkpoints`); its
+  compile is impractical on a small machine (the same 1 x 2 sweep did not finish tracing and compiling in
+  23 min and grew past 14 GB on 2 loaded cores). The gradient is compiled ahead of time
+  (jit(...).lower(x).compile()), so its run time contains no compilation.
+Measured (default arguments, 2 CPU cores shared with other workers' jobs, load average 7.5 at the start,
+6.4 when the gradient began; jax 0.10.2 CPU): sweep compile + first run 1123 s, warm run 467 s
+(84/128 runs valid); peak memory 2.71 GB after the forward sweep; baseline 4 runs in 53.8 s (51002 RHS
+calls) -> 1721 s scaled to the sweep, so the warm sweep is 3.7 x faster; gradient (3 parameters, all 128 runs): trace+lower 57.3 s, compile 335.1 s, then its run hung
+in the XLA CPU runtime (no CPU time for minutes, the main thread blocked in
+CpuPjRtRawLoadedExecutable::Execute -> BlockUntilReady, every XLA worker thread idle waiting for work;
+resident memory 8.5 GB by then) and was killed after 7 min; the same happened in an earlier session.
+XLA_FLAGS=--xla_cpu_use_thunk_runtime=false is ignored by this jaxlib ("no longer supported").
+Not yet measured: the gradient's run time and ratio; try --grad-runs / --grad-params.
 Targets (issue 2): warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward,
 peak memory <= 4 GB.
 """
