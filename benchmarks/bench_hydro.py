@@ -17,30 +17,30 @@
 
 Times are wall-clock seconds on this machine (best of ``--repeat`` runs). Not a test.
 
-Measured (one run, 2-core machine shared with other jobs: load average 6.6 at the start,
-7.5 at the end; jax 0.10.2 CPU, float64):
+Measured (one run, 2-core machine shared with other jobs: load average 2.1 at the start,
+4.6 at the end; jax 0.10.2 CPU, float64):
 
        N  near list  assembly  asm(None)  solve  LAPACK LU  solve/LU  asm/solve  None/solve
-    1024      0.086     0.171      1.826  0.444      0.268      1.66       0.58        4.11
-    2096      0.064     0.861      5.728  0.945      0.786      1.20       0.98        6.06
-    4336      0.094     3.142     36.036  8.423      6.992      1.20       0.38        4.28
+    1024      0.026     0.175      1.129  0.331      0.248      1.34       0.61        3.41
+    2096      0.048     0.636      5.067  1.057      0.747      1.41       0.65        4.79
+    4336      0.103     3.642     25.307  5.861      5.350      1.10       0.64        4.32
 
 (asm/solve counts the near-list build; exact pairs 5.8 / 2.6 / 1.2 % of all pair-images;
-compile 15.1 / 6.7 / 7.2 s.) Targets: assembly <= solve met at all three N (it was 4.1-6.1x
-the solve with near=None, the previous default); solve within 1.5x LAPACK met at 2096 and
-4336, missed at 1024 (1.66; 1.07 in an earlier run on a quieter machine: at this size the
-timings vary by +-50 % with the load).
+compile 4.0 / 6.1 / 9.2 s.) Targets: assembly <= solve met at all three N (0.61-0.65x; with
+near=None, the previous default, 3.4-4.8x); solve within 1.5x LAPACK met (1.10-1.41x). An
+earlier run at load 6.6-7.5 gave assembly 0.17 / 0.86 / 3.14 s, near=None 1.83 / 5.73 /
+36.0 s, solve 0.44 / 0.95 / 8.42 s, LU 0.27 / 0.79 / 6.99 s (solve/LU 1.66 at N = 1024):
+at these sizes the timings vary by tens of per cent with the load.
 
 Hemisphere heave at K = 1, first mesh within 1 % of Hulme for both A33 and B33:
-  jaxses 12x32 (N = 2640 unknowns, half hull + free surface): A +1.00 % (+0.999 %),
-  B +0.66 %, 4.91 s per frequency (compile 12.6 s); 8x24: +3.94 %, +3.84 %; 16x32 (checked
-  separately): +0.34 %, +0.31 %, 4.45 s.
-  Capytaine 3.0.0 on the same hull panels (no free-surface panels; A converges slowly,
-  +1.17 % at 32x64): 48x64 (3072 panels) A +0.94 %, B -0.44 %, 9.77 s on the full mesh,
-  6.38 s with the xOz reflection symmetry.
-So jaxses reaches 1 % in 0.77x the time of Capytaine with symmetry (0.50x without), i.e.
-the "no slower than Capytaine" target is met at K = 1, by a margin comparable with the
-timing noise of this loaded machine.
+  jaxses 12x32 (N = 2640 unknowns, half hull + free surface): A +0.999 %, B +0.655 %,
+  3.15 s per frequency (compile 8.8 s); 8x24: +3.94 %, +3.84 %. 12x32 is only just within;
+  16x32 (checked separately, loaded machine): +0.34 %, +0.31 %, 4.45 s.
+  Capytaine 3.0.0 on the same hull panels (A converges slowly, +1.17 % at 32x64): 48x64
+  (3072 panels) A +0.941 %, B -0.441 %, 10.26 s on the full mesh, 8.14 s with the xOz
+  reflection symmetry.
+So jaxses reaches 1 % in 0.39x the time of Capytaine with symmetry (0.31x without): the
+"no slower than Capytaine" target is met at K = 1 (loaded run: 4.91 s vs 6.38 / 9.77 s).
 """
 
 from __future__ import annotations

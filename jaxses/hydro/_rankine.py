@@ -105,9 +105,9 @@ def assemble(col_pts, col_nrm, side, src_verts, depth=math.inf, want_x=None, bat
     the list must match src_verts, depth and lid)
     evaluates the Gauss rule for every pair as N x 4 point sources and the exact integrals
     only on the listed pairs, added as (exact - Gauss) corrections: the same values to
-    rounding (tests/hydro/test_influence.py), 7-11x faster (benchmarks/bench_hydro.py,
-    hemisphere + free surface: N = 1024 / 2096 / 4336 in 0.17 / 0.86 / 3.14 s vs 1.83 / 5.73 /
-    36.0 s, on a loaded 2-core machine).
+    rounding (tests/hydro/test_influence.py), 6-8x faster (benchmarks/bench_hydro.py,
+    hemisphere + free surface: N = 1024 / 2096 / 4336 in 0.18 / 0.64 / 3.64 s vs 1.13 / 5.07 /
+    25.3 s on a shared 2-core machine).
     """
     imgs = _images(src_verts, depth, lid)
     if near is not None:
