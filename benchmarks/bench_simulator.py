@@ -29,7 +29,8 @@ Measured (default arguments, 2 CPU cores shared with other workers' jobs, load a
 6.4 when the gradient began; jax 0.10.2 CPU): sweep compile + first run 1123 s, warm run 467 s
 (84/128 runs valid); peak memory 2.71 GB after the forward sweep; baseline 4 runs in 53.8 s (51002 RHS
 calls) -> 1721 s scaled to the sweep, so the warm sweep is 3.7 x faster; gradient (3 parameters, all
-128 runs): trace+lower 57.3 s, compile 335.1 s, then its run hung in the XLA CPU runtime (no CPU time for minutes, the main thread blocked in
+128 runs): trace+lower 57.3 s, compile 335.1 s, then its run hung in the XLA CPU runtime (no CPU time
+for minutes, the main thread blocked in
 CpuPjRtRawLoadedExecutable::Execute -> BlockUntilReady, every XLA worker thread idle waiting for work;
 resident memory 8.5 GB by then) and was killed after 7 min; the same happened in an earlier session.
 XLA_FLAGS=--xla_cpu_use_thunk_runtime=false is ignored by this jaxlib ("no longer supported").
