@@ -38,10 +38,12 @@ with phi the angle [rad] through which the aft arc must turn from J to become pa
 (phi > 0: the aft arc descends from J, as it must while J is clear; phi = 0: its tangent at J lies
 along the water). The contact condition becomes min(l + l_f, h_min) = 0. The transition is
 continuous: phi -> 0 as the aft flat reaches J, and l_f grows from zero.
-LIMITATIONS (flagged by ``converged`` = False): the front span touching the water away from J (it
-would enclose a pocket at ambient pressure under the bag); contact over J with a concave front span
-(p_c > p_s: the front arc would approach the water from below); the flat reaching A or C; the aft
-flat length l < 0 in the straddling state (the flat would lie on the front span only).
+LIMITATIONS (flagged by ``converged`` = False, the reason in ``status``): the front span touching the
+water forward of J (a front span bulging into the cushion when p_s >> p_c; it would trap an air pocket
+between two contacts, which the model does not have); contact over J with a concave front span
+(p_c > p_s: the front arc would approach the water from below; in the tests J stays clear of the water
+up to wet-deck immersion then); the flat reaching A (the wet deck) or C; the aft flat length l < 0 in
+the straddling state (the flat would lie on the front span only).
 
 Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l, l_f) (9, scaled by L_s = length_front +
 length_aft and p_ref = max(|p_s|, |p_c|, 1 Pa)): front and aft chord-length constraints
