@@ -34,7 +34,12 @@ for minutes, the main thread blocked in
 CpuPjRtRawLoadedExecutable::Execute -> BlockUntilReady, every XLA worker thread idle waiting for work;
 resident memory 8.5 GB by then) and was killed after 7 min; the same happened in an earlier session.
 XLA_FLAGS=--xla_cpu_use_thunk_runtime=false is ignored by this jaxlib ("no longer supported").
-Not yet measured: the gradient's run time and ratio; try --grad-runs / --grad-params.
+With XLA_FLAGS=--xla_cpu_multi_thread_eigen=false (set by default here, --eigen-threads to undo) the
+hang did not occur: --n-omega 1 --grad-runs 2 --baseline-conditions 1 (load 2.2-3.1): sweep compile +
+first run 111.9 s, warm 10.25 s (3/4 valid), baseline 9.7 x slower, gradient over 2 runs compile
+220.4 s, run 15.51 s = 2.59 x their warm forward sweep (6.00 s), peak memory 9.33 GB at the end (the
+gradient's compile); its value was NaN because one of the 2 runs was stopped outside the model, so the
+loss is now over the valid runs only. Without the flag, a gradient over 8 runs (--n-omega 4) hung too.
 Targets (issue 2): warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward,
 peak memory <= 4 GB.
 """
@@ -43,6 +48,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
+
+if "--eigen-threads" not in sys.argv:
+    # the forward-mode gradient's run deadlocked in the XLA CPU runtime with the multithreaded Eigen
+    # kernels (see the docstring); single-threaded Eigen avoids it. Set before jax is imported.
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false").strip()
 import resource
 import time
 
@@ -85,6 +96,8 @@ def main(argv=None):
     ap.add_argument("--transient", type=int, default=5)
     ap.add_argument("--baseline-conditions", type=int, default=4)
     ap.add_argument("--skip-grad", action="store_true")
+    ap.add_argument("--eigen-threads", action="store_true",
+                    help="keep XLA's multithreaded Eigen CPU kernels (by default they are off: with them the gradient run deadlocked)")
     ap.add_argument("--grad-mode", choices=["forward", "reverse"], default="forward",
                     help="forward: jax.jacfwd with diffrax.ForwardMode; reverse: jax.grad, RecursiveCheckpointAdjoint")
     ap.add_argument("--grad-params", type=int, default=len(GRAD_PARAMETERS),
@@ -167,7 +180,10 @@ def main(argv=None):
             t_ref = time.perf_counter() - t0
             say(f"gradient on a sub-sweep of {ng} of the {n} runs (indices {sel.tolist()}): its forward sweep "
                 f"runs warm in {t_ref:.2f} s")
-        target = jax.lax.stop_gradient(jnp.abs(r.heave[sel]))
+        # the loss is over the valid runs only (a run stopped outside the model has no RAO); where() picks
+        # the tangents too, so the stopped runs contribute exactly zero, not NaN
+        ok_g = jnp.asarray(np.asarray(valid(r))[sel])
+        target = jax.lax.stop_gradient(jnp.where(ok_g, jnp.abs(r.heave[sel]), 0.0))
         names = GRAD_PARAMETERS[: args.grad_params]
         x0 = {nm: jaxses.get_parameter(vessel, nm) for nm in names}
         forward = args.grad_mode == "forward"
@@ -177,7 +193,7 @@ def main(argv=None):
         def loss(x):
             v = set_parameters(vessel, x)
             rr = response_grid(v, Wg, Ag, gset)
-            return jnp.sum((jnp.abs(rr.heave) * 1.01 - target) ** 2)
+            return jnp.sum(jnp.where(ok_g, jnp.abs(rr.heave) * 1.01 - target, 0.0) ** 2)
 
         g = jax.jit(jax.jacfwd(loss) if forward else jax.grad(loss))
         how = (f"forward mode, jax.jacfwd over {len(names)} parameters, diffrax.ForwardMode" if forward else
