@@ -39,7 +39,9 @@ hang did not occur: --n-omega 1 --grad-runs 2 --baseline-conditions 1 (load 2.2-
 first run 111.9 s, warm 10.25 s (3/4 valid), baseline 9.7 x slower, gradient over 2 runs compile
 220.4 s, run 15.51 s = 2.59 x their warm forward sweep (6.00 s), peak memory 9.33 GB at the end (the
 gradient's compile); its value was NaN because one of the 2 runs was stopped outside the model, so the
-loss is now over the valid runs only. Without the flag, a gradient over 8 runs (--n-omega 4) hung too.
+loss is now over the valid runs only: rerun (load 0.9-1.6) warm sweep 14.87 s, baseline 8.0 x slower,
+gradient run 14.07 s = 2.17 x its forward sweep (6.47 s), finite. Without the flag, a gradient over 8 runs
+(--n-omega 4) hung too.
 Targets (issue 2): warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward,
 peak memory <= 4 GB.
 """
