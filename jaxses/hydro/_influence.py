@@ -101,17 +101,11 @@ _GP = 0.5 * (1.0 + jnp.array([-1.0, 1.0]) / jnp.sqrt(3.0))
 
 
 def _gauss(P, verts):
-    """2x2 Gauss quadrature of 1/r over bilinear quadrilaterals (far field)."""
-    u = jnp.array([_GP[0], _GP[1], _GP[0], _GP[1]])
-    v = jnp.array([_GP[0], _GP[0], _GP[1], _GP[1]])
-    v0, v1, v2, v3 = verts[:, 0], verts[:, 1], verts[:, 2], verts[:, 3]
-    # bilinear map X(u,v) and its Jacobian
-    X = ((1 - u)[None, :, None] * (1 - v)[None, :, None] * v0[:, None] + u[None, :, None] * (1 - v)[None, :, None] * v1[:, None]
-         + u[None, :, None] * v[None, :, None] * v2[:, None] + (1 - u)[None, :, None] * v[None, :, None] * v3[:, None])
-    Xu = (1 - v)[None, :, None] * (v1 - v0)[:, None] + v[None, :, None] * (v2 - v3)[:, None]
-    Xv = (1 - u)[None, :, None] * (v3 - v0)[:, None] + u[None, :, None] * (v2 - v1)[:, None]
-    J = jnp.linalg.norm(jnp.cross(Xu, Xv), axis=-1) * 0.25      # weight 1/4 each
-    D = P[None, None, :] - X
+    """2x2 Gauss quadrature of 1/r over bilinear quadrilaterals (far field): I (n,) and grad I
+    (n,3) for one field point P (3,), or for pairs with panel n seen from P[n] (P (n,3));
+    nodes and weights from `gauss_points`."""
+    X, J = gauss_points(verts)
+    D = (P[None, None, :] if P.ndim == 1 else P[:, None, :]) - X
     rr = jnp.linalg.norm(D, axis=-1)
     I = jnp.sum(J / rr, axis=1)
     gradI = -jnp.sum((J / rr**3)[..., None] * D, axis=1)
@@ -208,24 +202,8 @@ def panel_integrals_pre(P, verts, geom, far_ratio=FAR_RATIO):
     dist = jnp.linalg.norm(P[None, :] - cen, axis=-1)
     far = dist > far_ratio * diam
     Pf = jnp.where(far[:, None], P[None, :], P[None, :] + 10.0 * diam[:, None] + 1.0)
-    Ig, gg = _gauss_many(Pf, verts)
+    Ig, gg = _gauss(Pf, verts)
     return jnp.where(far, Ig, Ie), jnp.where(far[:, None], gg, ge), om
-
-
-def _gauss_many(Pf, verts):
-    """2x2 Gauss quadrature of 1/r for panel j seen from its own point Pf[j]."""
-    u = jnp.array([_GP[0], _GP[1], _GP[0], _GP[1]])
-    v = jnp.array([_GP[0], _GP[0], _GP[1], _GP[1]])
-    v0, v1, v2, v3 = verts[:, 0], verts[:, 1], verts[:, 2], verts[:, 3]
-    uu, vv = u[None, :, None], v[None, :, None]
-    X = ((1 - uu) * (1 - vv) * v0[:, None] + uu * (1 - vv) * v1[:, None]
-         + uu * vv * v2[:, None] + (1 - uu) * vv * v3[:, None])
-    Xu = (1 - vv) * (v1 - v0)[:, None] + vv * (v2 - v3)[:, None]
-    Xv = (1 - uu) * (v3 - v0)[:, None] + uu * (v2 - v1)[:, None]
-    J = jnp.linalg.norm(jnp.cross(Xu, Xv), axis=-1) * 0.25
-    D = Pf[:, None, :] - X
-    rr = jnp.linalg.norm(D, axis=-1)
-    return jnp.sum(J / rr, axis=1), -jnp.sum((J / rr**3)[..., None] * D, axis=1)
 
 
 def panel_integrals(P, verts, far_ratio=FAR_RATIO):
@@ -236,18 +214,4 @@ def panel_integrals(P, verts, far_ratio=FAR_RATIO):
     beyond. Both branches are evaluated and selected with jnp.where (no Python control flow
     on traced values); the far branch is finite everywhere away from its own points.
     """
-    nrm, nu, dk = _panel_geometry(verts)
-    Ie, ge, om = _exact(P, verts, nrm, nu, dk)
-    if far_ratio is None:
-        return Ie, ge, om
-    cen = jnp.mean(verts, axis=1)
-    diam = jnp.max(jnp.linalg.norm(verts - cen[:, None, :], axis=-1), axis=1) * 2.0
-    dist = jnp.linalg.norm(P[None, :] - cen, axis=-1)
-    far = dist > far_ratio * diam
-    # keep the far branch finite where unused (P may coincide with a Gauss point)
-    Pf = jnp.where(far[:, None], P[None, :], P[None, :] + 10.0 * diam[:, None] + 1.0)
-    Ig, gg = jax.vmap(lambda p, v: _gauss(p, v[None]))(Pf, verts)
-    Ig, gg = Ig[:, 0], gg[:, 0]
-    I = jnp.where(far, Ig, Ie)
-    g = jnp.where(far[:, None], gg, ge)
-    return I, g, om
+    return panel_integrals_pre(P, verts, panel_geometry(verts), far_ratio)
