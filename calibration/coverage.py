@@ -1,12 +1,14 @@
 """Coverage check of a shipped synthetic data set: are its stated uncertainties and the Gauss-Newton standard
 errors consistent with the scatter of fits over independent noise draws?
 
-    python -m calibration.coverage NAME [--draws 200] [--first-seed 1000] [--max-iter 40]
+    python -m calibration.coverage NAME [--draws 200] [--first-seed 1000] [--max-iter 40] [--starts 1]
 
 For the data set NAME of `calibration.make_datasets.DATASETS` the exact model output at the true parameters
 is computed once (`synthesize(noise=False)`); then for each seed in first_seed ... first_seed + draws - 1 the
 noise of the documented noise model is drawn exactly as `make_datasets` draws it, the sidecar's parameters
-are fitted by Levenberg-Marquardt from the documented start values and the Gauss-Newton standard errors are
+are fitted by Levenberg-Marquardt from the documented start values (with --starts N: the best of N starts,
+the start perturbations of `calibration.fit.start_points` with the defaults of `jaxses calibrate --starts N`,
+so the estimator studied is the one the command line uses) and the Gauss-Newton standard errors are
 computed. If the weights and the model are right, the deviations (fitted - true)/se are ~ N(0, 1) (mean 0,
 sd 1, |dev| > 2 in 4.6 % of draws) and chi^2/dof has mean 1 and sd sqrt(2/dof). The documented seed of the
 shipped set is fitted too and placed within that distribution (percentile of its chi^2, of |dev|).
@@ -27,37 +29,40 @@ import numpy as np
 __all__ = ["draw_noise", "coverage", "main"]
 
 
-def draw_noise(clean, seed):
-    """TankData `clean` (noise-free, uncertainty = sigma) with the documented noise of `make_datasets` for seed."""
+def draw_noise(clean, seed, p=None):
+    """TankData `clean` (noise-free, uncertainty = sigma) with the documented noise of `make_datasets` for seed,
+    drawn by `make_datasets.draw` on the exact complex model output p (`synthesize(..., with_prediction=True)`),
+    so that the draw of the documented seed IS the shipped set. Without p it is rebuilt from clean: exact for
+    rows with a phase; for amplitude-only rows the phase of the model output is unknown and the value |a| is
+    used instead, which gives the same distribution but not the same draw."""
+    from .make_datasets import draw
     from .tankdata import QUANTITIES
 
-    p = clean.value * np.exp(1j * np.where(np.isfinite(clean.phase), clean.phase, 0.0))
-    sigma = clean.uncertainty
+    if p is None:
+        p = clean.value * np.exp(1j * np.where(np.isfinite(clean.phase), clean.phase, 0.0))
     mean = np.array([QUANTITIES[q].kind == "mean" for q in clean.quantity])
-    rng = np.random.default_rng(seed)
-    n1, n2 = rng.standard_normal(len(p)), rng.standard_normal(len(p))
-    pm = p + sigma * (n1 + 1j * n2)
-    value = np.where(mean, p.real + sigma * n1, np.abs(pm))
-    phase = np.where(np.isfinite(clean.phase), np.angle(pm), np.nan)
+    value, phase = draw(p, clean.uncertainty, mean, np.isfinite(clean.phase), seed)
     return dataclasses.replace(clean, value=value, phase=phase)
 
 
-def _fit_one(data, vessel, spec, start, model, prepare, max_iter):
+def _fit_one(data, vessel, spec, start, model, prepare, max_iter, starts=1):
     from .fit import FitOptions, fit
     from .problem import make_problem
     from .uncertainty import gauss_newton
 
     pr = make_problem(data, vessel, spec.params, model=model, prepare=prepare, initial=start)
-    res = fit(pr, FitOptions(optimizer="lm", max_iter=max_iter))
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=max_iter, starts=starts))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         unc = gauss_newton(pr, res.z, warn=False)
     return res, unc
 
 
-def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int = 40, verbose: bool = True):
-    """Fit `draws` independent noise draws of data set `name`; returns a dict with the deviations [draws, p],
-    chi2/dof [draws], iterations, convergence flags and the documented seed's deviations and chi2."""
+def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int = 40, verbose: bool = True,
+             starts: int = 1):
+    """Fit `draws` independent noise draws of data set `name` (each by the best of `starts` LM starts);
+    returns a dict with the deviations [draws, p], chi2/dof [draws], iterations, convergence flags and the
+    documented seed's deviations and chi2."""
     from .make_datasets import DATASETS, synthesize
     from .models import get_model
 
@@ -65,7 +70,7 @@ def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int 
     if spec.model != "linear":
         raise ValueError(f"{name}: coverage is only practical with the linear model (it is {spec.model!r})")
     t0 = time.perf_counter()
-    clean, vessel = synthesize(spec, noise=False)
+    clean, vessel, p = synthesize(spec, noise=False, with_prediction=True)
     truth, start = clean.metadata["true_parameters"], clean.metadata["start_parameters"]
     model, prepare = get_model(spec.model)
     if verbose:
@@ -74,12 +79,12 @@ def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int 
     def deviations(res, unc):
         return np.array([(res.values[n] - truth[n]) / unc.std_error[j] for j, n in enumerate(spec.params)])
 
-    res, unc = _fit_one(draw_noise(clean, spec.seed), vessel, spec, start, model, prepare, max_iter)
+    res, unc = _fit_one(draw_noise(clean, spec.seed, p), vessel, spec, start, model, prepare, max_iter, starts)
     documented = {"seed": spec.seed, "deviation": deviations(res, unc), "chi2": unc.chi2, "dof": unc.dof}
     devs, chi, its, conv = [], [], [], []
     t0 = time.perf_counter()
     for seed in range(first_seed, first_seed + draws):
-        res, unc = _fit_one(draw_noise(clean, seed), vessel, spec, start, model, prepare, max_iter)
+        res, unc = _fit_one(draw_noise(clean, seed, p), vessel, spec, start, model, prepare, max_iter, starts)
         devs.append(deviations(res, unc))
         chi.append(unc.chi2 / unc.dof)
         its.append(res.iterations)
@@ -87,14 +92,15 @@ def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int 
     if verbose:
         print(f"{draws} fits in {time.perf_counter() - t0:.1f} s", flush=True)
     return {"name": name, "params": spec.params, "deviation": np.array(devs), "reduced_chi2": np.array(chi),
-            "iterations": np.array(its), "converged": np.array(conv), "dof": unc.dof, "documented": documented}
+            "iterations": np.array(its), "converged": np.array(conv), "dof": unc.dof, "documented": documented,
+            "starts": starts}
 
 
 def summary(out) -> str:
     d, c, dof = out["deviation"], out["reduced_chi2"], out["dof"]
     doc = out["documented"]
-    lines = [f"{out['name']}: {len(c)} noise draws, dof {dof}, all converged {bool(out['converged'].all())}, "
-             f"iterations <= {int(out['iterations'].max())}"]
+    lines = [f"{out['name']}: {len(c)} noise draws, best of {out.get('starts', 1)} start(s), dof {dof}, "
+             f"all converged {bool(out['converged'].all())}, iterations <= {int(out['iterations'].max())}"]
     for j, n in enumerate(out["params"]):
         lines.append(f"  {n:<34} dev mean {d[:, j].mean():+.3f}  sd {d[:, j].std(ddof=1):.3f}  "
                      f"|dev|>2 {np.mean(np.abs(d[:, j]) > 2):.3f} (N(0,1): 0.046);  documented seed "
@@ -115,8 +121,9 @@ def main(argv=None) -> int:
     ap.add_argument("--draws", type=int, default=200)
     ap.add_argument("--first-seed", type=int, default=1000)
     ap.add_argument("--max-iter", type=int, default=40)
+    ap.add_argument("--starts", type=int, default=1, help="LM starts per draw (the best is kept; default 1)")
     a = ap.parse_args(argv)
-    print(summary(coverage(a.name, a.draws, a.first_seed, a.max_iter)))
+    print(summary(coverage(a.name, a.draws, a.first_seed, a.max_iter, starts=a.starts)))
     return 0
 
 

@@ -7,9 +7,9 @@ model, `calibration.models.linear_model`; what the shipped sets use, because the
 takes many minutes to compile on two shared cores) or "nonlinear" (`jaxses.response`) -- for a vessel whose
 calibratable parameters are set to documented "true" values (the shipped vessel file's assumed values times stated factors), on a test matrix laid out like
 the paper's (Moulijn 1998, section 3): DUTSES captive wave-force tests at 3.72 m/s with wave amplitudes
-0.01-0.04 m and omega 2-7 rad/s; DUTSES free sailing at 3.72 m/s; HYDROSES free sailing at steepness
-kA = 0.01-0.15 and omega 0.2-1.4 rad/s. The matrices are thinned (fewer frequencies and levels than the paper)
-so that a fit runs in minutes on two cores.
+0.01-0.04 m and omega 2-7 rad/s; DUTSES free sailing at 3.72 m/s; HYDROSES free sailing at the paper's
+steepness levels kA = 0.01, 0.05, 0.10, 0.15 and omega 0.2-1.4 rad/s (every 0.1 rad/s). The DUTSES matrices
+are thinned (fewer frequencies and levels than the paper).
 
 Noise model ("realistic" tank scatter): for every row the standard deviation is
     sigma = rel * |a| + floor * max_rows_of_that_quantity |a|
@@ -35,7 +35,7 @@ import time
 
 import numpy as np
 
-__all__ = ["DATASETS", "DatasetSpec", "synthesize", "make_all", "main"]
+__all__ = ["DATASETS", "DatasetSpec", "draw", "synthesize", "make_all", "main"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,15 +101,18 @@ DATASETS = {
                         "is 1e78)."),
         DatasetSpec(
             name="hydroses_free", vessel="HYDROSES", experiment="free",
-            omega=(0.3, 0.5, 0.7, 0.9, 1.1, 1.3), levels=(0.01, 0.10), by="steepness",
+            omega=(0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4),
+            levels=(0.01, 0.05, 0.10, 0.15), by="steepness",
             quantities=("heave_rao", "pitch_rao", "cushion_pressure_rao"),
             factors={"leakage.stern_coefficient": 0.8, "fan_cushion.slope": 1.2},
             units={"heave_rao": "m/m", "pitch_rao": "rad/rad", "cushion_pressure_rao": "-"},
-            phases=(),
+            phases=("heave_rao", "pitch_rao", "cushion_pressure_rao"),
             settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=3, model="linear",
             description="HYDROSES (full scale) free sailing at 45 kn: heave, pitch and cushion-pressure RAO "
-                        "amplitudes (no phases) at steepness kA = 0.01 and 0.10 (the paper: 0.01-0.15), "
-                        "omega 0.3-1.3 rad/s (the paper: 0.2-1.4)."),
+                        "amplitudes and phases (relative to the incident crest at the centre of gravity, as a "
+                        "tank measures them against its wave probe) at the paper's four steepness levels "
+                        "kA = 0.01, 0.05, 0.10, 0.15 and its frequency range omega = 0.2-1.4 rad/s in steps of "
+                        "0.1 rad/s (13 frequencies, across the pitch and cushion resonances)."),
     )
 }
 
@@ -134,10 +137,26 @@ def true_values(spec: DatasetSpec, vessel) -> dict:
     return {n: f * float(get_parameter(vessel, n)) for n, f in spec.factors.items()}
 
 
-def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict | None = None):
+def draw(p, sigma, mean, has_phase, seed, noise: bool = True):
+    """The documented noise (module docstring) on the exact complex model output p [n] with standard deviations
+    sigma [n]; mean, has_phase: bool [n] per row. Returns (value, phase) (phase NaN where has_phase is False).
+    noise=False returns the exact values (the random numbers are still drawn)."""
+    p, sigma = np.asarray(p, dtype=complex), np.asarray(sigma, dtype=float)
+    rng = np.random.default_rng(seed)
+    n1, n2 = rng.standard_normal(len(p)), rng.standard_normal(len(p))
+    k = 1.0 if noise else 0.0
+    pm = p + k * sigma * (n1 + 1j * n2)
+    value = np.where(mean, p.real + k * sigma * n1, np.abs(pm))
+    phase = np.where(has_phase, np.angle(pm), np.nan)
+    return value, phase
+
+
+def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict | None = None,
+               with_prediction: bool = False):
     """Simulate the test matrix of `spec` at the true parameters (or `values`) and return TankData (SI units
     inside, display units per row). noise=False gives the exact model output (twin experiments) with the same
-    sigma. Returns (data, vessel)."""
+    sigma. Returns (data, vessel), or (data, vessel, p) with with_prediction: p [n] the exact complex model
+    output per row (normalised like the row's quantity), which the noise of `draw` is added to."""
     from . import _sim
     from .problem import make_problem, predict
     from .tankdata import QUANTITIES, TankData
@@ -162,13 +181,8 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
         m = q == name
         rel, floor = (spec.rel_mean, spec.floor_mean) if QUANTITIES[name].kind == "mean" else (spec.rel, spec.floor)
         sigma[m] = rel * size[m] + floor * max(size[m].max(), 1e-300)
-    rng = np.random.default_rng(spec.seed if seed is None else seed)
-    n1, n2 = rng.standard_normal(len(p)), rng.standard_normal(len(p))
-    k = 1.0 if noise else 0.0
     has_phase = np.isfinite(template.phase)
-    pm = p + k * sigma * (n1 + 1j * n2)
-    value = np.where(mean, p.real + k * sigma * n1, np.abs(pm))
-    phase = np.where(has_phase, np.angle(pm), np.nan)
+    value, phase = draw(p, sigma, mean, has_phase, spec.seed if seed is None else seed, noise=noise)
     metadata = {
         "synthetic": True,
         "description": spec.description + " SYNTHETIC: made by calibration/make_datasets.py with jaxses, "
@@ -184,7 +198,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     }
     data = dataclasses.replace(template, value=value, phase=phase, uncertainty=sigma, metadata=metadata,
                                source=f"synthetic:{spec.name}")
-    return data, vessel
+    return (data, vessel, p) if with_prediction else (data, vessel)
 
 
 def getattr_path(obj, name):

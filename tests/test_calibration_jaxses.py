@@ -58,6 +58,11 @@ def test_shipped_dataset_loads_and_documents_its_truth(name):
     for n in spec.params:
         assert md["start_parameters"][n] == pytest.approx(float(get_parameter(vessel, n)))
     assert np.all(csv.uncertainty > 0) and set(csv.experiment) == {spec.experiment}
+    # phases exactly where the spec says a tank measures them
+    np.testing.assert_array_equal(np.isfinite(csv.phase), np.isin(csv.quantity, spec.phases))
+    lev = csv.amplitude if spec.by == "amplitude" else csv.steepness
+    assert sorted(set(lev.tolist())) == sorted(spec.levels)
+    assert sorted(set(csv.omega.tolist())) == sorted(spec.omega)
 
 
 def _small(name, n_omega=2):
@@ -118,13 +123,7 @@ _CAPTIVE_SEED_NOTE = (
     "under N(0, 1) and chi2 <= 64.4 1.0 % under chi2(93)")
 
 
-_HYDROSES_MINIMA_NOTE = (
-    "measured 2026-12-15 after the switch to forward-speed hull coefficients (data regenerated): the best of 6 "
-    "starts puts leakage.stern_coefficient at 0.5078 +- 0.0063 (+3.14 se; chi2/dof 26.4/34 = 0.78), but the "
-    "loss has several minima and one of them lies only 1.02 higher in chi2 (27.41), so the quadratic "
-    "Gauss-Newton standard error understates the uncertainty; jaxses calibrate now says so (competing_minima: "
-    "three starts at fan_cushion.slope = -0.0353, +5.0 se, chi2 27.41), which this test also counts as a warning")
-_XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE, "hydroses_free": _HYDROSES_MINIMA_NOTE}
+_XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE}
 
 
 @pytest.mark.slow
@@ -132,8 +131,9 @@ _XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE, "hydroses_free": _HYDROSES_MINIM
                                   if n in _XFAIL else n for n in sorted(DATASETS)])
 def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
     """`jaxses calibrate` as a naval architect would run it: the sidecar's parameters, LM, 6 starts (the
-    HYDROSES loss has several minima in the stern leakage coefficient); every parameter within two standard errors of the truth and chi^2 a plausible
-    chi^2(dof) draw."""
+    amplitude-only HYDROSES set shipped before 2026-12-15 had several minima; the rich test matrix has one, and
+    a second minimum within delta chi^2 < 4 would be reported as a warning and fail here); every parameter
+    within two standard errors of the truth and chi^2 a plausible chi^2(dof) draw."""
     from calibration.cli import main
 
     spec = DATASETS[name]

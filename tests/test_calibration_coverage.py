@@ -1,0 +1,62 @@
+"""`calibration.coverage` on a synthetic set of the analytic stand-in model of test_calibration_fit (plugged in
+as the "linear" model and the vessel loader, so it runs in seconds): its noise draws are the ones
+`make_datasets.synthesize` makes, its deviations are N(0, 1) for a well-posed set, and --starts fits each
+draw by the best of several starts."""
+
+import numpy as np
+import pytest
+
+from calibration import _sim, coverage, models
+from calibration.fit import FitOptions, fit
+from calibration.make_datasets import DATASETS, DatasetSpec, synthesize
+from calibration.problem import make_problem
+from calibration.uncertainty import gauss_newton
+from test_calibration_fit import toy_response, toy_vessel
+
+SPEC = DatasetSpec(
+    name="toy_coverage", vessel="TOY", experiment="free", omega=tuple(np.linspace(3.0, 9.0, 8).tolist()),
+    levels=(0.01, 0.02), by="amplitude", quantities=("heave", "cushion_pressure_rao"),
+    factors={"body.damping": 1.2, "leak": 0.8}, units={}, phases=("heave",), settings={}, seed=5,
+    model="linear")
+
+
+@pytest.fixture()
+def toy_set(monkeypatch):
+    monkeypatch.setitem(models.MODELS, "linear", lambda: (toy_response, None))
+    monkeypatch.setattr(_sim, "load_vessel", lambda name: toy_vessel())
+    monkeypatch.setitem(DATASETS, SPEC.name, SPEC)
+    return SPEC
+
+
+def _deviations(data, vessel, starts=1):
+    md = data.metadata
+    pr = make_problem(data, vessel, SPEC.params, model=toy_response, initial=md["start_parameters"])
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=40, starts=starts))
+    unc = gauss_newton(pr, res.z, warn=False)
+    return np.array([(res.values[n] - md["true_parameters"][n]) / unc.std_error[j]
+                     for j, n in enumerate(SPEC.params)]), unc.chi2
+
+
+def test_coverage_draws_are_the_shipped_noise_and_cover_the_truth(toy_set):
+    out = coverage.coverage(SPEC.name, draws=80, first_seed=100, verbose=False)
+    # the documented seed in the coverage run is the set make_datasets writes: same noise, same fit
+    data, vessel = synthesize(SPEC)
+    dev, chi2 = _deviations(data, vessel)
+    np.testing.assert_allclose(out["documented"]["deviation"], dev, rtol=1e-8, atol=1e-10)
+    assert out["documented"]["chi2"] == pytest.approx(chi2, rel=1e-10)
+    # a well-posed set with correct weights: deviations ~ N(0, 1) (80 draws: the mean's sd is 0.11)
+    d = out["deviation"]
+    assert d.shape == (80, 2) and out["converged"].all()
+    assert np.all(np.abs(d.mean(axis=0)) < 0.4)
+    assert np.all((d.std(axis=0, ddof=1) > 0.75) & (d.std(axis=0, ddof=1) < 1.25))
+    assert abs(out["reduced_chi2"].mean() - 1.0) < 0.1
+    assert "best of 1 start(s)" in coverage.summary(out)
+
+
+def test_coverage_with_several_starts_fits_like_the_command_line(toy_set):
+    out = coverage.coverage(SPEC.name, draws=3, first_seed=100, starts=3, verbose=False)
+    assert out["starts"] == 3 and "best of 3 start(s)" in coverage.summary(out)
+    clean, _, p = synthesize(SPEC, noise=False, with_prediction=True)
+    data = coverage.draw_noise(clean, 100, p)
+    dev, _ = _deviations(data, toy_vessel(), starts=3)
+    np.testing.assert_allclose(out["deviation"][0], dev, rtol=1e-8, atol=1e-10)
