@@ -15,6 +15,12 @@ A parameter is reported NOT identifiable (NonIdentifiableWarning) when its colum
 not depend on it), when kappa > max_condition (some combination is undetermined: the parameters with the
 largest weights in the weakest singular vector are named), or when its relative standard error exceeds
 max_relative_error.
+
+For such a parameter the quadratic approximation says nothing useful; `profile_likelihood` gives the
+likelihood-ratio interval instead: the parameter is held at each value of a grid and the others are refitted,
+and the interval is where chi^2_min(x_j) - chi^2_best <= chi2.ppf(level, 1) (3.84 for 95 %). A side on which
+the profile does not rise that far within the grid (or the parameter's bounds) is reported unbounded: the
+data do not limit the parameter in that direction.
 """
 
 from __future__ import annotations
@@ -27,7 +33,8 @@ import numpy as np
 from .parameters import physical_jacobian_diag
 from .problem import Problem, evaluate
 
-__all__ = ["Uncertainty", "NonIdentifiableWarning", "gauss_newton", "competing_minima"]
+__all__ = ["Uncertainty", "NonIdentifiableWarning", "gauss_newton", "competing_minima", "Profile",
+           "profile_likelihood"]
 
 
 class NonIdentifiableWarning(UserWarning):
@@ -154,3 +161,108 @@ def competing_minima(problem: Problem, result, unc: Uncertainty, *, delta_chi2: 
         for msg in msgs:
             warnings.warn(msg, NonIdentifiableWarning, stacklevel=2)
     return msgs
+
+
+@dataclasses.dataclass
+class Profile:
+    """Profile likelihood of one parameter: values x_j [grid], chi2 (minimum over the other parameters at each
+    value), chi2_best, threshold = chi2_best + chi2.ppf(level, 1), the interval (lower, upper) where the profile
+    is below the threshold (linear interpolation between grid points; None on a side where it stays below up to
+    the end of the grid: unbounded there), converged (the refit at each value), level."""
+
+    name: str
+    values: np.ndarray
+    chi2: np.ndarray
+    chi2_best: float
+    threshold: float
+    interval: tuple
+    converged: np.ndarray
+    level: float
+
+    @property
+    def bounded(self) -> bool:
+        return self.interval[0] is not None and self.interval[1] is not None
+
+    def describe(self) -> str:
+        lo, hi = ("-inf (not limited by the data within the grid)" if self.interval[0] is None
+                  else f"{self.interval[0]:.6g}",
+                  "+inf (not limited by the data within the grid)" if self.interval[1] is None
+                  else f"{self.interval[1]:.6g}")
+        return (f"{self.name}: {self.level:.0%} profile-likelihood interval [{lo}, {hi}] (grid "
+                f"{self.values.min():.6g} ... {self.values.max():.6g}, chi2 rise to {self.threshold - self.chi2_best:.3g})")
+
+
+def profile_likelihood(problem: Problem, z, name: str, *, n: int = 21, span: float = 4.0, max_dz: float = 2.0,
+                       level: float = 0.95, options=None) -> Profile:
+    """Profile likelihood of parameter `name` about the optimum z (module docstring).
+
+    The grid is uniform in the parameter's unconstrained coordinate z_j (`calibration.parameters`): z_j +
+    dz * linspace(-1, 1, n) with dz = min(span * (Gauss-Newton standard error of z_j), max_dz), so it spans
+    +-span standard errors where the parameter is determined and a relative change of order e^max_dz where
+    it is not (infinite standard error). At each value the other parameters are refitted (LM, `options`,
+    default calibration.fit.FitOptions(optimizer="lm", max_iter=40)), walking outwards from z and starting
+    each refit at its neighbour's solution. The held problem has one parameter less: its model is compiled
+    once for the whole profile.
+    """
+    from scipy.stats import chi2 as chi2_dist
+
+    from .fit import FitOptions, fit
+    from .parameters import set_parameters
+    from .problem import residuals
+
+    names = problem.names
+    if name not in names:
+        raise ValueError(f"{name!r} is not a fitted parameter of this problem ({', '.join(names)})")
+    if n < 3 or n % 2 == 0:
+        raise ValueError(f"n must be odd and >= 3 (the optimum is the middle point), got {n}")
+    options = options or FitOptions(optimizer="lm", max_iter=40)
+    z = np.asarray(z, dtype=float)
+    j = names.index(name)
+    spec = problem.specs[j]
+    others = [i for i in range(len(names)) if i != j]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        unc = gauss_newton(problem, z, warn=False)
+    se_z = unc.std_error[j] / abs(float(physical_jacobian_diag((spec,), z[j:j + 1])[0]))  # dz = dx / (dx/dz)
+    dz = min(span * se_z, max_dz) if np.isfinite(se_z) and se_z > 0 else max_dz
+    zj = z[j] + dz * np.linspace(-1.0, 1.0, n)
+    values = np.array([float(spec.physical(v)) for v in zj])
+    chi2 = np.full(n, np.nan)
+    conv = np.zeros(n, dtype=bool)
+    mid = n // 2
+
+    def held(v, z_rest):
+        import jax.numpy as jnp
+
+        return dataclasses.replace(problem, vessel=set_parameters(problem.vessel, {name: v}),
+                                   specs=tuple(problem.specs[i] for i in others),
+                                   z0=jnp.asarray(z_rest, dtype=float))
+
+    for side in (range(mid, n), range(mid, -1, -1)):
+        z_rest = z[others]
+        for k in side:
+            if others:
+                pr = held(values[k], z_rest)
+                res = fit(pr, options)
+                z_rest = np.asarray(res.z, dtype=float)
+                chi2[k], conv[k] = 2.0 * float(res.loss), res.converged
+            else:
+                r = np.asarray(residuals(np.asarray([zj[k]]), problem))
+                chi2[k], conv[k] = float(r @ r), True
+    best = float(min(np.nanmin(chi2), unc.chi2))
+    threshold = best + float(chi2_dist.ppf(level, 1))
+
+    def crossing(ks):
+        prev = ks[0]
+        for k in ks[1:]:
+            if chi2[k] > threshold:
+                t = (threshold - chi2[prev]) / (chi2[k] - chi2[prev])
+                return float(values[prev] + t * (values[k] - values[prev]))
+            prev = k
+        return None
+
+    lo, hi = crossing(list(range(mid, -1, -1))), crossing(list(range(mid, n)))
+    if values[0] > values[-1]:  # a decreasing transform: the low-z side is the high-x side
+        lo, hi = hi, lo
+    return Profile(name=name, values=values, chi2=chi2, chi2_best=best, threshold=threshold, interval=(lo, hi),
+                   converged=conv, level=level)
