@@ -16,7 +16,12 @@ value, so say so when quoting the figures. --offset-start moves those others to 
 REALISTIC_START (a few per cent; 1 % of the aft membrane is 3 mm against a 0.7 mm bag clearance): measured
 2026-12-14 on DUTSES captive, neither LM (100 iterations, loss 694) nor SciPy (800 evaluations of the
 Jacobian budget, loss 758) converged from there -- the 8-parameter problem is multimodal that far out.
-"sidecar" fits only the sidecar's fit_parameters (3 for DUTSES captive).
+"sidecar" fits only the sidecar's fit_parameters (3 for DUTSES captive). "determined" starts from the
+realistic set and keeps the parameters the data determine: from the residual Jacobian at the start (one
+compile of the 8-parameter problem), the parameter with the largest Gauss-Newton relative standard error
+(with the others still kept) is dropped, held at its start value, until every kept one has a relative
+standard error <= --max-relative-error (default 10 %) and the condition number of the column-equilibrated
+Jacobian is <= --max-condition (default 1e3); the benchmark then fits the kept ones (a second compile).
 
 Prints, on this machine (uses the model named in the data file's metadata):
   * compile time and warm time of ONE loss+gradient evaluation over the whole data set, in forward mode
@@ -29,6 +34,23 @@ Prints, on this machine (uses the model named in the data file's metadata):
     iterations, residual evaluations, wall time, and the ratio baseline time / gradient-fit time.
 Compile time is reported separately and excluded from the fit times (both methods reuse compiled code).
 Targets (issue 4): the gradient fit converges in <= 100 iterations and >= 5x faster than the baseline.
+
+Measured 2026-12-15, `--params determined --skip-reverse` on dutses_captive (one core, load average 2.6 at
+the start, 1.3 at the end): of the 8 realistic parameters, the start Jacobian determines 4 to <= 10 %
+(relative se in the 8-parameter problem: fan_bag.slope 2392 %, stern coefficient 2107 %, bag orifice 1327 %,
+fan_cushion.slope 498 %, bow coefficient 178 %, aft membrane 32 %, finger length 20 %, web 1.2 %; dropped in
+that order, fan_bag.slope, stern coefficient, fan_cushion.slope, bag orifice; kept: bow coefficient 3.4 %,
+bow_seal.length 0.25 %, stern_seal.length_aft 2.8 %, stern_seal.x_web 0.44 %; condition 205). The held stern
+coefficient and fan_cushion.slope stay at their start (vessel-file) values, 1/0.8 and 1/1.2 of the truth, so
+the fitted bow coefficient (0.8135, true 0.7625) absorbs that mismatch; that does not matter for timing, since
+both methods solve the same problem. Compile: 8-parameter analysis 332 s, 4-parameter Jacobian 326 s, forward
+89 s. Warm: one loss+gradient (forward-mode Jacobian, 4 tangents) 21.3 ms = 1.66 forwards (12.9 ms). LM: 18
+iterations (rejected steps included), 0.38 s, converged, loss 32.0215. SciPy trf: 6 iterations (6 FD
+Jacobians, 30 residual evaluations), 0.33 s, same loss and optimum (max |dz| 1.4e-6). Ratio 0.87x. The
+iteration target is met; the 5x target is not, and this problem cannot reach it. An exact Jacobian here costs
+1.66 forwards against 5 for the FD one, a 3x gain per iteration, and LM uses 3x as many iterations as trf.
+Even at trf's 6 iterations, LM would be 3x faster, not 5x. The gain grows with the number of parameters
+((p + 1)/1.66), but the data do not determine more than these 4.
 """
 
 from __future__ import annotations
@@ -75,6 +97,54 @@ def realistic_start(vessel, params, sidecar_start, offset=False):
     return out
 
 
+def determined(pr, max_condition, max_relative_error):
+    """The parameters of pr the data determine (module docstring, "determined"); prints the analysis."""
+    import warnings
+
+    import numpy as np
+
+    from calibration.parameters import physical_jacobian_diag
+    from calibration.uncertainty import gauss_newton
+
+    t = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        unc = gauss_newton(pr, pr.z0, warn=False)
+    print(f"Gauss-Newton analysis at the start of all {len(pr.names)} parameters (compile + run "
+          f"{time.perf_counter() - t:.1f} s): condition number {unc.condition:.3g}")
+    z0 = np.asarray(pr.z0)
+    jx = np.asarray(calibration_jacobian(pr)) / physical_jacobian_diag(pr.specs, z0)[None, :]
+    x = np.array(list(pr.physical(z0).values()))
+    keep = list(range(len(pr.names)))
+    while keep:
+        cols = jx[:, keep]
+        norm = np.linalg.norm(cols, axis=0)
+        _, sv, vt = np.linalg.svd(cols / norm, full_matrices=False)
+        cond = sv[0] / sv[-1]
+        cov = (vt.T / sv**2) @ vt / np.outer(norm, norm)
+        rel = np.sqrt(np.diag(cov)) / np.abs(x[keep])
+        print(f"  {len(keep)} parameters: condition {cond:.3g}; relative standard errors "
+              + ", ".join(f"{pr.names[k]} {r:.2%}" for k, r in zip(keep, rel)))
+        if cond <= max_condition and rel.max() <= max_relative_error:
+            break
+        drop = keep[int(np.argmax(rel))]
+        print(f"    drop {pr.names[drop]} (held at its start value)")
+        keep.remove(drop)
+    names = [pr.names[k] for k in keep]
+    print(f"determined by the data (condition <= {max_condition:g}, relative se <= {max_relative_error:.0%}): "
+          f"{', '.join(names)}\n")
+    return names
+
+
+def calibration_jacobian(pr):
+    """dr/dz at the problem's start (the compiled `evaluate`)."""
+    import jax.numpy as jnp
+
+    from calibration.problem import evaluate
+
+    return evaluate(jnp.asarray(pr.z0), pr)[0]
+
+
 def eqx_jit(f):
     import equinox as eqx
 
@@ -90,7 +160,14 @@ def main(argv=None):
                     help="gradient optimisers to time (lbfgs and adam compile the reverse-mode gradient)")
     ap.add_argument("--max-iter", type=int, default=100)
     ap.add_argument("--params", nargs="+", default=["realistic"],
-                    help="'realistic' (default), 'sidecar' (the data file's fit_parameters) or dotted names")
+                    help="'realistic' (default), 'determined' (the realistic ones the data determine), "
+                         "'sidecar' (the data file's fit_parameters) or dotted names")
+    ap.add_argument("--max-condition", type=float, default=1e3,
+                    help="with --params determined: drop parameters until the equilibrated Gauss-Newton "
+                         "condition number is <= this (default 1e3)")
+    ap.add_argument("--max-relative-error", type=float, default=0.1,
+                    help="with --params determined: and until every kept parameter's Gauss-Newton standard "
+                         "error is <= this fraction of its value (default 0.1)")
     ap.add_argument("--offset-start", action="store_true",
                     help="start the parameters without a sidecar start value at REALISTIC_START offsets")
     ap.add_argument("--skip-reverse", action="store_true",
@@ -109,7 +186,7 @@ def main(argv=None):
     vessel = load_vessel(a.vessel)
     data = load_data(a.data, vessel_name=vessel.name, omega_range=frequency_range(vessel))
     md = data.metadata
-    if a.params == ["realistic"]:
+    if a.params in (["realistic"], ["determined"]):
         params = REALISTIC[vessel.name]
     elif a.params == ["sidecar"]:
         params = md.get("fit_parameters")
@@ -125,6 +202,11 @@ def main(argv=None):
         settings = _sim.settings(**md.get("settings", {}))
     pr = make_problem(data, vessel, params, settings=settings, model=model, prepare=prepare,
                       initial=start)
+    if a.params == ["determined"]:
+        params = determined(pr, a.max_condition, a.max_relative_error)
+        start = {n: start[n] for n in params}
+        pr = make_problem(data, pr.vessel, params, settings=settings, model=model, prepare=prepare,
+                          initial=start)
     n_cond = sum(int(g.omega.shape[0]) for g in pr.groups)
     print(f"data: {a.data}: {len(data)} rows, {n_cond} model conditions, {pr.n_residuals} residual "
           f"components; model {model_name}; {len(params)} parameters: {', '.join(params)}")
