@@ -116,13 +116,19 @@ def determined(pr, max_condition, max_relative_error):
     jx = np.asarray(calibration_jacobian(pr)) / physical_jacobian_diag(pr.specs, z0)[None, :]
     x = np.array(list(pr.physical(z0).values()))
     keep = list(range(len(pr.names)))
+    for k in list(keep):
+        if not np.linalg.norm(jx[:, k]) > 0:
+            print(f"    drop {pr.names[k]} (zero sensitivity: the data do not depend on it)")
+            keep.remove(k)
     while keep:
         cols = jx[:, keep]
         norm = np.linalg.norm(cols, axis=0)
         _, sv, vt = np.linalg.svd(cols / norm, full_matrices=False)
-        cond = sv[0] / sv[-1]
-        cov = (vt.T / sv**2) @ vt / np.outer(norm, norm)
-        rel = np.sqrt(np.diag(cov)) / np.abs(x[keep])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond = sv[0] / sv[-1]
+            cov = (vt.T / sv**2) @ vt / np.outer(norm, norm)
+            rel = np.sqrt(np.abs(np.diag(cov))) / np.abs(x[keep])
+        rel = np.where(np.isfinite(rel), rel, np.inf)
         print(f"  {len(keep)} parameters: condition {cond:.3g}; relative standard errors "
               + ", ".join(f"{pr.names[k]} {r:.2%}" for k, r in zip(keep, rel)))
         if cond <= max_condition and rel.max() <= max_relative_error:

@@ -1,0 +1,30 @@
+"""The calibration benchmark's choice of the parameters the data determine (`--params determined`), on the
+analytic stand-in model of test_calibration_fit: leak and gain enter only as their product, so one of them is
+dropped and the rest kept."""
+
+import os
+import sys
+
+import pytest
+
+from calibration.problem import make_problem
+from test_calibration_fit import TRUE, synthetic, toy_response, toy_vessel
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
+import bench_calibration  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def noisy():
+    return synthetic(toy_vessel(), noise=1.0, seed=2)
+
+
+def test_determined_drops_the_degenerate_parameter(noisy, capsys):
+    pr = make_problem(noisy, toy_vessel(), list(TRUE) + ["gain", "unused"], model=toy_response)
+    kept = bench_calibration.determined(pr, 1e3, 0.1)
+    assert set(kept) in ({"body.damping", "body.mass", "leak"}, {"body.damping", "body.mass", "gain"})
+    out = capsys.readouterr().out
+    assert "drop unused" in out and "determined by the data" in out
+    # a well-posed problem keeps everything
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response)
+    assert bench_calibration.determined(pr, 1e3, 0.1) == list(TRUE)
