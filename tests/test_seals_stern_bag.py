@@ -72,6 +72,26 @@ def test_converged(case):
     assert float(r.tension_front) > 0 and float(r.tension_aft) > 0 and float(r.tension_web) >= 0
 
 
+def test_warm_solve_stops_when_converged_and_matches_the_cold_solve(case):
+    """A warm-started solve (guess=, as inside a time integration) runs Newton only while
+    max|residual| > 1e-12: from a converged solution it takes no step (returns the guess itself), and
+    from the solution of a nearby state it converges to the cold solve's answer."""
+    name, seal, kw, r, _ = case
+    args = (kw["heave"], kw["pitch"], kw["p_c"], kw["p_s"], kw["h"], kw["s"], kw["beam"])
+    same = stern_bag_response(seal, *args, guess=r.solution, iterations=6)
+    assert np.array_equal(np.asarray(same.solution), np.asarray(r.solution)), name
+    near = _solve(seal, **{**kw, "heave": kw["heave"] + 1e-3 * (seal.length_front + seal.length_aft),
+                           "p_c": kw["p_c"] * 1.001})
+    warm = stern_bag_response(seal, *args, guess=near.solution, iterations=6)
+    assert bool(warm.converged) and float(warm.residual) <= 1e-12, (name, float(warm.residual))
+    ls = seal.length_front + seal.length_aft
+    force = kw["p_s"] * ls * kw["beam"]
+    scales = {"volume": ls**2 * kw["beam"], "Fz": force, "My": force * ls, "clearance": ls, "cushion_area": ls**2}
+    for f, sc in scales.items():
+        a, b = float(getattr(warm, f)), float(getattr(r, f))
+        assert abs(a - b) <= 1e-10 * sc, (name, f, a, b)
+
+
 def test_whole_membrane_force_and_moment_balance(case):
     """Connection reactions + pressures integrated over the sampled arcs + water reaction = 0."""
     name, seal, kw, r, sh = case

@@ -48,9 +48,10 @@ the straddling state (the flat would lie on the front span only).
 Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l, l_f) (9, scaled by L_s = length_front +
 length_aft and p_ref = max(|p_s|, |p_c|, 1 Pa)): front and aft chord-length constraints
 chord = L sinc(kappa L / 2), the web condition, force balance at J (2), T kappa = dp (2; regular
-through dp = 0 and through T = 0), two contact complementarities. Solved by a damped Newton method with fixed
-iteration counts (trust region per unknown, best of a few trial step lengths, tensions projected to
-T >= 0 so the unphysical compressive branch of T kappa = dp is never entered). Initial guess: a
+through dp = 0 and through T = 0), two contact complementarities. Solved by a damped Newton method, with
+fixed iteration counts from scratch and stopping at max|residual| <= 1e-12 from a warm start (trust
+region per unknown, best of a few trial step lengths, tensions projected to T >= 0 so the unphysical
+compressive branch of T kappa = dp is never entered). Initial guess: a
 geometric free-hanging guess for a water line lowered below the bag, followed by continuation of the
 water height back to its true value in 8 stages (this follows the contact branch from lift-off and
 works for p_c in 0..1.2 p_s, heave -2..+2 m at full scale and -0.025..+0.05 m at model scale with the
@@ -97,6 +98,9 @@ _N_STAGES = 8  # continuation stages in the water height
 _N_STAGE_ITERS = 8  # Newton iterations per stage
 _N_NEWTON_FINAL = 12
 _N_NEWTON_WARM = 10  # iterations from a warm start (``guess``), e.g. inside a time integration
+# A warm-started solve stops once max|residual| <= _WARM_TOL (scaled units; the outputs are checked
+# against 1e-9, and one more quadratic Newton step from 1e-12 would only reach the rounding floor).
+_WARM_TOL = 1e-12
 # Tie-break of p_s == p_c: the front span's pressure jump is biased by +1e-10 p_ref, so a
 # slack front span (possible only at p_s == p_c, where its shape is indeterminate) bulges outward.
 _DP_BIAS = 1e-10
@@ -512,29 +516,47 @@ def _initial_guess(prm: _Params):
                       tf / ts, ta / ts, tw / ts, l0 / prm.ls, jnp.zeros_like(l0)])
 
 
-def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL):
-    """Damped Newton, fixed iteration count, best of a few trial steps (no unrolled gradients)."""
+def _newton_step(fun, u, r):
+    """One damped Newton step from u (residual r = fun(u)): trust region per unknown, tensions kept
+    >= 0, best of the trial step lengths _STEPS (a tiny fallback step if none decreases max|r|).
+    Returns (u_new, fun(u_new))."""
     steps = jnp.asarray(_STEPS)
+    jac = jax.jacfwd(fun)(u)
+    du = jnp.linalg.solve(jac, -r)
+    du = jnp.where(jnp.all(jnp.isfinite(du)), du, jnp.zeros_like(du))
+    caps = jnp.maximum(_CAPS, 0.5 * jnp.abs(u))
+    big = jnp.max(jnp.abs(du) / caps)
+    du = du * jnp.minimum(1.0, 1.0 / jnp.maximum(big, 1e-300))  # trust region, scaled units
+    cand = u[None, :] + steps[:, None] * du[None, :]
+    # Membrane tensions stay >= 0: the compressive branch T < 0 of T kappa = dp is unphysical.
+    cand = cand.at[:, 4:6].set(jnp.maximum(cand[:, 4:6], _T_MIN))
+    res = jax.vmap(fun)(cand)
+    norms = jnp.max(jnp.abs(res), axis=1)
+    norms = jnp.where(jnp.isfinite(norms), norms, jnp.inf)
+    best = jnp.argmin(norms)
+    fallback = (u + 0.03 * du).at[4:6].set(jnp.maximum(u[4:6] + 0.03 * du[4:6], _T_MIN))
+    take = norms[best] < jnp.max(jnp.abs(r)) * (1 + 1e-12) + 1e-300
+    u_new = jnp.where(take, cand[best], fallback)
+    return u_new, jnp.where(take, res[best], fun(fallback))
 
-    def body(_, u):
-        r = fun(u)
-        jac = jax.jacfwd(fun)(u)
-        du = jnp.linalg.solve(jac, -r)
-        du = jnp.where(jnp.all(jnp.isfinite(du)), du, jnp.zeros_like(du))
-        caps = jnp.maximum(_CAPS, 0.5 * jnp.abs(u))
-        big = jnp.max(jnp.abs(du) / caps)
-        du = du * jnp.minimum(1.0, 1.0 / jnp.maximum(big, 1e-300))  # trust region, scaled units
-        cand = u[None, :] + steps[:, None] * du[None, :]
-        # Membrane tensions stay >= 0: the compressive branch T < 0 of T kappa = dp is unphysical.
-        cand = cand.at[:, 4:6].set(jnp.maximum(cand[:, 4:6], _T_MIN))
-        norms = jax.vmap(lambda v: jnp.max(jnp.abs(fun(v))))(cand)
-        norms = jnp.where(jnp.isfinite(norms), norms, jnp.inf)
-        best = jnp.argmin(norms)
-        fallback = (u + 0.03 * du).at[4:6].set(jnp.maximum(u[4:6] + 0.03 * du[4:6], _T_MIN))
-        return jnp.where(norms[best] < jnp.max(jnp.abs(r)) * (1 + 1e-12) + 1e-300, cand[best],
-                         fallback)
 
-    return jax.lax.fori_loop(0, iters, body, u0)
+def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL, tol=None):
+    """Damped Newton (``_newton_step``; no unrolled gradients). ``tol`` None: exactly ``iters``
+    iterations (fori_loop). ``tol`` given: at most ``iters`` iterations, stopping as soon as
+    max|fun(u)| <= tol (lax.while_loop; used for warm starts, where the guess is usually within one
+    Newton iteration of the solution: the cost then follows the iterations actually needed)."""
+    if tol is None:
+        return jax.lax.fori_loop(0, iters, lambda _, u: _newton_step(fun, u, fun(u))[0], u0)
+
+    def more(carry):
+        i, _, r = carry
+        return (i < iters) & ~(jnp.max(jnp.abs(r)) <= tol)
+
+    def body(carry):
+        i, u, r = carry
+        return (i + 1, *_newton_step(fun, u, r))
+
+    return jax.lax.while_loop(more, body, (jnp.asarray(0), u0, fun(u0)))[1]
 
 
 def _tangent_solve(g, y):
@@ -587,7 +609,7 @@ def _solve(prm: _Params, guess=None, iterations=None):
     else:
         u0 = jax.lax.stop_gradient(jnp.asarray(guess, dtype=jnp.float64))
         n = _N_NEWTON_WARM if iterations is None else int(iterations)
-        solve = lambda f, u: _newton_solve(f, u, n)  # noqa: E731
+        solve = lambda f, u: _newton_solve(f, u, n, _WARM_TOL)  # noqa: E731
     return jax.lax.custom_root(lambda u: _residual(u, prm), u0, solve, _tangent_solve)
 
 
@@ -623,8 +645,9 @@ def stern_bag_response(
         beam: cushion beam [m] (the bag spans it).
         guess: optional ``solution`` of a nearby state (N_UNKNOWNS,): skips the continuation and runs a short
             warm-started Newton solve (much cheaper; used inside time integrations).
-        iterations: Newton iterations from ``guess`` (static; default 10). A guess that tracks the
-            solution along a trajectory (jaxses.simulate carries it as extra ODE states) needs about 6.
+        iterations: most Newton iterations from ``guess`` (static; default 10); the solve stops as soon as
+            max|residual| <= 1e-12 (none at all from a converged guess). A guess that tracks the solution
+            along a trajectory (jaxses.simulate carries it as extra ODE states) needs 0-2, at most 6.
 
     Returns:
         SternBagResponse; ``converged`` flags a failed solve (do not trust the outputs then).
