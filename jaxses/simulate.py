@@ -16,8 +16,11 @@ with a preallocated history buffer and one Kvaerno3 step per time step; the two 
 The stern-bag shape (9 scaled unknowns of an implicit Newton solve, DESIGN 3.4) is carried along as
 extra ODE states with its exact rate from the implicit function theorem, so each right-hand side
 warm-starts the bag solve one step away from its solution and follows the water-contact branch.
-`Settings.bag_iterations` = 6 Newton iterations (10 from the calm-water shape before; 3 are too few
-where the water contact switches on or off, e.g. HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s).
+`Settings.bag_iterations` = at most 6 Newton iterations (10 from the calm-water shape before; 3 are too
+few where the water contact switches on or off, e.g. HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s);
+the solve stops once max|residual| <= 1e-12 (jaxses.seals.stern_bag), which is after 0-2 iterations
+almost everywhere along a run: HYDROSES runs 2.0-2.6 x faster than with the fixed 6 at omega <= 0.8 rad/s,
+1.1-1.3 x at 1.3 rad/s.
 A second terminating event stops a run whose stern bag leaves its model (e.g. the wet deck at the bag
 reaching the water); the message names the reason (jaxses.seals.STATUS_MESSAGES) and the time.
 
@@ -50,7 +53,7 @@ class Settings(eqx.Module):
     """Simulation settings (all static). n_transient, n_periods: encounter periods discarded / analysed;
     samples_per_period: output points per period; rtol, atol: step control on the scaled state;
     max_steps: solver step budget; warm_start: start from the linear steady state; solver: "tsit5" or
-    "kvaerno5"; bag_iterations: Newton iterations of the stern-bag solve per right-hand side, warm-started
+    "kvaerno5"; bag_iterations: most Newton iterations of the stern-bag solve per right-hand side, warm-started
     from the bag solution carried along the trajectory (see `simulate`); adjoint: how the solve is
     differentiated, "recursive" (reverse mode for jax.grad/vjp: diffrax.RecursiveCheckpointAdjoint with
     `checkpoints`, None = diffrax's choice from max_steps) or "forward" (forward mode for jax.jvp/jacfwd:
@@ -110,9 +113,14 @@ def state_scale(vessel, layout):
     scale = jnp.stack([jnp.asarray(x, float) for x in parts])
     if layout.n_rad:
         rad = vessel.hulls.radiation
-        # memory force C x ~ 1e-3 W  ->  x ~ 1e-3 W / |C|
+        # A unit of a scaled memory state is a memory force of the weight, x ~ W / |C|, so the step
+        # control allows the same force error through the memory states as through heave (a unit of
+        # heave, the deck height, also moves forces of the order of W). With 1e-3 W / |C| (before), the
+        # lightly damped memory modes near the table's top frequency (6.2 rad/s for HYDROSES) set the
+        # step: HYDROSES kA 0.05 at omega 0.3 rad/s took 4174 steps, now 2733, and its RAOs stay within
+        # 6e-6 (heave), 3e-6 (pitch), 6e-5 (p_c) and 3e-4 (R_add) of a run at rtol 1e-8.
         cnorm = jnp.max(jnp.abs(rad.ss_C), axis=0) + 1e-300
-        x_scale = 1e-3 * vessel.weight / cnorm
+        x_scale = vessel.weight / cnorm
         if rad.n_integrators:
             # the C_inf integrators hold eta - eta_0 [m, rad]: the scales of heave and pitch
             x_scale = x_scale.at[-2:].set(jnp.stack([jnp.asarray(zd, float), jnp.asarray(zd / L, float)]))
@@ -181,7 +189,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     y0 = initial_state(vessel, forcing, eq, layout, settings.warm_start)
     n = layout.size
     # The stern-bag unknowns u ride along as 9 extra states: du/dt = du*/dt + (u* - u)/tau, where u* is
-    # the bag solution warm-started from u (settings.bag_iterations Newton steps) and du*/dt its exact
+    # the bag solution warm-started from u (at most settings.bag_iterations Newton steps) and du*/dt its exact
     # rate (implicit function theorem). The relaxation (tau = 1/omega_e) removes integration drift, so
     # u stays within one step of u*: the bag solve is cheap and follows the contact branch. u only
     # seeds the solve (no derivative flows through it), so the physics does not depend on it; its
