@@ -1,11 +1,11 @@
 """Benchmark of the nonlinear simulator (issue 2): prints ratios against baselines measured in the same run.
 
     python benchmarks/bench_simulator.py [--n-omega 32] [--periods 30] [--baseline-conditions 4]
-        [--grad-runs N] [--grad-params n] [--skip-grad]
+        [--grad-runs N] [--grad-params n] [--skip-grad] [--cpu-devices N]
 
 Figures printed, each as soon as it is known (the load average at start and end too: the figures are
 only comparable on a quiet machine):
-* compile time and warm time of one jit-compiled vmapped HYDROSES sweep, 4 steepnesses x n_omega
+* compile time and warm time of one jit-compiled HYDROSES sweep (jaxses.sweep.response_grid), 4 steepnesses x n_omega
   frequencies, full nonlinear model, `--periods` encounter periods analysed after the transient;
 * peak resident memory of the process after the forward sweep and at the end (the gradient's compile
   included);
@@ -42,6 +42,15 @@ gradient's compile); its value was NaN because one of the 2 runs was stopped out
 loss is now over the valid runs only: rerun (load 0.9-1.6) warm sweep 14.87 s, baseline 8.0 x slower,
 gradient run 14.07 s = 2.17 x its forward sweep (6.47 s), finite. Without the flag, a gradient over 8 runs
 (--n-omega 4) hung too.
+Fifth session (2026-12-15; early-stopping warm bag solve, memory-state step scale W/|C|, runs one at a
+time per CPU device in order of frequency; pinned to one core, the other busy; load 1.5-2.7), defaults:
+sweep compile + first run 158.4 s, warm 58.06 s (84/128 valid), peak 2.84 GB; baseline 4 runs in 19.3 s
+(41546 RHS calls: it calls the same, now cheaper, right-hand side) -> 618.6 s scaled, 10.7 x. Second
+run, --baseline-conditions 1: warm 50.37 s; gradient over all 128 runs (3 parameters, forward mode):
+trace+lower 44.1 s, compile 492.3 s, run 267.2 s = 5.31 x the warm forward sweep, finite (d loss /
+d (bow coefficient, stern coefficient, fan slope) = -0.571, 0.185, -1.87), peak memory 8.22 GB (the
+gradient's compile). Its single baseline condition is omega = 0.2 rad/s, the longest run, so that run's
+"55.5 x" over-scales; quote the 4-condition ratio.
 Targets (issue 2): warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward,
 peak memory <= 4 GB.
 """
@@ -56,6 +65,10 @@ if "--eigen-threads" not in sys.argv:
     # the forward-mode gradient's run deadlocked in the XLA CPU runtime with the multithreaded Eigen
     # kernels (see the docstring); single-threaded Eigen avoids it. Set before jax is imported.
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false").strip()
+if "--cpu-devices" in sys.argv:
+    # expose CPU cores as separate JAX devices: jaxses.sweep.response_grid then deals the runs out over them
+    n_dev = sys.argv[sys.argv.index("--cpu-devices") + 1]
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={n_dev}").strip()
 import resource
 import time
 
@@ -98,6 +111,9 @@ def main(argv=None):
     ap.add_argument("--transient", type=int, default=5)
     ap.add_argument("--baseline-conditions", type=int, default=4)
     ap.add_argument("--skip-grad", action="store_true")
+    ap.add_argument("--cpu-devices", type=int, default=1,
+                    help="expose this many CPU devices (XLA_FLAGS --xla_force_host_platform_device_count): the "
+                         "sweep's runs are dealt out over them, one device per core (default 1)")
     ap.add_argument("--eigen-threads", action="store_true",
                     help="keep XLA's multithreaded Eigen CPU kernels (by default they are off: with them the gradient run deadlocked)")
     ap.add_argument("--grad-mode", choices=["forward", "reverse"], default="forward",
