@@ -118,11 +118,61 @@ def response(vessel, omega, amplitude, settings: Settings | None = None, eq: Equ
     return analyse(run, forcing, eq, calm, settings)
 
 
+def response_grid(vessel, omega, amplitude, settings: Settings, heading="head", batch_size="auto") -> Response:
+    """Responses on flat arrays omega (n,), amplitude (n,): one jit-compiled call over all runs.
+
+    batch_size (static) says how the runs share a device:
+    * "all": every run vmapped at once (one batched adaptive solve);
+    * an int B: batches of B runs vmapped, one batch after another (jax.lax.map);
+    * None: one run after another;
+    * "auto" (default): "all" on an accelerator, None on a CPU.
+    A vmapped adaptive solve advances every run of its batch until the slowest one ends, so a batch
+    costs max(steps) x B right-hand sides. On a CPU the batch gains almost nothing from vectorising
+    (measured: HYDROSES, 8 frequencies 0.2-1.4 rad/s, kA 0.05: all 8 vmapped 12.7 s, batches of 2
+    12.3 s, one at a time 6.7 s), so there the runs go one at a time, sorted by frequency.
+    With several devices (several GPUs, or CPU cores exposed as devices by setting
+    XLA_FLAGS=--xla_force_host_platform_device_count=N before JAX starts) the runs are dealt out over
+    the devices in order of frequency (shard_map), so each device gets a similar mix of short and long
+    runs. The result of a run does not depend on the batching beyond
+    floating-point rounding, which can change an adaptive solve's step sequence: the RAOs then differ at
+    the level of the integration tolerance (1e-4 relative at rtol 1e-5)."""
+    if batch_size == "auto":
+        batch_size = None if jax.default_backend() == "cpu" else "all"
+    return _response_grid(vessel, omega, amplitude, settings, heading, batch_size, jax.device_count())
+
+
 @eqx.filter_jit
-def response_grid(vessel, omega, amplitude, settings: Settings, heading="head") -> Response:
-    """Responses on flat arrays omega (n,), amplitude (n,): one jit-compiled, vmapped call."""
+def _response_grid(vessel, omega, amplitude, settings, heading, batch_size, n_devices):
     eq = equilibrium(vessel)
-    return jax.vmap(lambda w, a: response(vessel, w, a, settings, eq, heading))(omega, amplitude)
+
+    def runs(w, a):
+        one = lambda wa: response(vessel, wa[0], wa[1], settings, eq, heading)  # noqa: E731
+        if batch_size == "all":
+            return jax.vmap(one)((w, a))
+        return jax.lax.map(one, (w, a), batch_size=batch_size)
+
+    n = omega.shape[0]
+    order = jnp.argsort(omega)
+    if n_devices > 1 and n > 1:
+        from jax.sharding import NamedSharding, PartitionSpec
+
+        # sorted runs dealt round-robin, device d gets sorted[d::n_devices]; padded with copies of the
+        # last run (index n), dropped again below
+        per = -(-n // n_devices)
+        idx = jnp.concatenate([order, jnp.full(per * n_devices - n, n)])
+        idx = idx.reshape(per, n_devices).T.reshape(-1)
+        w_ext = jnp.concatenate([omega, omega[order[-1:]]])
+        a_ext = jnp.concatenate([amplitude, amplitude[order[-1:]]])
+        mesh = jax.make_mesh((n_devices,), ("runs",))
+        spec = PartitionSpec("runs")
+        shard = lambda x: jax.reshard(x, NamedSharding(mesh, spec))  # noqa: E731
+        resp = jax.shard_map(runs, mesh=mesh, in_specs=(spec, spec), out_specs=spec, check_vma=False)(
+            shard(w_ext[idx]), shard(a_ext[idx]))
+        pos = jnp.argsort(idx)[:n]  # where run i sits in idx
+        whole = lambda x: jax.reshard(x, NamedSharding(mesh, PartitionSpec()))  # noqa: E731  gathered, then indexed
+        return jax.tree.map(lambda x: whole(x)[pos], resp)
+    resp = runs(omega[order], amplitude[order])
+    return jax.tree.map(lambda x: x[jnp.argsort(order)], resp)
 
 
 def _validate_sweep(vessel, omega, steepness, amplitude, heading):
@@ -176,7 +226,7 @@ def raos(vessel, omega, steepness=None, amplitude=None, *, settings: Settings | 
          progress=False, on_failure="raise") -> xr.Dataset:
     """RAOs and added resistance on a grid (steepness or amplitude) x omega, as an xarray Dataset.
 
-    One jit-compiled vmapped call per steepness row (the same compiled function each time), so a
+    One jit-compiled call per steepness row (`response_grid`; the same compiled function each time), so a
     progress bar can follow long sweeps; pass progress=True for a tqdm bar. on_failure: "raise" (a
     PhysicsError naming each failed condition in words) or "mask" (failed entries become NaN and the
     `status` variable says why, never silently).

@@ -43,7 +43,9 @@ def linear_one(dutses, dutses_eq):
     return jax.jit(f)
 
 
-@pytest.mark.parametrize("omega", [3.0, 5.5])
+# omega = 3.0 is slow-marked to keep the default run under 15 minutes on 2 cores (its own run at rtol 1e-8
+# takes about 100 s); 5.5 stays in the default run
+@pytest.mark.parametrize("omega", [pytest.param(3.0, marks=pytest.mark.slow), 5.5])
 def test_small_amplitude_matches_linear_model(run_one, linear_one, omega):
     A = 2e-5  # kA ~ 5e-5: far inside the linear range
     r = run_one(omega, A)
@@ -131,16 +133,56 @@ def test_forward_mode_gradient_matches_finite_differences(dutses):
 
 
 @pytest.mark.slow
-def test_vmap_sweep_equals_loop(dutses, dutses_eq, run_one):
-    w = jnp.array([3.0, 5.0])
-    a = jnp.array([0.005, 0.01])
-    batched = response_grid(dutses, w, a, SETTINGS)
+@pytest.mark.parametrize("batch_size", ["all", None])
+def test_vmap_sweep_equals_loop(dutses, dutses_eq, run_one, batch_size):
+    """The sweep (every run vmapped, or one run at a time in frequency order, the CPU default) equals
+    the loop of single runs; the frequencies are given out of order, so the sweep's sorting and
+    un-sorting is exercised."""
+    w = jnp.array([5.0, 3.0])
+    a = jnp.array([0.01, 0.005])
+    batched = response_grid(dutses, w, a, SETTINGS, batch_size=batch_size)
     for i in range(2):
         single = run_one(w[i], a[i])
+        assert float(batched.omega[i]) == float(w[i])
         assert abs(batched.cushion_pressure[i] - single.cushion_pressure) < 1e-8 * abs(single.cushion_pressure)
         assert abs(batched.added_resistance[i] - single.added_resistance) < 1e-8 * abs(single.added_resistance) + 1e-12
 
 
+_SHARDED = """
+import jax, jax.numpy as jnp, numpy as np, jaxses
+from jaxses.sweep import response_grid
+from jaxses.simulate import Settings
+assert jax.device_count() == 2
+v = jaxses.load_vessel("DUTSES")
+s = Settings(n_transient=2, n_periods=4, samples_per_period=16, rtol=1e-8, atol=1e-10)
+w, a = jnp.array([5.0, 3.0, 4.0]), jnp.array([0.01, 0.005, 0.008])
+sharded = response_grid(v, w, a, s)
+loop = [response_grid(v, w[i:i + 1], a[i:i + 1], s, batch_size="all") for i in range(3)]
+for i in range(3):
+    assert float(sharded.omega[i]) == float(w[i])
+    for f in ("heave_force", "cushion_pressure", "added_resistance"):
+        x, y = complex(getattr(sharded, f)[i]), complex(getattr(loop[i], f)[0])
+        assert abs(x - y) <= 1e-6 * abs(y) + 1e-12, (i, f, x, y)
+print("OK")
+"""
+
+
+@pytest.mark.slow
+def test_sweep_sharded_over_two_devices_equals_loop():
+    """With two devices (CPU cores exposed as devices) the runs are dealt out over both (shard_map,
+    padded to a multiple of 2) and come back in the caller's order, equal to single runs to 1e-6 at
+    rtol 1e-8 (another compiled program may round differently and so take other steps; at rtol 1e-5 the
+    added resistance differed by 1.3e-4)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    out = subprocess.run([sys.executable, "-c", _SHARDED], env=env, capture_output=True, text=True, timeout=1500)
+    assert out.returncode == 0 and "OK" in out.stdout, out.stderr[-3000:]
+
+
+@pytest.mark.slow  # 87 s, mostly the from-scratch bag solve's compile; slow-marked for the 15-minute default run
 def test_initial_bag_solution_equals_the_from_scratch_solve(dutses, dutses_eq):
     """The run's initial bag shape, continued from the calm equilibrium's bag solution (cheap to compile),
     is the from-scratch bag solve (geometric guess + continuation in water height) at the initial state:
