@@ -98,36 +98,31 @@ def realistic_start(vessel, params, sidecar_start, offset=False):
 
 
 def determined(pr, max_condition, max_relative_error):
-    """The parameters of pr the data determine (module docstring, "determined"); prints the analysis."""
-    import warnings
-
+    """The parameters of pr the data determine (module docstring, "determined"); prints the analysis. One
+    evaluation of the residual Jacobian at the start; the covariance of each kept subset is
+    `calibration.uncertainty.physical_covariance` of its columns."""
+    import jax.numpy as jnp
     import numpy as np
 
     from calibration.parameters import physical_jacobian_diag
-    from calibration.uncertainty import gauss_newton
+    from calibration.problem import evaluate
+    from calibration.uncertainty import physical_covariance
 
     t = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        unc = gauss_newton(pr, pr.z0, warn=False)
-    print(f"Gauss-Newton analysis at the start of all {len(pr.names)} parameters (compile + run "
-          f"{time.perf_counter() - t:.1f} s): condition number {unc.condition:.3g}")
     z0 = np.asarray(pr.z0)
-    jx = np.asarray(calibration_jacobian(pr)) / physical_jacobian_diag(pr.specs, z0)[None, :]
+    jx = np.asarray(evaluate(jnp.asarray(z0), pr)[0]) / physical_jacobian_diag(pr.specs, z0)[None, :]
     x = np.array(list(pr.physical(z0).values()))
+    print(f"Gauss-Newton analysis at the start of all {len(pr.names)} parameters (compile + run "
+          f"{time.perf_counter() - t:.1f} s): condition number {physical_covariance(jx)[1]:.3g}")
     keep = list(range(len(pr.names)))
     for k in list(keep):
         if not np.linalg.norm(jx[:, k]) > 0:
             print(f"    drop {pr.names[k]} (zero sensitivity: the data do not depend on it)")
             keep.remove(k)
     while keep:
-        cols = jx[:, keep]
-        norm = np.linalg.norm(cols, axis=0)
-        _, sv, vt = np.linalg.svd(cols / norm, full_matrices=False)
+        cov, cond = physical_covariance(jx[:, keep])[:2]
         with np.errstate(divide="ignore", invalid="ignore"):
-            cond = sv[0] / sv[-1]
-            cov = (vt.T / sv**2) @ vt / np.outer(norm, norm)
-            rel = np.sqrt(np.abs(np.diag(cov))) / np.abs(x[keep])
+            rel = np.sqrt(np.diag(cov)) / np.abs(x[keep])
         rel = np.where(np.isfinite(rel), rel, np.inf)
         print(f"  {len(keep)} parameters: condition {cond:.3g}; relative standard errors "
               + ", ".join(f"{pr.names[k]} {r:.2%}" for k, r in zip(keep, rel)))
@@ -140,15 +135,6 @@ def determined(pr, max_condition, max_relative_error):
     print(f"determined by the data (condition <= {max_condition:g}, relative se <= {max_relative_error:.0%}): "
           f"{', '.join(names)}\n")
     return names
-
-
-def calibration_jacobian(pr):
-    """dr/dz at the problem's start (the compiled `evaluate`)."""
-    import jax.numpy as jnp
-
-    from calibration.problem import evaluate
-
-    return evaluate(jnp.asarray(pr.z0), pr)[0]
 
 
 def eqx_jit(f):

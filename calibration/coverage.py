@@ -29,17 +29,13 @@ import numpy as np
 __all__ = ["draw_noise", "coverage", "main"]
 
 
-def draw_noise(clean, seed, p=None):
+def draw_noise(clean, seed, p):
     """TankData `clean` (noise-free, uncertainty = sigma) with the documented noise of `make_datasets` for seed,
     drawn by `make_datasets.draw` on the exact complex model output p (`synthesize(..., with_prediction=True)`),
-    so that the draw of the documented seed IS the shipped set. Without p it is rebuilt from clean: exact for
-    rows with a phase; for amplitude-only rows the phase of the model output is unknown and the value |a| is
-    used instead, which gives the same distribution but not the same draw."""
+    so that the draw of the documented seed IS the shipped set."""
     from .make_datasets import draw
     from .tankdata import QUANTITIES
 
-    if p is None:
-        p = clean.value * np.exp(1j * np.where(np.isfinite(clean.phase), clean.phase, 0.0))
     mean = np.array([QUANTITIES[q].kind == "mean" for q in clean.quantity])
     value, phase = draw(p, clean.uncertainty, mean, np.isfinite(clean.phase), seed)
     return dataclasses.replace(clean, value=value, phase=phase)

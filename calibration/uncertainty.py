@@ -33,8 +33,8 @@ import numpy as np
 from .parameters import physical_jacobian_diag
 from .problem import Problem, evaluate
 
-__all__ = ["Uncertainty", "NonIdentifiableWarning", "gauss_newton", "competing_minima", "Profile",
-           "profile_likelihood"]
+__all__ = ["Uncertainty", "NonIdentifiableWarning", "gauss_newton", "physical_covariance", "competing_minima",
+           "Profile", "profile_likelihood"]
 
 
 class NonIdentifiableWarning(UserWarning):
@@ -67,21 +67,13 @@ class Uncertainty:
                 zip(self.names, self.values, self.std_error)}
 
 
-def gauss_newton(problem: Problem, z, *, scale_by_chi2: bool = False, max_condition: float = 1e8,
-                 max_relative_error: float = 1.0, warn: bool = True) -> Uncertainty:
-    """Standard errors and correlations at z (module docstring). Warns NonIdentifiableWarning if needed."""
-    z = np.asarray(z, dtype=float)
-    jz, r, _ = (np.asarray(a) for a in evaluate(z, problem))
-    dxdz = physical_jacobian_diag(problem.specs, z)
-    jx = jz / dxdz[None, :]
-    x = np.array(list(problem.physical(z).values()))
-    names = problem.names
-    p = len(names)
-    m = problem.n_residuals
-    chi2 = float(r @ r)
-    dof = m - p
-    s2 = chi2 / dof if (scale_by_chi2 and dof > 0) else 1.0
-
+def physical_covariance(jx, s2: float = 1.0):
+    """Gauss-Newton covariance s2 (J^T J)^-1 [p, p] of the physical parameters from the weighted residual
+    Jacobian jx = dr/dx [m, p], by the SVD of the column-equilibrated Jacobian (module docstring). Returns
+    (covariance, condition, zero, live, s, vt): zero [p] flags columns without sensitivity (infinite
+    variance), live their complement; condition, s and vt are of the equilibrated live columns. Exactly
+    singular directions (s <= 1e-14 s_max) give the parameters in them infinite variance."""
+    p = jx.shape[1]
     col = np.linalg.norm(jx, axis=0)
     zero = ~(col > 0)
     live = np.nonzero(~zero)[0]
@@ -98,6 +90,25 @@ def gauss_newton(problem: Problem, z, *, scale_by_chi2: bool = False, max_condit
             cov_l[bad, :] = np.inf
             cov_l[:, bad] = np.inf
         cov[np.ix_(live, live)] = s2 * cov_l * scale[:, None] * scale[None, :]
+    return cov, cond, zero, live, s, vt
+
+
+def gauss_newton(problem: Problem, z, *, scale_by_chi2: bool = False, max_condition: float = 1e8,
+                 max_relative_error: float = 1.0, warn: bool = True) -> Uncertainty:
+    """Standard errors and correlations at z (module docstring). Warns NonIdentifiableWarning if needed."""
+    z = np.asarray(z, dtype=float)
+    jz, r, _ = (np.asarray(a) for a in evaluate(z, problem))
+    dxdz = physical_jacobian_diag(problem.specs, z)
+    jx = jz / dxdz[None, :]
+    x = np.array(list(problem.physical(z).values()))
+    names = problem.names
+    p = len(names)
+    m = problem.n_residuals
+    chi2 = float(r @ r)
+    dof = m - p
+    s2 = chi2 / dof if (scale_by_chi2 and dof > 0) else 1.0
+
+    cov, cond, zero, live, s, vt = physical_covariance(jx, s2)
     std = np.sqrt(np.diag(cov))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(std, std)
