@@ -310,6 +310,8 @@ def test_clearance_continuous_through_lift_off(geom, scale):
         assert np.asarray(r.contact_length)[66:].max() == 0.0
 
 
+@pytest.mark.slow  # the convergence map of the documented operating range (23 s); the CASES stay in the default
+# run, which was 924 s uncontended with this test, over the 15-minute line
 def test_operating_range_converges():
     seal_m, seal_f = _model(), SternBagSeal(**FULL)
     hs = jnp.linspace(-0.025, 0.05, 16)
