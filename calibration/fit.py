@@ -7,18 +7,31 @@ Optimisers (all work on the unconstrained vector z of `calibration.parameters`, 
            region: a step with max|dz| > max_step is shortened to max_step (then the loss and gradient are
            re-evaluated there), so a first step cannot jump over a resonance into another basin;
 * "adam":  optax.adam(learning_rate) -- robust far from the optimum, slow to polish;
-* "lm":    Levenberg-Marquardt on the residual vector: (J^T J + lam diag(J^T J)) dz = -J^T r with J = dr/dz
-           by forward-mode jacfwd, dz shortened to max|dz| <= max_step; lam /= 3 on success, *= 4 on failure
-           (not an optax optimiser; the classical choice for least squares and a useful reference). One
-           iteration = one Jacobian evaluation at a trial point (accepted or rejected).
+* "lm":    Levenberg-Marquardt on the residual vector (Madsen, Nielsen & Tingleff 2004, "Methods for
+           non-linear least squares problems", section 3.2, Algorithm 3.16; Nocedal & Wright 2006, section
+           10.3): (J^T J + mu diag(J^T J)) dz = -J^T r with J = dr/dz by forward-mode jacfwd, dz shortened to
+           max|dz| <= max_step (a trust region in z); start damping mu_0 = lm_tau (1e-6: Marquardt's scaling
+           gives the scaled J^T J a unit diagonal, so this is MNT's tau * max diag; their choice for a good
+           start -- the max_step cap guards the first steps); Nielsen's update from the gain ratio rho
+           (actual / predicted decrease): accepted, mu *= max(1/3, 1 - (2 rho - 1)^3); rejected, mu *= nu,
+           nu *= 2 (nu = 2 after an acceptance). Not an optax optimiser; the classical choice for least
+           squares. One iteration = one evaluation of residuals AND Jacobian at a trial point (accepted or
+           rejected), so an accepted point's Jacobian is already there; a rejected step costs one such
+           evaluation (1.66 forwards on DUTSES captive). With lm_tau 1e-3 the damping decays by at most 3x
+           per step and stays above the smallest eigenvalue of the scaled J^T J (2.5e-5 on DUTSES captive,
+           condition 4e4) for many steps: measured there, 14 evaluations against 5 with 1e-6.
 
 Stopping (checked after every iteration k on the iterate z_k): converged when ||dL/dz||_inf <= gtol, or when
 |L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations (for LM: consecutive ACCEPTED
 steps; a rejected LM step does not count, and 12 rejections in a row stop the start as stalled), or (LM)
-when a step is rejected at a point where the Gauss-Newton model predicts a further decrease of only
-1/2 g^T (J^T J)^-1 g <= ftol * max(L_k, 1) (the loss cannot change by more than ftol any more: the rejection
+when, at the current point, the Gauss-Newton model predicts a further decrease of only
+1/2 g^T (J^T J)^-1 g <= ftol * max(L_k, 1) (no step can change the loss by more than ftol any more; checked
+at every point, so the converged point needs no further evaluation; after a rejection it says the rejection
 is the model's own evaluation noise -- the implicit seal solves -- not a lack of iterations; the predicted
-step is then sqrt(2 ftol L) standard errors, ~1e-5 at L ~ 50); otherwise stop at max_iter.
+step is then sqrt(2 ftol L) standard errors, ~1e-5 at L ~ 50), or (LM, xtol > 0) when an accepted step has
+||dz||_2 <= xtol (||z||_2 + xtol) (SciPy least_squares' xtol); otherwise stop at max_iter. SciPy's defaults
+ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
+max|J^T r|; ftol on the predicted rather than the last actual decrease).
 
 Starts: start 0 is the initial vector z0; start j > 0 is z0 + spread * N(0, I) drawn from
 numpy.random.default_rng(seed) (reproducible). The best start (lowest final loss) is the result.
@@ -52,7 +65,7 @@ __all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "Check
 
 OPTIMIZERS = ("lbfgs", "adam", "lm")
 LM_MAX_REJECTIONS = 12
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3
 
 
 class CheckpointMismatch(ValueError):
@@ -67,12 +80,14 @@ class FitOptions:
     max_iter: int = 100
     gtol: float = 1e-6
     ftol: float = 1e-12
+    xtol: float = 0.0
     patience: int = 3
     learning_rate: float = 0.05
     max_step: float = 0.5
     starts: int = 1
     spread: float = 0.5
     seed: int = 0
+    lm_tau: float = 1e-6
     checkpoint: Optional[str] = None
     checkpoint_every: int = 10
     resume: bool = False
@@ -85,7 +100,9 @@ class FitOptions:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not (self.max_step > 0):
             raise ValueError(f"max_step must be > 0, got {self.max_step}")
-        for name in ("gtol", "ftol", "learning_rate", "spread"):
+        if not (self.lm_tau > 0):
+            raise ValueError(f"lm_tau must be > 0, got {self.lm_tau}")
+        for name in ("gtol", "ftol", "xtol", "learning_rate", "spread"):
             if not (getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -172,32 +189,53 @@ def _lbfgs_step(z, state, problem, max_step):
     return z_new, state, value, grad
 
 
-def _lm_step(z, state, problem, max_step):
-    """One Levenberg-Marquardt iteration with ONE forward-mode Jacobian evaluation (`problem.evaluate`, the
-    same compiled function the uncertainty and the plots use): z is the trial point; it is accepted (becomes
-    the current point, lam /= 3) if its loss is below the current one, else rejected (lam *= 4); the next
-    trial point is computed from the current point. Returns value and gradient at the current point."""
+def _lm_step(z, state, problem, max_step, tau):
+    """One Levenberg-Marquardt iteration with ONE forward-mode evaluation (`problem.evaluate`: residuals AND
+    their Jacobian at the trial point z, the same compiled function the uncertainty and the plots use, so an
+    accepted step's Jacobian is already there). z is accepted (becomes the current point) if its loss is
+    below the current one, else rejected; the damping is updated by Nielsen's rule and the next trial point
+    is computed from the current point (`_lm_update`). Returns value and gradient at the current point."""
     jac, r, _ = evaluate(z, problem)
-    return _lm_update(z, jac, r, state, max_step)
+    return _lm_update(z, jac, r, state, max_step, tau)
 
 
 @jax.jit
-def _lm_update(z, jac, r, state, max_step):
+def _lm_update(z, jac, r, state, max_step, tau):
+    """The Levenberg-Marquardt bookkeeping of Madsen, Nielsen & Tingleff (2004), "Methods for non-linear
+    least squares problems", 2nd ed., DTU IMM, section 3.2 and Algorithm 3.16, with Marquardt's scaling
+    D = diag(J^T J) (Nocedal & Wright 2006, section 10.3):
+
+        (J^T J + mu D) h = -J^T r,     mu_0 = tau (= tau * max diag of the D-scaled J^T J, which is 1);
+        gain ratio rho = (F(z) - F(z + h)) / (L(0) - L(h)),  L(0) - L(h) = -g^T h - 1/2 h^T J^T J h;
+        accepted (F decreases): mu *= max(1/3, 1 - (2 rho - 1)^3), nu = 2;   rejected: mu *= nu, nu *= 2.
+
+    h is shortened to max|h| <= max_step (the gain ratio uses the shortened step's prediction)."""
     f = 0.5 * jnp.sum(r**2)
-    accept = (~state["init"]) | (jnp.isfinite(f) & (f < state["f"]))
+    first = ~state["init"]
+    improved = jnp.isfinite(f) & (f < state["f"])
+    accept = first | improved
     pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731
     cur = {"z": pick(z, state["z"]), "r": pick(r, state["r"]), "jac": pick(jac, state["jac"]),
            "f": pick(f, state["f"])}
-    lam = jnp.where(~state["init"], state["lam"],
-                    jnp.where(accept, jnp.maximum(state["lam"] / 3.0, 1e-12), jnp.minimum(state["lam"] * 4.0, 1e12)))
+    rho = jnp.where(first | ~jnp.isfinite(f), -jnp.inf,
+                    (state["f"] - f) / jnp.maximum(state["pred"], 1e-300))
+    nielsen = jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0.0, 1.0) - 1.0) ** 3)
+    lam = jnp.where(first, tau, jnp.where(accept, state["lam"] * nielsen, state["lam"] * state["nu"]))
+    lam = jnp.clip(lam, 1e-15, 1e15)
+    nu = jnp.where(accept, 2.0, state["nu"] * 2.0)
     grad = cur["jac"].T @ cur["r"]
     h = cur["jac"].T @ cur["jac"]
     d = jnp.diag(h)
-    dz = -jnp.linalg.solve(h + lam * jnp.diag(d + 1e-12 * jnp.max(d) + 1e-300), grad)
+    floor = 1e-12 * jnp.max(d) + 1e-300
+    dz = -jnp.linalg.solve(h + lam * jnp.diag(d + floor), grad)
     dz = dz * jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(dz)), 1e-300))
+    pred = -jnp.dot(grad, dz) - 0.5 * jnp.dot(dz, h @ dz)
     # the loss decrease the Gauss-Newton model still predicts at the current point, 1/2 g^T (J^T J)^-1 g
-    gn = jnp.linalg.solve(h + jnp.diag(jnp.full_like(d, 1e-12 * jnp.max(d) + 1e-300)), grad)
-    new_state = dict(cur, lam=lam, init=jnp.asarray(True), accepted=accept, decrement=0.5 * jnp.dot(grad, gn))
+    gn = jnp.linalg.solve(h + jnp.diag(jnp.full_like(d, floor)), grad)
+    # the accepted step just taken (zero at the first point and after a rejection)
+    step = jnp.where(accept & ~first, jnp.linalg.norm(z - state["z"]), 0.0)
+    new_state = dict(cur, lam=lam, nu=nu, pred=pred, init=jnp.asarray(True), accepted=accept,
+                     decrement=0.5 * jnp.dot(grad, gn), step=step)
     return cur["z"] + dz, new_state, cur["f"], grad
 
 
@@ -209,9 +247,10 @@ def _current(options, z, state):
 def _init_state(options, z, problem):
     if options.optimizer == "lm":
         m = 2 * problem.n_rows
-        return {"lam": jnp.asarray(1e-3), "init": jnp.asarray(False), "z": jnp.zeros_like(z),
-                "r": jnp.zeros(m), "jac": jnp.zeros((m, z.shape[0])), "f": jnp.asarray(jnp.inf),
-                "accepted": jnp.asarray(True), "decrement": jnp.asarray(jnp.inf)}
+        return {"lam": jnp.asarray(float(options.lm_tau)), "nu": jnp.asarray(2.0), "pred": jnp.asarray(0.0),
+                "init": jnp.asarray(False), "z": jnp.zeros_like(z), "r": jnp.zeros(m),
+                "jac": jnp.zeros((m, z.shape[0])), "f": jnp.asarray(jnp.inf), "accepted": jnp.asarray(True),
+                "decrement": jnp.asarray(jnp.inf), "step": jnp.asarray(0.0)}
     return _make_optax(options).init(z)
 
 
@@ -220,7 +259,7 @@ def _step(options, z, state, problem):
         return _adam_step(z, state, problem, options.learning_rate)
     if options.optimizer == "lbfgs":
         return _lbfgs_step(z, state, problem, options.max_step)
-    return _lm_step(z, state, problem, options.max_step)
+    return _lm_step(z, state, problem, options.max_step, options.lm_tau)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -354,18 +393,22 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
                     reason, converged = f"gradient norm {gnorm:.3g} <= gtol {options.gtol:g}", True
                     break
                 prev = counters["prev"]
-                rejected = options.optimizer == "lm" and not bool(state_new["accepted"])
+                lm = options.optimizer == "lm"
+                rejected = lm and not bool(state_new["accepted"])
+                if lm:
+                    # the current point's Gauss-Newton decrement: no step from here can lower the loss by more
+                    # than ftol * max(L, 1) according to the model -- converged without another evaluation
+                    dec = float(state_new["decrement"])
+                    if dec <= options.ftol * max(value, 1.0):
+                        reason = (f"the Gauss-Newton model predicts a further loss decrease of only {dec:.3g} "
+                                  f"<= ftol*max(L, 1) (gradient norm {gnorm:.3g}"
+                                  + (", after a rejected Levenberg-Marquardt step)" if rejected else ")"))
+                        converged = True
+                        break
                 if rejected:
                     # an LM trial step was rejected (lam grows): no loss change, and not a sign of convergence
                     counters = {"small": counters["small"], "prev": prev,
                                 "rejected": counters.get("rejected", 0) + 1}
-                    dec = float(state_new["decrement"])
-                    if dec <= options.ftol * max(value, 1.0):
-                        reason = (f"Levenberg-Marquardt step rejected where the Gauss-Newton model predicts a "
-                                  f"further loss decrease of only {dec:.3g} <= ftol*max(L, 1) (gradient norm "
-                                  f"{gnorm:.3g})")
-                        converged = True
-                        break
                     if counters["rejected"] >= LM_MAX_REJECTIONS:
                         reason = (f"{LM_MAX_REJECTIONS} consecutive rejected Levenberg-Marquardt steps "
                                   f"(stalled at gradient norm {gnorm:.3g})")
@@ -374,6 +417,13 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
                 else:
                     small = prev is not None and abs(prev - value) <= options.ftol * max(value, 1.0)
                     counters = {"small": counters["small"] + 1 if small else 0, "prev": value, "rejected": 0}
+                    if lm and it > 0 and options.xtol > 0:
+                        step, zn = float(state_new["step"]), float(jnp.linalg.norm(z_rep))
+                        if step <= options.xtol * (zn + options.xtol):
+                            reason = (f"relative step {step:.3g} <= xtol {options.xtol:g} * (|z| + xtol) "
+                                      f"(gradient norm {gnorm:.3g})")
+                            converged = True
+                            break
                 if counters["small"] >= options.patience:
                     reason = f"loss change <= ftol {options.ftol:g} for {options.patience} iterations"
                     converged = True

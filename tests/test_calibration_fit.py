@@ -355,3 +355,81 @@ def test_bounds_hold_during_fit(clean):
     res = fit(pr, FitOptions(optimizer="lbfgs", max_iter=60))
     assert 1.0 < res.values["body.damping"] < 35.0
     assert res.values["body.damping"] > 34.0
+
+
+# ----------------------------------------------------------------------------------------------------
+# Levenberg-Marquardt on problems with known answers: a linear least-squares fit (closed form) and
+# Rosenbrock's function as least squares, r = (10 (x2 - x1^2), 1 - x1), minimum (1, 1) (Madsen, Nielsen &
+# Tingleff 2004, section 3.2; Nocedal & Wright 2006, section 10.3).
+
+
+class Plain(eqx.Module):
+    speed: jax.Array
+    a: jax.Array
+    b: jax.Array
+    experiment: str = eqx.field(static=True, default="free")
+    name: str = eqx.field(static=True, default="PLAIN")
+
+
+class PlainResponse(eqx.Module):
+    heave: jax.Array
+    k: jax.Array
+
+
+def _plain_problem(model, omegas, values, start):
+    rows = [dict(vessel="PLAIN", experiment="free", speed=0.0, omega=float(w), amplitude=0.01, quantity="heave",
+                 value=float(y), phase=0.0, uncertainty=1.0) for w, y in zip(omegas, values)]
+    f = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
+    v = Plain(f(0.0), f(start[0]), f(start[1]))
+    # unbounded parameters with unit scale: z = x, so the residuals of a linear model are linear in z
+    return make_problem(TankData.from_rows(rows), v, [ParameterSpec("a"), ParameterSpec("b")], model=model)
+
+
+def _line(v, omega, amplitude):
+    return PlainResponse((v.a + v.b * omega) + 0j, omega**2 / 9.81)
+
+
+def _rosenbrock(v, omega, amplitude):
+    r = jnp.where(omega < 2.0, 10.0 * (v.b - v.a**2), 1.0 - v.a)
+    return PlainResponse(r + 0j, omega**2 / 9.81)
+
+
+def test_lm_solves_linear_least_squares_in_one_step():
+    """Residuals linear in z: with a small start damping (lm_tau 1e-10) the first step is the Gauss-Newton
+    step, which is the exact minimiser, and the Gauss-Newton decrement at the new point stops the fit: one
+    iteration (two evaluations), whose result is the closed form (normal equations) to 1e-8 (the step is
+    damped by 1e-10: measured 8e-10). The default lm_tau 1e-6 takes 2 (measured 2026-12-17, 3e-11 from the
+    closed form); the LM before Nielsen's damping (start damping 1e-3, no decrement test at accepted points)
+    took 5 with gtol 0. (max_step 10: the start is 2.5 away, beyond the default trust radius.)"""
+    w = np.linspace(0.5, 3.0, 7)
+    rng = np.random.default_rng(0)
+    y = 2.0 + 3.0 * w + 0.1 * rng.standard_normal(w.size)
+    exact = np.linalg.lstsq(np.stack([np.ones_like(w), w], axis=1), y, rcond=None)[0]
+    pr = _plain_problem(_line, w, y, (0.5, 0.5))
+    res = fit(pr, FitOptions(optimizer="lm", lm_tau=1e-10, max_step=10.0, gtol=0.0))
+    assert res.converged and res.iterations == 1, (res.iterations, res.best.reason)
+    assert "Gauss-Newton model predicts" in res.best.reason
+    np.testing.assert_allclose([res.values["a"], res.values["b"]], exact, rtol=1e-8)
+    res = fit(pr, FitOptions(optimizer="lm", max_step=10.0, gtol=0.0))
+    assert res.converged and res.iterations <= 2, (res.iterations, res.best.loss_history)
+    np.testing.assert_allclose([res.values["a"], res.values["b"]], exact, rtol=1e-9)
+
+
+def test_lm_rosenbrock_iterations_and_optimum():
+    """Rosenbrock as least squares from (-1.2, 1): the minimum (1, 1) to 1e-8 and SciPy's least_squares
+    (trf, exact Jacobian) optimum to 1e-8; iterations (accepted and rejected trial points) <= 35: measured
+    2026-12-17, 30 with the default lm_tau 1e-6 (26 with 1e-3, 27 with 1; the LM before Nielsen's damping:
+    29) against 25 function evaluations of SciPy trf; the narrow curved valley (and max_step 0.5) keeps any
+    damped Gauss-Newton method near these counts, so this guards against a broken damping, not for speed."""
+    import scipy.optimize
+
+    pr = _plain_problem(_rosenbrock, [1.0, 3.0], [0.0, 0.0], (-1.2, 1.0))
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100, gtol=1e-10, ftol=1e-20))
+    x = [res.values["a"], res.values["b"]]
+    ls = scipy.optimize.least_squares(lambda x: [10 * (x[1] - x[0] ** 2), 1 - x[0]], [-1.2, 1.0],
+                                      jac=lambda x: [[-20 * x[0], 10.0], [-1.0, 0.0]])
+    msg = (res.iterations, ls.nfev, res.best.reason)
+    assert res.converged, msg
+    np.testing.assert_allclose(x, [1.0, 1.0], atol=1e-8)
+    np.testing.assert_allclose(x, ls.x, atol=1e-8)
+    assert res.iterations <= 35, msg
