@@ -59,7 +59,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--learning-rate", type=float, default=0.05, help="Adam step size (default 0.05)")
     p.add_argument("--gtol", type=float, default=1e-6, help="stop when max |dL/dz| <= GTOL (default 1e-6)")
     p.add_argument("--ftol", type=float, default=1e-12,
-                   help="stop when |dL| <= FTOL*max(L,1) for 3 iterations (default 1e-12)")
+                   help="stop when |dL| <= FTOL*max(L,1) for 3 iterations, or (lm) when the Gauss-Newton "
+                        "model predicts a decrease <= FTOL*max(L,1) (default 1e-12)")
+    p.add_argument("--xtol", type=float, default=0.0,
+                   help="(lm) stop when an accepted step |dz| <= XTOL*(|z| + XTOL) (default 0: off)")
+    p.add_argument("--profile", nargs="+", default=[], metavar="NAME",
+                   help="after the fit, the profile-likelihood interval of each named fitted parameter (the "
+                        "others refitted on a grid, calibration.uncertainty.profile_likelihood), written into "
+                        "the report; one refit per grid point")
+    p.add_argument("--profile-points", type=int, default=11,
+                   help="grid points per profile (odd, >= 3; default 11)")
+    p.add_argument("--profile-level", type=float, default=0.95, help="profile interval level (default 0.95)")
     p.add_argument("--amplitude-only", action="store_true", help="ignore measured phases (fit amplitudes only)")
     p.add_argument("--scale-by-chi2", action="store_true",
                    help="scale the covariance by the reduced chi^2 (default: trust the stated uncertainties)")
@@ -126,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     from .problem import frequency_range, make_problem
     from .report import plot_fit, report_dict, save_fitted_vessel, write_report, write_text_atomic
     from .tankdata import TankDataError, load
-    from .uncertainty import NonIdentifiableWarning, competing_minima, gauss_newton
+    from .uncertainty import NonIdentifiableWarning, competing_minima, gauss_newton, profile_likelihood
 
     def fail(msg):
         print(f"jaxses calibrate: error: {msg}", file=sys.stderr)
@@ -153,7 +163,15 @@ def main(argv: list[str] | None = None) -> int:
                                use_phase=not args.amplitude_only, initial=initial or None)
         os.makedirs(args.out, exist_ok=True)
         ck = None if args.no_checkpoint else (args.checkpoint or os.path.join(args.out, "checkpoint.npz"))
+        unknown = [n for n in args.profile if n not in problem.names]
+        if unknown:
+            return fail(f"--profile {' '.join(unknown)}: not a fitted parameter (fitted: {', '.join(problem.names)})")
+        if args.profile and (args.profile_points < 3 or args.profile_points % 2 == 0):
+            return fail(f"--profile-points {args.profile_points}: must be odd and >= 3")
+        if not (0.0 < args.profile_level < 1.0):
+            return fail(f"--profile-level {args.profile_level}: must be in (0, 1)")
         options = FitOptions(optimizer=args.optimizer, max_iter=args.max_iter, gtol=args.gtol, ftol=args.ftol,
+                             xtol=args.xtol,
                              learning_rate=args.learning_rate, starts=args.starts, spread=args.spread,
                              seed=args.seed, checkpoint=ck, checkpoint_every=args.checkpoint_every,
                              resume=args.resume)
@@ -194,13 +212,19 @@ def main(argv: list[str] | None = None) -> int:
         competing_minima(problem, result, unc)
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
+    profiles = []
+    for pname in args.profile:
+        if not args.quiet:
+            print(f"profile likelihood of {pname} ({args.profile_points} refits)", file=sys.stderr)
+        profiles.append(profile_likelihood(problem, result.z, pname, n=args.profile_points,
+                                           level=args.profile_level))
     true = data.true_parameters
     name = vessel.name.lower()
     header = (f"jaxses calibrate {time.strftime('%Y-%m-%d %H:%M:%S')}: vessel {args.vessel}, "
               f"model {model_name}, parameters {' '.join(args.params)}")
     text = write_report(os.path.join(args.out, "report.txt"), problem, data, result, unc, init_values, true,
-                        header=header)
-    rep = report_dict(problem, data, result, unc, init_values, true)
+                        header=header, profiles=profiles)
+    rep = report_dict(problem, data, result, unc, init_values, true, profiles=profiles)
     write_text_atomic(os.path.join(args.out, "report.json"), json.dumps(rep, indent=1, default=float) + "\n")
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(rep["parameters"][0]), lineterminator="\n")

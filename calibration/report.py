@@ -20,7 +20,7 @@ from .tankdata import QUANTITIES, TankData, _UNIT_FACTORS
 from .uncertainty import Uncertainty
 
 __all__ = ["parameter_table", "format_table", "write_text_atomic", "write_report", "plot_fit",
-           "save_fitted_vessel", "report_dict"]
+           "save_fitted_vessel", "report_dict", "unwrap_phase", "nearest_branch"]
 
 
 def write_text_atomic(path, text: str):
@@ -66,9 +66,18 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def _profile_dict(pf) -> dict:
+    return {"name": pf.name, "level": pf.level, "lower": pf.interval[0], "upper": pf.interval[1],
+            "chi2_best": pf.chi2_best, "threshold": pf.threshold,
+            "values": [float(v) for v in pf.values],
+            "chi2": [None if not np.isfinite(c) else float(c) for c in pf.chi2],
+            "converged": [bool(c) for c in pf.converged]}
+
+
 def report_dict(problem: Problem, data: TankData, result: FitResult, unc: Uncertainty, initial: dict,
-                true: dict | None = None) -> dict:
-    """Everything about the fit as JSON-able data."""
+                true: dict | None = None, profiles=()) -> dict:
+    """Everything about the fit as JSON-able data (profiles: `calibration.uncertainty.Profile`s, written as
+    "profiles" with the interval bounds lower/upper, None where unbounded within the grid)."""
     return {
         "data": data.source, "rows": len(data), "residual_components": problem.n_residuals,
         "parameters": parameter_table(result, unc, initial, true),
@@ -80,12 +89,14 @@ def report_dict(problem: Problem, data: TankData, result: FitResult, unc: Uncert
         "starts": [{"loss": s.loss, "iterations": s.iterations, "converged": s.converged, "reason": s.reason}
                    for s in result.starts],
         "loss_history": result.best.loss_history,
+        "profiles": [_profile_dict(pf) for pf in profiles],
     }
 
 
 def write_report(path, problem: Problem, data: TankData, result: FitResult, unc: Uncertainty, initial: dict,
-                 true: dict | None = None, header: str = "") -> str:
-    """Write the text report (table, correlations, fit statistics, warnings) and return its text."""
+                 true: dict | None = None, header: str = "", profiles=()) -> str:
+    """Write the text report (table, correlations, fit statistics, profile-likelihood intervals, warnings)
+    and return its text."""
     rows = parameter_table(result, unc, initial, true)
     lines = [header] if header else []
     lines += [f"data: {data.source} ({len(data)} rows, {problem.n_residuals} residual components)",
@@ -99,6 +110,11 @@ def write_report(path, problem: Problem, data: TankData, result: FitResult, unc:
     w = max(len(n) for n in names)
     for i, n in enumerate(names):
         lines.append(f"  {n:<{w}} " + " ".join(f"{unc.correlation[i, j]:+6.3f}" for j in range(len(names))))
+    if profiles:
+        lines += ["", "profile-likelihood intervals (the other parameters refitted at each grid value):"]
+        lines += [f"  {pf.describe()}" + ("" if np.all(pf.converged) else
+                                         f" ({int(np.sum(~pf.converged))} refits not converged)")
+                  for pf in profiles]
     if unc.messages:
         lines += ["", "WARNINGS:"] + [f"  {m}" for m in unc.messages]
     text = "\n".join(lines) + "\n"
@@ -112,10 +128,26 @@ def _display_factor(data: TankData, q: str) -> tuple[float, str]:
     return _UNIT_FACTORS[QUANTITIES[q].unit].get(u, 1.0), u
 
 
+def unwrap_phase(phase) -> np.ndarray:
+    """Phases [rad] along a curve with every jump > pi removed by adding multiples of 2 pi (numpy.unwrap),
+    then shifted by a multiple of 2 pi so that the curve's mean lies in (-pi, pi]."""
+    ph = np.unwrap(np.asarray(phase, dtype=float))
+    if ph.size:
+        ph = ph - 2 * np.pi * np.round(np.mean(ph) / (2 * np.pi))
+    return ph
+
+
+def nearest_branch(phase, reference) -> np.ndarray:
+    """phase + 2 pi k with the integer k (per element) that is nearest reference."""
+    phase, reference = np.asarray(phase, dtype=float), np.asarray(reference, dtype=float)
+    return phase + 2 * np.pi * np.round((reference - phase) / (2 * np.pi))
+
+
 def plot_fit(problem: Problem, data: TankData, z, folder, *, z_initial=None, prefix="fit") -> list[str]:
     """PNG plots of data (error bars, +-1 sigma) and fitted model (line) against omega, one figure per
     (experiment, quantity), one colour per wave amplitude or steepness; amplitude and, where phases were
-    measured, phase panels. Returns the paths written."""
+    measured, phase panels (the model phase unwrapped along omega, the data on the branch nearest it).
+    Returns the paths written."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -148,11 +180,16 @@ def plot_fit(problem: Problem, data: TankData, z, folder, *, z_initial=None, pre
                     m0 = (pred0[idx].real if mean else np.abs(pred0[idx])) / fac
                     ax.plot(data.omega[idx], m0, ":", color=col, alpha=0.6)
                 if has_ph:
-                    ok = idx[np.isfinite(data.phase[idx])]
-                    axes[1, 0].errorbar(data.omega[ok], np.degrees(data.phase[ok]),
+                    # the model phase unwrapped along omega; each measured phase shifted by the multiple of
+                    # 2 pi that puts it nearest the model curve (a phase is known only modulo 2 pi)
+                    ph_model = unwrap_phase(np.angle(pred[idx]))
+                    okm = np.isfinite(data.phase[idx])
+                    ok = idx[okm]
+                    ph_data = nearest_branch(data.phase[ok], ph_model[okm])
+                    axes[1, 0].errorbar(data.omega[ok], np.degrees(ph_data),
                                         yerr=np.degrees(data.uncertainty[ok] / np.maximum(data.value[ok], 1e-300)),
                                         fmt="o", color=col, ms=4, capsize=2)
-                    axes[1, 0].plot(data.omega[idx], np.degrees(np.angle(pred[idx])), "-", color=col)
+                    axes[1, 0].plot(data.omega[idx], np.degrees(ph_model), "-", color=col)
             ax.set_ylabel(f"{q} [{unit}]")
             ax.set_title(f"{exp}: {q} ({'dotted: initial model, ' if pred0 is not None else ''}data +-1 sigma)")
             ax.legend(fontsize=7, ncol=2)

@@ -67,3 +67,40 @@ def test_cli_bad_data_names_line_and_column(tmp_path, capsys):
     assert not (tmp_path / "o" / "report.txt").exists()
     rc = main([str(bad), *TOY, "--params", "body.nothing", "--out", str(tmp_path / "o"), "--quiet"])
     assert rc == 1
+
+
+def test_cli_profile_writes_the_interval(tmp_path):
+    """--profile NAME: the profile-likelihood interval of that parameter in report.txt and report.json; it
+    brackets the fitted value and is close to +-1.96 Gauss-Newton standard errors (the toy is nearly linear
+    there); an unknown name is refused before the fit."""
+    data = tmp_path / "toy.csv"
+    save_csv(synthetic(toy_vessel(), noise=1.0, seed=2), data)
+    out = tmp_path / "out"
+    args = [str(data), *TOY, "--params", *TRUE, "--initial", *[f"{k}={v}" for k, v in START.items()],
+            "--quiet", "--no-plots", "--no-checkpoint"]
+    assert main(args + ["--out", str(out), "--profile", "leak", "--profile-points", "7"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    (pf,) = rep["profiles"]
+    row = next(r for r in rep["parameters"] if r["name"] == "leak")
+    assert pf["name"] == "leak" and pf["level"] == 0.95 and all(pf["converged"])
+    assert pf["lower"] < row["value"] < pf["upper"]
+    for bound, sign in ((pf["lower"], -1), (pf["upper"], 1)):
+        assert abs((bound - row["value"]) / row["std_error"] - sign * 1.96) < 0.3, (bound, row)
+    text = (out / "report.txt").read_text()
+    assert "profile-likelihood intervals" in text and "leak: 95% profile-likelihood interval [" in text
+    assert main(args + ["--out", str(tmp_path / "x"), "--profile", "body.nothing"]) == 1
+    assert not (tmp_path / "x" / "report.txt").exists()
+
+
+def test_phase_unwrapping_for_plots():
+    from calibration.report import nearest_branch, unwrap_phase
+
+    true = np.linspace(-0.5, -9.0, 12)  # a phase lag growing past -2 pi along omega
+    wrapped = np.angle(np.exp(1j * true))
+    ph = unwrap_phase(wrapped)
+    np.testing.assert_allclose(np.diff(ph), np.diff(true), atol=1e-12)
+    assert abs(np.mean(ph)) <= np.pi
+    np.testing.assert_allclose(ph - true, 2 * np.pi * np.round((ph - true)[0] / (2 * np.pi)), atol=1e-12)
+    # data on another branch is moved onto the model curve's branch
+    data = wrapped + 0.01
+    np.testing.assert_allclose(nearest_branch(data, ph), ph + 0.01, atol=1e-12)
