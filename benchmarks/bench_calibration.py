@@ -28,29 +28,50 @@ Prints, on this machine (uses the model named in the data file's metadata):
     (`calibration.problem.evaluate`: residuals and their Jacobian by jax.jacfwd, gradient J^T r) and in
     reverse mode (`loss_and_grad`, jax.value_and_grad), both vmapped over the rows' conditions; and of the
     forward model alone (residuals), for the ratios gradient/forward;
-  * for each gradient optimiser: compile time, iterations, wall time to converge (warm), fitted values;
-  * the baseline: the same weighted least-squares problem solved by scipy.optimize.least_squares (trust-region
-    reflective) with a finite-difference ('2-point') Jacobian of the SAME jit-compiled residual function:
-    iterations, residual evaluations, wall time, and the ratio baseline time / gradient-fit time.
-Compile time is reported separately and excluded from the fit times (both methods reuse compiled code).
+  * for each gradient optimiser: compile time, iterations, wall time to converge (warm, best and median of
+    --repeat 3 fits), fitted values; for LM three runs: "lm" with the package's default tolerances
+    (gtol 1e-6, ftol 1e-12), "lm-tol8" with SciPy least_squares' defaults ftol = xtol = gtol = 1e-8 (same
+    meaning: calibration.fit module docstring) and "lm-tau3", that with the start damping used before
+    2026-12-17 (lm_tau 1e-3), for the record;
+  * the baseline: the same weighted least-squares problem solved by scipy.optimize.least_squares (its default
+    method trf and default tolerances, from the same start) with a finite-difference ('2-point') Jacobian of
+    the SAME jit-compiled residual function: iterations, residual evaluations, wall time (best and median of
+    --repeat), and the ratio baseline time / gradient-fit time.
+Compile time is reported separately and excluded from the fit times on BOTH sides (both methods reuse
+compiled code: LM the residual-and-Jacobian function `evaluate`, SciPy the residual function); the compile
+times are printed, and they are not small (below).
 Targets (issue 4): the gradient fit converges in <= 100 iterations and >= 5x faster than the baseline.
 
-Measured 2026-12-15, `--params determined --skip-reverse` on dutses_captive (one core, load average 2.6 at
-the start, 1.3 at the end): of the 8 realistic parameters, the start Jacobian determines 4 to <= 10 %
-(relative se in the 8-parameter problem: fan_bag.slope 2392 %, stern coefficient 2107 %, bag orifice 1327 %,
-fan_cushion.slope 498 %, bow coefficient 178 %, aft membrane 32 %, finger length 20 %, web 1.2 %; dropped in
-that order, fan_bag.slope, stern coefficient, fan_cushion.slope, bag orifice; kept: bow coefficient 3.4 %,
-bow_seal.length 0.25 %, stern_seal.length_aft 2.8 %, stern_seal.x_web 0.44 %; condition 205). The held stern
-coefficient and fan_cushion.slope stay at their start (vessel-file) values, 1/0.8 and 1/1.2 of the truth, so
-the fitted bow coefficient (0.8135, true 0.7625) absorbs that mismatch; that does not matter for timing, since
-both methods solve the same problem. Compile: 8-parameter analysis 332 s, 4-parameter Jacobian 326 s, forward
-89 s. Warm: one loss+gradient (forward-mode Jacobian, 4 tangents) 21.3 ms = 1.66 forwards (12.9 ms). LM: 18
-iterations (rejected steps included), 0.38 s, converged, loss 32.0215. SciPy trf: 6 iterations (6 FD
-Jacobians, 30 residual evaluations), 0.33 s, same loss and optimum (max |dz| 1.4e-6). Ratio 0.87x. The
-iteration target is met; the 5x target is not, and this problem cannot reach it. An exact Jacobian here costs
-1.66 forwards against 5 for the FD one, a 3x gain per iteration, and LM uses 3x as many iterations as trf.
-Even at trf's 6 iterations, LM would be 3x faster, not 5x. The gain grows with the number of parameters
-((p + 1)/1.66), but the data do not determine more than these 4.
+Measured 2026-12-17, `--params determined --skip-reverse` on dutses_captive (pinned to one core with `taskset
+-c 1`, the other core busy with another session's runs; load average 2.6 at the start, 2.3 at the end). The
+determined set is as before: bow coefficient, bow_seal.length, stern_seal.length_aft, stern_seal.x_web
+(relative se 3.35, 0.25, 2.76, 0.44 %, condition 205; dropped in order fan_bag.slope, stern coefficient,
+fan_cushion.slope, bag orifice). Compile: 8-parameter analysis 346 s, 4-parameter residuals+Jacobian 338 s,
+residuals alone 102 s, the LM update 4 s. Warm: one residuals+Jacobian evaluation (forward mode, 4 tangents)
+22.6 ms = 1.73 forwards (13.1 ms). Wall time to converge, warm, best of 3:
+
+    lm        (package tolerances)            7 evaluations (6 iterations)   0.158 s   2.18x
+    lm-tol8   (SciPy's tolerances)            5 evaluations (4 iterations)   0.113 s   3.06x
+    lm-tau3   (SciPy's tolerances, tau 1e-3) 14 evaluations (13 iterations)  0.309 s   1.12x
+    scipy trf (2-point FD Jacobian)           6 iterations, 30 residual evaluations, 0.345 s
+
+All converged to the same optimum: loss 32.0215402 (lm, scipy), 32.0215403 (lm-tol8), 32.0215404 (lm-tau3);
+max |z - z_scipy| 1.1e-6 (lm), 1.3e-5 (lm-tol8), 1.9e-5 (lm-tau3) in the unconstrained coordinates, where the
+smallest Gauss-Newton standard error is 2.5e-3 (bow_seal.length, log transform): within 0.01 se. The LM before
+2026-12-17 (start damping 1e-3, /3 on success, *4 on failure, decrement test only after a rejection) took 19
+evaluations, 0.372 s, 0.88x on the same machine (separate run, load ~1-2.5). The iteration target is met. The
+5x target is NOT met, and cannot be on this problem with these costs: Gauss-Newton needs 4 steps from this
+start (trf too: its losses 260.4, 89.5, 33.1, 32.022, then two confirming evaluations; LM's 260.4, 88.2,
+32.94, 32.0216, 32.02154), so LM evaluates residuals and Jacobian at least 5 times, 5 x 22.6 ms = 113 ms = 8.6
+forwards, against trf's 30 forwards (6 x (p + 1), 345 ms): 3.5x at most from the counts, 3.06x measured (0.113
+s / 5 = 22.6 ms per iteration: the Python overhead is below 1 ms). 5x would need 3 evaluations, or a Jacobian
+at <= 1.05 forwards. Per-iteration Python dispatch is not the limit, so the whole LM loop as one jit-compiled
+lax.while_loop would save at most ~5 % and cost another ~340 s compile of the model graph (the persistent
+cache does not store it: host callbacks). Counting compile time, a single fit is far slower with the exact
+Jacobian: 338 + 4 + 0.11 s against 102 + 0.35 s for SciPy. The gain per iteration grows with the number of
+parameters ((p + 1)/1.73), but the data determine 4. The held stern coefficient and fan_cushion.slope stay at
+their start values, 1/0.8 and 1/1.2 of the truth, so the fitted bow coefficient (0.8135, true 0.7625) absorbs
+that mismatch; both methods solve the same problem, so this does not affect the timing.
 """
 
 from __future__ import annotations
@@ -151,6 +172,7 @@ def main(argv=None):
     ap.add_argument("--optimizers", nargs="+", default=["lm"],
                     help="gradient optimisers to time (lbfgs and adam compile the reverse-mode gradient)")
     ap.add_argument("--max-iter", type=int, default=100)
+    ap.add_argument("--repeat", type=int, default=3, help="time every warm fit this many times (best and median)")
     ap.add_argument("--params", nargs="+", default=["realistic"],
                     help="'realistic' (default), 'determined' (the realistic ones the data determine), "
                          "'sidecar' (the data file's fit_parameters) or dotted names")
@@ -232,15 +254,32 @@ def main(argv=None):
         print(f"loss + gradient, reverse mode (jax.value_and_grad): compile {c_lg:.1f} s, warm {t_lg * 1e3:.1f} "
               f"ms; reverse gradient / forward = {t_lg / t_fw:.2f}")
 
-    results = {}
+    # tolerances: the package defaults, and (LM) SciPy least_squares' defaults ftol = xtol = gtol = 1e-8 with
+    # the same meaning (FitOptions: gtol on max|J^T r|, xtol on the relative step, ftol on the Gauss-Newton
+    # predicted decrease), so that both methods stop on equal terms
+    runs = []
     for opt in a.optimizers:
-        options = FitOptions(optimizer=opt, max_iter=a.max_iter)
-        t = time.perf_counter()
-        fit(pr, FitOptions(optimizer=opt, max_iter=1))  # compile the step
-        print(f"\n{opt}: compile (first iteration) {time.perf_counter() - t:.1f} s")
-        res = fit(pr, options)
-        results[opt] = res
-        print(f"{opt}: {res.iterations} iterations, {res.wall_time:.2f} s (warm), loss {res.loss:.6g}, "
+        runs.append((opt, opt, {}))
+        if opt == "lm":
+            runs.append((opt, "lm-tol8", dict(ftol=1e-8, xtol=1e-8, gtol=1e-8)))
+            # the start damping used before 2026-12-17 (tau 1e-3), for the record
+            runs.append((opt, "lm-tau3", dict(ftol=1e-8, xtol=1e-8, gtol=1e-8, lm_tau=1e-3)))
+    results, times, compiled = {}, {}, set()
+    for opt, label, kw in runs:
+        options = FitOptions(optimizer=opt, max_iter=a.max_iter, **kw)
+        if opt not in compiled:
+            compiled.add(opt)
+            t = time.perf_counter()
+            fit(pr, FitOptions(optimizer=opt, max_iter=1))  # compile the step
+            print(f"\n{opt}: compile (first iteration) {time.perf_counter() - t:.1f} s")
+        walls = []
+        for _ in range(a.repeat):
+            res = fit(pr, options)
+            walls.append(res.wall_time)
+        results[label], times[label] = res, (min(walls), float(np.median(walls)))
+        print(f"\n{label} ({', '.join(f'{k} {v:g}' for k, v in kw.items()) or 'package defaults'}): "
+              f"{res.iterations} iterations ({res.iterations + 1} evaluations of residuals and Jacobian), "
+              f"{min(walls):.3f} s (warm, best of {a.repeat}; median {np.median(walls):.3f} s), loss {res.loss:.9g}, "
               f"converged {res.converged} ({res.best.reason})")
         for n, v in res.values.items():
             tv = md.get("true_parameters", {}).get(n)
@@ -253,13 +292,17 @@ def main(argv=None):
         n_eval[0] += 1
         return np.asarray(fres(jnp.asarray(z), pr))
 
-    t = time.perf_counter()
-    ls = scipy.optimize.least_squares(fun, np.asarray(z0), jac="2-point", method="trf", x_scale=1.0)
-    t_ls = time.perf_counter() - t
+    walls = []
+    for _ in range(a.repeat):
+        n_eval[0] = 0
+        t = time.perf_counter()
+        ls = scipy.optimize.least_squares(fun, np.asarray(z0), jac="2-point", method="trf", x_scale=1.0)
+        walls.append(time.perf_counter() - t)
+    t_ls, t_ls_med = min(walls), float(np.median(walls))
     vals = pr.physical(ls.x)
-    print(f"\nbaseline scipy least_squares (trf, 2-point FD Jacobian): {ls.nfev} iterations (Jacobians "
-          f"{ls.njev}), {n_eval[0]} residual evaluations, {t_ls:.2f} s, loss {0.5 * np.sum(ls.fun ** 2):.6g}, "
-          f"status {ls.status} ({ls.message})")
+    print(f"\nbaseline scipy least_squares (trf, 2-point FD Jacobian, default tolerances): {ls.nfev} iterations "
+          f"(Jacobians {ls.njev}), {n_eval[0]} residual evaluations, {t_ls:.3f} s (best of {a.repeat}; median "
+          f"{t_ls_med:.3f} s), loss {0.5 * np.sum(ls.fun ** 2):.6g}, status {ls.status} ({ls.message})")
     truth = md.get("true_parameters", {})
     for n, v in vals.items():
         print(f"  {n:<34} {v:.7g}" + "".join(f"   {opt} {res.values[n]:.7g}" for opt, res in results.items()))
@@ -268,10 +311,12 @@ def main(argv=None):
           f"wall time to converge, warm):")
     for opt, res in results.items():
         dz = np.max(np.abs(np.asarray(res.z) - np.asarray(ls.x)))
-        print(f"  {opt:<6} {res.iterations:4d} iterations {res.wall_time:8.2f} s   converged {res.converged}   "
-              f"baseline/this = {t_ls / res.wall_time:6.2f}x   (max |z - z_scipy| = {dz:.1e}, loss "
-              f"{res.loss:.9g} vs {0.5 * np.sum(ls.fun ** 2):.9g})")
-    print(f"  scipy  {ls.nfev:4d} iterations {t_ls:8.2f} s   ({n_eval[0]} forward evaluations)")
+        tb, tm = times[opt]
+        print(f"  {opt:<8} {res.iterations:4d} iterations {tb:8.3f} s   converged {res.converged}   "
+              f"baseline/this = {t_ls / tb:6.2f}x (medians {t_ls_med / tm:.2f}x)   (max |z - z_scipy| = {dz:.1e}, "
+              f"loss {res.loss:.9g} vs {0.5 * np.sum(ls.fun ** 2):.9g})")
+    print(f"  scipy    {ls.nfev:4d} iterations {t_ls:8.3f} s   ({n_eval[0]} forward evaluations)")
+    print(f"load average at the end {os.getloadavg()[0]:.1f}")
     if truth:
         print("true values (the data set's sidecar; parameters it does not list are at the vessel file's value): "
               + ", ".join(f"{n} {truth.get(n, float(get_parameter(vessel, n))):.6g}" for n in params))
