@@ -17,9 +17,11 @@ Optimisers (all work on the unconstrained vector z of `calibration.parameters`, 
            nu *= 2 (nu = 2 after an acceptance). Not an optax optimiser; the classical choice for least
            squares. One iteration = one evaluation of residuals AND Jacobian at a trial point (accepted or
            rejected), so an accepted point's Jacobian is already there; a rejected step costs one such
-           evaluation (1.66 forwards on DUTSES captive). With lm_tau 1e-3 the damping decays by at most 3x
-           per step and stays above the smallest eigenvalue of the scaled J^T J (2.5e-5 on DUTSES captive,
-           condition 4e4) for many steps: measured there, 14 evaluations against 5 with 1e-6.
+           evaluation (1.73 forwards on DUTSES captive). With lm_tau 1e-3 the damping decays by at most 3x
+           per step and stays above the smallest eigenvalue of the scaled J^T J for several steps, holding
+           the weakest direction back (DUTSES captive, 4 determined parameters: the equilibrated J has
+           condition 205, so that eigenvalue is 1/205^2 of the largest, which lies in [1, 4]: 2.4e-5 to
+           9.5e-5); measured there, 14 evaluations against 5 with 1e-6.
 
 Stopping (checked after every iteration k on the iterate z_k): converged when ||dL/dz||_inf <= gtol, or when
 |L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations (for LM: consecutive ACCEPTED
