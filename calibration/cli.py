@@ -2,12 +2,14 @@
 
     jaxses calibrate DATA --vessel VESSEL --params NAME[=LO:HI] ... [--optimizer lm|lbfgs|adam]
                      [--max-iter N] [--starts N] [--checkpoint PATH] [--resume] [--out DIR]
+                     [--profile NAME ... [--profile-points N] [--profile-level P]]
 
 Writes into --out: <vessel>_fitted.toml (the vessel file with the fitted values), report.txt (parameter
-table with standard errors and true values where the data file documents them, correlations, warnings),
-report.json, parameters.csv and fit_<experiment>_<quantity>.png (data vs fitted model). Exit status: 0
-converged, 3 finished without meeting the stopping tolerances (results still written), 1 bad input, 130
-interrupted (a checkpoint is kept; rerun with --resume).
+table with standard errors and true values where the data file documents them, correlations, the
+profile-likelihood intervals asked for with --profile, warnings), report.json (with "profiles"),
+parameters.csv and fit_<experiment>_<quantity>.png (data vs fitted model). Exit status: 0 converged, 3
+finished without meeting the stopping tolerances (results still written), 1 bad input, 130 interrupted (a
+checkpoint is kept; rerun with --resume).
 """
 
 from __future__ import annotations
@@ -66,7 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", nargs="+", default=[], metavar="NAME",
                    help="after the fit, the profile-likelihood interval of each named fitted parameter (the "
                         "others refitted on a grid, calibration.uncertainty.profile_likelihood), written into "
-                        "the report; one refit per grid point")
+                        "the report; one LM refit per grid point, and one more compile of the model per profile "
+                        "(minutes for the jaxses models)")
     p.add_argument("--profile-points", type=int, default=11,
                    help="grid points per profile (odd, >= 3; default 11)")
     p.add_argument("--profile-level", type=float, default=0.95, help="profile interval level (default 0.95)")
