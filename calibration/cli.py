@@ -63,8 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ftol", type=float, default=1e-12,
                    help="stop when |dL| <= FTOL*max(L,1) for 3 iterations, or (lm) when the Gauss-Newton "
                         "model predicts a decrease <= FTOL*max(L,1) (default 1e-12)")
-    p.add_argument("--xtol", type=float, default=0.0,
-                   help="(lm) stop when an accepted step |dz| <= XTOL*(|z| + XTOL) (default 0: off)")
+    p.add_argument("--xtol", type=float, default=1e-10,
+                   help="(lm) stop when the next step |dz| <= XTOL*(|z| + XTOL) (default 1e-10; 0: off)")
     p.add_argument("--profile", nargs="+", default=[], metavar="NAME",
                    help="after the fit, the profile-likelihood interval of each named fitted parameter (the "
                         "others refitted on a grid, calibration.uncertainty.profile_likelihood), written into "

@@ -30,8 +30,13 @@ when, at the current point, the Gauss-Newton model predicts a further decrease o
 1/2 g^T (J^T J)^-1 g <= ftol * max(L_k, 1) (no step can change the loss by more than ftol any more; checked
 at every point, so the converged point needs no further evaluation; after a rejection it says the rejection
 is the model's own evaluation noise -- the implicit seal solves -- not a lack of iterations; the predicted
-step is then sqrt(2 ftol L) standard errors, ~1e-5 at L ~ 50), or (LM, xtol > 0) when an accepted step has
-||dz||_2 <= xtol (||z||_2 + xtol) (SciPy least_squares' xtol); otherwise stop at max_iter. SciPy's defaults
+step is then sqrt(2 ftol L) standard errors, ~1e-5 at L ~ 50), or (LM, xtol > 0) when the step proposed
+from the current point has ||dz||_2 <= xtol (||z||_2 + xtol) (MNT Algorithm 3.16; SciPy least_squares'
+xtol tests the trial step the same way): after a run of rejected steps the doubled damping has shrunk the
+step below anything the model's evaluation noise resolves, which is convergence to that noise (default
+1e-10: measured 2026-12-17 on hydroses_free, a start whose point lay 1e-9 below the others' in loss -- the
+implicit solves' noise -- had 12 rejections at max|g| 3.2e-3 with the decrement just above ftol*L);
+otherwise stop at max_iter. SciPy's defaults
 ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
 max|J^T r|; ftol on the predicted rather than the last actual decrease).
 
@@ -82,7 +87,7 @@ class FitOptions:
     max_iter: int = 100
     gtol: float = 1e-6
     ftol: float = 1e-12
-    xtol: float = 0.0
+    xtol: float = 1e-10
     patience: int = 3
     learning_rate: float = 0.05
     max_step: float = 0.5
@@ -234,8 +239,8 @@ def _lm_update(z, jac, r, state, max_step, tau):
     pred = -jnp.dot(grad, dz) - 0.5 * jnp.dot(dz, h @ dz)
     # the loss decrease the Gauss-Newton model still predicts at the current point, 1/2 g^T (J^T J)^-1 g
     gn = jnp.linalg.solve(h + jnp.diag(jnp.full_like(d, floor)), grad)
-    # the accepted step just taken (zero at the first point and after a rejection)
-    step = jnp.where(accept & ~first, jnp.linalg.norm(z - state["z"]), 0.0)
+    # the step proposed from the current point (the next trial is cur + dz)
+    step = jnp.linalg.norm(dz)
     new_state = dict(cur, lam=lam, nu=nu, pred=pred, init=jnp.asarray(True), accepted=accept,
                      decrement=0.5 * jnp.dot(grad, gn), step=step)
     return cur["z"] + dz, new_state, cur["f"], grad
@@ -407,6 +412,16 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
                                   + (", after a rejected Levenberg-Marquardt step)" if rejected else ")"))
                         converged = True
                         break
+                if lm and options.xtol > 0:
+                    # the next trial step is negligible (MNT Algorithm 3.16): after rejections the damping has
+                    # shrunk it below what the model's evaluation noise can resolve
+                    step, zn = float(state_new["step"]), float(jnp.linalg.norm(z_rep))
+                    if step <= options.xtol * (zn + options.xtol):
+                        reason = (f"the next Levenberg-Marquardt step {step:.3g} <= xtol*(|z| + xtol), xtol "
+                                  f"{options.xtol:g} (gradient norm {gnorm:.3g}"
+                                  + (", after a rejected step)" if rejected else ")"))
+                        converged = True
+                        break
                 if rejected:
                     # an LM trial step was rejected (lam grows): no loss change, and not a sign of convergence
                     counters = {"small": counters["small"], "prev": prev,
@@ -419,13 +434,6 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional
                 else:
                     small = prev is not None and abs(prev - value) <= options.ftol * max(value, 1.0)
                     counters = {"small": counters["small"] + 1 if small else 0, "prev": value, "rejected": 0}
-                    if lm and it > 0 and options.xtol > 0:
-                        step, zn = float(state_new["step"]), float(jnp.linalg.norm(z_rep))
-                        if step <= options.xtol * (zn + options.xtol):
-                            reason = (f"relative step {step:.3g} <= xtol {options.xtol:g} * (|z| + xtol) "
-                                      f"(gradient norm {gnorm:.3g})")
-                            converged = True
-                            break
                 if counters["small"] >= options.patience:
                     reason = f"loss change <= ftol {options.ftol:g} for {options.patience} iterations"
                     converged = True

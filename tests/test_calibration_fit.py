@@ -246,6 +246,25 @@ def test_lm_stops_when_the_model_noise_dominates(noisy):
         assert abs(res.values[n] - exact.values[n]) <= 1e-3 * se[j], (n, res.values[n], exact.values[n])
 
 
+def test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates(noisy):
+    """With the decrement test off (ftol 0), the noisy model's rejections double the damping until the next
+    step is below xtol (|z| + xtol): converged on the step test (MNT Algorithm 3.16) before 12 rejections,
+    at the noise-free optimum to 1e-3 standard errors; with xtol 0 as well it stalls (not converged)."""
+    exact = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START),
+                FitOptions(optimizer="lm", max_iter=100))
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=_jittery_response, initial=START)
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100, ftol=0.0, gtol=0.0))
+    assert res.converged and "next Levenberg-Marquardt step" in res.best.reason, res.best.reason
+    hist = res.best.loss_history
+    n_rejected_at_end = len(hist) - 1 - max(i for i in range(len(hist)) if hist[i] != hist[-1] or i == 0)
+    assert n_rejected_at_end < 12, hist
+    se = gauss_newton(pr, res.z, warn=False).std_error
+    for j, n in enumerate(TRUE):
+        assert abs(res.values[n] - exact.values[n]) <= 1e-3 * se[j], (n, res.values[n], exact.values[n])
+    stalled = fit(pr, FitOptions(optimizer="lm", max_iter=100, ftol=0.0, gtol=0.0, xtol=0.0))
+    assert not stalled.converged and "consecutive rejected" in stalled.best.reason, stalled.best.reason
+
+
 def test_gauss_newton_std_errors_match_monte_carlo():
     """The spread of fits over noise realisations agrees with the Gauss-Newton standard errors (+-35%)."""
     v = toy_vessel()
