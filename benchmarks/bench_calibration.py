@@ -30,9 +30,9 @@ Prints, on this machine (uses the model named in the data file's metadata):
     forward model alone (residuals), for the ratios gradient/forward;
   * for each gradient optimiser: compile time, iterations, wall time to converge (warm, best and median of
     --repeat 3 fits), fitted values; for LM three runs: "lm" with the package's default tolerances
-    (gtol 1e-6, ftol 1e-12), "lm-tol8" with SciPy least_squares' defaults ftol = xtol = gtol = 1e-8 (same
-    meaning: calibration.fit module docstring) and "lm-tau3", that with the start damping used before
-    2026-12-17 (lm_tau 1e-3), for the record;
+    (gtol 1e-6, ftol 1e-12, xtol 1e-10), "lm-tol8" with SciPy least_squares' defaults ftol = xtol = gtol =
+    1e-8 (same meaning: calibration.fit module docstring) and "lm-tau3", that with the start damping used
+    before 2026-12-17 (lm_tau 1e-3), for the record;
   * the baseline: the same weighted least-squares problem solved by scipy.optimize.least_squares (its default
     method trf and default tolerances, from the same start) with a finite-difference ('2-point') Jacobian of
     the SAME jit-compiled residual function: iterations, residual evaluations, wall time (best and median of
@@ -72,6 +72,9 @@ Jacobian: 338 + 4 + 0.11 s against 102 + 0.35 s for SciPy. The gain per iteratio
 parameters ((p + 1)/1.73), but the data determine 4. The held stern coefficient and fan_cushion.slope stay at
 their start values, 1/0.8 and 1/1.2 of the truth, so the fitted bow coefficient (0.8135, true 0.7625) absorbs
 that mismatch; both methods solve the same problem, so this does not affect the timing.
+Rerun the same day with the final code (default xtol 1e-10; load 2.6 at the start, 3.0 at the end): the same
+iteration counts, losses and optima; one evaluation 24.6 ms = 1.82 forwards (13.5 ms); lm 0.155 s (2.37x),
+lm-tol8 0.111 s (3.30x), lm-tau3 0.320 s (1.14x), SciPy 0.366 s; compile 323 s (Jacobian), 113 s (residuals).
 """
 
 from __future__ import annotations
