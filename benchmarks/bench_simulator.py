@@ -10,8 +10,9 @@ only comparable on a quiet machine):
 * peak resident memory of the process after the forward sweep and at the end (the gradient's compile
   included);
 * the baseline: the same equations integrated by scipy.integrate.solve_ivp (RK45, same tolerances), one
-  condition at a time from Python, with the right-hand side evaluated by NumPy calls into the same model
-  function (jitted per call: the straightforward way to drive these equations from SciPy). The baseline
+  condition at a time from Python, in a fresh child process with one CPU device (`--baseline-only`),
+  with the right-hand side evaluated by NumPy calls into the same model function (jitted per call: the
+  straightforward way to drive these equations from SciPy). The baseline
   runs `--baseline-conditions` conditions and is scaled to the full sweep (stated in the output). It runs
   before the gradient, so its figures survive a gradient that takes too long;
 * the exact gradient of a least-squares loss over the same sweep (w.r.t. leakage and fan parameters,
@@ -51,6 +52,16 @@ trace+lower 44.1 s, compile 492.3 s, run 267.2 s = 5.31 x the warm forward sweep
 d (bow coefficient, stern coefficient, fan slope) = -0.571, 0.185, -1.87), peak memory 8.22 GB (the
 gradient's compile). Its single baseline condition is omega = 0.2 rad/s, the longest run, so that run's
 "55.5 x" over-scales; quote the 4-condition ratio.
+Sixth session (2026-12-17; same code as the fifth for the simulator; both cores free, load 1.0-2.8):
+--cpu-devices 2: sweep compile + first run 138.8 s, warm 44.08 s (84/128 valid), peak 2.51 GB after the
+forward sweep; gradient over all 128 runs (3 parameters, forward mode): trace+lower 30.7 s, compile
+187.5 s, run 190.57 s = 4.32 x the warm forward sweep (same derivatives as the fifth session to 4
+digits), peak 7.54 GB at the end (the gradient's compile: a 2-run gradient peaks at 8.36 GB too). One
+device (--skip-grad): compile + first run 139.4 s, warm 53.30 s, so two CPU devices in one process
+gain only 1.21 x (two plain processes, one per core, each run at full speed: the XLA CPU runtime, not the
+machine, is the limit). The baseline is now run in a fresh child process: 4 runs in 24.5 s (41546 RHS
+calls) -> 784.9 s scaled, 17.8 x the 2-device warm sweep (14.7 x the 1-device one). In the process that
+had run the sweep it took 48.1-48.3 s (41354 calls), which would have read 28.9-35.1 x.
 Targets (issue 2): warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward,
 peak memory <= 4 GB.
 """
@@ -58,7 +69,9 @@ peak memory <= 4 GB.
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
 
 if "--eigen-threads" not in sys.argv:
@@ -103,6 +116,49 @@ def sub_sweep(n, m):
     return np.arange(n) if m is None or m >= n else np.unique(np.linspace(0, n - 1, m).round().astype(int))
 
 
+def baseline(vessel, settings, W, A, args):
+    """(full-sweep time scaled from `--baseline-conditions` runs [s], RHS calls, runs): scipy solve_ivp
+    (RK45, the sweep's tolerances) of the same right-hand side, one condition at a time from Python."""
+    from scipy.integrate import solve_ivp
+
+    n = W.size
+    eq = jax.jit(equilibrium)(vessel)
+    layout = layout_of(vessel)
+    scale = np.asarray(state_scale(vessel, layout))
+    m = min(args.baseline_conditions, n)
+    # baseline conditions spread over the mildest steepness (runs that stay inside the model's range)
+    idx = np.linspace(0, args.n_omega - 1, m).astype(int)
+    f_jit = jax.jit(lambda t, y, w, a: rhs(t, y, (vessel, layout, make_forcing(vessel, w, a, bag_guess=eq.bag_solution))))
+    y0_jit = jax.jit(lambda w, a: initial_state(vessel, make_forcing(vessel, w, a, bag_guess=eq.bag_solution), eq, layout))
+    jax.block_until_ready(f_jit(0.0, jnp.asarray(y0_jit(1.0, 0.1)), 1.0, 0.1))
+    t0 = time.perf_counter()
+    nfev = 0
+    for i in idx:
+        w, a = float(W[i]), float(A[i])
+        we = float(make_forcing(vessel, w, a).omega_e)
+        T = 2 * np.pi / we
+        y0 = np.asarray(y0_jit(w, a)) / scale
+        sol = solve_ivp(lambda t, z: np.asarray(f_jit(t, z * scale, w, a)) / scale, (0.0, (args.transient + args.periods) * T),
+                        y0, method="RK45", rtol=settings.rtol, atol=settings.atol,
+                        t_eval=T * (args.transient + np.arange(args.periods * 32) / 32))
+        nfev += sol.nfev
+    return (time.perf_counter() - t0) * n / m, nfev, m
+
+
+def baseline_in_child(args, t_warm):
+    """The baseline in a fresh child process with one CPU device (see main); returns what `baseline` returns."""
+    argv = [sys.executable, os.path.abspath(__file__), "--baseline-only", "--warm-time", repr(t_warm),
+            "--vessel", args.vessel, "--n-omega", str(args.n_omega), "--periods", str(args.periods),
+            "--transient", str(args.transient), "--baseline-conditions", str(args.baseline_conditions)]
+    argv += ["--eigen-threads"] if args.eigen_threads else []
+    env = dict(os.environ, XLA_FLAGS=" ".join(f for f in os.environ.get("XLA_FLAGS", "").split()
+                                              if not f.startswith("--xla_force_host_platform_device_count")))
+    out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True).stdout
+    line = next(x for x in out.splitlines() if x.startswith("BASELINE "))
+    d = json.loads(line[len("BASELINE "):])
+    return d["t_base"], d["nfev"], d["m"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vessel", default="HYDROSES")
@@ -125,6 +181,8 @@ def main(argv=None):
                          "forward sweep of the same runs is then compiled and timed too, for the ratio")
     ap.add_argument("--checkpoints", type=int, default=None,
                     help="RecursiveCheckpointAdjoint checkpoints for --grad-mode reverse (default: diffrax's)")
+    ap.add_argument("--baseline-only", action="store_true",
+                    help="run only the baseline (with --warm-time) and print its figures as a JSON line")
     ap.add_argument("--warm-time", type=float, default=None,
                     help="skip the jaxses sweep and compare the baseline with this measured warm sweep time [s]")
     args = ap.parse_args(argv)
@@ -159,31 +217,20 @@ def main(argv=None):
     say(f"peak resident memory after the forward sweep: {rss_forward:.2f} GB")
 
     # Baseline: scipy solve_ivp, one condition at a time (before the gradient, whose compile is long).
-    from scipy.integrate import solve_ivp
-
-    eq = jax.jit(equilibrium)(vessel)
-    layout = layout_of(vessel)
-    scale = np.asarray(state_scale(vessel, layout))
-    m = min(args.baseline_conditions, n)
-    # baseline conditions spread over the mildest steepness (runs that stay inside the model's range)
-    idx = np.linspace(0, args.n_omega - 1, m).astype(int)
-    f_jit = jax.jit(lambda t, y, w, a: rhs(t, y, (vessel, layout, make_forcing(vessel, w, a, bag_guess=eq.bag_solution))))
-    y0_jit = jax.jit(lambda w, a: initial_state(vessel, make_forcing(vessel, w, a, bag_guess=eq.bag_solution), eq, layout))
-    jax.block_until_ready(f_jit(0.0, jnp.asarray(y0_jit(1.0, 0.1)), 1.0, 0.1))
-    t0 = time.perf_counter()
-    nfev = 0
-    for i in idx:
-        w, a = float(W[i]), float(A[i])
-        we = float(make_forcing(vessel, w, a).omega_e)
-        T = 2 * np.pi / we
-        y0 = np.asarray(y0_jit(w, a)) / scale
-        sol = solve_ivp(lambda t, z: np.asarray(f_jit(t, z * scale, w, a)) / scale, (0.0, (args.transient + args.periods) * T),
-                        y0, method="RK45", rtol=settings.rtol, atol=settings.atol,
-                        t_eval=T * (args.transient + np.arange(args.periods * 32) / 32))
-        nfev += sol.nfev
-    t_base = (time.perf_counter() - t0) * n / m
-    say(f"baseline scipy solve_ivp(RK45): {m} runs in {t_base * m / n:.1f} s ({nfev} RHS calls) "
+    if args.baseline_only:
+        t_base, nfev, m = baseline(vessel, settings, W, A, args)
+    else:
+        # In a fresh child process with one CPU device, as a SciPy user would run it. In the process that
+        # had just run the sweep the same 4 baseline runs took twice as long (2026-12-17: 48.1 s, 41354
+        # RHS calls, with one device or two, against 24.5 s, 41546 calls, in a fresh process; the cause was
+        # not found), which flattered the ratio; the child gives the conservative figure.
+        t_base, nfev, m = baseline_in_child(args, t_warm)
+    say(f"baseline scipy solve_ivp(RK45): {m} runs in {t_base * m / n:.1f} s ({nfev} RHS calls"
+        f"{'' if args.baseline_only else ', in a fresh process with one CPU device'}) "
         f"-> {t_base:.1f} s for the full sweep (scaled); jaxses warm sweep is {t_base / t_warm:.1f} x faster")
+    if args.baseline_only:
+        print("BASELINE " + json.dumps({"t_base": t_base, "nfev": int(nfev), "m": int(m)}), flush=True)
+        return
 
     if not args.skip_grad and args.warm_time is None:
         sel = sub_sweep(n, args.grad_runs)
