@@ -153,7 +153,10 @@ def baseline_in_child(args, t_warm):
     argv += ["--eigen-threads"] if args.eigen_threads else []
     env = dict(os.environ, XLA_FLAGS=" ".join(f for f in os.environ.get("XLA_FLAGS", "").split()
                                               if not f.startswith("--xla_force_host_platform_device_count")))
-    out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True).stdout
+    proc = subprocess.run(argv, env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"the baseline's child process failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}")
+    out = proc.stdout
     line = next(x for x in out.splitlines() if x.startswith("BASELINE "))
     d = json.loads(line[len("BASELINE "):])
     return d["t_base"], d["nfev"], d["m"]
