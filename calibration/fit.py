@@ -196,23 +196,24 @@ def _lbfgs_step(z, state, problem, max_step):
     return z_new, state, value, grad
 
 
-def _lm_step(z, state, problem, max_step, tau):
+def _lm_step(z, state, problem, max_step):
     """One Levenberg-Marquardt iteration with ONE forward-mode evaluation (`problem.evaluate`: residuals AND
     their Jacobian at the trial point z, the same compiled function the uncertainty and the plots use, so an
     accepted step's Jacobian is already there). z is accepted (becomes the current point) if its loss is
     below the current one, else rejected; the damping is updated by Nielsen's rule and the next trial point
     is computed from the current point (`_lm_update`). Returns value and gradient at the current point."""
     jac, r, _ = evaluate(z, problem)
-    return _lm_update(z, jac, r, state, max_step, tau)
+    return _lm_update(z, jac, r, state, max_step)
 
 
 @jax.jit
-def _lm_update(z, jac, r, state, max_step, tau):
+def _lm_update(z, jac, r, state, max_step):
     """The Levenberg-Marquardt bookkeeping of Madsen, Nielsen & Tingleff (2004), "Methods for non-linear
     least squares problems", 2nd ed., DTU IMM, section 3.2 and Algorithm 3.16, with Marquardt's scaling
     D = diag(J^T J) (Nocedal & Wright 2006, section 10.3):
 
-        (J^T J + mu D) h = -J^T r,     mu_0 = tau (= tau * max diag of the D-scaled J^T J, which is 1);
+        (J^T J + mu D) h = -J^T r,     mu_0 = tau = FitOptions.lm_tau, held in the initial state (MNT's
+        tau * max diag of the D-scaled J^T J, which is 1);
         gain ratio rho = (F(z) - F(z + h)) / (L(0) - L(h)),  L(0) - L(h) = -g^T h - 1/2 h^T J^T J h;
         accepted (F decreases): mu *= max(1/3, 1 - (2 rho - 1)^3), nu = 2;   rejected: mu *= nu, nu *= 2.
 
@@ -227,7 +228,7 @@ def _lm_update(z, jac, r, state, max_step, tau):
     rho = jnp.where(first | ~jnp.isfinite(f), -jnp.inf,
                     (state["f"] - f) / jnp.maximum(state["pred"], 1e-300))
     nielsen = jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0.0, 1.0) - 1.0) ** 3)
-    lam = jnp.where(first, tau, jnp.where(accept, state["lam"] * nielsen, state["lam"] * state["nu"]))
+    lam = jnp.where(first, state["lam"], jnp.where(accept, state["lam"] * nielsen, state["lam"] * state["nu"]))
     lam = jnp.clip(lam, 1e-15, 1e15)
     nu = jnp.where(accept, 2.0, state["nu"] * 2.0)
     grad = cur["jac"].T @ cur["r"]
@@ -266,7 +267,7 @@ def _step(options, z, state, problem):
         return _adam_step(z, state, problem, options.learning_rate)
     if options.optimizer == "lbfgs":
         return _lbfgs_step(z, state, problem, options.max_step)
-    return _lm_step(z, state, problem, options.max_step, options.lm_tau)
+    return _lm_step(z, state, problem, options.max_step)
 
 
 # ----------------------------------------------------------------------------------------------------
