@@ -16,11 +16,14 @@ with a preallocated history buffer and one Kvaerno3 step per time step; the two 
 The stern-bag shape (9 scaled unknowns of an implicit Newton solve, DESIGN 3.4) is carried along as
 extra ODE states with its exact rate from the implicit function theorem, so each right-hand side
 warm-starts the bag solve one step away from its solution and follows the water-contact branch.
-`Settings.bag_iterations` = at most 6 Newton iterations (10 from the calm-water shape before; 3 are too
-few where the water contact switches on or off, e.g. HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s);
-the solve stops once max|residual| <= 1e-12 (jaxses.seals.stern_bag), which is after 0-2 iterations
-almost everywhere along a run: HYDROSES runs 2.0-2.6 x faster than with the fixed 6 at omega <= 0.8 rad/s,
-1.1-1.3 x at 1.3 rad/s.
+`Settings.bag_iterations` = at most 16 Newton iterations; the solve stops once max|residual| <= 1e-12
+(jaxses.seals.stern_bag), which is after 0-2 iterations almost everywhere along a run (HYDROSES runs
+2.0-2.6 x faster than with a fixed 6 at omega <= 0.8 rad/s, 1.1-1.3 x at 1.3 rad/s). The cap matters
+where the bag's state is near-singular: 3 are too few where the water contact switches on or off (e.g.
+HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s), and 6 too few where the pocket under the web junction
+closes as the web goes slack (the web tension and the pocket length then vary as the square root of the
+distance to the closure, and Newton's steps shrink): HYDROSES kA = 0.01 at omega 0.54 and kA = 0.05 at
+0.37 rad/s stopped at t = 25 s and 68 s with 6 and run all 35 periods with 16 (and with 30).
 A second terminating event stops a run whose stern bag leaves its model (e.g. the wet deck at the bag
 reaching the water); the message names the reason (jaxses.seals.STATUS_MESSAGES) and the time.
 
@@ -69,7 +72,7 @@ class Settings(eqx.Module):
     max_steps: int = eqx.field(static=True, default=40_000)
     warm_start: bool = eqx.field(static=True, default=True)
     solver: str = eqx.field(static=True, default="tsit5")
-    bag_iterations: int = eqx.field(static=True, default=6)
+    bag_iterations: int = eqx.field(static=True, default=16)
     adjoint: str = eqx.field(static=True, default="recursive")
     checkpoints: int | None = eqx.field(static=True, default=None)
 
@@ -141,7 +144,7 @@ def initial_state(vessel, forcing, eq, layout, warm_start=True):
     return y0
 
 
-def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4, iterations: int = 6):
+def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4, iterations: int = 16):
     """(u, converged): the stern-bag solution (scaled unknowns) at the initial state y0, t = 0.
 
     Continuation from the calm-water equilibrium, whose bag solution `eq.bag_solution` is known: in
@@ -194,7 +197,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     # u stays within one step of u*: the bag solve is cheap and follows the contact branch. u only
     # seeds the solve (no derivative flows through it), so the physics does not depend on it; its
     # scale (1e3 per unit) keeps it out of the step-size control.
-    u0, _ = initial_bag_solution(vessel, forcing, eq, y0)
+    u0, _ = initial_bag_solution(vessel, forcing, eq, y0, iterations=settings.bag_iterations)
     u_scale = 1e3 * (1.0 + jnp.abs(jax.lax.stop_gradient(u0)))
     tau = 1.0 / w
     its = settings.bag_iterations

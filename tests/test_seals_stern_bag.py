@@ -16,6 +16,13 @@ MODEL_BEAM, MODEL_PC, MODEL_PS = 0.525, 300.0, 306.0
 FULL = dict(x_front=-30.0, z_front=3.0, x_aft=-37.0, z_aft=4.0, x_web=-36.0, z_web=4.0,
             length_front=3.1, length_aft=9.0, length_web=3.5)
 FULL_BEAM, FULL_PC, FULL_PS = 26.0, 11110.0, 1.03 * 11110.0
+# The shipped HYDROSES bag, and a state from a free run (kA 0.05, omega 0.371 rad/s, t 4.7 s) where
+# p_s - p_c = 4.6 kPa bulges the front span down onto the water forward of J while the taut web holds
+# J clear of it (front contact forward of J, a pocket under J): POCKET_HEAVE is 2 cm below the run's.
+HULL = dict(FULL, x_front=-70.0, x_aft=-77.0, x_web=-76.0, length_aft=9.015495776)
+POCKET = dict(pitch=-3.59140744e-03, p_c=9787.70818, p_s=14410.1150, h=-2.38060513, s=-3.71371710e-02,
+              beam=FULL_BEAM)
+POCKET_HEAVE = -4.27287722 - 0.02
 
 
 def _model(**kw):
@@ -40,14 +47,16 @@ CASES = {
     "full_straddle": (FULL, dict(heave=-2.9, p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)),
     "full_straddle_pitch": (FULL, dict(heave=-2.0, pitch=-0.03, h=0.05, s=0.01, p_c=0.9 * FULL_PC,
                                        p_s=FULL_PS, beam=FULL_BEAM)),
+    # The front span touches the water forward of J, the web taut (a pocket under J).
+    "hull_pocket": (HULL, dict(heave=POCKET_HEAVE, **POCKET)),
 }
 
 
 def _flats(r, sh):
-    """The two flat pieces on the water: front (T_f1 -> J) and aft (T1 -> T2), as (2, 2) arrays."""
-    j = np.array([float(r.x_J), float(r.z_J)])
-    front, aft1, aft2 = (np.asarray(sh[k]) for k in ("front", "aft1", "aft2"))
-    return np.stack([front[-1], j]), np.stack([aft1[-1], aft2[0]])
+    """The two flat pieces on the water: front (T_f3 -> T_f4; T_f4 = J when it straddles J) and aft
+    (T1 -> T2), as (2, 2) arrays."""
+    front, front2, aft1, aft2 = (np.asarray(sh[k]) for k in ("front", "front2", "aft1", "aft2"))
+    return np.stack([front[-1], front2[0]]), np.stack([aft1[-1], aft2[0]])
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))
@@ -104,9 +113,10 @@ def test_whole_membrane_force_and_moment_balance(case):
         fx, fz = -dp * d[:, 1], dp * d[:, 0]
         return np.array([fx.sum(), fz.sum(), (mid[:, 1] * fx - mid[:, 0] * fz).sum()]) * beam
 
-    front = np.asarray(sh["front"])
+    front, front2 = np.asarray(sh["front"]), np.asarray(sh["front2"])
     aft1, aft2 = np.asarray(sh["aft1"]), np.asarray(sh["aft2"])
-    load = pressure_load(front, p_s - p_c) + pressure_load(aft1, p_s) + pressure_load(aft2, p_s)
+    load = (pressure_load(front, p_s - p_c) + pressure_load(front2, p_s - p_c) + pressure_load(aft1, p_s)
+            + pressure_load(aft2, p_s))
     # On the flats: p_s inside, plus the water reaction p_s (normal, upward): net 0, but write both
     # to test the contact geometry (the flats must lie on the water line).
     for flat in _flats(r, sh):
@@ -123,8 +133,7 @@ def test_total_force_is_outside_pressure_plus_water(case):
     """Fx, Fz, My (connection + p_s on the hull A-W-C) == outside pressures on the bag + water."""
     name, seal, kw, r, sh = case
     beam, p_c, p_s = kw["beam"], kw["p_c"], kw["p_s"]
-    front = np.asarray(sh["front"])
-    aft1, aft2 = np.asarray(sh["aft1"]), np.asarray(sh["aft2"])
+    front, front2 = np.asarray(sh["front"]), np.asarray(sh["front2"])
 
     def load(pts, p_out):  # outside pressure pushes toward the bag (right of traversal)
         d = np.diff(pts, axis=0)
@@ -133,7 +142,7 @@ def test_total_force_is_outside_pressure_plus_water(case):
         return np.array([fx.sum(), fz.sum(), (mid[:, 1] * fx - mid[:, 0] * fz).sum()]) * beam
 
     flat_front, flat_aft = _flats(r, sh)
-    expected = load(front, p_c) + load(flat_front, p_s) + load(flat_aft, p_s)
+    expected = load(front, p_c) + load(front2, p_c) + load(flat_front, p_s) + load(flat_aft, p_s)
     got = np.array([float(r.Fx), float(r.Fz), float(r.My)])
     scale = p_s * beam * (seal.length_front + seal.length_aft)
     arm = abs(float(r.x_A)) + abs(float(r.z_A)) + seal.length_front + seal.length_aft
@@ -155,16 +164,18 @@ def _richardson_length(seal, r, piece):
 def test_arc_lengths_equal_given_lengths(case):
     name, seal, kw, r, sh = case
     l_front = float(r.contact_length_front)
-    lf = _richardson_length(seal, r, "front") + l_front
+    lf = _richardson_length(seal, r, "front") + _richardson_length(seal, r, "front2") + l_front
     la = (_richardson_length(seal, r, "aft1") + float(r.contact_length) - l_front
           + _richardson_length(seal, r, "aft2"))
     assert abs(lf - seal.length_front) < 1e-10 * seal.length_front, (name, lf)
     assert abs(la - seal.length_aft) < 1e-10 * seal.length_aft, (name, la)
-    # The pieces join: the front flat (length l_f, on the water) ends at J, aft1 starts at J, aft2
-    # ends at C.
-    front, aft1, aft2 = (np.asarray(sh[k]) for k in ("front", "aft1", "aft2"))
+    # The pieces join: the front flat (length l_f, on the water) joins front and front2, front2 ends
+    # at J, aft1 starts at J, aft2 ends at C.
+    front, front2, aft1, aft2 = (np.asarray(sh[k]) for k in ("front", "front2", "aft1", "aft2"))
     j = np.array([float(r.x_J), float(r.z_J)])
-    assert np.hypot(*(front[-1] - j)) == pytest.approx(l_front, abs=1e-12 * seal.length_aft)
+    np.testing.assert_allclose(front[0], [float(r.x_A), float(r.z_A)], atol=1e-12 * seal.length_aft)
+    assert np.hypot(*(front[-1] - front2[0])) == pytest.approx(l_front, abs=1e-12 * seal.length_aft)
+    np.testing.assert_allclose(front2[-1], j, atol=1e-12 * seal.length_aft)
     np.testing.assert_allclose(aft1[0], j, atol=1e-12 * seal.length_aft)
     np.testing.assert_allclose(aft2[-1], [float(r.x_C), float(r.z_C)], atol=1e-12 * seal.length_aft)
     # Web: taut at its length, or slack with zero tension.
@@ -183,7 +194,7 @@ def test_volume_closed_form_vs_shoelace(case):
     area = -0.5 * np.sum(x * np.roll(z, -1) - np.roll(x, -1) * z)  # clockwise loop
     assert float(r.volume) == pytest.approx(area * kw["beam"], rel=1e-6), name
     # Cushion area: between the front span and the vertical through A, closed at z_J.
-    front = np.asarray(sh["front"])
+    front = np.concatenate([np.asarray(sh["front"]), np.asarray(sh["front2"])], 0)
     loop = np.concatenate([front, [[float(r.x_J), float(r.z_J)], [float(r.x_A), float(r.z_J)]]], 0)
     x, z = loop[:, 0], loop[:, 1]
     ca = -0.5 * np.sum(x * np.roll(z, -1) - np.roll(x, -1) * z)
@@ -210,16 +221,24 @@ def test_contact_geometry_and_no_penetration(case):
             assert abs(t[0] * e_w[1] - t[1] * e_w[0]) < 1e-3
         assert float(r.clearance) < 0
         if float(r.contact_length_front) > 0:
-            # Contact over J: the front flat lies on the water, the front arc meets it tangentially,
-            # the web is slack and the tension is continuous through J (no point load there).
+            # Front flat: it lies on the water and the front arc meets it tangentially.
             fl = _flats(r, sh)[0]
             assert abs(_height(fl[0], r)) < tol and abs(_height(fl[1], r)) < tol
-            front = np.asarray(sh["front"])
+            front, front2 = np.asarray(sh["front"]), np.asarray(sh["front2"])
             t = (front[-1] - front[-2]) / np.linalg.norm(front[-1] - front[-2])
             assert abs(t[0] * e_w[1] - t[1] * e_w[0]) < 1e-3
-            assert float(r.s_bottom) < tol
-            assert abs(float(r.tension_web)) < 1e-9 * float(r.tension_aft)
-            assert float(r.tension_front) == pytest.approx(float(r.tension_aft), rel=1e-9)
+            dw = np.hypot(float(r.x_J - r.x_W), float(r.z_J - r.z_W))
+            if float(r.tension_web) > 1e-9 * float(r.tension_aft):
+                # Forward of J (taut web): the arc leaves the flat tangentially too, and J, held by
+                # the web at its length, stays clear of the water (a pocket between the contacts).
+                t = (front2[1] - front2[0]) / np.linalg.norm(front2[1] - front2[0])
+                assert abs(t[0] * e_w[1] - t[1] * e_w[0]) < 1e-3
+                assert _height(np.array([float(r.x_J), float(r.z_J)]), r) > tol
+                assert abs(dw - seal.length_web) < 1e-10 * seal.length_web
+            else:
+                # Over J (slack web): the tension is continuous through J (no point load there).
+                assert float(r.s_bottom) < tol
+                assert float(r.tension_front) == pytest.approx(float(r.tension_aft), rel=1e-9)
     else:
         assert float(r.clearance) == pytest.approx(hgt.min(), abs=1e-9 * seal.length_aft)
 
@@ -233,7 +252,8 @@ def test_straight_front_span_when_ps_equals_pc():
         assert abs(float(r.kappa_front)) * seal.length_front < 1e-8
         chord = np.hypot(float(r.x_J - r.x_A), float(r.z_J - r.z_A))
         assert abs(chord - seal.length_front) < 1e-12
-        front = np.asarray(stern_bag_shape(seal, r, n=101)["front"])
+        sh = stern_bag_shape(seal, r, n=101)
+        front = np.concatenate([np.asarray(sh["front"]), np.asarray(sh["front2"])], 0)
         d = front - front[0]
         e = d[-1] / np.linalg.norm(d[-1])
         assert np.max(np.abs(d[:, 0] * e[1] - d[:, 1] * e[0])) < 1e-9 * seal.length_front
@@ -357,6 +377,69 @@ def test_contact_over_the_junction_is_continuous():
         assert d.max() <= 5 * np.median(d) + 1e-12 * np.abs(v).max(), (q, d.max(), np.median(d))
 
 
+def _no_jump(v):
+    """True when no step of the sampled series v is an isolated outlier (a jump): each step is at
+    most 1.5 times the larger of its neighbours (a kink, a change of slope, is allowed)."""
+    d = np.abs(np.diff(v))
+    return bool(np.all(d[1:-1] <= 1.5 * np.maximum(d[:-2], d[2:]) + 1e-12 * np.abs(v).max()))
+
+
+def test_pocket_case_touches_forward_of_the_junction():
+    """The hull_pocket case: a front flat forward of J (not at it), the web taut at its length and J
+    clear of the water, above a pocket closed by the two flats."""
+    r = _solve(SternBagSeal(**HULL), heave=POCKET_HEAVE, **POCKET)
+    assert bool(r.converged)
+    l_front = float(r.contact_length_front)
+    assert l_front > 0.1 and float(r.contact_length) - l_front > 1.0
+    assert float(HULL["length_front"]) - l_front - float(r.s_front) > 0.1  # arc piece between flat and J
+    assert float(r.tension_web) > 0.1 * float(r.tension_aft)
+    assert float(r.z_J - (r.water_height + r.water_slope * (r.x_J - r.x_ref))) > 1e-3
+
+
+def test_front_contact_forward_of_the_junction_is_continuous():
+    """Heave down through the onset of the front contact forward of J (the pocket), then through the
+    web going slack (the pocket closes: the contact straddles J): every state solves from scratch,
+    and volume, cushion area, forces and contact lengths change without jumps."""
+    seal = SternBagSeal(**HULL)
+    kw = POCKET
+    f = jax.jit(jax.vmap(lambda h: stern_bag_response(seal, h, kw["pitch"], kw["p_c"], kw["p_s"], kw["h"],
+                                                      kw["s"], kw["beam"])))
+    r = f(POCKET_HEAVE + 0.04 + jnp.linspace(0.0, -0.14, 141))
+    assert bool(jnp.all(r.converged)), np.asarray(r.status)
+    lff, tw = np.asarray(r.contact_length_front), np.asarray(r.tension_web)
+    pocket = (lff > 0) & (tw > 1e-9 * np.asarray(r.tension_aft))
+    straddle = (lff > 0) & ~pocket
+    # The three states occur in order: aft contact only, pocket, straddle.
+    n0, n1 = int(np.sum(lff == 0)), int(np.sum(pocket))
+    assert n0 > 10 and n1 > 10 and np.sum(straddle) > 10
+    assert np.all(lff[:n0] == 0) and np.all(pocket[n0:n0 + n1]) and np.all(straddle[n0 + n1:])
+    assert np.all(np.diff(lff[n0:]) > 0)
+    for q in ("volume", "cushion_area", "Fz", "My", "Fx", "contact_length", "clearance", "tension_web"):
+        assert _no_jump(np.asarray(getattr(r, q))), q
+
+
+def test_warm_solves_cross_the_pocket_closure_within_the_simulators_cap():
+    """Warm-started solves (as inside jaxses.simulate, at most Settings().bag_iterations = 16 Newton
+    iterations) step through the pocket's onset and closure in 2 cm heave steps and converge every
+    time. Near the closure the web tension and the pocket length vary as the square root of the
+    distance to it and Newton's steps shrink: 6 iterations leave residuals of 3e-4 and 7e-4 here, 10
+    leave 2.5e-6 at one step."""
+    from jaxses.simulate import Settings
+
+    seal, kw = SternBagSeal(**HULL), POCKET
+    its = Settings().bag_iterations
+    solve = jax.jit(lambda h, g: stern_bag_response(seal, h, kw["pitch"], kw["p_c"], kw["p_s"], kw["h"], kw["s"],
+                                                    kw["beam"], guess=g, iterations=its))
+    heaves = POCKET_HEAVE + 0.04 + np.linspace(0.0, -0.14, 8)
+    r = _solve(seal, heave=heaves[0], **kw)
+    seen = set()
+    for h in heaves[1:]:
+        r = solve(h, r.solution)
+        assert bool(r.converged), (h, float(r.residual), int(r.status))
+        seen.add((float(r.contact_length_front) > 0, float(r.tension_web) > 0))
+    assert seen == {(False, True), (True, True), (True, False)}  # aft only, pocket, straddle
+
+
 def test_states_outside_the_model_are_flagged():
     # Model scale: at heave -0.04 the aft attachment (z = 0.03) is below the water: not converged.
     r = _solve(_model(), heave=-0.04)
@@ -392,7 +475,8 @@ _GRAD_FZ = jax.jit(jax.grad(lambda t, e: _theta_out(t, e)[2]))
 _FV = jax.jit(jax.vmap(_theta_out, (0, None)))
 
 
-@pytest.mark.parametrize("name", ["model_clear", "model_contact", "model_concave", "full_down", "full_straddle"])
+@pytest.mark.parametrize("name", ["model_clear", "model_contact", "model_concave", "full_down", "full_straddle",
+                                  "hull_pocket"])
 def test_gradients_vs_central_differences(name):
     geom, kw = CASES[name]
     kw = {"p_c": MODEL_PC, "p_s": MODEL_PS, "beam": MODEL_BEAM, **kw}
@@ -447,7 +531,7 @@ def test_shape_from_inputs_equals_shape_from_response():
     a = stern_bag_shape(seal, inputs, n=50)
     b = stern_bag_shape(seal, stern_bag_response(seal, *inputs), n=50)
     np.testing.assert_allclose(a["membrane"], b["membrane"], atol=1e-15)
-    assert a["membrane"].shape == (150, 2)
+    assert a["membrane"].shape == (200, 2)
     assert isinstance(stern_bag_response(seal, *inputs), SternBagResponse)
 
 

@@ -38,12 +38,25 @@ with phi the angle [rad] through which the aft arc must turn from J to become pa
 (phi > 0: the aft arc descends from J, as it must while J is clear; phi = 0: its tangent at J lies
 along the water). The contact condition becomes min(l + l_f, h_min) = 0. The transition is
 continuous: phi -> 0 as the aft flat reaches J, and l_f grows from zero.
+Front contact forward of J (a pocket under J): when p_s > p_c bulges the front span down into the
+cushion and its lowest point reaches the water while the taut web holds J clear of it (met in free
+runs at p_s - p_c of 2-12 kPa, the aft flat near J), the front span lies flat on the water over a
+length l_f inserted at the lowest point of the reduced front arc A -> J + l_f e_w (length L_f - l_f):
+the same construction as the aft contact, the pieces on both sides keeping kappa_f, T_f. The pocket
+between the two flats, under J, is taken as cushion air (p_c: an assumption, the pocket vented to
+the cushion at the sidehulls in 3-D; a trapped-air pocket with its own pressure is not modelled), so
+both front pieces see p_c outside. The switch is min(l_f, h_f) = 0, h_f the lowest
+height of the reduced front arc above the water. Which of the two front-contact conditions holds
+follows the web: min(l_f, phi) = 0 with a slack web (over J), min(l_f, h_f) = 0 with a taut one
+(forward of J). Where the web goes slack the pocket has closed (J on the water, phi = h_f = 0), so
+the two meet continuously (tested through aft contact -> pocket -> straddle).
 LIMITATIONS (flagged by ``converged`` = False, the reason in ``status``): the front span touching the
-water forward of J (a front span bulging into the cushion when p_s >> p_c; it would trap an air pocket
-between two contacts, which the model does not have); contact over J with a concave front span
-(p_c > p_s: the front arc would approach the water from below; in the tests J stays clear of the water
-up to wet-deck immersion then); the flat reaching A (the wet deck) or C; the aft flat length l < 0 in
-the straddling state (the flat would lie on the front span only).
+water at its end J with the web taut (J on the water cannot carry the web's pull); contact over J
+with a concave front span (p_c > p_s: the front arc would approach the water from below; in the tests
+J stays clear of the water up to wet-deck immersion then); the flat reaching A (the wet deck) or C;
+the aft flat length l < 0 while the front span is in contact (the contact would lie on the front span
+only). The piece of the aft span between J and its flat keeps the ambient pressure outside (as in
+the paper's lobe model), although with a contact the air there belongs to the cushion or the pocket.
 
 Unknowns u = (J - A, kappa_f, kappa_a, T_f, T_a, T_w, l, l_f) (9, scaled by L_s = length_front +
 length_aft and p_ref = max(|p_s|, |p_c|, 1 Pa)): front and aft chord-length constraints
@@ -115,8 +128,9 @@ STATUS_MESSAGES = (
     "a membrane tension fell to zero",
     "the water contact reached the aft attachment (transom)",
     "the wet deck at the bag's forward attachment reached the water",
-    "the water contact over the web junction left the aft span",
+    "the water contact on the front span lost the aft span's contact",
     "the front span or the web junction went below the water line away from the contact",
+    "the front span's water contact reached the web junction while the web is taut",
 )
 _STEPS = (1.0, 0.5, 0.25, 0.1, 0.03)
 
@@ -310,6 +324,9 @@ class SternBagResponse(eqx.Module):
         x_J, z_J: junction (earth) [m]. x_A, z_A, x_C, z_C, x_W, z_W: attachments (earth) [m].
         s_bottom: arc length from J along the aft arc to the start of the flat/lowest point [m]
             (0 when the contact straddles J).
+        s_front: arc length from A along the front span to the start of its flat [m] (the span's length
+            less the flat, L_f - l_f, when there is no front flat or it straddles J; less than that
+            when the front span touches the water forward of J, with the web taut).
         water_height, water_slope, x_ref: the water line used [m], [-], [m].
         residual: max-norm of the scaled residual at the solution [-].
         converged: True when the solution is valid (bool): residual < 1e-9, both membrane tensions
@@ -346,6 +363,7 @@ class SternBagResponse(eqx.Module):
     x_W: Array
     z_W: Array
     s_bottom: Array
+    s_front: Array
     water_height: Array
     water_slope: Array
     x_ref: Array
@@ -388,13 +406,26 @@ def _geometry(u, prm: _Params):
     a, c, w = prm.a, prm.c, prm.w
     nrm = jnp.sqrt(1.0 + prm.slope**2)
     e_w = (1.0 / nrm, prm.slope / nrm)
-    # Front arc A -> T_f1 = J + l_f e_w of length L_f - l_f (the flat T_f1 -> J, l_f > 0 only when the
-    # contact straddles J).
+    # Web, and which of its two branches is active: taut (the length constraint binds, T_w >= 0) or
+    # slack (T_w = 0); the same comparison as the residual min(T_w, L_w - |J - W|).
+    vw = (w[0] - j[0], w[1] - j[1])
+    dw = _norm(vw)
+    uw = (vw[0] / dw, vw[1] / dw)
+    taut = tw / (prm.pr * prm.ls) > (prm.lw - dw) / prm.ls
+    # Reduced front arc A -> T_f1 = J + l_f e_w of length L_f - l_f (the front flat of length l_f
+    # removed). The flat is inserted at arc length s_f: at the arc's lowest point with a taut web (the
+    # front contact forward of J, trapping the pocket under J), at its end with a slack web (the
+    # contact straddling J, flat T_f1 -> J). The pieces on both sides keep the curvature kappa_f.
     lfr = prm.lf - lff
     tf1 = (j[0] + lff * e_w[0], j[1] + lff * e_w[1])
     vf = (tf1[0] - a[0], tf1[1] - a[1])
     cf = _norm(vf)
     ef = (vf[0] / cf, vf[1] / cf)
+    sf_low = _arc_lowest_s(ef, lfr, kf, prm.slope)
+    h_front_low = _height(_arc_point(a, ef, lfr, kf, sf_low), prm)
+    sf = jnp.where(taut, sf_low, lfr)
+    tf3 = _arc_point(a, ef, lfr, kf, sf)  # start of the front flat
+    tf4 = (tf3[0] - lff * e_w[0], tf3[1] - lff * e_w[1])  # its aft end (J when straddling)
     # Reduced aft arc J -> C' = C + l e_w of length L_a - l (flat part removed).
     lr = prm.la - l
     cp = (c[0] + l * e_w[0], c[1] + l * e_w[1])
@@ -405,11 +436,8 @@ def _geometry(u, prm: _Params):
     s1 = _arc_lowest_s(ea, lr, ka, prm.slope)
     t1 = _arc_point(j, ea, lr, ka, s1)
     t2 = (t1[0] - l * e_w[0], t1[1] - l * e_w[1])
-    # Web.
-    vw = (w[0] - j[0], w[1] - j[1])
-    dw = _norm(vw)
-    uw = (vw[0] / dw, vw[1] / dw)
     return dict(j=j, kf=kf, ka=ka, tf=tf, ta=ta, tw=tw, l=l, lff=lff, lfr=lfr, tf1=tf1, cf=cf, ef=ef,
+                sf=sf, sf_low=sf_low, h_front_low=h_front_low, tf3=tf3, tf4=tf4, taut=taut,
                 lr=lr, cp=cp, ca=ca, ea=ea, phi=phi, s1=s1, t1=t1, t2=t2, dw=dw, uw=uw, e_w=e_w)
 
 
@@ -423,7 +451,7 @@ def _residual(u, prm: _Params, straddle=True):
     6. T_f kappa_f - (p_s - p_c)                               front arc radius T/dp
     7. T_a kappa_a - p_s                                       aft arc radius T/p_s
     8. min(l + l_f, h_min)                                     contact complementarity
-    9. min(l_f, phi)                                           contact over J (module docstring)
+    9. min(l_f, phi) (slack web) or min(l_f, h_f) (taut web)   contact on the front span (module docstring)
 
     t_f(J) is the front arc's end tangent (carried along the flat T_f1 -> J when l_f > 0).
     ``straddle=False`` (static) replaces 9 by l_f = 0: the aft-lobe contact model alone, used for the
@@ -447,7 +475,11 @@ def _residual(u, prm: _Params, straddle=True):
     r_ta = (g["ta"] * g["ka"] - prm.dpa) / prm.pr
     hmin = _height(g["t1"], prm)
     r_contact = jnp.minimum(g["l"] + g["lff"], hmin) / prm.ls
-    r_straddle = jnp.minimum(g["lff"] / prm.ls, g["phi"]) if straddle else g["lff"] / prm.ls
+    # Front-span contact: over J with a slack web (phi = 0 at J), forward of J with a taut web (the
+    # lowest point of the front arc on the water, h_f = 0). Where the branch switches (the pocket
+    # under J collapsing as the web goes slack) both conditions hold: J lies on the water, phi = 0.
+    front_gap = jnp.where(g["taut"], g["h_front_low"] / prm.ls, g["phi"])
+    r_straddle = jnp.minimum(g["lff"] / prm.ls, front_gap) if straddle else g["lff"] / prm.ls
     return jnp.stack([r_front, r_aft, r_web, fx / ts, fz / ts, r_tf, r_ta, r_contact, r_straddle])
 
 
@@ -674,14 +706,17 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
     a, c, w, j = prm.a, prm.c, prm.w, g["j"]
     kf, ka, tf, ta, tw, l, lff = g["kf"], g["ka"], g["tf"], g["ta"], g["tw"], g["l"], g["lff"]
     lfr, lr, s1 = g["lfr"], g["lr"], g["s1"]
-    t1, t2, tf1 = g["t1"], g["t2"], g["tf1"]
+    t1, t2, tf1, tf3, tf4, sf = g["t1"], g["t2"], g["tf1"], g["tf3"], g["tf4"], g["sf"]
 
-    # Volume: the region is on the right of A -> T_f1 -> J -> T1 -> T2 -> C -> W -> A (clockwise).
-    area = -_polygon_area([a, tf1, j, t1, t2, c, w])
-    area = area + _segment_area(lfr, kf) + _segment_area(s1, ka) + _segment_area(lr - s1, ka)
-    # Cushion area between the front span (arc and flat) and the vertical through A, closed at z_J.
+    # Volume: the region is on the right of A -> T_f3 -> T_f4 -> J -> T1 -> T2 -> C -> W -> A
+    # (clockwise); T_f3 -> T_f4 is the front flat (T_f4 = J when it straddles J), T1 -> T2 the aft one.
+    seg_front = _segment_area(sf, kf) + _segment_area(lfr - sf, kf)
+    area = -_polygon_area([a, tf3, tf4, j, t1, t2, c, w])
+    area = area + seg_front + _segment_area(s1, ka) + _segment_area(lr - s1, ka)
+    # Cushion area between the front span (arcs and flat) and the vertical through A, closed at z_J
+    # (with a front contact forward of J the pocket under J is taken as cushion air, module docstring).
     p_corner = (a[0], j[1])
-    cushion_area = _segment_area(lfr, kf) - _polygon_area([a, tf1, j, p_corner])
+    cushion_area = seg_front - _polygon_area([a, tf3, tf4, j, p_corner])
 
     # Connection forces on the vessel (per unit beam first).
     tfa = _rot(g["ef"], 0.5 * kf * lfr)  # front tangent at A
@@ -705,10 +740,9 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
 
     # Clearance: min height over the membrane (front arc, aft arc); in contact the (negative)
     # sagitta -kappa_a l^2 / 8 of the contact chord (see SternBagResponse.clearance).
-    sf = _arc_lowest_s(g["ef"], lfr, kf, prm.slope)
-    # lowest point of the front arc: the stationary point or one of its ends (A, T_f1)
-    h_front = jnp.minimum(_height(_arc_point(a, g["ef"], lfr, kf, sf), prm),
-                          jnp.minimum(_height(a, prm), _height(tf1, prm)))
+    # Lowest point of the front span: the stationary point of the reduced arc or one of its ends (A,
+    # T_f1); the flat and the shift along the water line do not change heights above it.
+    h_front = jnp.minimum(g["h_front_low"], jnp.minimum(_height(a, prm), _height(tf1, prm)))
     h_aft = jnp.minimum(_height(t1, prm), jnp.minimum(_height(j, prm), _height(c, prm)))
     h_min = jnp.minimum(h_front, h_aft)
     l_total = l + lff
@@ -724,9 +758,10 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
         (~((res < 1e-9) & jnp.isfinite(res)), 1),
         (~((tf > 0) & (ta > 0)), 2),
         (in_contact & ~(lr - s1 > tol), 3),
-        (in_contact & ~(lfr > tol), 4),
+        (in_contact & ~(sf > tol), 4),
         (in_contact & ~(l > -tol), 5),
         (~(jnp.minimum(h_front, _height(j, prm)) > -tol), 6),
+        ((lff > 0) & g["taut"] & ~(lfr - sf > tol), 7),
     ]
     status = jnp.int32(0)
     for bad, code in reversed(checks):
@@ -739,7 +774,7 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
         Fx=fxc + fxh, Fz=fzc + fzh, My=myc + myh,
         tension_front=tf, tension_aft=ta, tension_web=tw, kappa_front=kf, kappa_aft=ka,
         x_J=j[0], z_J=j[1], x_A=a[0], z_A=a[1], x_C=c[0], z_C=c[1], x_W=w[0], z_W=w[1],
-        s_bottom=s1, water_height=prm.h, water_slope=prm.slope, x_ref=prm.xref,
+        s_bottom=s1, s_front=sf, water_height=prm.h, water_slope=prm.slope, x_ref=prm.xref,
         residual=res, converged=converged, status=status, solution=u,
     )
 
@@ -754,11 +789,13 @@ def stern_bag_shape(seal: SternBagSeal, response_or_inputs, n: int = 200):
         n: points per arc piece (static).
 
     Returns:
-        dict of arrays: ``membrane`` [3n, 2] from A through J, the contact flat and C
-        (front arc n points, aft arc piece 1 n points, aft piece 2 n points; the flats T_f1 -> J and
-        T1 -> T2 are the polyline's segments between them); ``web`` [2, 2] from W to J; ``front``,
-        ``aft1``, ``aft2`` the arc pieces (``front`` ends at T_f1 = J + l_f e_w, which is J unless the
-        contact straddles J); ``hull`` [3, 2] the points C, W, A closing the bag.
+        dict of arrays: ``membrane`` [4n, 2] from A through J, the contact flats and C
+        (front arc pieces 1 and 2, aft arc pieces 1 and 2, n points each; the front flat T_f3 -> T_f4
+        and the aft flat T1 -> T2 are the polyline's segments between them); ``web`` [2, 2] from W to
+        J; ``front``, ``front2``, ``aft1``, ``aft2`` the arc pieces (``front`` ends at the front flat's
+        start T_f3, ``front2`` runs from its end T_f4 to J: with no front flat both meet at a point, and
+        with a flat straddling J ``front2`` is the single point J); ``hull`` [3, 2] the points C, W, A
+        closing the bag.
     """
     r = response_or_inputs
     if not isinstance(r, SternBagResponse):
@@ -784,11 +821,12 @@ def stern_bag_shape(seal: SternBagSeal, response_or_inputs, n: int = 200):
         x, z = _arc_point(p0, e, length, kappa, s)
         return jnp.stack([x, z], -1)
 
-    front = arc(a, ef, lfr, r.kappa_front, t * lfr)
+    front = arc(a, ef, lfr, r.kappa_front, t * r.s_front)
+    front2 = arc(a, ef, lfr, r.kappa_front, r.s_front + t * (lfr - r.s_front)) - lff * jnp.stack(e_w)
     aft1 = arc(j, ea, lr, r.kappa_aft, t * r.s_bottom)
     s2 = r.s_bottom + t * (lr - r.s_bottom)
     aft2 = arc(j, ea, lr, r.kappa_aft, s2) - l * jnp.stack(e_w)
-    membrane = jnp.concatenate([front, aft1, aft2], 0)
+    membrane = jnp.concatenate([front, front2, aft1, aft2], 0)
     web = jnp.stack([jnp.stack([r.x_W, r.z_W]), jnp.stack(j)])
     hull = jnp.stack([jnp.stack(c), jnp.stack([r.x_W, r.z_W]), jnp.stack(a)])
-    return dict(membrane=membrane, web=web, front=front, aft1=aft1, aft2=aft2, hull=hull)
+    return dict(membrane=membrane, web=web, front=front, front2=front2, aft1=aft1, aft2=aft2, hull=hull)
