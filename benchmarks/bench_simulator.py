@@ -62,6 +62,14 @@ gain only 1.21 x (two plain processes, one per core, each run at full speed: the
 machine, is the limit). The baseline is now run in a fresh child process: 4 runs in 24.5 s (41546 RHS
 calls) -> 784.9 s scaled, 17.8 x the 2-device warm sweep (14.7 x the 1-device one). In the process that
 had run the sweep it took 48.1-48.3 s (41354 calls), which would have read 28.9-35.1 x.
+Seventh session (2026-12-17; stern bag with the front contact forward of the web junction, bag_iterations
+16; both cores free, load 0.8-2.1), --cpu-devices 2: sweep compile + first run 139.9 s, warm 52.22 s
+(90/128 valid: more runs now go all 35 periods), peak 2.86 GB after the forward sweep; baseline 4 runs
+in 24.9 s (41576 RHS calls) -> 797.3 s scaled, 15.3 x; gradient over all 128 runs (3 parameters, forward
+mode): trace+lower 32.2 s, compile 262.2 s, run 189.80 s = 3.63 x the warm forward sweep, d loss / d
+(bow, stern, fan slope) = -0.572253, 0.184632, -1.87256; peak 10.23 GB at the end (the gradient's
+compile). XLA printed one "waiting for all gather rendezvous ... for 20 seconds" during the gradient run
+on 2 devices; the run finished.
 Targets (issue 2): warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward,
 peak memory <= 4 GB.
 """
