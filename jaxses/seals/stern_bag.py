@@ -324,9 +324,10 @@ class SternBagResponse(eqx.Module):
         x_J, z_J: junction (earth) [m]. x_A, z_A, x_C, z_C, x_W, z_W: attachments (earth) [m].
         s_bottom: arc length from J along the aft arc to the start of the flat/lowest point [m]
             (0 when the contact straddles J).
-        s_front: arc length from A along the front span to the start of its flat [m] (the span's length
-            less the flat, L_f - l_f, when there is no front flat or it straddles J; less than that
-            when the front span touches the water forward of J, with the web taut).
+        s_front: arc length from A along the reduced front arc to where its flat is (or would be)
+            inserted [m]: with a taut web the arc's lowest point above the water (the flat lies forward
+            of J there when the front span touches the water), with a slack web its end L_f - l_f (a
+            flat there straddles J).
         water_height, water_slope, x_ref: the water line used [m], [-], [m].
         residual: max-norm of the scaled residual at the solution [-].
         converged: True when the solution is valid (bool): residual < 1e-9, both membrane tensions
@@ -758,7 +759,7 @@ def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam,
         (~((res < 1e-9) & jnp.isfinite(res)), 1),
         (~((tf > 0) & (ta > 0)), 2),
         (in_contact & ~(lr - s1 > tol), 3),
-        (in_contact & ~(sf > tol), 4),
+        ((in_contact & ~(lfr > tol)) | ((lff > 0) & ~(sf > tol)), 4),
         (in_contact & ~(l > -tol), 5),
         (~(jnp.minimum(h_front, _height(j, prm)) > -tol), 6),
         ((lff > 0) & g["taut"] & ~(lfr - sf > tol), 7),
