@@ -170,7 +170,8 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     from .models import get_model
 
     model, prepare = get_model(spec.model)
-    pr = make_problem(template, vessel, spec.params, settings=settings, initial=truth, model=model,
+    # every parameter of the truth is set (the fitted ones are a subset: dutses_free fits only the stern)
+    pr = make_problem(template, vessel, list(truth), settings=settings, initial=truth, model=model,
                       prepare=prepare)
     p = predict(pr, pr.z0)
     q = template.quantity

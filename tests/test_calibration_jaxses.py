@@ -102,6 +102,27 @@ def test_loss_gradient_equals_central_differences_jaxses():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(DATASETS))
+def test_shipped_set_is_what_its_script_makes(name):
+    """`python -m calibration.make_datasets` remakes each shipped file with the current simulator: values,
+    phases and uncertainties equal the shipped CSV to its printed precision (a simulator change that moved
+    the data, or a script that no longer runs, fails here; dutses_free's truth has a parameter it does not
+    fit, which the script once refused)."""
+    from calibration.tankdata import load
+
+    made, _ = synthesize(DATASETS[name])
+    shipped = load(os.path.join(DATA, f"{name}.csv"))
+    assert len(made) == len(shipped)
+    for field in ("value", "uncertainty"):
+        a, b = np.asarray(getattr(made, field)), np.asarray(getattr(shipped, field))
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-9 * np.abs(b).max(), err_msg=f"{name} {field}")
+    pa, pb = np.asarray(made.phase), np.asarray(shipped.phase)
+    assert np.array_equal(np.isnan(pa), np.isnan(pb))
+    d = np.angle(np.exp(1j * (pa[~np.isnan(pa)] - pb[~np.isnan(pb)])))
+    assert np.all(np.abs(d) < 1e-6), (name, np.abs(d).max())
+
+
+@pytest.mark.slow
 def test_twin_noise_free_recovers_parameters_jaxses():
     spec = DATASETS["dutses_captive"]
     data, vessel = synthesize(spec, noise=False)
