@@ -144,7 +144,8 @@ def initial_state(vessel, forcing, eq, layout, warm_start=True):
     return y0
 
 
-def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4, iterations: int = 16):
+def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
+                         iterations: int = Settings().bag_iterations):
     """(u, converged): the stern-bag solution (scaled unknowns) at the initial state y0, t = 0.
 
     Continuation from the calm-water equilibrium, whose bag solution `eq.bag_solution` is known: in

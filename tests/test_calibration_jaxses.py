@@ -105,7 +105,7 @@ def test_loss_gradient_equals_central_differences_jaxses():
 @pytest.mark.parametrize("name", sorted(DATASETS))
 def test_shipped_set_is_what_its_script_makes(name):
     """`python -m calibration.make_datasets` remakes each shipped file with the current simulator: values,
-    phases and uncertainties equal the shipped CSV to its printed precision (a simulator change that moved
+    phases and uncertainties equal the shipped CSV (rel 1e-6, 1e-6 rad; a simulator change that moved
     the data, or a script that no longer runs, fails here; dutses_free's truth has a parameter it does not
     fit, which the script once refused)."""
     from calibration.tankdata import load

@@ -422,8 +422,8 @@ def test_warm_solves_cross_the_pocket_closure_within_the_simulators_cap():
     """Warm-started solves (as inside jaxses.simulate, at most Settings().bag_iterations = 16 Newton
     iterations) step through the pocket's onset and closure in 2 cm heave steps and converge every
     time. Near the closure the web tension and the pocket length vary as the square root of the
-    distance to it and Newton's steps shrink: 6 iterations leave residuals of 3e-4 and 7e-4 here, 10
-    leave 2.5e-6 at one step."""
+    distance to it and Newton's steps shrink: 6 iterations leave residuals of 3.2e-4 and 6.5e-4 here,
+    10 leave 2.5e-6 at one step."""
     from jaxses.simulate import Settings
 
     seal, kw = SternBagSeal(**HULL), POCKET
