@@ -161,6 +161,31 @@ def determined(pr, max_condition, max_relative_error):
     return names
 
 
+def profile_prepare(pr, z0, t_fw, t_ev, timed):
+    """Where the time of one evaluation goes: the per-group linearisation point (`prepare`: the calm-water
+    equilibrium, and for the linear model its state matrix) alone, forward and with the p tangents, against
+    the rest (the per-condition responses and the residuals) = whole evaluation - prepare."""
+    import equinox as eqx
+    import jax
+    import jax.numpy as jnp
+
+    from calibration.problem import _group_vessel
+
+    def prepared(z, problem):
+        v = problem.vessel_at(z)
+        out = [problem.prepare(_group_vessel(v, g)) for g in problem.groups]
+        leaves = jax.tree_util.tree_leaves(eqx.filter(out, eqx.is_inexact_array))
+        return jnp.concatenate([jnp.ravel(x) for x in leaves])
+
+    c_p, t_p = timed(eqx_jit(prepared), z0, pr)
+    c_pj, t_pj = timed(eqx_jit(lambda z, problem: jax.jacfwd(prepared)(z, problem)), z0, pr)
+    rest_f, rest_j = t_fw - t_p, t_ev - t_pj
+    print(f"  of which prepare (per group: equilibrium [+ state matrix]): forward {t_p * 1e3:.2f} ms, with the "
+          f"{len(pr.names)} tangents {t_pj * 1e3:.2f} ms ({t_pj / t_p:.2f}x; compiles {c_p:.1f} s, {c_pj:.1f} s); "
+          f"the rest (per-condition responses, residuals): forward {rest_f * 1e3:.2f} ms, with tangents "
+          f"{rest_j * 1e3:.2f} ms ({rest_j / max(rest_f, 1e-12):.2f}x)")
+
+
 def eqx_jit(f):
     import equinox as eqx
 
@@ -252,6 +277,8 @@ def main(argv=None):
     c_fw, t_fw = timed(fres, z0, pr)
     print(f"forward model only (residuals): compile {c_fw:.1f} s, warm {t_fw * 1e3:.1f} ms; "
           f"forward-mode gradient / forward = {t_ev / t_fw:.2f}")
+    if pr.prepare is not None:
+        profile_prepare(pr, z0, t_fw, t_ev, timed)
     if not a.skip_reverse:
         c_lg, t_lg = timed(loss_and_grad, z0, pr)
         print(f"loss + gradient, reverse mode (jax.value_and_grad): compile {c_lg:.1f} s, warm {t_lg * 1e3:.1f} "

@@ -282,7 +282,8 @@ def _problem_fingerprint(problem: Problem, options: FitOptions) -> str:
     for a in (problem.measured_re, problem.measured_im, problem.sigma, problem.mode, problem.z0):
         h.update(np.ascontiguousarray(np.asarray(a)).tobytes())
     for g in problem.groups:
-        h.update(np.asarray(g.omega).tobytes() + np.asarray(g.amplitude).tobytes())
+        h.update(np.asarray(g.omega).tobytes() + np.asarray(g.amplitude).tobytes()
+                 + np.asarray(g.row_amplitude).tobytes())
         h.update(repr((g.experiment, g.speed, g.columns)).encode())
     return h.hexdigest()
 

@@ -7,17 +7,22 @@
                  harmonics only (heave, pitch, cushion and bag pressure, heave force, pitch moment), exact
                  at small amplitude and much cheaper to compile and run; mean quantities are not available.
 
-Both solve the calm-water equilibrium once per (experiment, speed) group, prepare = jaxses.equilibrium.
+Both solve the calm-water equilibrium once per (experiment, speed) group: prepare = jaxses.equilibrium
+for "nonlinear"; for "linear", `linear_prepare` also computes the state matrix J there (it does not depend
+on the frequency), and `linear_model.linear_in_amplitude` tells `calibration.problem` to run it once per
+frequency at A = 1.
 Complex amplitudes follow a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0
 (DESIGN 2); the linear amplitudes are scaled by the wave amplitude A [m].
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import equinox as eqx
 import jax
 
-__all__ = ["MODELS", "get_model", "LinearResponse", "linear_model"]
+__all__ = ["MODELS", "get_model", "LinearResponse", "LinearPoint", "linear_model", "linear_prepare"]
 
 
 class LinearResponse(eqx.Module):
@@ -34,22 +39,51 @@ class LinearResponse(eqx.Module):
     k: jax.Array
 
 
-def linear_model(vessel, omega, amplitude, settings, eq) -> LinearResponse:
-    """The linear frequency-domain response to a regular head wave (omega [rad/s], amplitude [m]).
+class LinearPoint(eqx.Module):
+    """The linearisation point of one (experiment, speed) group: the calm-water equilibrium `eq` and the
+    state matrix `jacobian` = df/dy there (jaxses.linear.calm_jacobian, radiation "exact")."""
 
-    `settings` is unused (accepted for the common signature); eq = jaxses.equilibrium(vessel). Motions and
-    pressures are the state amplitudes of jaxses.linear.linear_state (radiation "exact"); the captive heave
-    force and pitch moment come from jaxses.linear.linear_diagnostics (the first-order amplitudes of the
-    recorded diagnostics along the linear solution). In free mode the forces are not provided (NaN): fit motions and pressures.
-    """
-    import jax.numpy as jnp
-    from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS, make_forcing
-    from jaxses.linear import linear_diagnostics
+    eq: Any
+    jacobian: jax.Array
+
+
+def _forcing(vessel, omega, amplitude, eq):
+    from jaxses.dynamics import make_forcing
 
     mode = "free" if vessel.experiment == "free" else "captive"
-    forcing = make_forcing(vessel, omega, amplitude, mode=mode, hold=eq.eta if mode == "captive" else None,
-                           bag_guess=eq.bag_solution)
-    y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation="exact")
+    return make_forcing(vessel, omega, amplitude, mode=mode, hold=eq.eta if mode == "captive" else None,
+                        bag_guess=eq.bag_solution)
+
+
+def linear_prepare(vessel) -> LinearPoint:
+    """Once per group: the calm-water equilibrium and the linear model's state matrix (frequency-free)."""
+    from jaxses.linear import calm_jacobian
+
+    from . import _sim
+
+    eq = _sim.equilibrium(vessel)
+    return LinearPoint(eq=eq, jacobian=calm_jacobian(vessel, _forcing(vessel, 1.0, 0.0, eq), eq,
+                                                     radiation="exact"))
+
+
+def linear_model(vessel, omega, amplitude, settings, point) -> LinearResponse:
+    """The linear frequency-domain response to a regular head wave (omega [rad/s], amplitude [m]).
+
+    `settings` is unused (accepted for the common signature); point = linear_prepare(vessel) (or a bare
+    jaxses.equilibrium(vessel), then J is computed here). Motions and pressures are the state amplitudes of
+    jaxses.linear.linear_state (radiation "exact"); the captive heave force and pitch moment come from
+    jaxses.linear.linear_diagnostics (the first-order amplitudes of the recorded diagnostics along the linear
+    solution). In free mode the forces are not provided (NaN): fit motions and pressures. The output is
+    linear in the amplitude (attribute linear_in_amplitude).
+    """
+    import jax.numpy as jnp
+    from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
+    from jaxses.linear import linear_diagnostics
+
+    eq, jac = (point.eq, point.jacobian) if isinstance(point, LinearPoint) else (point, None)
+    mode = "free" if vessel.experiment == "free" else "captive"
+    forcing = _forcing(vessel, omega, amplitude, eq)
+    y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation="exact", jacobian=jac)
     if mode == "captive":
         forces = jnp.stack([d_hat.force_z, d_hat.moment_y])
     else:
@@ -59,6 +93,9 @@ def linear_model(vessel, omega, amplitude, settings, eq) -> LinearResponse:
                           omega_e=forcing.omega_e, k=forcing.wave.k)
 
 
+linear_model.linear_in_amplitude = True
+
+
 def _nonlinear():
     from .problem import default_model
 
@@ -66,9 +103,7 @@ def _nonlinear():
 
 
 def _linear():
-    from . import _sim
-
-    return linear_model, _sim.equilibrium
+    return linear_model, linear_prepare
 
 
 MODELS = {"nonlinear": _nonlinear, "linear": _linear}

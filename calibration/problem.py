@@ -10,7 +10,10 @@ field vessel.experiment), returning an object whose fields are the first-harmoni
 in `calibration.tankdata.QUANTITIES`, plus the wave number k [rad/m].
 
 Rows are grouped by (experiment, speed); within a group the model is vmapped over the distinct (omega, A)
-conditions, each response is computed once and every row picks its quantity from it. For row i with
+conditions, each response is computed once and every row picks its quantity from it. A model whose
+output is linear in the amplitude (the attribute `model.linear_in_amplitude = True`, as the linear
+frequency-domain model `calibration.models.linear_model`) is evaluated once per distinct omega at A = 1
+and scaled by each row's A: a test matrix of n levels then costs one model evaluation per frequency. For row i with
 measurement m_i, standard deviation sigma_i and model prediction p_i(x) (normalised as the quantity says,
 e.g. heave_rao = heave / A), the residual pair is
 
@@ -87,17 +90,21 @@ def frequency_range(vessel) -> tuple[float, float]:
 
 
 class _Group(eqx.Module):
-    """Rows with one (experiment, speed): conditions omega_c, amplitude_c [n_c], and per row the condition
-    index, the column in the group's quantity table, normalisation code and residual kind."""
+    """Rows with one (experiment, speed): conditions omega_c, amplitude_c [n_c] (amplitude 1 for a model
+    linear in the amplitude), and per row the condition index, the column in the group's quantity table,
+    the wave amplitude A [m], normalisation code and residual kind. linear_in_amplitude: the model output
+    at the condition is scaled by the row's A."""
 
     omega: jax.Array
     amplitude: jax.Array
     row_condition: jax.Array
     row_column: jax.Array
+    row_amplitude: jax.Array
     experiment: str = eqx.field(static=True)
     speed: float = eqx.field(static=True)
     columns: tuple = eqx.field(static=True)  # Response attribute per column
     row_norm: tuple = eqx.field(static=True)  # normalisation code per row ('none', 'A', 'kA', ...)
+    linear_in_amplitude: bool = eqx.field(static=True, default=False)
 
 
 class Problem(eqx.Module):
@@ -178,13 +185,21 @@ def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = 
     m_re = np.where(mode == 0, data.value * np.cos(phase), data.value)
     m_im = np.where(mode == 0, data.value * np.sin(phase), 0.0)
 
+    linear = bool(getattr(model, "linear_in_amplitude", False))
+    if linear:
+        mean_rows = np.nonzero(mode == 2)[0]
+        if mean_rows.size:
+            i = int(mean_rows[0])
+            raise ValueError(f"row {i}: quantity {str(data.quantity[i])!r} is a mean (second-order) quantity, but the "
+                             "model is linear in the wave amplitude (first harmonics only): drop those rows or use "
+                             "the nonlinear model")
     groups, order = [], []
     keys = sorted({(str(e), float(s)) for e, s in zip(data.experiment, data.speed)})
     for exp, speed in keys:
         rows = np.nonzero((data.experiment == exp) & (data.speed == speed))[0]
         conds, cond_index = {}, []
         for i in rows:
-            key = (float(data.omega[i]), float(amp[i]))
+            key = (float(data.omega[i]), 1.0 if linear else float(amp[i]))
             cond_index.append(conds.setdefault(key, len(conds)))
         columns = tuple(sorted({QUANTITIES[data.quantity[i]].attribute for i in rows}))
         c = np.array(list(conds))
@@ -193,8 +208,10 @@ def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = 
             row_condition=jnp.asarray(cond_index, dtype=int),
             row_column=jnp.asarray([columns.index(QUANTITIES[data.quantity[i]].attribute) for i in rows],
                                    dtype=int),
+            row_amplitude=jnp.asarray(amp[rows]),
             experiment=exp, speed=speed, columns=columns,
-            row_norm=tuple(QUANTITIES[data.quantity[i]].normalisation for i in rows)))
+            row_norm=tuple(QUANTITIES[data.quantity[i]].normalisation for i in rows),
+            linear_in_amplitude=linear))
         order.extend(rows.tolist())
     order = np.asarray(order, dtype=int)
     try:
@@ -242,7 +259,9 @@ def _group_predictions(problem: Problem, vessel, group: _Group):
 
     table, k = jax.vmap(one)(group.omega, group.amplitude)
     p = table[group.row_condition, group.row_column]
-    a = group.amplitude[group.row_condition]
+    a = group.row_amplitude
+    if group.linear_in_amplitude:  # the model ran at A = 1
+        p = p * a
     kk = k[group.row_condition]
     norms = []
     rho_g = None

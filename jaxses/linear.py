@@ -4,7 +4,7 @@ The nonlinear right-hand side y' = f(t, y; a) (jaxses.dynamics) is linearised at
 forward-mode differentiation (jax.jacfwd): y = y_0 + Re{y_hat exp(i w_e t)}, with
     (i w_e I - J) y_hat = F_hat,       J = df/dy (y_0),
 and F_hat the complex amplitude of the first-order forcing d f / d a (wave amplitude a, or forced
-motion amplitude). A signal linear in t and periodic, s(t) = Re{s_hat exp(i w t)}, has
+motion amplitude). J does not depend on the frequency (`calm_jacobian`: a sweep computes it once). A signal linear in t and periodic, s(t) = Re{s_hat exp(i w t)}, has
 s_hat = s(0) - i s(pi / (2 w)), which is how every complex amplitude here is read off.
 Two radiation treatments:
 * `radiation="state_space"`: the fitted state-space kernel, exactly the time-domain model's (the check
@@ -53,19 +53,42 @@ def _radiation_table(rad, omega_e):
     return A, B
 
 
-def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
-    """Complex state amplitude y_hat of the first-order steady response to `forcing` (any amplitude:
-    the result is linear in it). Returns (y0, y_hat, args) with args = (vessel, layout, forcing)."""
+def _check_radiation(radiation):
     if radiation not in ("state_space", "exact"):
-        raise ValueError("radiation must be 'state_space' or 'exact'")
+        raise ValueError(f"radiation must be 'state_space' or 'exact', got {radiation!r}")
+
+
+def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
+    """State matrix J = df/dy (y_0) of the linear model [1/s and mixed units of the state vector]: the
+    Jacobian of the nonlinear right-hand side at the calm equilibrium y_0, with the forcing's wave and
+    forced-motion amplitudes set to zero (module docstring). With the amplitudes zero the right-hand
+    side does not depend on the forcing's frequency, so a frequency sweep (one vessel, speed and mode)
+    computes J once and passes it to `linear_state` / `linear_diagnostics` as `jacobian=`; only the
+    forcing's mode, hold, speed and bag guess enter. `radiation` as in `linear_state` ("exact" drops the
+    state-space memory states)."""
+    _check_radiation(radiation)
+    if radiation == "exact":
+        vessel = _strip_state_space(vessel)
+    layout = layout_of(vessel)
+    y0 = _state_from(vessel, eq.eta, eq.p, layout)
+    hold = forcing.hold if forcing.mode != "free" else eq.eta
+    calm = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude, f.hold), forcing,
+                       (jnp.zeros_like(forcing.wave.amplitude), jnp.zeros_like(forcing.motion_amplitude), hold))
+    return jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, calm)))(y0)
+
+
+def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None):
+    """Complex state amplitude y_hat of the first-order steady response to `forcing` (any amplitude:
+    the result is linear in it). jacobian: J from `calm_jacobian` for the same vessel, mode and hold
+    (computed here if None). Returns (y0, y_hat, args) with args = (vessel, layout, forcing)."""
+    _check_radiation(radiation)
+    J = calm_jacobian(vessel, forcing, eq, radiation=radiation) if jacobian is None else jacobian
     if radiation == "exact":
         vessel = _strip_state_space(vessel)
     layout = layout_of(vessel)
     y0 = _state_from(vessel, eq.eta, eq.p, layout)
     w = forcing.omega_e
     hold = forcing.hold if forcing.mode != "free" else eq.eta
-    calm = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude, f.hold), forcing,
-                       (jnp.zeros_like(forcing.wave.amplitude), jnp.zeros_like(forcing.motion_amplitude), hold))
     forcing = eqx.tree_at(lambda f: f.hold, forcing, hold)
 
     def f_of(y, eps, t):
@@ -73,7 +96,6 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
                          (eps * forcing.wave.amplitude, eps * forcing.motion_amplitude))
         return rhs(t, y, (vessel, layout, fo))
 
-    J = jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, calm)))(y0)
     F_hat = complex_amplitude(lambda t: jax.jacfwd(lambda e: f_of(y0, e, t))(0.0), w)
     Amat = 1j * w * jnp.eye(layout.size) - J
     if radiation == "exact" and vessel.hulls.radiation is not None:
@@ -89,10 +111,11 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
     return y0, y_hat, (vessel, layout, forcing)
 
 
-def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
+def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None):
     """Complex first-harmonic amplitudes of every `Diagnostics` quantity in the linear model, plus
-    the radiation correction of the forces for the exact frequency-domain treatment."""
-    y0, y_hat, args = linear_state(vessel, forcing, eq, radiation=radiation)
+    the radiation correction of the forces for the exact frequency-domain treatment (jacobian: as in
+    `linear_state`)."""
+    y0, y_hat, args = linear_state(vessel, forcing, eq, radiation=radiation, jacobian=jacobian)
     v_lin, layout, fo = args
     w = fo.omega_e
 

@@ -315,7 +315,7 @@ def to_dataset(vessel, resp: Response, by, levels, omega, heading="head", on_fai
 
 def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Dataset:
     """RAOs of the linear frequency-domain model (jaxses.linear) for each omega (one vmapped jit call)."""
-    from .linear import linear_diagnostics
+    from .linear import calm_jacobian, linear_diagnostics
 
     env = vessel.environment
     omega, k = check_wave_inputs(omega, depth=env.depth, speed=float(vessel.speed), heading=heading, g=float(env.g))
@@ -323,14 +323,23 @@ def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Datas
     eq = check_equilibrium(equilibrium(vessel), vessel)
     mode = "free" if vessel.experiment == "free" else "captive"
 
-    @jax.jit
-    def one(w):
-        forcing = make_forcing(vessel, w, 1.0, mode=mode, heading=heading, hold=eq.eta if mode == "captive" else None,
-                               bag_guess=eq.bag_solution)
-        y_hat, d = linear_diagnostics(vessel, forcing, eq, radiation=radiation)
-        return d, forcing.omega_e
+    def forcing_at(w):
+        return make_forcing(vessel, w, 1.0, mode=mode, heading=heading, hold=eq.eta if mode == "captive" else None,
+                            bag_guess=eq.bag_solution)
 
-    d, we = jax.device_get(jax.vmap(one)(jnp.asarray(omega)))
+    @jax.jit
+    def sweep(omegas):
+        # the state matrix does not depend on the frequency: once for the sweep (jaxses.linear.calm_jacobian)
+        jac = calm_jacobian(vessel, forcing_at(omegas[0]), eq, radiation=radiation)
+
+        def one(w):
+            forcing = forcing_at(w)
+            y_hat, d = linear_diagnostics(vessel, forcing, eq, radiation=radiation, jacobian=jac)
+            return d, forcing.omega_e
+
+        return jax.vmap(one)(omegas)
+
+    d, we = jax.device_get(sweep(jnp.asarray(omega)))
     rho_g = float(env.rho_water * env.g)
     dims = ("omega",)
     mk = lambda x, u, n: xr.DataArray(x, dims=dims, attrs={"units": u, "long_name": n})  # noqa: E731

@@ -28,3 +28,26 @@ def test_determined_drops_the_degenerate_parameter(noisy, capsys):
     # a well-posed problem keeps everything
     pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response)
     assert bench_calibration.determined(pr, 1e3, 0.1) == list(TRUE)
+
+
+def test_profile_prepare_splits_the_evaluation(noisy, capsys):
+    """The benchmark's split of one evaluation into the per-group `prepare` and the rest runs on a model
+    with a prepare step and prints both parts."""
+    import time
+
+    import jax
+
+    def model(v, omega, amplitude, settings, aux):
+        return toy_response(v, omega, amplitude)
+
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=model, prepare=lambda v: v.body.mass * v.leak)
+
+    def timed(fn, *args):
+        jax.block_until_ready(fn(*args))
+        t = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        return 0.0, time.perf_counter() - t
+
+    bench_calibration.profile_prepare(pr, pr.z0, 1.0, 2.0, timed)
+    out = capsys.readouterr().out
+    assert "of which prepare" in out and "with the 3 tangents" in out and "the rest" in out

@@ -151,6 +151,33 @@ def test_loss_is_zero_at_truth_and_layout(clean):
     assert pr.n_residuals == len(clean) + int(np.sum(np.isfinite(clean.phase)))
 
 
+def _toy_linear(v, omega, amplitude, settings=None):
+    """toy_response declared linear in the amplitude (true of its heave, pressure and force)."""
+    return toy_response(v, omega, amplitude, settings)
+
+
+_toy_linear.linear_in_amplitude = True
+
+
+def test_model_linear_in_amplitude_runs_once_per_frequency(clean):
+    """A model flagged linear_in_amplitude is run once per frequency (A = 1) and scaled by each row's A:
+    the same residuals and Jacobian as one run per (omega, A) condition, with half the conditions here
+    (2 amplitudes); a mean (second-order) quantity is refused with its row named."""
+    first = clean.select(clean.quantity != "added_resistance")
+    per_condition = make_problem(first, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    per_frequency = make_problem(first, toy_vessel(), list(TRUE), model=_toy_linear, initial=START)
+    assert [int(g.omega.shape[0]) for g in per_condition.groups] == [16, 16]
+    assert [int(g.omega.shape[0]) for g in per_frequency.groups] == [8, 8]
+    assert all(np.all(np.asarray(g.amplitude) == 1.0) for g in per_frequency.groups)
+    z = per_condition.z0
+    r0, r1 = np.asarray(residuals(z, per_condition)), np.asarray(residuals(z, per_frequency))
+    assert np.max(np.abs(r1 - r0)) <= 1e-12 * np.max(np.abs(r0))
+    j0, j1 = np.asarray(residual_jacobian(z, per_condition)), np.asarray(residual_jacobian(z, per_frequency))
+    assert np.max(np.abs(j1 - j0)) <= 1e-12 * np.max(np.abs(j0))
+    with pytest.raises(ValueError, match=r"row \d+: quantity 'added_resistance' is a mean"):
+        make_problem(clean, toy_vessel(), list(TRUE), model=_toy_linear)
+
+
 @pytest.mark.parametrize("optimizer", ["lbfgs", "lm"])
 def test_twin_noise_free_recovers_parameters(clean, optimizer):
     pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=START)
