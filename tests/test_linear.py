@@ -7,7 +7,7 @@ import pytest
 
 from jaxses.dynamics import make_forcing
 from jaxses.equilibrium import equilibrium
-from jaxses.linear import linear_diagnostics
+from jaxses.linear import calm_jacobian, linear_diagnostics
 from jaxses.vessel import calibratable_parameters, get_parameter, set_parameters
 from jaxses.vessel_io import load_vessel
 
@@ -113,3 +113,29 @@ def test_every_calibratable_parameter_has_an_exact_gradient():
         if abs(float(g[n]) - fd) > 1e-5 * scale:
             bad.append((n, float(g[n]), fd))
     assert not bad, bad
+
+
+def test_state_matrix_is_frequency_free_and_reusable(hydroses):
+    """J = df/dy at the calm equilibrium (calm_jacobian) is the same for any forcing frequency (wave
+    amplitude zeroed), and passing it to linear_diagnostics gives the same amplitudes as computing it there
+    (HYDROSES free, exact radiation: the frequency-dependent memory enters after J)."""
+    import numpy as np
+
+    eq = jax.jit(equilibrium)(hydroses)
+
+    @jax.jit
+    def jac(w):
+        return calm_jacobian(hydroses, make_forcing(hydroses, w, 1.0, bag_guess=eq.bag_solution), eq,
+                             radiation="exact")
+
+    @jax.jit
+    def amplitudes(w, j):
+        fo = make_forcing(hydroses, w, 1.0, bag_guess=eq.bag_solution)
+        given = linear_diagnostics(hydroses, fo, eq, radiation="exact", jacobian=j)[1]
+        own = linear_diagnostics(hydroses, fo, eq, radiation="exact")[1]
+        return jnp.concatenate([given.eta, given.p]), jnp.concatenate([own.eta, own.p])
+
+    j1, j2 = np.asarray(jac(0.3)), np.asarray(jac(1.2))
+    assert np.max(np.abs(j1 - j2)) <= 1e-12 * np.max(np.abs(j1))
+    given, own = map(np.asarray, amplitudes(0.5, j1))
+    assert np.max(np.abs(given - own)) <= 1e-12 * np.max(np.abs(own))
