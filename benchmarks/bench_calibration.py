@@ -27,9 +27,13 @@ Prints, on this machine (uses the model named in the data file's metadata):
   * compile time and warm time of ONE loss+gradient evaluation over the whole data set, in forward mode
     (`calibration.problem.evaluate`: residuals and their Jacobian by jax.jacfwd, gradient J^T r) and in
     reverse mode (`loss_and_grad`, jax.value_and_grad), both vmapped over the rows' conditions; and of the
-    forward model alone (residuals), for the ratios gradient/forward;
+    forward model alone (residuals), for the ratios gradient/forward; and the split of both into the
+    per-group `prepare` (equilibrium, and for the linear model its state matrix) and the rest. Best of
+    3 x --repeat rounds in which every function runs once (interleaved, so that all see the same load);
   * for each gradient optimiser: compile time, iterations, wall time to converge (warm, best and median of
-    --repeat 3 fits), fitted values; for LM three runs: "lm" with the package's default tolerances
+    --repeat 5 rounds; every round runs each fit once and then the baseline, so the ratios compare runs
+    made under the same load; the median of the rounds' ratios is printed beside best/best), fitted
+    values; for LM three runs: "lm" with the package's default tolerances
     (gtol 1e-6, ftol 1e-12, xtol 1e-10), "lm-tol8" with SciPy least_squares' defaults ftol = xtol = gtol =
     1e-8 (same meaning: calibration.fit module docstring) and "lm-tau3", that with the start damping used
     before 2026-12-17 (lm_tau 1e-3), for the record;
@@ -161,10 +165,9 @@ def determined(pr, max_condition, max_relative_error):
     return names
 
 
-def profile_prepare(pr, z0, t_fw, t_ev, timed):
-    """Where the time of one evaluation goes: the per-group linearisation point (`prepare`: the calm-water
-    equilibrium, and for the linear model its state matrix) alone, forward and with the p tangents, against
-    the rest (the per-condition responses and the residuals) = whole evaluation - prepare."""
+def prepare_functions(pr):
+    """The per-group linearisation point (`prepare`: the calm-water equilibrium, and for the linear model its
+    state matrix) alone, as functions of (z, problem) to time: forward and with the p tangents."""
     import equinox as eqx
     import jax
     import jax.numpy as jnp
@@ -177,13 +180,20 @@ def profile_prepare(pr, z0, t_fw, t_ev, timed):
         leaves = jax.tree_util.tree_leaves(eqx.filter(out, eqx.is_inexact_array))
         return jnp.concatenate([jnp.ravel(x) for x in leaves])
 
-    c_p, t_p = timed(eqx_jit(prepared), z0, pr)
-    c_pj, t_pj = timed(eqx_jit(lambda z, problem: jax.jacfwd(prepared)(z, problem)), z0, pr)
-    rest_f, rest_j = t_fw - t_p, t_ev - t_pj
+    return {"prepare": eqx_jit(prepared),
+            "prepare_tangents": eqx_jit(lambda z, problem: jax.jacfwd(prepared)(z, problem))}
+
+
+def print_split(best, compiles, n_params):
+    """Where the time of one evaluation goes: `prepare` against the rest (the per-condition responses and the
+    residuals) = the whole evaluation - prepare, forward and with the tangents (best times, as measured)."""
+    t_p, t_pj = best["prepare"], best["prepare_tangents"]
+    rest_f, rest_j = best["forward"] - t_p, best["evaluate"] - t_pj
     print(f"  of which prepare (per group: equilibrium [+ state matrix]): forward {t_p * 1e3:.2f} ms, with the "
-          f"{len(pr.names)} tangents {t_pj * 1e3:.2f} ms ({t_pj / t_p:.2f}x; compiles {c_p:.1f} s, {c_pj:.1f} s); "
-          f"the rest (per-condition responses, residuals): forward {rest_f * 1e3:.2f} ms, with tangents "
-          f"{rest_j * 1e3:.2f} ms ({rest_j / max(rest_f, 1e-12):.2f}x)")
+          f"{n_params} tangents {t_pj * 1e3:.2f} ms ({t_pj / t_p:.2f}x; compiles {compiles['prepare']:.1f} s, "
+          f"{compiles['prepare_tangents']:.1f} s); the rest (per-condition responses, residuals): forward "
+          f"{rest_f * 1e3:.2f} ms, with tangents {rest_j * 1e3:.2f} ms"
+          + (f" ({rest_j / rest_f:.2f}x)" if rest_f > 0 else " (the rest is within the timing noise)"))
 
 
 def eqx_jit(f):
@@ -200,7 +210,8 @@ def main(argv=None):
     ap.add_argument("--optimizers", nargs="+", default=["lm"],
                     help="gradient optimisers to time (lbfgs and adam compile the reverse-mode gradient)")
     ap.add_argument("--max-iter", type=int, default=100)
-    ap.add_argument("--repeat", type=int, default=3, help="time every warm fit this many times (best and median)")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="rounds of warm fits, each fit once per round (best and median); 3x as many rounds of single evaluations")
     ap.add_argument("--params", nargs="+", default=["realistic"],
                     help="'realistic' (default), 'determined' (the realistic ones the data determine), "
                          "'sidecar' (the data file's fit_parameters) or dotted names")
@@ -257,32 +268,44 @@ def main(argv=None):
           f"load average {os.getloadavg()[0]:.1f}")
     z0 = jnp.asarray(pr.z0)
 
-    def timed(fn, *args, repeat=3):
+    def compile_time(fn):
         t = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        first = time.perf_counter() - t
-        warm = []
-        for i in range(repeat):
-            t = time.perf_counter()
-            jax.block_until_ready(fn(*(x + 1e-4 * (i + 1) if x is z0 else x for x in args)))
-            warm.append(time.perf_counter() - t)
-        return first, min(warm)
+        jax.block_until_ready(fn(z0, pr))
+        return time.perf_counter() - t
 
-    c_ev, t_ev = timed(evaluate, z0, pr)
-    print(f"\nloss + gradient, forward mode (evaluate: residuals, Jacobian, J^T r): compile {c_ev:.1f} s, "
-          f"warm {t_ev * 1e3:.1f} ms")
+    def best_interleaved(fns, rounds):
+        """Best wall time of each function of (z, problem) over `rounds` rounds in which every one runs once,
+        at slightly moved z (these machines are noisy: interleaving exposes all of them to the same load)."""
+        walls = {k: [] for k in fns}
+        for i in range(rounds):
+            zi = z0 + 1e-4 * (i + 1)
+            for k, fn in fns.items():
+                t = time.perf_counter()
+                jax.block_until_ready(fn(zi, pr))
+                walls[k].append(time.perf_counter() - t)
+        return {k: min(v) for k, v in walls.items()}
+
     from calibration.problem import residuals
 
     fres = eqx_jit(residuals)
-    c_fw, t_fw = timed(fres, z0, pr)
-    print(f"forward model only (residuals): compile {c_fw:.1f} s, warm {t_fw * 1e3:.1f} ms; "
-          f"forward-mode gradient / forward = {t_ev / t_fw:.2f}")
-    if pr.prepare is not None:
-        profile_prepare(pr, z0, t_fw, t_ev, timed)
+    fns = {"evaluate": evaluate, "forward": fres}
     if not a.skip_reverse:
-        c_lg, t_lg = timed(loss_and_grad, z0, pr)
-        print(f"loss + gradient, reverse mode (jax.value_and_grad): compile {c_lg:.1f} s, warm {t_lg * 1e3:.1f} "
-              f"ms; reverse gradient / forward = {t_lg / t_fw:.2f}")
+        fns["reverse"] = loss_and_grad
+    if pr.prepare is not None:
+        fns.update(prepare_functions(pr))
+    compiles = {k: compile_time(fn) for k, fn in fns.items()}
+    best = best_interleaved(fns, 3 * a.repeat)
+    t_ev, t_fw = best["evaluate"], best["forward"]
+    print(f"\none evaluation, warm (best of {3 * a.repeat} interleaved rounds; compile times in brackets):")
+    print(f"  loss + gradient, forward mode (evaluate: residuals, Jacobian, J^T r): {t_ev * 1e3:.2f} ms "
+          f"({compiles['evaluate']:.1f} s)")
+    print(f"  forward model only (residuals): {t_fw * 1e3:.2f} ms ({compiles['forward']:.1f} s); "
+          f"forward-mode gradient / forward = {t_ev / t_fw:.2f}")
+    if "reverse" in best:
+        print(f"  loss + gradient, reverse mode (jax.value_and_grad): {best['reverse'] * 1e3:.2f} ms "
+              f"({compiles['reverse']:.1f} s); reverse gradient / forward = {best['reverse'] / t_fw:.2f}")
+    if pr.prepare is not None:
+        print_split(best, compiles, len(pr.names))
 
     # tolerances: the package defaults, and (LM) SciPy least_squares' defaults ftol = xtol = gtol = 1e-8 with
     # the same meaning (FitOptions: gtol on max|J^T r|, xtol on the relative step, ftol on the Gauss-Newton
@@ -294,26 +317,10 @@ def main(argv=None):
             runs.append((opt, "lm-tol8", dict(ftol=1e-8, xtol=1e-8, gtol=1e-8)))
             # the start damping used before 2026-12-17 (tau 1e-3), for the record
             runs.append((opt, "lm-tau3", dict(ftol=1e-8, xtol=1e-8, gtol=1e-8, lm_tau=1e-3)))
-    results, times, compiled = {}, {}, set()
-    for opt, label, kw in runs:
-        options = FitOptions(optimizer=opt, max_iter=a.max_iter, **kw)
-        if opt not in compiled:
-            compiled.add(opt)
-            t = time.perf_counter()
-            fit(pr, FitOptions(optimizer=opt, max_iter=1))  # compile the step
-            print(f"\n{opt}: compile (first iteration) {time.perf_counter() - t:.1f} s")
-        walls = []
-        for _ in range(a.repeat):
-            res = fit(pr, options)
-            walls.append(res.wall_time)
-        results[label], times[label] = res, (min(walls), float(np.median(walls)))
-        print(f"\n{label} ({', '.join(f'{k} {v:g}' for k, v in kw.items()) or 'package defaults'}): "
-              f"{res.iterations} iterations ({res.iterations + 1} evaluations of residuals and Jacobian), "
-              f"{min(walls):.3f} s (warm, best of {a.repeat}; median {np.median(walls):.3f} s), loss {res.loss:.9g}, "
-              f"converged {res.converged} ({res.best.reason})")
-        for n, v in res.values.items():
-            tv = md.get("true_parameters", {}).get(n)
-            print(f"  {n:<30} {v:.7g}" + (f"   true {tv:.7g}" if tv is not None else ""))
+    for opt in dict.fromkeys(o for o, _, _ in runs):
+        t = time.perf_counter()
+        fit(pr, FitOptions(optimizer=opt, max_iter=1))  # compile the step
+        print(f"\n{opt}: compile (first iteration) {time.perf_counter() - t:.1f} s")
 
     # baseline: SciPy least_squares with a finite-difference Jacobian of the same compiled residuals
     n_eval = [0]
@@ -322,13 +329,28 @@ def main(argv=None):
         n_eval[0] += 1
         return np.asarray(fres(jnp.asarray(z), pr))
 
-    walls = []
+    # every round runs each fit once, then the baseline (interleaved, as above)
+    results, walls = {}, {label: [] for _, label, _ in runs}
+    walls["scipy"] = []
     for _ in range(a.repeat):
+        for opt, label, kw in runs:
+            res = fit(pr, FitOptions(optimizer=opt, max_iter=a.max_iter, **kw))
+            results[label] = res
+            walls[label].append(res.wall_time)
         n_eval[0] = 0
         t = time.perf_counter()
         ls = scipy.optimize.least_squares(fun, np.asarray(z0), jac="2-point", method="trf", x_scale=1.0)
-        walls.append(time.perf_counter() - t)
-    t_ls, t_ls_med = min(walls), float(np.median(walls))
+        walls["scipy"].append(time.perf_counter() - t)
+    for opt, label, kw in runs:
+        res, w = results[label], walls[label]
+        print(f"\n{label} ({', '.join(f'{k} {v:g}' for k, v in kw.items()) or 'package defaults'}): "
+              f"{res.iterations} iterations ({res.iterations + 1} evaluations of residuals and Jacobian), "
+              f"{min(w):.3f} s (warm, best of {a.repeat}; median {np.median(w):.3f} s), loss {res.loss:.9g}, "
+              f"converged {res.converged} ({res.best.reason})")
+        for n, v in res.values.items():
+            tv = md.get("true_parameters", {}).get(n)
+            print(f"  {n:<30} {v:.7g}" + (f"   true {tv:.7g}" if tv is not None else ""))
+    t_ls, t_ls_med = min(walls["scipy"]), float(np.median(walls["scipy"]))
     vals = pr.physical(ls.x)
     print(f"\nbaseline scipy least_squares (trf, 2-point FD Jacobian, default tolerances): {ls.nfev} iterations "
           f"(Jacobians {ls.njev}), {n_eval[0]} residual evaluations, {t_ls:.3f} s (best of {a.repeat}; median "
@@ -337,15 +359,18 @@ def main(argv=None):
     for n, v in vals.items():
         print(f"  {n:<34} {v:.7g}" + "".join(f"   {opt} {res.values[n]:.7g}" for opt, res in results.items()))
     print(f"\nsummary ({len(params)} parameters, {pr.n_residuals} residual components, {n_cond} conditions; "
-          f"one loss+gradient (forward-mode Jacobian) {t_ev * 1e3:.1f} ms, one forward {t_fw * 1e3:.1f} ms; "
-          f"wall time to converge, warm):")
-    for opt, res in results.items():
+          f"one loss+gradient (forward-mode Jacobian) {t_ev * 1e3:.2f} ms, one forward {t_fw * 1e3:.2f} ms; "
+          f"wall time to converge, warm; per evaluation = fit time / evaluations):")
+    for label, res in results.items():
         dz = np.max(np.abs(np.asarray(res.z) - np.asarray(ls.x)))
-        tb, tm = times[opt]
-        print(f"  {opt:<8} {res.iterations:4d} iterations {tb:8.3f} s   converged {res.converged}   "
-              f"baseline/this = {t_ls / tb:6.2f}x (medians {t_ls_med / tm:.2f}x)   (max |z - z_scipy| = {dz:.1e}, "
+        tb = min(walls[label])
+        per_round = np.asarray(walls["scipy"]) / np.asarray(walls[label])
+        print(f"  {label:<8} {res.iterations:4d} iterations {tb:8.3f} s ({tb / (res.iterations + 1) * 1e3:.1f} ms per "
+              f"evaluation)   converged {res.converged}   baseline/this = {t_ls / tb:6.2f}x (best/best; median of "
+              f"the rounds' ratios {np.median(per_round):.2f}x)   (max |z - z_scipy| = {dz:.1e}, "
               f"loss {res.loss:.9g} vs {0.5 * np.sum(ls.fun ** 2):.9g})")
-    print(f"  scipy    {ls.nfev:4d} iterations {t_ls:8.3f} s   ({n_eval[0]} forward evaluations)")
+    print(f"  scipy    {ls.nfev:4d} iterations {t_ls:8.3f} s ({t_ls / n_eval[0] * 1e3:.1f} ms per forward; "
+          f"{n_eval[0]} forward evaluations)")
     print(f"load average at the end {os.getloadavg()[0]:.1f}")
     if truth:
         print("true values (the data set's sidecar; parameters it does not list are at the vessel file's value): "
