@@ -79,6 +79,29 @@ that mismatch; both methods solve the same problem, so this does not affect the 
 Rerun the same day with the final code (default xtol 1e-10; load 2.6 at the start, 3.0 at the end): the same
 iteration counts, losses and optima; one evaluation 24.6 ms = 1.82 forwards (13.5 ms); lm 0.155 s (2.37x),
 lm-tol8 0.111 s (3.30x), lm-tau3 0.320 s (1.14x), SciPy 0.366 s; compile 323 s (Jacobian), 113 s (residuals).
+
+Measured 2026-12-18 after the linear model's state matrix moved to the per-group prepare (computed once, not
+once per frequency) and the per-frequency evaluation of models linear in the amplitude (6 conditions instead
+of 12), same command, both cores free (load average 1.8 at the start, 1.7 at the end), interleaved timing.
+The machine was about 1.3x slower than on 2026-12-17 and noisier: 30 back-to-back residual calls (as SciPy
+makes them) took min 20-22 ms, median 29-34 ms each in a separate check, against a best of 17.5 ms. Best
+single evaluations: residuals 17.47 ms; residuals + Jacobian 26.12 ms = 1.49 forwards (was 1.73-1.82); of
+which prepare 14.80 ms forward, 21.53 ms with the 4 tangents (1.46x), the rest 2.67 ms and 4.59 ms. Compile:
+evaluate 388 s, residuals 117 s. Same optima and iteration counts as before (loss 32.0215402/403/404):
+
+    lm        (package tolerances)            7 evaluations   0.317 s (45.3 ms each)   3.48x (median of rounds 3.63x)
+    lm-tol8   (SciPy's tolerances)            5 evaluations   0.202 s (40.5 ms each)   5.45x (median of rounds 5.22x)
+    lm-tau3   (SciPy's tolerances, tau 1e-3) 14 evaluations   0.626 s (44.7 ms each)   1.76x (1.76x)
+    scipy trf (2-point FD Jacobian)           30 residual evaluations, 1.104 s (36.8 ms each)
+
+So the 5x target is met in this run's wall times, but not with margin, and not in the compute alone. From the best
+single-call times the counts give 30 x 17.47 / (5 x 26.12) = 4.0x (3.5x at most before this change). Inside the
+fits every call cost 14-19 ms more than its best (SciPy 36.8 against 17.5 ms, LM 40.5 against 26.1 ms). Such a
+per-call latency costs SciPy's 30 calls more than LM's 5. On 2026-12-17 the per-call cost inside the fits was within 1 ms of
+the best, and the ratio was 3.06-3.30x. A quiet machine is expected to give about 4x. A
+robust 5x needs an evaluation at <= 1.2 forwards. The prepare's tangents are what cost: the state matrix is
+a Jacobian of a right-hand side that itself differentiates the seal solve, so its tangents are third
+derivatives through the bag's implicit solve.
 """
 
 from __future__ import annotations
