@@ -83,8 +83,9 @@ lm-tol8 0.111 s (3.30x), lm-tau3 0.320 s (1.14x), SciPy 0.366 s; compile 323 s (
 Measured 2026-12-18 after the linear model's state matrix moved to the per-group prepare (computed once, not
 once per frequency) and the per-frequency evaluation of models linear in the amplitude (6 conditions instead
 of 12), same command, both cores free (load average 1.8 at the start, 1.7 at the end), interleaved timing.
-The machine was about 1.3x slower than on 2026-12-17 and noisier: 30 back-to-back residual calls (as SciPy
-makes them) took min 20-22 ms, median 29-34 ms each in a separate check, against a best of 17.5 ms. Best
+The machine was slow and noisy during this run: the residuals' best was 17.47 ms, against 10.54 ms in a
+separate process 50 minutes earlier (one core, the other busy), and 30 back-to-back residual calls (as SciPy
+makes them) took min 20-22 ms, median 29-34 ms each in a separate check just after. Best
 single evaluations: residuals 17.47 ms; residuals + Jacobian 26.12 ms = 1.49 forwards (was 1.73-1.82); of
 which prepare 14.80 ms forward, 21.53 ms with the 4 tangents (1.46x), the rest 2.67 ms and 4.59 ms. Compile:
 evaluate 388 s, residuals 117 s. Same optima and iteration counts as before (loss 32.0215402/403/404):
@@ -96,9 +97,9 @@ evaluate 388 s, residuals 117 s. Same optima and iteration counts as before (los
 
 So the 5x target is met in this run's wall times, but not with margin, and not in the compute alone. From the best
 single-call times the counts give 30 x 17.47 / (5 x 26.12) = 4.0x (3.5x at most before this change). Inside the
-fits every call cost 14-19 ms more than its best (SciPy 36.8 against 17.5 ms, LM 40.5 against 26.1 ms). Such a
-per-call latency costs SciPy's 30 calls more than LM's 5. On 2026-12-17 the per-call cost inside the fits was within 1 ms of
-the best, and the ratio was 3.06-3.30x. A quiet machine is expected to give about 4x. A
+fits every call cost 14-19 ms more than its best (SciPy 36.8 against 17.5 ms, LM 40.5 against 26.1 ms). Such
+a per-call latency costs SciPy's 30 calls more than LM's 5. On 2026-12-17 the per-call cost inside the fits
+was within 1 ms of the best, and the ratio was 3.06-3.30x. A quiet machine is expected to give about 4x. A
 robust 5x needs an evaluation at <= 1.2 forwards. The prepare's tangents are what cost: the state matrix is
 a Jacobian of a right-hand side that itself differentiates the seal solve, so its tangents are third
 derivatives through the bag's implicit solve.
@@ -234,7 +235,8 @@ def main(argv=None):
                     help="gradient optimisers to time (lbfgs and adam compile the reverse-mode gradient)")
     ap.add_argument("--max-iter", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=5,
-                    help="rounds of warm fits, each fit once per round (best and median); 3x as many rounds of single evaluations")
+                    help="rounds of warm fits, each fit once per round (best and median); 3x as many rounds "
+                         "of single evaluations")
     ap.add_argument("--params", nargs="+", default=["realistic"],
                     help="'realistic' (default), 'determined' (the realistic ones the data determine), "
                          "'sidecar' (the data file's fit_parameters) or dotted names")

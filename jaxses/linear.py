@@ -4,7 +4,8 @@ The nonlinear right-hand side y' = f(t, y; a) (jaxses.dynamics) is linearised at
 forward-mode differentiation (jax.jacfwd): y = y_0 + Re{y_hat exp(i w_e t)}, with
     (i w_e I - J) y_hat = F_hat,       J = df/dy (y_0),
 and F_hat the complex amplitude of the first-order forcing d f / d a (wave amplitude a, or forced
-motion amplitude). J does not depend on the frequency (`calm_jacobian`: a sweep computes it once). A signal linear in t and periodic, s(t) = Re{s_hat exp(i w t)}, has
+motion amplitude). J does not depend on the frequency (`calm_jacobian`: a sweep computes it once).
+A signal linear in t and periodic, s(t) = Re{s_hat exp(i w t)}, has
 s_hat = s(0) - i s(pi / (2 w)), which is how every complex amplitude here is read off.
 Two radiation treatments:
 * `radiation="state_space"`: the fitted state-space kernel, exactly the time-domain model's (the check
