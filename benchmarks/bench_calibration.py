@@ -103,6 +103,10 @@ was within 1 ms of the best, and the ratio was 3.06-3.30x. A quiet machine is ex
 robust 5x needs an evaluation at <= 1.2 forwards. The prepare's tangents are what cost: the state matrix is
 a Jacobian of a right-hand side that itself differentiates the seal solve, so its tangents are third
 derivatives through the bag's implicit solve.
+A second run an hour later (same command, both cores free, load 1.8): residuals 14.25 ms, residuals + Jacobian
+27.32 ms (1.92 forwards; the best times scatter by as much as the difference); lm-tol8 0.230 s, SciPy 0.986 s:
+4.29x (median of rounds 4.45x); lm 3.59x (3.32x); lm-tau3 1.84x (1.86x). So, over the two runs: 4.3-5.5x in
+wall time, 3.1-4.0x from the best single-call times: the 5x target is not robustly met.
 """
 
 from __future__ import annotations
