@@ -99,7 +99,7 @@ So the 5x target is met in this run's wall times, but not with margin, and not i
 single-call times the counts give 30 x 17.47 / (5 x 26.12) = 4.0x (3.5x at most before this change). Inside the
 fits every call cost 14-19 ms more than its best (SciPy 36.8 against 17.5 ms, LM 40.5 against 26.1 ms). Such
 a per-call latency costs SciPy's 30 calls more than LM's 5. On 2026-12-17 the per-call cost inside the fits
-was within 1 ms of the best, and the ratio was 3.06-3.30x. A quiet machine is expected to give about 4x. A
+was within 1 ms of the best, and the ratio was 3.06-3.30x. A quiet machine is expected to give 3-4x. A
 robust 5x needs an evaluation at <= 1.2 forwards. The prepare's tangents are what cost: the state matrix is
 a Jacobian of a right-hand side that itself differentiates the seal solve, so its tangents are third
 derivatives through the bag's implicit solve.

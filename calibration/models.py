@@ -47,30 +47,21 @@ class LinearPoint(eqx.Module):
     jacobian: jax.Array
 
 
-def _forcing(vessel, omega, amplitude, eq):
-    from jaxses.dynamics import make_forcing
-
-    mode = "free" if vessel.experiment == "free" else "captive"
-    return make_forcing(vessel, omega, amplitude, mode=mode, hold=eq.eta if mode == "captive" else None,
-                        bag_guess=eq.bag_solution)
-
-
 def linear_prepare(vessel) -> LinearPoint:
     """Once per group: the calm-water equilibrium and the linear model's state matrix (frequency-free)."""
-    from jaxses.linear import calm_jacobian
+    from jaxses.linear import calm_jacobian, equilibrium_forcing
 
     from . import _sim
 
     eq = _sim.equilibrium(vessel)
-    return LinearPoint(eq=eq, jacobian=calm_jacobian(vessel, _forcing(vessel, 1.0, 0.0, eq), eq,
+    return LinearPoint(eq=eq, jacobian=calm_jacobian(vessel, equilibrium_forcing(vessel, eq, 1.0, 0.0), eq,
                                                      radiation="exact"))
 
 
 def linear_model(vessel, omega, amplitude, settings, point) -> LinearResponse:
     """The linear frequency-domain response to a regular head wave (omega [rad/s], amplitude [m]).
 
-    `settings` is unused (accepted for the common signature); point = linear_prepare(vessel) (or a bare
-    jaxses.equilibrium(vessel), then J is computed here). Motions and pressures are the state amplitudes of
+    `settings` is unused (accepted for the common signature); point = linear_prepare(vessel). Motions and pressures are the state amplitudes of
     jaxses.linear.linear_state (radiation "exact"); the captive heave force and pitch moment come from
     jaxses.linear.linear_diagnostics (the first-order amplitudes of the recorded diagnostics along the linear
     solution). In free mode the forces are not provided (NaN): fit motions and pressures. The output is
@@ -78,12 +69,12 @@ def linear_model(vessel, omega, amplitude, settings, point) -> LinearResponse:
     """
     import jax.numpy as jnp
     from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
-    from jaxses.linear import linear_diagnostics
+    from jaxses.linear import equilibrium_forcing, linear_diagnostics
 
-    eq, jac = (point.eq, point.jacobian) if isinstance(point, LinearPoint) else (point, None)
+    eq = point.eq
     mode = "free" if vessel.experiment == "free" else "captive"
-    forcing = _forcing(vessel, omega, amplitude, eq)
-    y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation="exact", jacobian=jac)
+    forcing = equilibrium_forcing(vessel, eq, omega, amplitude)
+    y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation="exact", jacobian=point.jacobian)
     if mode == "captive":
         forces = jnp.stack([d_hat.force_z, d_hat.moment_y])
     else:

@@ -190,7 +190,7 @@ def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = 
         mean_rows = np.nonzero(mode == 2)[0]
         if mean_rows.size:
             i = int(mean_rows[0])
-            raise ValueError(f"row {i}: quantity {str(data.quantity[i])!r} is a mean (second-order) quantity, but the "
+            raise ValueError(f"row {i + 1}: quantity {str(data.quantity[i])!r} is a mean (second-order) quantity, but the "
                              "model is linear in the wave amplitude (first harmonics only): drop those rows or use "
                              "the nonlinear model")
     groups, order = [], []

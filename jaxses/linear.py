@@ -59,6 +59,27 @@ def _check_radiation(radiation):
         raise ValueError(f"radiation must be 'state_space' or 'exact', got {radiation!r}")
 
 
+def _linearisation_point(vessel, forcing, eq: Equilibrium, radiation):
+    """(vessel, layout, y0, forcing): the vessel as linearised ("exact" drops the state-space memory
+    states), its state layout, the calm equilibrium state y0 and the forcing held at the equilibrium
+    (free mode: hold = eq.eta)."""
+    _check_radiation(radiation)
+    if radiation == "exact":
+        vessel = _strip_state_space(vessel)
+    layout = layout_of(vessel)
+    y0 = _state_from(vessel, eq.eta, eq.p, layout)
+    hold = forcing.hold if forcing.mode != "free" else eq.eta
+    return vessel, layout, y0, eqx.tree_at(lambda f: f.hold, forcing, hold)
+
+
+def equilibrium_forcing(vessel, eq: Equilibrium, omega, amplitude=1.0, *, heading="head"):
+    """The forcing of the linear model about `eq`: a regular wave (omega [rad/s], amplitude [m]), free
+    unless vessel.experiment == "captive" (then held at eq.eta), the bag solve warm-started from eq."""
+    mode = "free" if vessel.experiment == "free" else "captive"
+    return make_forcing(vessel, omega, amplitude, mode=mode, heading=heading,
+                        hold=eq.eta if mode == "captive" else None, bag_guess=eq.bag_solution)
+
+
 def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
     """State matrix J = df/dy (y_0) of the linear model [1/s and mixed units of the state vector]: the
     Jacobian of the nonlinear right-hand side at the calm equilibrium y_0, with the forcing's wave and
@@ -67,14 +88,9 @@ def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
     computes J once and passes it to `linear_state` / `linear_diagnostics` as `jacobian=`; only the
     forcing's mode, hold, speed and bag guess enter. `radiation` as in `linear_state` ("exact" drops the
     state-space memory states)."""
-    _check_radiation(radiation)
-    if radiation == "exact":
-        vessel = _strip_state_space(vessel)
-    layout = layout_of(vessel)
-    y0 = _state_from(vessel, eq.eta, eq.p, layout)
-    hold = forcing.hold if forcing.mode != "free" else eq.eta
-    calm = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude, f.hold), forcing,
-                       (jnp.zeros_like(forcing.wave.amplitude), jnp.zeros_like(forcing.motion_amplitude), hold))
+    vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
+    calm = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), forcing,
+                       (jnp.zeros_like(forcing.wave.amplitude), jnp.zeros_like(forcing.motion_amplitude)))
     return jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, calm)))(y0)
 
 
@@ -82,15 +98,9 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", j
     """Complex state amplitude y_hat of the first-order steady response to `forcing` (any amplitude:
     the result is linear in it). jacobian: J from `calm_jacobian` for the same vessel, mode and hold
     (computed here if None). Returns (y0, y_hat, args) with args = (vessel, layout, forcing)."""
-    _check_radiation(radiation)
     J = calm_jacobian(vessel, forcing, eq, radiation=radiation) if jacobian is None else jacobian
-    if radiation == "exact":
-        vessel = _strip_state_space(vessel)
-    layout = layout_of(vessel)
-    y0 = _state_from(vessel, eq.eta, eq.p, layout)
+    vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
     w = forcing.omega_e
-    hold = forcing.hold if forcing.mode != "free" else eq.eta
-    forcing = eqx.tree_at(lambda f: f.hold, forcing, hold)
 
     def f_of(y, eps, t):
         fo = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), forcing,

@@ -315,17 +315,15 @@ def to_dataset(vessel, resp: Response, by, levels, omega, heading="head", on_fai
 
 def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Dataset:
     """RAOs of the linear frequency-domain model (jaxses.linear) for each omega (one vmapped jit call)."""
-    from .linear import calm_jacobian, linear_diagnostics
+    from .linear import calm_jacobian, equilibrium_forcing, linear_diagnostics
 
     env = vessel.environment
     omega, k = check_wave_inputs(omega, depth=env.depth, speed=float(vessel.speed), heading=heading, g=float(env.g))
     check_hull_table(vessel, omega, k, heading)
     eq = check_equilibrium(equilibrium(vessel), vessel)
-    mode = "free" if vessel.experiment == "free" else "captive"
 
     def forcing_at(w):
-        return make_forcing(vessel, w, 1.0, mode=mode, heading=heading, hold=eq.eta if mode == "captive" else None,
-                            bag_guess=eq.bag_solution)
+        return equilibrium_forcing(vessel, eq, w, 1.0, heading=heading)
 
     @jax.jit
     def sweep(omegas):
