@@ -240,7 +240,7 @@ def test_contact_geometry_and_no_penetration(case):
                 assert float(r.s_bottom) < tol
                 assert float(r.tension_front) == pytest.approx(float(r.tension_aft), rel=1e-9)
     else:
-        assert float(r.clearance) == pytest.approx(hgt.min(), abs=1e-9 * seal.length_aft)
+        assert float(r.clearance) == pytest.approx(float(hgt.min()), abs=1e-9 * seal.length_aft)
 
 
 def test_straight_front_span_when_ps_equals_pc():
