@@ -5,7 +5,7 @@ The inverse problem on top of the `jaxses` simulator: a tank-data format with va
 least-squares problem whose loss and gradient are one jit-compiled function over the data set (`problem`),
 optax Adam / L-BFGS and Levenberg-Marquardt fits with several starts and resumable checkpoints (`fit`),
 Gauss-Newton standard errors and identifiability warnings (`uncertainty`), reports and plots (`report`) and
-the `jaxses calibrate` command line (`cli`). Conventions and units: DESIGN.md section 2 (SI units;
+the `jaxses calibrate` command line (`cli`). Conventions and units: docs/design.md 2 (SI units;
 a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0).
 """
 

@@ -12,7 +12,7 @@ for "nonlinear"; for "linear", `linear_prepare` also computes the state matrix J
 on the frequency), and `linear_model.linear_in_amplitude` tells `calibration.problem` to run it once per
 frequency at A = 1.
 Complex amplitudes follow a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0
-(DESIGN 2); the linear amplitudes are scaled by the wave amplitude A [m].
+(docs/design.md 2); the linear amplitudes are scaled by the wave amplitude A [m].
 """
 
 from __future__ import annotations

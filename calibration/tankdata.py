@@ -20,7 +20,7 @@ One row per measurement. Columns (names are case-insensitive; order is free):
                                     unit, or the per-quantity unit from the header)
     run, note, comment, x_*         free text, kept but not used
 
-Conventions (DESIGN section 2): a first-harmonic quantity is a(t) = Re{|a| exp(i(omega_e t + phase))},
+Conventions (docs/design.md 2): a first-harmonic quantity is a(t) = Re{|a| exp(i(omega_e t + phase))},
 with the phase referenced to the incident wave crest at x = 0 (the centre of gravity). When a phase is
 given the measurement is the complex amplitude value*exp(i*phase); its uncertainty is the standard deviation
 of each Cartesian component (a circular Gaussian error). Without a phase the amplitude alone is fitted.
@@ -66,7 +66,7 @@ class Quantity:
 
     attribute: the Response field; kind: "harmonic" (complex first-harmonic amplitude) or "mean" (a real
     mean value); unit: SI unit of the data value; normalisation: "none", "A" (divide by the wave amplitude),
-    "kA" (by the steepness) or "rho_g_A" (by rho_w g A) or "A2" (by A^2) -- the RAO definitions of DESIGN 2.
+    "kA" (by the steepness) or "rho_g_A" (by rho_w g A) or "A2" (by A^2) -- the RAO definitions of docs/design.md 2.
     """
 
     name: str
@@ -118,7 +118,7 @@ _COLUMN_UNITS = {"speed": "m/s", "omega": "rad/s", "amplitude": "m", "phase": "r
 REQUIRED = ("vessel", "experiment", "speed", "omega", "quantity", "value", "uncertainty")
 OPTIONAL = ("amplitude", "steepness", "phase", "unit", "run", "note", "comment")
 
-# Miche's breaking limit in deep water, kA <= 0.142 pi (DESIGN; jaxses.waves.breaking_steepness)
+# Miche's breaking limit in deep water, kA <= 0.142 pi (docs/design.md; jaxses.waves.breaking_steepness)
 MAX_STEEPNESS = 0.142 * math.pi
 
 

@@ -1,4 +1,4 @@
-"""Air-flow components: lift fans and smoothed orifice leakage (DESIGN section 3.3).
+"""Air-flow components: lift fans and smoothed orifice leakage (docs/design.md 3.3).
 
 All flows are volume flows [m^3/s] of air at ambient density; pressures are excess pressures over
 ambient [Pa].
@@ -12,7 +12,7 @@ import jax.numpy as jnp
 
 
 class Fan(eqx.Module):
-    """Linearised steady fan characteristic Q = flow0 + slope (p - pressure0) (DESIGN 3.3).
+    """Linearised steady fan characteristic Q = flow0 + slope (p - pressure0) (docs/design.md 3.3).
 
     flow0 [m^3/s] is the flow at the operating pressure pressure0 [Pa]; slope dQ/dp [m^3/(s Pa)] < 0.
     lag [s] is the time constant of an optional first-order fan lag dq/dt = (Q_static(p) - q)/lag;
@@ -35,7 +35,7 @@ class Fan(eqx.Module):
 
 
 class Leakage(eqx.Module):
-    """Orifice leakage under the seals and from the bag into the cushion (DESIGN 3.3).
+    """Orifice leakage under the seals and from the bag into the cushion (docs/design.md 3.3).
 
     Q = c A sqrt(2 dp / rho_a),  A = B_c h_gap for the seals, A = bag_orifice_area for the bag feed.
     Fields: bow_coefficient, stern_coefficient, bag_orifice_coefficient [-] (discharge coefficients),
@@ -52,7 +52,7 @@ class Leakage(eqx.Module):
 
 
 def smooth_gap(clearance, eps):
-    """h_gap = eps softplus(h / eps) [m] (DESIGN 3.3).
+    """h_gap = eps softplus(h / eps) [m] (docs/design.md 3.3).
 
     A smooth version of max(h, 0): the gap is zero while the seal touches the water (h < 0) and grows
     linearly once it lifts; the error against max(h, 0) is at most eps ln 2 (at h = 0).
@@ -61,7 +61,7 @@ def smooth_gap(clearance, eps):
 
 
 def smooth_signed_sqrt(dp, delta):
-    """dp / (dp^2 + delta^2)^(1/4) [Pa^(1/2)]: a smooth odd replacement of sign(dp) sqrt|dp| (DESIGN 3.3).
+    """dp / (dp^2 + delta^2)^(1/4) [Pa^(1/2)]: a smooth odd replacement of sign(dp) sqrt|dp| (docs/design.md 3.3).
 
     Relative error against sign(dp) sqrt|dp| is below delta^2 / (4 dp^2) for |dp| >> delta; the slope
     at dp = 0 is finite (1/sqrt(delta)), so the flow is differentiable through a zero pressure jump.
@@ -70,5 +70,5 @@ def smooth_signed_sqrt(dp, delta):
 
 
 def orifice_flow(coefficient, area, dp, rho_air, delta):
-    """Q = c A sqrt(2 dp / rho_a) [m^3/s] with the smooth signed root (paper eq. (3), DESIGN 3.3)."""
+    """Q = c A sqrt(2 dp / rho_a) [m^3/s] with the smooth signed root (paper eq. (3), docs/design.md 3.3)."""
     return coefficient * area * jnp.sqrt(2.0 / rho_air) * smooth_signed_sqrt(dp, delta)

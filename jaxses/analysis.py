@@ -1,4 +1,4 @@
-"""Harmonic analysis over whole encounter periods (DESIGN 2 and 3.6).
+"""Harmonic analysis over whole encounter periods (docs/design.md 2 and 3.6).
 
 A signal s(t) sampled uniformly over an integer number of periods T = 2 pi / omega_e, N samples per
 period, t_j = t0 + j T / N, is decomposed as

@@ -1,6 +1,6 @@
 """Hull hydrodynamic coefficients: the one interface through which they enter the simulator.
 
-A *hydro Dataset* is an `xarray.Dataset` with Capytaine-like names (DESIGN.md sections 2, 3.5):
+A *hydro Dataset* is an `xarray.Dataset` with Capytaine-like names (docs/design.md sections 2, 3.5):
 
     dims / coords
         omega           (n_w,)  encounter frequency [rad/s], > 0, strictly increasing
@@ -18,7 +18,7 @@ A *hydro Dataset* is an `xarray.Dataset` with Capytaine-like names (DESIGN.md se
         forward_speed [m/s], water_depth [m] (inf allowed), rho [kg/m^3], g [m/s^2]; each variable has a
         'units' attribute.
 
-Conventions (DESIGN.md section 2): x forward, y port, z up, origin on the calm water above the CG;
+Conventions (docs/design.md 2): x forward, y port, z up, origin on the calm water above the CG;
 heave up positive [m], pitch bow-down positive [rad] (right-handed about +y; a hull point at x moves
 vertically by eta3 - x eta5), both about the origin. Complex amplitudes a(t) = Re{a_hat exp(+i w t)}.
 Head seas: zeta(x, t) = A cos(w_e t + k x) in the ship frame; the excitation X is per unit amplitude,

@@ -1,6 +1,6 @@
 """Radiation forces in the time domain: Cummins (1962) equation with Ogilvie (1964) relations.
 
-DESIGN.md section 3.1. The linear radiation force on the hull for the dofs ("heave", "pitch") is
+docs/design.md 3.1. The linear radiation force on the hull for the dofs ("heave", "pitch") is
 
     F_rad(t) = -A_inf eta''(t) - B_inf eta'(t) - C_inf (eta(t) - eta_0) - int_0^t K(t - tau) eta'(tau) dtau
                                        (Cummins 1962; the restoring term C_inf appears at forward speed only)
@@ -18,7 +18,7 @@ which the coefficients are linear): in a forward-speed table A(w) grows like -C_
 e.g. the slender-body pitch term of Salvesen, Tuck & Faltinsen (1970), A55 ~ U^2 A33 / w^2, i.e.
 C55_inf ~ -U^2 A33 (the Munk moment). At U = 0, C_inf = 0 and B_inf = 0.
 
-Conventions (DESIGN.md section 2): x forward, y to port, z up, origin on the calm water above the CG;
+Conventions (docs/design.md 2): x forward, y to port, z up, origin on the calm water above the CG;
 dof order ("heave", "pitch"); heave up positive [m], pitch bow-down positive [rad] (right-handed about +y);
 omega is the encounter frequency [rad/s]; complex amplitudes a(t) = Re{a_hat exp(+i w t)}.
 Units of the (2, 2) coefficient blocks, entry [i, j] = force on dof i due to motion of dof j
@@ -197,7 +197,7 @@ def retardation_kernel(
     interpolation: str = "spline",
     return_tail_exponents: bool = False,
 ):
-    """Retardation kernel K(t) = (2/pi) int_0^inf (B(w) - B_inf) cos(w t) dw (Ogilvie 1964; DESIGN 3.1).
+    """Retardation kernel K(t) = (2/pi) int_0^inf (B(w) - B_inf) cos(w t) dw (Ogilvie 1964; docs/design.md 3.1).
 
     Args:
         omega: (n_w,) encounter frequencies [rad/s], > 0, increasing.
@@ -288,7 +288,7 @@ def _taper_window(t, taper):
 
 
 def coefficients_from_kernel(t, K, omega, added_mass_inf, damping_inf=None):
-    """A(w), B(w) from the kernel (Ogilvie 1964; DESIGN 3.1), K piecewise linear on t, zero beyond t[-1].
+    """A(w), B(w) from the kernel (Ogilvie 1964; docs/design.md 3.1), K piecewise linear on t, zero beyond t[-1].
 
         A(w) = A_inf - (1/w) int_0^tmax K(t) sin(w t) dt,   B(w) = B_inf + int_0^tmax K(t) cos(w t) dt
 
@@ -314,7 +314,7 @@ def added_mass_infinity(omega, added_mass, t, K, weights="uniform", return_all=F
 
     Each tabulated frequency gives an estimate; they are averaged (``weights="uniform"``), weighted by
     w (``"omega"``), or their median is taken (``"median"``, robust to the outliers at under-resolved
-    resonances and at the ends of the table, used by `radiation_model_from_dataset`). DESIGN 3.1.
+    resonances and at the ends of the table, used by `radiation_model_from_dataset`). docs/design.md 3.1.
 
     Args:
         omega: (n_w,) [rad/s]; added_mass: (n_w, ...) [kg ...]; t: (n_t,) [s]; K: (n_t, ...) [kg/s^2 ...].
@@ -413,7 +413,7 @@ def _basis(t, real, cplx):
 def fit_state_space(t, K, order=8, n_fit_samples=400, max_fit_dt=0.25, min_rel_damping=1e-3, rel_skip=1e-8):
     """Real state-space realisation of the kernel: x' = Ar x + Br v, F_mem = Cr x ~ int_0^t K(t-s) v(s) ds.
 
-    Cummins (1962) memory term, DESIGN 3.1. Each entry K_ij(t) (i influenced, j radiating) is fitted by
+    Cummins (1962) memory term, docs/design.md 3.1. Each entry K_ij(t) (i influenced, j radiating) is fitted by
     the matrix-pencil method as sum_k r_k exp(p_k t) with `order` terms (real poles, or complex-conjugate
     pairs counted twice), poles with Re p >= 0 are reflected to the left half plane (Re p <=
     -min_rel_damping |p|), and the residues are refitted by least squares on the full kernel grid. A real
@@ -500,7 +500,7 @@ def evaluate_state_space_kernel(Ar, Br, Cr, t):
 
 
 class RadiationModel(eqx.Module):
-    """Linear radiation and excitation model of the hulls for dofs ("heave", "pitch"); DESIGN 3.1.
+    """Linear radiation and excitation model of the hulls for dofs ("heave", "pitch"); docs/design.md 3.1.
 
     Fields (all float64 JAX arrays unless noted; entry [i, j] = force on dof i from motion of dof j):
         A_inf: (2, 2) infinite-frequency added mass [kg, kg m; kg m, kg m^2].
@@ -561,7 +561,7 @@ def radiation_model_from_dataset(
     check_rtol: float = 0.05,
     low: str | None = None,
 ) -> RadiationModel:
-    """Build a `RadiationModel` from a hydro Dataset (jaxses.hydro_data conventions); DESIGN 3.1.
+    """Build a `RadiationModel` from a hydro Dataset (jaxses.hydro_data conventions); docs/design.md 3.1.
 
     K is computed on t = 0, dt, ..., t_max (n_k = round(t_max/dt) + 1), A_inf by Ogilvie's relation
     (`added_mass_infinity`, median over the table), the state space by `fit_state_space(order)`.
@@ -655,7 +655,7 @@ def radiation_model_from_dataset(
 
 
 def memory_force_direct(kernel, velocity_history, dt):
-    """Convolution int_0^{t_max} K(s) v(t - s) ds by the trapezoid rule (Cummins 1962; DESIGN 3.1).
+    """Convolution int_0^{t_max} K(s) v(t - s) ds by the trapezoid rule (Cummins 1962; docs/design.md 3.1).
 
     Layout: ``velocity_history[k] = v(t - k dt)``, k = 0..n_k-1, index 0 = the current time; the caller
     keeps this fixed-length buffer and shifts it every step inside `lax.scan` (`push_velocity`); before
@@ -678,7 +678,7 @@ def push_velocity(velocity_history, velocity):
 
 
 def memory_force_state_space(model: RadiationModel, x):
-    """Memory force F_mem = Cr x [N, N m] from the auxiliary states x (n_s,) (Cummins 1962; DESIGN 3.1)."""
+    """Memory force F_mem = Cr x [N, N m] from the auxiliary states x (n_s,) (Cummins 1962; docs/design.md 3.1)."""
     return model.ss_C @ x
 
 
@@ -706,7 +706,7 @@ def excitation_coefficients(model: RadiationModel, omega_e):
     """Complex excitation X(omega_e) (2,) [N/m, N m/m] by linear interpolation of Re and Im in omega.
 
     Convention: F(t) = Re{X A exp(i w_e t)} for the model's heading, phase referenced to the origin
-    (DESIGN 2). Differentiable in omega_e and the table. Outside the table the end values are used
+    (docs/design.md 2). Differentiable in omega_e and the table. Outside the table the end values are used
     (clamped: no error is possible under jit); call `check_frequency_range` on the Python side first.
     """
     xr = _interp_table(model.omega_table, jnp.real(model.excitation_table), omega_e)

@@ -1,7 +1,7 @@
 """RAOs and added resistance: one condition (`response`), and vmapped sweeps over steepness x frequency.
 
-Definitions (DESIGN 2): heave RAO |eta3_hat|/A, pitch RAO |eta5_hat|/(k A), cushion-pressure RAO
-|p_c_hat|/(rho_w g A); added resistance of the air cushion (paper eqs. 4-5, DESIGN 3.6)
+Definitions (docs/design.md 2): heave RAO |eta3_hat|/A, pitch RAO |eta5_hat|/(k A), cushion-pressure RAO
+|p_c_hat|/(rho_w g A); added resistance of the air cushion (paper eqs. 4-5, docs/design.md 3.6)
 R_add = mean over whole periods of p_c (zeta_b - zeta_s) B_c in waves minus its calm-water value (zero:
 the calm water surface is flat in this model), and the cross-check from the seal connection forces
 (paper eq. 6) R = -F_x,stern - F_x,bow - p_c A_d eta5 (mean in waves minus calm value). Complex

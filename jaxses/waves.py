@@ -1,4 +1,4 @@
-"""Regular incident waves in the ship-fixed, forward-moving frame (DESIGN sections 2 and 3.2).
+"""Regular incident waves in the ship-fixed, forward-moving frame (docs/design.md sections 2 and 3.2).
 
 Conventions: the frame moves ahead at speed U (m/s). Head seas travel towards -x and in the ship frame
     zeta(x, t) = A cos(omega_e t + k x),   omega_e = omega + k U;
@@ -25,7 +25,7 @@ MICHE_COEFFICIENT = 0.142
 
 @jax.custom_jvp
 def wavenumber(omega, depth, g=9.81):
-    """Wavenumber k [rad/m] solving omega^2 = g k tanh(k h) (DESIGN 2).
+    """Wavenumber k [rad/m] solving omega^2 = g k tanh(k h) (docs/design.md 2).
 
     omega [rad/s] > 0; depth h [m] > 0 or inf. Newton iterations from Eckart's approximation run a fixed
     number of times (quadratic convergence to machine precision in < 8 steps for all kh); the
@@ -71,13 +71,13 @@ def _wavenumber_jvp(primals, tangents):
 
 
 def encounter_frequency(omega, speed, heading="head", depth=math.inf, g=9.81):
-    """omega_e = omega + s k U [rad/s] (DESIGN 2), s = +1 head seas, -1 following seas."""
+    """omega_e = omega + s k U [rad/s] (docs/design.md 2), s = +1 head seas, -1 following seas."""
     s = HEADINGS[heading]
     return omega + s * wavenumber(omega, depth, g) * speed
 
 
 class RegularWave(eqx.Module):
-    """A regular incident wave seen from the ship frame (DESIGN 2).
+    """A regular incident wave seen from the ship frame (docs/design.md 2).
 
     Fields: omega wave frequency [rad/s], amplitude A [m], speed U [m/s] of the frame, depth [m] (inf
     for deep water; static), heading "head" or "following" (static), g [m/s^2].
@@ -130,7 +130,7 @@ class RegularWave(eqx.Module):
         )
 
     def volume_rectangle(self, x_aft, x_fore, beam, t):
-        """Incident-wave volume int_{x_a}^{x_f} int_{-B/2}^{B/2} zeta dy dx [m^3] (DESIGN 3.2, closed form).
+        """Incident-wave volume int_{x_a}^{x_f} int_{-B/2}^{B/2} zeta dy dx [m^3] (docs/design.md 3.2, closed form).
 
         = B A [sin(omega_e t + s k x_f) - sin(omega_e t + s k x_a)] / (s k).
         """

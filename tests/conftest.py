@@ -1,4 +1,4 @@
-"""Test configuration: float64 everywhere (DESIGN section 1)."""
+"""Test configuration: float64 everywhere (docs/design.md 1)."""
 
 import jax
 

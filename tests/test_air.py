@@ -1,4 +1,4 @@
-"""Fans and smoothed leakage (DESIGN 3.3)."""
+"""Fans and smoothed leakage (docs/design.md 3.3)."""
 
 import math
 

@@ -68,7 +68,7 @@ def test_equilibrium_gradient_matches_finite_difference(dutses, name, param):
 
 
 def test_leakage_smoothing_converges(dutses):
-    """Equilibrium pressure converges as the gap smoothing eps -> 0 (DESIGN 3.3)."""
+    """Equilibrium pressure converges as the gap smoothing eps -> 0 (docs/design.md 3.3)."""
     vals = []
     for eps in [5e-4, 1e-4, 2e-5, 4e-6]:
         vals.append(float(solve(set_parameters(dutses, {"leakage.gap_smoothing": eps})).p_c))

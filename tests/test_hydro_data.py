@@ -1,4 +1,4 @@
-"""Tests of jaxses.hydro_data (the hull-coefficient interface, DESIGN.md 2 and 3.5)."""
+"""Tests of jaxses.hydro_data (the hull-coefficient interface, docs/design.md 2 and 3.5)."""
 
 import math
 import os

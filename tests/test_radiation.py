@@ -1,4 +1,4 @@
-"""Tests of jaxses.radiation (DESIGN.md 3.1, verification ladder 5.1, 5.3, 5.4)."""
+"""Tests of jaxses.radiation (docs/design.md 3.1, verification ladder 5.1, 5.3, 5.4)."""
 
 import math
 from pathlib import Path

@@ -1,4 +1,4 @@
-"""Tests of the finger bow seal (DESIGN section 3.4, paper section 2.6)."""
+"""Tests of the finger bow seal (docs/design.md 3.4, paper section 2.6)."""
 
 import equinox as eqx
 import jax

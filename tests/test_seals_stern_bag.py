@@ -1,4 +1,4 @@
-"""Tests of the bag stern seal (DESIGN section 3.4, paper section 2.5, Moulijn 1997 bag model)."""
+"""Tests of the bag stern seal (docs/design.md 3.4, paper section 2.5, Moulijn 1997 bag model)."""
 
 import equinox as eqx
 import jax

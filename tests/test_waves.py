@@ -1,4 +1,4 @@
-"""Waves: dispersion, encounter frequency, closed-form elevation integrals (DESIGN 2, 3.2)."""
+"""Waves: dispersion, encounter frequency, closed-form elevation integrals (docs/design.md 2, 3.2)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Hydromechanics: 3-D Rankine panel method in the frequency domain (DESIGN section 3.5).
+"""Hydromechanics: 3-D Rankine panel method in the frequency domain (docs/design.md 3.5).
 
 Public API: `Mesh` (`Mesh.from_panels`), the parametric shapes, `free_surface_grid`,
 `solve`, and netCDF `save` / `load`.

@@ -1,4 +1,4 @@
-"""Free-surface panel grids around hulls (DESIGN section 3.5).
+"""Free-surface panel grids around hulls (docs/design.md 3.5).
 
 The grid covers the half plane y >= 0 (the solver uses port/starboard symmetry), lies on
 z = 0 with normals +z, conforms to the hull waterline (its inner edges are the hull's
@@ -46,7 +46,7 @@ class FreeSurface(eqx.Module):
 
 
 def wavenumber_np(omega: float, depth: float, g: float = 9.81) -> float:
-    """Wavenumber k [1/m] of omega^2 = g k tanh(k h) (DESIGN section 2), Newton in float64."""
+    """Wavenumber k [1/m] of omega^2 = g k tanh(k h) (docs/design.md 2), Newton in float64."""
     k = omega**2 / g
     if math.isinf(depth):
         return k

@@ -1,4 +1,4 @@
-"""Influence coefficients of constant-strength flat source panels (DESIGN section 3.5).
+"""Influence coefficients of constant-strength flat source panels (docs/design.md 3.5).
 
 Convention: a source sheet of strength sigma [m/s] on panel S induces the potential
 

@@ -1,6 +1,6 @@
-"""Panel meshes: hulls and free-surface grids (DESIGN sections 2 and 3.5).
+"""Panel meshes: hulls and free-surface grids (docs/design.md sections 2 and 3.5).
 
-Conventions (DESIGN section 2): x forward, y to port, z up, origin on the calm-water plane
+Conventions (docs/design.md 2): x forward, y to port, z up, origin on the calm-water plane
 above the centre of gravity; lengths in m. Panels are flat quadrilaterals given by four
 corners ordered counter-clockwise when seen from the side the normal points to; a
 triangle repeats its last corner. Hull normals point out of the body, into the water;

@@ -1,6 +1,6 @@
-"""Rankine source panel method in the frequency domain (DESIGN section 3.5).
+"""Rankine source panel method in the frequency domain (docs/design.md 3.5).
 
-Conventions (DESIGN section 2): x forward, y port, z up, origin on the calm water plane;
+Conventions (docs/design.md 2): x forward, y port, z up, origin on the calm water plane;
 modes heave (eta3, up +) and pitch (eta5, bow down +, right-handed about +y); complex
 amplitudes a(t) = Re{a e^{+i omega t}} with omega the encounter frequency [rad/s]; the ship
 advances at U [m/s] along +x, so in the ship frame the water streams at -U x.
@@ -12,7 +12,7 @@ free-surface grid; the port/starboard images, and for finite depth h the bottom 
 * Hull (Neumann, with the uniform-stream m-terms of Ogilvie & Tuck / Newman 1978):
       d phi_j / dn = i omega n_j + U m_j,   n3 = n_z,  n5 = z n_x - x n_z,  m3 = 0,  m5 = n_z
   (m5 from -n.(W.grad)alpha with W = -U x and alpha = eta5 (z, 0, -x)).
-* Free surface z = 0 (Kelvin condition with cushion term, DESIGN 3.5), in the damping zone
+* Free surface z = 0 (Kelvin condition with cushion term, docs/design.md 3.5), in the damping zone
   with the Rayleigh beach coefficient nu (Nakos 1990 style numerical beach):
       (i omega + nu - U d/dx)^2 phi + g d phi/dz = -(i omega - U d/dx) p_c H / rho
   d/dx by the upwind (upstream = +x) Lagrange differences of Dawson (1977) along grid rows.
@@ -225,7 +225,7 @@ def assemble_points(col_pts, col_nrm, src_pts, weights, depth=math.inf, batch_si
 
 
 def dispersion_k(omega, depth, g):
-    """Wavenumber [1/m] from omega^2 = g k tanh(k h) (DESIGN 2): Newton iterations without
+    """Wavenumber [1/m] from omega^2 = g k tanh(k h) (docs/design.md 2): Newton iterations without
     gradient, then one differentiable Newton step, which gives the exact implicit derivative."""
     if depth is None or math.isinf(depth):
         return omega**2 / g
@@ -275,7 +275,7 @@ def central_dx(fs_vertices, row_next):
     """Centred second-order x-derivative along free-surface rows (non-uniform Lagrange on
     (i-1, i, i+1)); one-sided first order at the row ends. Same (cols, coef) format as
     `upwind_dx`. Used where tau = U omega/g < 1/4 (the damping zone provides the radiation
-    condition there, DESIGN 3.5). [1/m]"""
+    condition there, docs/design.md 3.5). [1/m]"""
     xc = np.asarray(fs_vertices)[:, :, 0].mean(axis=1)
     m = xc.shape[0]
     nxt = np.asarray(row_next)[:, 0]

@@ -1,10 +1,10 @@
-"""Frequency-domain radiation, diffraction and cushion-pressure problems (DESIGN section 3.5).
+"""Frequency-domain radiation, diffraction and cushion-pressure problems (docs/design.md 3.5).
 
 `solve` is the public entry; `hydro_core` is the pure, differentiable kernel (jax.grad with
 respect to omega, speed and hull vertices works through it; the linear solve is
 differentiated implicitly by lax.custom_linear_solve).
 
-Conventions (DESIGN section 2): e^{+i omega t}; omega is the encounter frequency [rad/s];
+Conventions (docs/design.md 2): e^{+i omega t}; omega is the encounter frequency [rad/s];
 heave up +, pitch bow-down + (n5 = z n_x - x n_z); forces on the body per unit motion
 amplitude F_kj = omega^2 A_kj - i omega B_kj [N/m, N/rad, N m/m, N m/rad]; excitation per unit
 wave amplitude [N/m, N m/m] with the incident wave zeta = A cos(omega t + k x) in head seas
@@ -33,7 +33,7 @@ _COND_LIMIT = 1e7
 
 
 def _gen_normals(c, n, dofs):
-    """Generalised normals n_j (DESIGN 2): heave n_z; pitch (r x n)_y = z n_x - x n_z."""
+    """Generalised normals n_j (docs/design.md 2): heave n_z; pitch (r x n)_y = z n_x - x n_z."""
     out = []
     for d in dofs:
         if d == "heave":
@@ -51,7 +51,7 @@ def _m_terms(n, dofs):
 
 
 def omega0_from_encounter(omega_e, speed, depth, g, heading):
-    """Absolute wave frequency omega_0 [rad/s] giving encounter omega_e (DESIGN 2):
+    """Absolute wave frequency omega_0 [rad/s] giving encounter omega_e (docs/design.md 2):
     head seas omega_e = omega_0 + k U, following omega_e = omega_0 - k U (the root with
     omega_0 < g/(2U) in deep water; NaN where none exists, tau = U omega_e/g > 1/4)."""
     s = 1.0 if heading == "head" else -1.0
@@ -156,7 +156,7 @@ def incident_wave(ch, nh, omega, speed, depth, g, headings):
     """Incident regular wave of unit amplitude at encounter frequency omega [rad/s] on the panel centres
     ch (n, 3) with normals nh: per heading (phi_I, d phi_I/dx, d phi_I/dn), phi_I = (i g / w_0) f(z) e^{i k x}
     (head seas; e^{-i k x} following), f = e^{k z} (deep) or cosh k(z + h) / cosh k h, w_0 the wave
-    frequency of that encounter frequency (DESIGN 2, 3.5)."""
+    frequency of that encounter frequency (docs/design.md 2, 3.5)."""
     inc = []
     for hd in headings:
         w0 = omega0_from_encounter(omega, speed, depth, g, hd)
@@ -276,7 +276,7 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
             X.append(FK[-1] + force(phi_h[:, jcol], phix_h[:, jcol]))
     X = jnp.stack(X)
     FK = jnp.stack(FK)
-    # free-surface elevation zeta = -[(i w - U d/dx) phi + p H / rho] / g (DESIGN 3.5)
+    # free-surface elevation zeta = -[(i w - U d/dx) phi + p H / rho] / g (docs/design.md 3.5)
     zeta = -(iw * phi_f - U * phix_f) / g
     zeta = zeta.at[:, ndof].add(-cushion / (rho * g))
     return dict(F_rad=F_rad, X=X, FK=FK, F_cush=F_cush, zeta=zeta[:, :ndof + 1].T,
@@ -328,7 +328,7 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     speed > 0 with alpha > 0 is refused. ``hull_lid``: the hull sources' mirror images above
     z = 0 (see `influence`; on by default). ``far_ratio``: the exact panel integrals within
     this many panel diameters of a panel, its 2x2 Gauss rule beyond (`influence_near`).
-    Returns an xarray Dataset (Capytaine-like names, DESIGN 3.5) with units
+    Returns an xarray Dataset (Capytaine-like names, docs/design.md 3.5) with units
     attributes; complex values in the e^{+i omega t} convention.
     """
     om = np.atleast_1d(np.asarray(omega, dtype=float))

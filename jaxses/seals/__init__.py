@@ -1,10 +1,10 @@
-"""Seal models of a Surface Effect Ship (DESIGN.md section 3.4; paper sections 2.5-2.6).
+"""Seal models of a Surface Effect Ship (docs/design.md 3.4; paper sections 2.5-2.6).
 
 * :class:`BowFingerSeal` / :func:`bow_seal_response`: finger bow seal as a flat plate.
 * :class:`SternBagSeal` / :func:`stern_bag_response`: bag stern seal with one internal web
   (inextensible, tension-only membrane of circular arcs; Newton solve with implicit differentiation).
 
-All 2-D in the longitudinal x-z plane, multiplied by the cushion beam. Conventions: DESIGN section 2
+All 2-D in the longitudinal x-z plane, multiplied by the cushion beam. Conventions: docs/design.md 2
 (x forward, z up, heave up +, pitch bow down +, excess pressures, forces on the vessel).
 """
 

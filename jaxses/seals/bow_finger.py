@@ -1,18 +1,18 @@
 """Finger-type bow seal: a flat plate from the bow end of the wet deck to the finger tip.
 
-Model (DESIGN.md section 3.4; paper section 2.6, Moulijn 1998): the fingers are represented by a flat
+Model (docs/design.md 3.4; paper section 2.6, Moulijn 1998): the fingers are represented by a flat
 boundary which coincides with their fore-most part. When the tip is below the local water line the
 lower part of the fingers is bent back at the water surface (no leakage; the bent-back part and friction
 are neglected), so only the part of the plate above the water line carries the cushion pressure. When
 the tip is above the water line the gap is the tip's height above the water.
 
-Conventions (DESIGN.md section 2): body axes x forward, z up, origin on the calm-water plane vertically
+Conventions (docs/design.md 2): body axes x forward, z up, origin on the calm-water plane vertically
 through the CG. Heave ``eta3`` is up-positive [m], pitch ``eta5`` bow-down-positive [rad]. A
 body-fixed point (xb, zb) is mapped to the earth (translating) frame with the SMALL-ANGLE map
 
     x = xb + zb * eta5,    z = zb + eta3 - xb * eta5,
 
-consistent with the DESIGN statement that a hull point moves vertically by eta3 - x eta5. The water line
+consistent with the docs/design.md statement that a hull point moves vertically by eta3 - x eta5. The water line
 near the seal is z_w(x) = water_height + water_slope * (x - x_ref) (earth frame) with x_ref = the
 seal's ``x_attach`` (taken as an earth-frame abscissa: the mean wave height and slope are sampled there).
 Pressures are excess pressures over ambient [Pa]. Forces are those ON THE VESSEL [N] for the cushion
@@ -32,7 +32,7 @@ __all__ = ["BowFingerSeal", "BowSealResponse", "bow_seal_response", "body_to_ear
 
 
 def body_to_earth(xb: ArrayLike, zb: ArrayLike, heave: ArrayLike, pitch: ArrayLike):
-    """Small-angle map of a body point to the earth frame (DESIGN section 2).
+    """Small-angle map of a body point to the earth frame (docs/design.md 2).
 
     Args:
         xb, zb: body coordinates [m] (x forward, z up, origin on the calm-water plane below the CG).
@@ -59,7 +59,7 @@ def _check(name: str, value, ok, allowed: str) -> None:
 
 
 class BowFingerSeal(eqx.Module):
-    """Geometry of a finger bow seal (DESIGN section 3.4, paper section 2.6). Body coordinates.
+    """Geometry of a finger bow seal (docs/design.md 3.4, paper section 2.6). Body coordinates.
 
     Attributes:
         x_attach: x of the attachment at the bow end of the wet deck [m] (body frame, forward +).
@@ -125,7 +125,7 @@ def bow_seal_response(
     beam: ArrayLike,
     smoothing: ArrayLike = 1e-4,
 ) -> BowSealResponse:
-    """Bow finger seal response (DESIGN section 3.4; paper section 2.6).
+    """Bow finger seal response (docs/design.md 3.4; paper section 2.6).
 
     Let g_A and g_T be the heights of the attachment A and of the tip T above the local water line
     z_w(x) = water_height + water_slope (x - x_attach) (earth frame). Along the plate the height above

@@ -1,4 +1,4 @@
-"""Bag-type stern seal with one internal web (DESIGN.md section 3.4; paper section 2.5; Moulijn 1997).
+"""Bag-type stern seal with one internal web (docs/design.md 3.4; paper section 2.5; Moulijn 1997).
 
 Model
 -----
@@ -77,7 +77,7 @@ bias of 1e-10 p_ref on the front pressure jump selects the outward bulge; crossi
 the front span is slack flips its bulge (a physical snap-through: volume and cushion_area jump,
 forces do not). A collapsed bag (p_s <= 0) is outside the model.
 
-Conventions (DESIGN section 2): body axes x forward, z up, origin on the calm-water plane vertically
+Conventions (docs/design.md 2): body axes x forward, z up, origin on the calm-water plane vertically
 through the CG; heave eta3 up +, pitch eta5 bow down +; body points are mapped to the earth
 (translating) frame with the small-angle map x = xb + zb eta5, z = zb + eta3 - xb eta5. Pressures are
 excess pressures [Pa]. Forces are on the VESSEL [N] for the cushion beam ``beam`` [m]; moments My
@@ -161,7 +161,7 @@ def _seg_coef(x):
 
 
 def _segment_area(length, kappa):
-    """Area [m^2] between a circular arc and its chord (Moulijn 1997 bag model, DESIGN 3.4).
+    """Area [m^2] between a circular arc and its chord (Moulijn 1997 bag model, docs/design.md 3.4).
 
     For an arc of length L and curvature kappa (bulging to the LEFT of the traversal, i.e. outward
     of the bag, for kappa > 0): A = (phi - sin phi) / (2 kappa^2) = L^2 (x - sin x)/(2 x^2), x = kappa L.
@@ -175,7 +175,7 @@ def _norm(v):
 
 
 def _arc_point(p0, e, length, kappa, s):
-    """Point at arc length s along a circular arc from p0 (Moulijn 1997; DESIGN 3.4).
+    """Point at arc length s along a circular arc from p0 (Moulijn 1997; docs/design.md 3.4).
 
     The arc has total length ``length``, chord direction e (unit), curvature kappa > 0 turning
     clockwise (bulge to the left of the traversal). Tangent t(sigma) = R(kappa L/2 - kappa sigma) e,
@@ -236,7 +236,7 @@ def _lens_distance(w, a, ra, c, rc, n=4000):
 
 
 class SternBagSeal(eqx.Module):
-    """Geometry of a bag stern seal with one internal web (DESIGN 3.4; paper 2.5). Body frame [m].
+    """Geometry of a bag stern seal with one internal web (docs/design.md 3.4; paper 2.5). Body frame [m].
 
     Attributes:
         x_front, z_front: forward attachment A on the wet deck (cushion side).
@@ -300,7 +300,7 @@ class SternBagSeal(eqx.Module):
 
 
 class SternBagResponse(eqx.Module):
-    """Response of the stern bag (DESIGN 3.4; paper 2.5). Earth frame; forces on the vessel.
+    """Response of the stern bag (docs/design.md 3.4; paper 2.5). Earth frame; forces on the vessel.
 
     Attributes:
         clearance: min height of the membrane above the water line [m] (vertical) when clear of the
@@ -443,7 +443,7 @@ def _geometry(u, prm: _Params):
 
 
 def _residual(u, prm: _Params, straddle=True):
-    """Scaled residual of the bag equations (DESIGN 3.4; paper 2.5; Moulijn 1997), 9 components:
+    """Scaled residual of the bag equations (docs/design.md 3.4; paper 2.5; Moulijn 1997), 9 components:
 
     1. |T_f1 - A| - (L_f - l_f) sinc(kappa_f (L_f - l_f) / 2)  front chord, T_f1 = J + l_f e_w
     2. |C' - J| - (L_a - l) sinc(kappa_a (L_a - l) / 2)        reduced aft chord, C' = C + l e_w
@@ -666,7 +666,7 @@ def stern_bag_response(
     guess=None,
     iterations: int | None = None,
 ) -> SternBagResponse:
-    """Solve the stern bag shape and return its gap, volume and forces (DESIGN 3.4; paper 2.5).
+    """Solve the stern bag shape and return its gap, volume and forces (docs/design.md 3.4; paper 2.5).
 
     Args:
         seal: bag geometry (body frame).

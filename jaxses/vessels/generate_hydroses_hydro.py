@@ -1,10 +1,10 @@
 """Generate jaxses/vessels/hydroses_hulls.nc: zero-speed hull coefficients of the HYDROSES side hulls.
 
-A documented STAND-IN: the forward-speed 3-D Rankine panel method (DESIGN.md section 3.5, jaxses.hydro)
+A documented STAND-IN: the forward-speed 3-D Rankine panel method (docs/design.md 3.5, jaxses.hydro)
 is not ready, so the two side hulls are solved with Capytaine 3 at U = 0 in deep water (heave and pitch
 radiation about the origin, diffraction in head and following seas). To be replaced by jaxses.hydro.
 
-Geometry (DESIGN.md section 2 axes, origin on calm water above the CG): two Wigley side hulls, each of
+Geometry (docs/design.md 2 axes, origin on calm water above the CG): two Wigley side hulls, each of
 length L = 153 m centred on x = 0, waterline beam b = 4.5 m, draft T = 1.2 m,
 
     y - y_c = +-(b/2) (1 - (2x/L)^2) (1 - (z/T)^2),   -L/2 <= x <= L/2,  -T <= z <= 0,

@@ -1,12 +1,12 @@
 """Generate jaxses/vessels/hydroses_hulls_rankine.nc: forward-speed hull coefficients of the HYDROSES
-side hulls from the jaxses 3-D Rankine panel method (DESIGN.md section 3.5, `jaxses.hydro.solve`).
+side hulls from the jaxses 3-D Rankine panel method (docs/design.md 3.5, `jaxses.hydro.solve`).
 
 The vessel file `hydroses.toml` reads this table. It replaces the zero-speed Capytaine stand-in
 (`hydroses_hulls.nc`, still shipped and made by `generate_hydroses_hydro.py`) which has no
 forward-speed effects; at 45 knots (Froude number 0.60) those effects are large (B33 at omega_e = 1
 rad/s is 58 times the zero-speed value, B55 9 times).
 
-Geometry (DESIGN.md section 2 axes, origin on calm water above the CG; the same hulls as the
+Geometry (docs/design.md 2 axes, origin on calm water above the CG; the same hulls as the
 stand-in): two Wigley side hulls of length L = 153 m centred on x = 0, waterline beam b = 4.5 m,
 draft T = 1.2 m, centre planes y = +-15.25 m,
 

@@ -1,4 +1,4 @@
-"""Box barge and catamaran at U = 0 vs Capytaine 3 on the same hull mesh (DESIGN 5.2).
+"""Box barge and catamaran at U = 0 vs Capytaine 3 on the same hull mesh (docs/design.md 5.2).
 
 Capytaine uses e^{-i omega t}: its complex forces are conjugated before comparing phases.
 """

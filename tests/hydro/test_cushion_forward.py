@@ -1,4 +1,4 @@
-"""Cushion-pressure mode and forward speed (DESIGN 3.5; issue 3 verification)."""
+"""Cushion-pressure mode and forward speed (docs/design.md 3.5; issue 3 verification)."""
 
 import numpy as np
 import pytest
@@ -13,7 +13,7 @@ def _cat():
 
 
 def test_cushion_static_depression():
-    """omega -> 0: the free surface under the cushion sinks by p_c/(rho g) (DESIGN 3.2)."""
+    """omega -> 0: the free surface under the cushion sinks by p_c/(rho g) (docs/design.md 3.2)."""
     cat = _cat()
     fs = H.free_surface_grid(cat, 3.0, panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
     ds = H.solve(cat, [0.05], free_surface=fs, wave_directions=("head",))

@@ -1,5 +1,5 @@
 """The free-surface discretisation alone: a pulsating point source under the free surface
-(U = 0, deep water) against the exact wave Green function (DESIGN 3.5, 5.1).
+(U = 0, deep water) against the exact wave Green function (docs/design.md 3.5, 5.1).
 
 A source of unit strength at (0, 0, -c), phi_s = -1/(4 pi r), with the free-surface sources
 solving the Kelvin condition -omega^2 phi + g phi_z = 0 (with the damping zone) for the

@@ -1,4 +1,4 @@
-"""jax.grad of coefficients vs central finite differences (DESIGN 5.4; issue 3 item 5).
+"""jax.grad of coefficients vs central finite differences (docs/design.md 5.4; issue 3 item 5).
 
 The free-surface grid is held fixed (built once) so the discrete problem is a smooth
 function of omega, speed and draft; the linear solve is differentiated implicitly. Both

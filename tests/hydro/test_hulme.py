@@ -1,4 +1,4 @@
-"""Floating hemisphere in heave at U = 0, deep water, vs Hulme (1982) (DESIGN 5.2).
+"""Floating hemisphere in heave at U = 0, deep water, vs Hulme (1982) (docs/design.md 5.2).
 
 A33/(rho 2/3 pi R^3) and B33/(rho omega 2/3 pi R^3) at K = omega^2 R/g. The issue's target
 is 2% for K in [0.2, 3]. Two free-surface discretisations (jaxses.hydro._solve.influence):

@@ -1,4 +1,4 @@
-"""Meshes: shapes, validation errors, meshio round trip (DESIGN 3.5, issue 3 item 1)."""
+"""Meshes: shapes, validation errors, meshio round trip (docs/design.md 3.5, issue 3 item 1)."""
 
 import numpy as np
 import pytest
