@@ -3,10 +3,14 @@
 State vector y (flat, float64; `StateLayout` says where each part lives):
     [eta3 (m), eta5 (rad), v3 = d eta3/dt (m/s), v5 (rad/s), p_c (Pa), p_s (Pa),
      q_fan_cushion (m^3/s, only with a fan lag), q_fan_bag (m^3/s, only with a fan lag),
-     x_rad (radiation memory states of the fitted state-space kernel, DESIGN 3.1)]
-Pressures are excess pressures over ambient. Equations (DESIGN 3.1-3.4):
+     x_rad (radiation memory states of the fitted state-space kernel, docs/design.md 3.1),
+     x_water (states of the water under the cushion, docs/design.md 3.2.1, only with
+     cushion.free_surface = "dynamic")]
+Pressures are excess pressures over ambient. Equations (docs/design.md 3.1-3.4):
     (M + A_inf) v' = F_grav + F_hs + F_exc + F_cushion + F_seals - B_inf v - mu(t)
     V_c/(kappa (p_c + p_a)) p_c' + dV_c/dt = Q_fan,c + Q_s->c - Q_leak,bow - Q_leak,stern
+    (V_c includes the water's response to p_c with dynamic water: D p_c + C_w x_water, whose memory part
+    enters dV_c/dt as C_w (A_w x_water + B_w p_c); jaxses.cushion_water)
     V_s/(kappa (p_s + p_a)) p_s' + dV_s/dt = Q_fan,s - Q_s->c
 The volumes depend on the pressures through the seal shapes, so the two pressure equations are solved
 together as a 2x2 linear system for (p_c', p_s') with dV/dp from forward-mode differentiation.
@@ -37,6 +41,7 @@ class StateLayout(eqx.Module):
     fan_cushion_lag: bool = eqx.field(static=True)
     fan_bag_lag: bool = eqx.field(static=True)
     n_rad: int = eqx.field(static=True)
+    n_water: int = eqx.field(static=True, default=0)
 
     @property
     def i_qfc(self):
@@ -51,14 +56,26 @@ class StateLayout(eqx.Module):
         return 6 + int(self.fan_cushion_lag) + int(self.fan_bag_lag)
 
     @property
-    def size(self):
+    def i_water(self):
         return self.i_rad + self.n_rad
+
+    @property
+    def size(self):
+        return self.i_water + self.n_water
+
+    def radiation_states(self, y):
+        return y[self.i_rad:self.i_water]
+
+    def water_states(self, y):
+        return y[self.i_water:self.size]
 
 
 def layout_of(vessel: Vessel) -> StateLayout:
     rad = vessel.hulls.radiation
     n_rad = 0 if rad is None else int(rad.ss_A.shape[0])
-    return StateLayout(vessel.fan_cushion.dynamic, vessel.fan_bag.dynamic, n_rad)
+    water = vessel.cushion.water
+    n_water = 0 if water is None else int(water.ss_A.shape[0])
+    return StateLayout(vessel.fan_cushion.dynamic, vessel.fan_bag.dynamic, n_rad, n_water)
 
 
 class Forcing(eqx.Module):
@@ -152,13 +169,15 @@ def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_
 
 
 def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_guess=None):
-    """(V_c, V_s) [m^3] (DESIGN 3.2).
+    """(V_c, V_s) [m^3] (docs/design.md 3.2).
 
     V_c = B_c int_{x_s}^{x_b} (z_d + eta3 - x eta5 - zeta_in) dx - B_c (A_bow + A_bag) + C_d p_c
           [+ A_c p_c/(rho g)],
     with the incident-wave integral in closed form, A_bow/A_bag the x-z areas that the seals cut out of the
     cushion prism, C_d the diaphragm compliance, and the last term only for the quasi-static free-surface
-    model. `seals` = (bow, bag) responses if already solved at (q, p, t).
+    model. With dynamic water the instantaneous part D p_c of its response is included here (the memory
+    part C_w x_water, which depends on the state, is added by `_evaluate`). `seals` = (bow, bag) responses
+    if already solved at (q, p, t).
     """
     bow, bag = seal_states(vessel, q, p, t, wave, bag_guess) if seals is None else seals
     B, xs, xb = vessel.cushion.beam, vessel.x_stern, vessel.x_bow
@@ -169,6 +188,8 @@ def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_g
     if vessel.cushion.free_surface == "static":
         env = vessel.environment
         v_c = v_c + B * L * p[0] / (env.rho_water * env.g)
+    elif vessel.cushion.free_surface == "dynamic":
+        v_c = v_c + vessel.cushion.water.instantaneous * p[0]
     return jnp.stack([v_c, bag.volume])
 
 
@@ -231,11 +252,14 @@ def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
         bow, bag = seal_states(vessel, q, p, t, wave, guess, bag_iterations)
         vol = plenum_volumes(vessel, q, p, t, wave, (bow, bag))
         dvol = None
+    if layout.n_water:
+        # memory part of the water's response to p_c (docs/design.md 3.2.1)
+        vol = vol.at[0].add(vessel.cushion.water.ss_C @ layout.water_states(y))
 
-    # Fans (DESIGN 3.3), static characteristic or first-order lag state.
+    # Fans (docs/design.md 3.3), static characteristic or first-order lag state.
     q_fc = y[layout.i_qfc] if layout.fan_cushion_lag else vessel.fan_cushion.static_flow(p[0])
     q_fs = y[layout.i_qfs] if layout.fan_bag_lag else vessel.fan_bag.static_flow(p[1])
-    # Leakage (DESIGN 3.3): smoothed gaps under the seals and the bag feed holes.
+    # Leakage (docs/design.md 3.3): smoothed gaps under the seals and the bag feed holes.
     B = vessel.cushion.beam
     gap_b = smooth_gap(bow.clearance, lk.gap_smoothing)
     gap_s = smooth_gap(bag.clearance, lk.gap_smoothing)
@@ -244,7 +268,7 @@ def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     q_sc = orifice_flow(lk.bag_orifice_coefficient, lk.bag_orifice_area, p[1] - p[0], env.rho_air,
                         lk.pressure_smoothing)
 
-    # Forces and moments about the origin (DESIGN 3.1; body point (xb, zb) sits at x = xb + zb eta5).
+    # Forces and moments about the origin (docs/design.md 3.1; body point (xb, zb) sits at x = xb + zb eta5).
     rho_g = env.rho_water * env.g
     h = vessel.hulls
     immersion = h.section_area - h.waterline_beam * (q[0] - h.x * q[1])
@@ -267,7 +291,7 @@ def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
 
 
 def excitation(vessel: Vessel, wave: RegularWave, t):
-    """Wave excitation on the hulls (DESIGN 3.1): Re{X A exp(i omega_e t)} from the hull
+    """Wave excitation on the hulls (docs/design.md 3.1): Re{X A exp(i omega_e t)} from the hull
     coefficients, or, with hydro = "none", the Froude-Krylov force of wall-sided hulls,
     dF_z = rho g b(x) exp(-k d(x)) zeta(x, t) dx (pressure at the keel)."""
     rad = vessel.hulls.radiation
@@ -304,19 +328,18 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     the solution, so a few Newton iterations suffice and the solve follows the contact branch.
     u (9,) is the bag solution found at (t, y)."""
     vessel, layout, forcing = args[:3]
-    env = vessel.environment
     ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True, bag_guess=bag_guess,
                    bag_iterations=bag_iterations)
     v, p = ev["v"], ev["p"]
 
-    # Rigid body (Cummins, DESIGN 3.1).
+    # Rigid body (Cummins, docs/design.md 3.1).
     rad = vessel.hulls.radiation
     forces = ev["forces"]
     dy_rad = None
     if rad is not None:
         from .radiation import memory_force_state_space, memory_state_derivative
 
-        x_r = y[layout.i_rad:]
+        x_r = layout.radiation_states(y)
         scale = vessel.hulls.damping_scale
         forces = forces - scale * (rad.B_inf @ v + memory_force_state_space(rad, x_r))
         dy_rad = memory_state_derivative(rad, x_r, v) if layout.n_rad else None
@@ -328,13 +351,15 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     else:
         dq, dv = jnp.zeros(2), jnp.zeros(2)
 
-    # Plenums (DESIGN 3.2): solve the 2x2 system for (p_c', p_s').
-    vol, dvol = ev["vol"], ev["dvol"]
+    # Plenums (docs/design.md 3.2): solve the 2x2 system for (p_c', p_s').
+    dvol = ev["dvol"]
     dvol_motion = dvol[:, :2] @ v + dvol[:, 4]
-    dvol_dp = dvol[:, 2:4]
-    compliance = jnp.diag(vol / (env.kappa * (p + env.p_atm))) + dvol_dp
+    if layout.n_water:
+        from .cushion_water import water_memory_rate
+
+        dvol_motion = dvol_motion.at[0].add(water_memory_rate(vessel.cushion.water, layout.water_states(y), p[0]))
     net_flow = jnp.stack([ev["q_fc"] + ev["q_sc"] - ev["q_bow"] - ev["q_stern"], ev["q_fs"] - ev["q_sc"]])
-    dp = jnp.linalg.solve(compliance, net_flow - dvol_motion)
+    dp = jnp.linalg.solve(_compliance_matrix(vessel, ev), net_flow - dvol_motion)
 
     parts = [dq, dv, dp]
     if layout.fan_cushion_lag:
@@ -343,12 +368,31 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
         parts.append(jnp.atleast_1d(vessel.fan_bag.lag_rate(y[layout.i_qfs], p[1])))
     if dy_rad is not None:
         parts.append(dy_rad)
+    if layout.n_water:
+        from .cushion_water import water_state_derivative
+
+        parts.append(water_state_derivative(vessel.cushion.water, layout.water_states(y), p[0]))
     du = ev["dsol"] @ jnp.concatenate([v, dp, jnp.ones(1)])
     return jnp.concatenate(parts), du, ev["bag"].solution
 
 
+def _compliance_matrix(vessel: Vessel, ev):
+    """The plenums' compliance M = diag(V / (kappa (p + p_a))) + dV/dp (2, 2) [m^3/Pa] at an `_evaluate`
+    result with volume derivatives: M (p_c', p_s') = net inflow - dV/dt at fixed pressures (docs/design.md 3.2)."""
+    env = vessel.environment
+    return jnp.diag(ev["vol"] / (env.kappa * (ev["p"] + env.p_atm))) + ev["dvol"][:, 2:4]
+
+
+def plenum_compliance(t, y, args):
+    """The compliance matrix M (2, 2) [m^3/Pa] of the plenum equations at (t, y) (`_compliance_matrix`);
+    the linear model's exact water term enters through M^{-1} (jaxses.linear)."""
+    vessel, layout, forcing = args[:3]
+    ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True)
+    return _compliance_matrix(vessel, ev)
+
+
 def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
-    """The recorded quantities at (t, y) (DESIGN 3.6 for the resistance terms)."""
+    """The recorded quantities at (t, y) (docs/design.md 3.6 for the resistance terms)."""
     vessel, layout, forcing = args[:3]
     ev = _evaluate(vessel, layout, forcing, t, y, bag_guess=bag_guess, bag_iterations=bag_iterations)
     q, v, p = ev["q"], ev["v"], ev["p"]
@@ -361,7 +405,7 @@ def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
         from .radiation import memory_force_state_space
 
         scale = vessel.hulls.damping_scale
-        forces = forces - scale * (rad.B_inf @ v + memory_force_state_space(rad, y[layout.i_rad:]))
+        forces = forces - scale * (rad.B_inf @ v + memory_force_state_space(rad, layout.radiation_states(y)))
         if forcing.mode == "forced":
             forces = forces - rad.A_inf @ forcing.acceleration(t)
     B = vessel.cushion.beam

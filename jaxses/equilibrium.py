@@ -1,4 +1,4 @@
-"""Calm-water equilibrium: sinkage, trim, cushion and bag pressures (issue 2, item 4; DESIGN 3.1-3.4).
+"""Calm-water equilibrium: sinkage, trim, cushion and bag pressures (issue 2, item 4; docs/design.md 3.1-3.4).
 
 Unknowns u = (eta3 [m], eta5 [rad], p_c [Pa], p_s [Pa]) (captive: only p_c, p_s; the model is held at
 eta = 0, the design reference). Residuals, all with the vessel at rest in calm water:
@@ -67,6 +67,11 @@ def _state_from(vessel, eta, p, layout):
         y = y.at[layout.i_qfc].set(vessel.fan_cushion.static_flow(p[0]))
     if layout.fan_bag_lag:
         y = y.at[layout.i_qfs].set(vessel.fan_bag.static_flow(p[1]))
+    if layout.n_water:
+        from .cushion_water import water_steady_state
+
+        # the water under the cushion at rest under the steady p_c (docs/design.md 3.2.1)
+        y = y.at[layout.i_water:].set(water_steady_state(vessel.cushion.water, p[0]))
     return y
 
 

@@ -11,7 +11,10 @@ Two radiation treatments:
 * `radiation="state_space"`: the fitted state-space kernel, exactly the time-domain model's (the check
   of the nonlinear simulation at small amplitude, and its warm start);
 * `radiation="exact"`: the memory is replaced by its exact frequency-domain value
-  -s [i w (A(w) - A_inf) + B(w) - B_inf] v_hat (Ogilvie, DESIGN 3.1), s = hulls.damping_scale.
+  -s [i w (A(w) - A_inf) + B(w) - B_inf] v_hat (Ogilvie, docs/design.md 3.1), s = hulls.damping_scale; and with
+  dynamic water under the cushion (docs/design.md 3.2.1) its state-space states by the exact compliance:
+  the cushion volume rate i w (C(w) - D) p_c_hat enters the plenum equations through M^{-1}, M the
+  plenum compliance matrix at the equilibrium (jaxses.dynamics.plenum_compliance).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .dynamics import I_V3, I_V5, diagnostics, layout_of, make_forcing, mass_matrix, rhs
+from .dynamics import I_PC, I_PS, I_V3, I_V5, diagnostics, layout_of, make_forcing, mass_matrix, plenum_compliance, rhs
 from .equilibrium import Equilibrium, _state_from
 
 
@@ -38,12 +41,33 @@ def complex_amplitude(fun, omega):
 
 
 def _strip_state_space(vessel):
+    """The vessel without the hull radiation's state-space memory states (the direct convolution and the
+    exact linear model supply that force themselves)."""
     rad = vessel.hulls.radiation
     if rad is None:
         return vessel
     empty = rad.__class__(**{**{f: getattr(rad, f) for f in rad.__dataclass_fields__},
                              "ss_A": jnp.zeros((0, 0)), "ss_B": jnp.zeros((0, 2)), "ss_C": jnp.zeros((2, 0))})
     return eqx.tree_at(lambda v: v.hulls.radiation, vessel, empty)
+
+
+def _strip_water_states(vessel):
+    """The vessel without the water's state-space states (the instantaneous part D p_c stays)."""
+    water = vessel.cushion.water
+    if water is None:
+        return vessel
+    return eqx.tree_at(lambda v: (v.cushion.water.ss_A, v.cushion.water.ss_B, v.cushion.water.ss_C), vessel,
+                       (jnp.zeros((0, 0)), jnp.zeros(0), jnp.zeros(0)))
+
+
+def _water_memory_compliance(vessel, omega_e):
+    """C(omega_e) - D [m^3/Pa]: the memory part of the exact water compliance (0 without dynamic water)."""
+    from .cushion_water import water_compliance
+
+    water = vessel.cushion.water
+    if water is None:
+        return jnp.zeros((), complex)
+    return water_compliance(water, omega_e) - water.instantaneous
 
 
 def _radiation_table(rad, omega_e):
@@ -65,11 +89,17 @@ def _linearisation_point(vessel, forcing, eq: Equilibrium, radiation):
     (free mode: hold = eq.eta)."""
     _check_radiation(radiation)
     if radiation == "exact":
-        vessel = _strip_state_space(vessel)
+        vessel = _strip_water_states(_strip_state_space(vessel))
     layout = layout_of(vessel)
     y0 = _state_from(vessel, eq.eta, eq.p, layout)
     hold = forcing.hold if forcing.mode != "free" else eq.eta
     return vessel, layout, y0, eqx.tree_at(lambda f: f.hold, forcing, hold)
+
+
+def _calm(forcing):
+    """The forcing with its wave and forced-motion amplitudes set to zero (calm water at the hold)."""
+    return eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), forcing,
+                       (jnp.zeros_like(forcing.wave.amplitude), jnp.zeros_like(forcing.motion_amplitude)))
 
 
 def equilibrium_forcing(vessel, eq: Equilibrium, omega, amplitude=1.0, *, heading="head"):
@@ -89,9 +119,7 @@ def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
     forcing's mode, hold, speed and bag guess enter. `radiation` as in `linear_state` ("exact" drops the
     state-space memory states)."""
     vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
-    calm = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), forcing,
-                       (jnp.zeros_like(forcing.wave.amplitude), jnp.zeros_like(forcing.motion_amplitude)))
-    return jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, calm)))(y0)
+    return jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, _calm(forcing))))(y0)
 
 
 def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None):
@@ -118,6 +146,11 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", j
             rows = jnp.array([I_V3, I_V5])
             block = jnp.linalg.solve(mass_matrix(vessel), gamma)
             Amat = Amat.at[rows[:, None], rows[None, :]].add(-block)
+    if radiation == "exact" and vessel.cushion.water is not None:
+        # M (p_c', p_s') = ... - (i w (C(w) - D) p_c_hat, 0): the exact water memory (docs/design.md 3.2.1)
+        M = plenum_compliance(0.0, y0, (vessel, layout, _calm(forcing)))
+        col = jnp.linalg.solve(M, jnp.array([1.0, 0.0])) * (1j * w * _water_memory_compliance(vessel, w))
+        Amat = Amat.at[jnp.array([I_PC, I_PS]), I_PC].add(col)
     y_hat = jnp.linalg.solve(Amat, F_hat)
     return y0, y_hat, (vessel, layout, forcing)
 
@@ -150,6 +183,9 @@ def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_spa
             v_hat = 1j * w * fo.motion_hat
         f_mem = -s * (1j * w * (A_w - rad.A_inf) + (B_w - rad.B_inf)) @ v_hat
         out = eqx.tree_at(lambda d: (d.force_z, d.moment_y), out, (out.force_z + f_mem[0], out.moment_y + f_mem[1]))
+    if radiation == "exact" and v_lin.cushion.water is not None:
+        dv = _water_memory_compliance(v_lin, w) * y_hat[I_PC]
+        out = eqx.tree_at(lambda d: d.volumes, out, out.volumes.at[0].add(dv))
     return y_hat, out
 
 

@@ -1,4 +1,4 @@
-"""Time-domain simulation to a periodic steady state (issue 2 item 8; DESIGN 3.1-3.4).
+"""Time-domain simulation to a periodic steady state (issue 2 item 8; docs/design.md 3.1-3.4).
 
 Solver: `Settings.solver` = "tsit5" (default: Tsitouras' explicit 5(4) Runge-Kutta pair with a PID
 step-size controller) or "kvaerno5" (an L-stable ESDIRK 5(4) method for stiff cases). The plenum
@@ -13,7 +13,7 @@ The radiation memory uses the state-space realisation (auxiliary ODE states, ada
 convolution over a stored velocity history needs a fixed step: `simulate_direct` advances a lax.scan
 with a preallocated history buffer and one Kvaerno3 step per time step; the two must agree (tests).
 
-The stern-bag shape (9 scaled unknowns of an implicit Newton solve, DESIGN 3.4) is carried along as
+The stern-bag shape (9 scaled unknowns of an implicit Newton solve, docs/design.md 3.4) is carried along as
 extra ODE states with its exact rate from the implicit function theorem, so each right-hand side
 warm-starts the bag solve one step away from its solution and follows the water-contact branch.
 `Settings.bag_iterations` = at most 16 Newton iterations; the solve stops once max|residual| <= 1e-12
@@ -128,6 +128,14 @@ def state_scale(vessel, layout):
             # the C_inf integrators hold eta - eta_0 [m, rad]: the scales of heave and pitch
             x_scale = x_scale.at[-2:].set(jnp.stack([jnp.asarray(zd, float), jnp.asarray(zd / L, float)]))
         scale = jnp.concatenate([scale, x_scale])
+    if layout.n_water:
+        # A unit of a scaled water state changes the cushion volume by what a change of p0 in p_c does
+        # to the air alone, (V_c / (kappa (p_a + p0))) p0: the same error through the water states as
+        # through p_c (whose unit is p0).
+        env, water = vessel.environment, vessel.cushion.water
+        v_c = vessel.cushion_area * zd
+        dv = v_c / (env.kappa * (env.p_atm + p0)) * p0
+        scale = jnp.concatenate([scale, dv / (jnp.abs(water.ss_C) + 1e-300)])
     return scale
 
 
@@ -219,7 +227,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
 
     def left_bag_model(t, z, args, **kwargs):
         # Terminating event: the stern bag leaves its model at an accepted step (e.g. the wet deck at the
-        # bag reaches the water, DESIGN 3.4; jaxses.seals.STATUS_MESSAGES).
+        # bag reaches the water, docs/design.md 3.4; jaxses.seals.STATUS_MESSAGES).
         return ~bag_at(t, z).converged
 
     def bag_at(t, z):
@@ -308,7 +316,8 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
     y_full = initial_state(vessel, forcing, eq, full_layout, settings.warm_start)
     stripped = _strip_state_space(vessel)
     layout = layout_of(stripped)
-    y0 = y_full[: layout.size]
+    # the stripped state: everything but the radiation memory states (the water states stay)
+    y0 = jnp.concatenate([y_full[:full_layout.i_rad], full_layout.water_states(y_full)])
     scale = state_scale(stripped, layout)
     solver = diffrax.Kvaerno3()
     term = diffrax.ODETerm(lambda t, z, a: rhs(t, z * scale, a) / scale)

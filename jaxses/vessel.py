@@ -2,7 +2,7 @@
 
 Every array leaf is a calibratable float64 parameter; static fields hold names, counts and flags only.
 Parameters are addressed by dotted names ("leakage.bow_coefficient", "fan_cushion.slope", ...):
-see `get_parameter` / `set_parameters`. Conventions and units: DESIGN section 2 (x forward, z up,
+see `get_parameter` / `set_parameters`. Conventions and units: docs/design.md 2 (x forward, z up,
 origin on the calm-water plane through the CG; SI units).
 """
 
@@ -43,7 +43,7 @@ class RigidBody(eqx.Module):
 
 
 class Hulls(eqx.Module):
-    """Side hulls as stations for hydrostatics and Froude-Krylov forces (wall-sided, DESIGN 3.1).
+    """Side hulls as stations for hydrostatics and Froude-Krylov forces (wall-sided, docs/design.md 3.1).
 
     x [m] station positions, weights [m] trapezoid integration weights, waterline_beam [m] and
     section_area [m^2] summed over both hulls, draft [m] at the design reference position, z_buoyancy [m]
@@ -76,16 +76,25 @@ class Cushion(eqx.Module):
 
     The cushion extends from the stern bag's forward attachment (x_s = stern_seal.x_front) to the bow
     finger seal's attachment (x_b = bow_seal.x_attach). `free_surface` (static) selects the water surface
-    response to the cushion pressure inside the cushion: "rigid" (incident wave only) or "static"
-    (quasi-static depression p_c/(rho_w g), the zero-frequency limit of the pressure mode, DESIGN 3.2).
-    diaphragm_compliance C_d [m^3/Pa]: a flexible diaphragm in the wet deck (paper 3.1, used in model
-    tests to scale the cushion stiffness) adds C_d p_c to the cushion volume; 0 for none.
+    response to the cushion pressure inside the cushion (docs/design.md 3.2.1): "rigid" (incident wave
+    only), "static" (quasi-static depression p_c/(rho_w g), the zero-frequency limit at U = 0) or
+    "dynamic" (the linear dynamic response of the water, `water`: a
+    `jaxses.cushion_water.CushionWater` made for this cushion's length, beam, speed and depth; None
+    otherwise). diaphragm_compliance C_d [m^3/Pa]: a flexible diaphragm in the wet deck (paper 3.1, used
+    in model tests to scale the cushion stiffness) adds C_d p_c to the cushion volume; 0 for none.
     """
 
     beam: jax.Array
     deck_height: jax.Array
     diaphragm_compliance: jax.Array
+    water: Optional[eqx.Module] = None
     free_surface: str = eqx.field(static=True, default="rigid")
+
+    def __check_init__(self):
+        if (self.free_surface == "dynamic") != (self.water is not None):
+            raise ValueError("cushion.free_surface = 'dynamic' needs its water model (Cushion.water), and only"
+                             f" it has one; got free_surface = {self.free_surface!r} with water = "
+                             f"{type(self.water).__name__}")
 
 
 class Vessel(eqx.Module):
@@ -166,7 +175,7 @@ def calibratable_parameters(vessel: Vessel) -> list[str]:
     """Dotted names of all scalar float leaves (excluding environment constants and hull stations)."""
     out = []
     skip_prefixes = ("environment.", "hulls.x", "hulls.weights", "hulls.waterline_beam", "hulls.section_area",
-                     "hulls.draft", "hulls.radiation")
+                     "hulls.draft", "hulls.radiation", "cushion.water")
 
     def walk(obj, prefix):
         if isinstance(obj, eqx.Module):

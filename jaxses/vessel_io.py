@@ -43,6 +43,7 @@ SCHEMA: dict[tuple[str, str], tuple] = {
     ("cushion", "beam"): ("m", 0.0, 1e2, False, True, None),
     ("cushion", "deck_height"): ("m", 0.0, 1e2, False, True, None),
     ("cushion", "diaphragm_compliance"): ("m^3/Pa", 0.0, 1e3, True, False, 0.0),
+    ("cushion", "water_omega_max"): ("rad/s", 0.0, 1e4, False, False, None),
     ("fan_cushion", "flow0"): ("m^3/s", 0.0, INF, False, True, None),
     ("fan_cushion", "pressure0"): ("Pa", 0.0, INF, False, True, None),
     ("fan_cushion", "slope"): ("m^3/(s Pa)", -INF, 0.0, False, True, None),
@@ -82,6 +83,7 @@ META_KEYS = {
     "fan_bag": {"dynamic"},
 }
 HULL_TYPES = ("wigley", "plates", "box")
+FREE_SURFACES = ("rigid", "static", "dynamic")
 
 
 class VesselFileError(ValueError):
@@ -206,8 +208,9 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
     if not isinstance(count, int) or count < 1:
         raise VesselFileError(f"{where}: hulls.count must be an integer >= 1, got {count!r}")
     free_surface = data.get("cushion", {}).get("free_surface", "rigid")
-    if free_surface not in ("rigid", "static"):
-        raise VesselFileError(f"{where}: cushion.free_surface = {free_surface!r}; allowed: 'rigid', 'static'")
+    if free_surface not in FREE_SURFACES:
+        raise VesselFileError(f"{where}: cushion.free_surface = {free_surface!r}; allowed: "
+                              + ", ".join(repr(f) for f in FREE_SURFACES))
 
     v = {f"{s}.{k}": x for (s, k), x in vals.items()}
     # Cross-field checks (geometry that cannot close, inconsistent signs).
@@ -265,8 +268,18 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
     hulls = Hulls(x=jnp.asarray(x), weights=jnp.asarray(w), waterline_beam=jnp.asarray(b),
                   section_area=jnp.asarray(s), draft=jnp.asarray(d), z_buoyancy=jnp.asarray(zb),
                   damping_scale=a("hulls.damping_scale"), radiation=radiation)
+    water = None
+    if free_surface == "dynamic":
+        from .cushion_water import cached_cushion_water
+
+        # the water's response to p_c over the cushion L_c x B_c at the vessel's speed and depth
+        # (docs/design.md 3.2.1); computed once per machine and cached (jaxses.cushion_water.cache_dir)
+        water = cached_cushion_water(v["bow_seal.x_attach"] - v["stern_seal.x_front"], v["cushion.beam"],
+                                     v["vessel.speed"], v["environment.depth"], v["environment.rho_water"],
+                                     v["environment.g"], omega_max=v["cushion.water_omega_max"])
     cushion = Cushion(beam=a("cushion.beam"), deck_height=a("cushion.deck_height"),
-                      diaphragm_compliance=a("cushion.diaphragm_compliance"), free_surface=free_surface)
+                      diaphragm_compliance=a("cushion.diaphragm_compliance"), water=water,
+                      free_surface=free_surface)
 
     def fan(sec):
         dyn = data.get(sec, {}).get("dynamic", False)

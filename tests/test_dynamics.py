@@ -45,3 +45,33 @@ def test_bag_rate_is_the_derivative_of_the_bag_solution(hydroses_setup):
     # and the state derivative does not depend on the guess once the bag solve has converged
     dy_ref = jax.jit(lambda t, y: rhs(t, y, args))(t0, y0)
     assert np.allclose(np.asarray(dy), np.asarray(dy_ref), rtol=1e-9, atol=1e-12)
+
+
+def test_dynamic_water_states_rest_at_the_equilibrium():
+    """With cushion.free_surface = "dynamic" (docs/design.md 3.2.1) the water states follow the radiation
+    states, start at their steady values under p_c0, where the right-hand side is zero (the calm
+    equilibrium is a rest state of the augmented system), and hold the steady water volume
+    C(0) p_c0 - D p_c0 of the compliance table; a step in p_c drives them at B_w dp_c."""
+    from jaxses.cushion_water import water_volume
+    from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+
+    d = read_vessel_dict("DUTSES")
+    d["cushion"]["free_surface"] = "dynamic"
+    v = vessel_from_dict(d, where="DUTSES (dynamic water)")
+    water = v.cushion.water
+    layout = layout_of(v)
+    assert layout.n_water == water.n_states > 0 and layout.size == layout.i_water + layout.n_water
+    eq = jax.jit(equilibrium)(v)
+    f = make_forcing(v, 4.0, 0.0, mode="captive", hold=eq.eta, bag_guess=eq.bag_solution)
+    y0 = _state_from(v, eq.eta, eq.p, layout)
+    x0 = layout.water_states(y0)
+    steady = complex(water.compliance_table[0]).real * float(eq.p_c)
+    assert abs(float(water_volume(water, x0, eq.p_c)) - steady) < 5e-3 * abs(steady)
+    f_rhs = jax.jit(lambda y: rhs(0.0, y, (v, layout, f)))
+    dy = f_rhs(y0)
+    assert float(jnp.max(jnp.abs(layout.water_states(dy)))) < 1e-9 * float(jnp.max(jnp.abs(x0)))
+    assert abs(float(dy[I_PC])) < 1e-6 * float(eq.p_c) and abs(float(dy[I_PS])) < 1e-6 * float(eq.p_s)
+    dp = 1.0
+    dy1 = f_rhs(y0.at[I_PC].add(dp))
+    np.testing.assert_allclose(np.asarray(layout.water_states(dy1)), np.asarray(water.ss_B) * dp,
+                               rtol=1e-9, atol=1e-12 * float(jnp.max(jnp.abs(water.ss_B))))

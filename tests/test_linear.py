@@ -39,7 +39,7 @@ def _zero_speed_hydroses():
 
 
 def test_long_waves_heave_and_pitch_raos_tend_to_one(hydroses_linear):
-    """In waves much longer than the ship the SES follows the surface: RAOs -> 1 (DESIGN 5.5).
+    """In waves much longer than the ship the SES follows the surface: RAOs -> 1 (docs/design.md 5.5).
 
     The shipped forward-speed table starts at omega_e = 0.2 rad/s (omega = 0.148 rad/s, lambda = 2.8 km vs
     L = 153 m; below it tau = U omega_e / g approaches the 1/4 singularity). Measured there: 0.988 (heave),
@@ -139,3 +139,56 @@ def test_state_matrix_is_frequency_free_and_reusable(hydroses):
     assert np.max(np.abs(j1 - j2)) <= 1e-12 * np.max(np.abs(j1))
     given, own = map(np.asarray, amplitudes(0.5, j1))
     assert np.max(np.abs(given - own)) <= 1e-12 * np.max(np.abs(own))
+
+
+def _with_water(name, free_surface, **vessel_fields):
+    """A shipped vessel with cushion.free_surface set (and [vessel] fields such as speed overridden)."""
+    from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+
+    d = read_vessel_dict(name)
+    d["cushion"]["free_surface"] = free_surface
+    for key, value in vessel_fields.items():
+        d["vessel"][key] = {**d["vessel"][key], "value": value}
+    return vessel_from_dict(d, where=f"{name} ({free_surface} water)")
+
+
+def _captive_pressure_raos(vessel, omegas):
+    eq = equilibrium(vessel)
+
+    @jax.jit
+    def f(w):
+        fo = make_forcing(vessel, w, 1.0, mode="captive", hold=eq.eta, bag_guess=eq.bag_solution)
+        return (linear_diagnostics(vessel, fo, eq, radiation="exact")[1],
+                linear_diagnostics(vessel, fo, eq, radiation="state_space")[1])
+
+    return [f(w) for w in omegas]
+
+
+@pytest.mark.slow
+def test_dynamic_water_state_space_matches_exact_compliance():
+    """DUTSES captive with dynamic water (docs/design.md 3.2.1): the water's state-space states and the exact
+    compliance C(omega_e) in the plenum equation give the same cushion pressure and heave force within 1 %
+    (measured 0.19 % at omega = 2 rad/s, 0.2 % at 6 rad/s): the exact term and the states are one model.
+    Slow: both linear models compiled for a new vessel (about 5 min on 2 loaded cores)."""
+    dynamic = _with_water("DUTSES", "dynamic")
+    for w, (exact, ss) in zip((2.0, 4.0, 6.0), _captive_pressure_raos(dynamic, (2.0, 4.0, 6.0))):
+        for a, b in [(exact.p[0], ss.p[0]), (exact.force_z, ss.force_z), (exact.p[1], ss.p[1])]:
+            assert abs(a - b) < 0.01 * abs(a), (w, a, b)
+
+
+@pytest.mark.slow
+def test_dynamic_water_at_zero_speed_and_low_frequency_is_the_static_depression():
+    """omega -> 0 at U = 0 the water's compliance tends to A_c/(rho g), the "static" model: DUTSES captive at
+    zero speed, omega = 0.2 rad/s (omega sqrt(L/g) = 0.11). The water's effect on the cushion pressure,
+    p_c(dynamic) - p_c(rigid), equals p_c(static) - p_c(rigid) within 5 % of itself (measured: p_c 49302 and
+    49308 Pa/m, rigid 49973 Pa/m; the effect is 1.3 % of p_c at this frequency, where the leakage and
+    fan conductance, not the compliance, hold the pressure). Slow: three vessels compiled (about 6 min)."""
+    omegas = (0.2,)
+    static = _captive_pressure_raos(_with_water("DUTSES", "static", speed=0.0), omegas)[0][0]
+    dynamic = _captive_pressure_raos(_with_water("DUTSES", "dynamic", speed=0.0), omegas)[0][0]
+    rigid = _captive_pressure_raos(_with_water("DUTSES", "rigid", speed=0.0), omegas)[0][0]
+    print("p_c amplitude per m: static", abs(static.p[0]), "dynamic", abs(dynamic.p[0]), "rigid", abs(rigid.p[0]))
+    effect_static = complex(static.p[0] - rigid.p[0])
+    effect_dynamic = complex(dynamic.p[0] - rigid.p[0])
+    assert abs(effect_static) > 0.005 * abs(complex(static.p[0]))
+    assert abs(effect_dynamic - effect_static) < 0.05 * abs(effect_static)

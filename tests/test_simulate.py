@@ -201,3 +201,25 @@ def test_initial_bag_solution_equals_the_from_scratch_solve(dutses, dutses_eq):
     u, ok, ref, ref_ok = jax.jit(jax.vmap(both))(jnp.array([5.0, 2.0 + 10.0 / 31.0]), jnp.array([0.01, 0.10]))
     assert bool(jnp.all(ok)) and bool(jnp.all(ref_ok))
     assert float(jnp.max(jnp.abs(u - ref) / (1.0 + jnp.abs(ref)))) < 1e-10
+
+
+@pytest.mark.slow
+def test_small_amplitude_matches_linear_model_with_dynamic_water():
+    """DUTSES captive with the water under the cushion dynamic (docs/design.md 3.2.1): the time-domain run at
+    A = 2e-5 m, omega = 5.5 rad/s equals the linear model (the same water states) within 1 % in cushion and
+    bag pressure and heave force. Slow: a second simulation graph (a few minutes to compile)."""
+    from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+
+    d = read_vessel_dict("DUTSES")
+    d["cushion"]["free_surface"] = "dynamic"
+    vessel = vessel_from_dict(d, where="DUTSES (dynamic water)")
+    eq = jax.jit(equilibrium)(vessel)
+    omega, A = 5.5, 2e-5
+    r = jax.jit(lambda w, a: response(vessel, w, a, SETTINGS, eq))(omega, A)
+    fo = make_forcing(vessel, omega, A, mode="captive", hold=eq.eta, bag_guess=eq.bag_solution)
+    lin = jax.jit(lambda f: linear_diagnostics(vessel, f, eq, radiation="state_space")[1])(fo)
+    assert bool(r.solver_ok) and bool(r.finite)
+    for nonlinear, linear in [(r.cushion_pressure, lin.p[0]), (r.bag_pressure, lin.p[1]),
+                              (r.heave_force, lin.force_z)]:
+        print(complex(nonlinear), complex(linear))
+        assert abs(nonlinear - linear) < 0.01 * abs(linear), (nonlinear, linear)

@@ -96,6 +96,9 @@ def test_experiment_and_hull_type(dutses):
     d = copy.deepcopy(dutses)
     d["hulls"]["type"] = "trimaran"
     _bad(d, "hulls.type")
+    d = copy.deepcopy(dutses)
+    d["cushion"]["free_surface"] = "wavy"
+    _bad(d, "cushion.free_surface = 'wavy'; allowed: 'rigid', 'static', 'dynamic'")
 
 
 def test_unknown_vessel_name():

@@ -1,0 +1,426 @@
+"""The water under the cushion: the free surface's linear response to the cushion pressure (docs/design.md 3.2.1).
+
+The cushion is modelled as a uniform pressure patch, the rectangle |x - x_c| < L/2, |y| < B/2 of the
+cushion's length L and beam B, moving at the ship's speed U over open water of depth h (the side hulls'
+blocking of the waves and the hull-cushion cross-couplings are not part of this model). Linear potential
+flow, e^{+i w t}, w the encounter frequency. For p_c(t) = Re{p_hat e^{i w t}} the water surface under the
+cushion moves by zeta, and the AIR volume of the cushion changes by
+
+    Delta V(t) = Re{C(w) p_hat e^{i w t}},     C(w) = -(1/p_hat) int_patch zeta_hat dA      [m^3/Pa],
+
+the water's compliance (C(0) = L B / (rho g) at U = 0: the static depression p_c/(rho g), the "static"
+free-surface model). Its impulse response is (Cauchy-Poisson problem of each Fourier mode, k = (a, b),
+|k| = k, T = tanh(k h), omega_k^2 = g k T, Hh(a, b) = 4 sin(a L/2) sin(b B/2) / (a b) the transform of the
+patch):
+
+    h(t) = 1/(4 pi^2 rho) int int Hh^2 (k T / omega_k) sin(omega_k t) cos(a U t) da db,   t > 0,
+
+Delta V(t) = int_0^t h(tau) p_c(t - tau) dtau, i.e. C(w) = int_0^inf h(t) e^{-i w t} dt. Writing
+sin(omega_k t) cos(a U t) as sin((omega_k + a U) t) summed over +-a, h is a sine transform
+
+    h(t) = int_0^inf S(W) sin(W t) dW,     S(W) = mu(W) - mu(-W),
+    mu(W) = 1/(4 pi^2 rho) int int Hh^2 (k T / omega_k) delta(W - omega_k - a U) da db,
+
+of the Doppler-shifted spectrum S [m^3/Pa per rad/s] (S < 0 where a mode's encounter frequency changes
+sign: the waves slower than the ship in their direction). Then, with the causal limit w -> w - i 0,
+
+    C(w) = D + PV int_0^W_max S(W) W / (W^2 - w^2) dW - i (pi/2) S(w),
+
+where D [m^3/Pa] is the quasi-static response of the modes beyond the spectrum's cut-off wavenumber k_max
+(those with omega_k far above w): D = (L B - (1/(4 pi^2)) int int_{k < k_max} Hh^2 da db) / (rho g), exact
+by Parseval's theorem. Im C < 0: the oscillating pressure does work on the water, which radiates it away.
+
+Numerics (`patch_spectrum`): mu is built by depositing the quadrature weights of a polar grid in (k, theta)
+onto a uniform grid in W (linear "cloud-in-cell" weights); the k grid is uniform in omega_k + U k, so that
+one step moves any mode's encounter frequency by at most half a bin. S is taken piecewise linear on the bins,
+which makes the sine transform (h) exact (`jaxses.radiation._fourier_pl`, a Filon rule) and the principal
+value exact per segment (`patch_compliance`). Convergence in the grid and the cut-off, and the comparison
+with an independent frequency-domain solution, are in tests/test_cushion_water.py.
+
+Time domain (`cushion_water_model`): h(t) is fitted by a sum of exponentials (matrix pencil,
+`jaxses.radiation.fit_state_space`), giving states x' = A x + B p_c with Delta V = C x + D p_c; the fit is
+checked against C(w) over the model's frequency band. Run time (JAX): `water_volume`,
+`water_state_derivative`, `water_steady_state`, `water_compliance`.
+
+Units: m, s, rad/s, Pa, kg/m^3; compliances m^3/Pa; S in m^3/Pa per (rad/s); h in m^3/(Pa s).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+
+class PatchSpectrum(eqx.Module):
+    """The Doppler-shifted spectrum of a pressure patch (module docstring): nodes W (n,) [rad/s] from 0
+    with uniform spacing, S (n,) [m^3/Pa per rad/s] (piecewise linear between the nodes, S(0) = 0), the
+    quasi-static remainder D [m^3/Pa] beyond k_max, and the inputs it was made for (static floats)."""
+
+    omega: np.ndarray
+    density: np.ndarray
+    remainder: float = eqx.field(static=True)
+    length: float = eqx.field(static=True)
+    beam: float = eqx.field(static=True)
+    speed: float = eqx.field(static=True)
+    depth: float = eqx.field(static=True)
+    rho: float = eqx.field(static=True)
+    g: float = eqx.field(static=True)
+    k_max: float = eqx.field(static=True)
+
+
+def _omega_k(k, depth, g):
+    """Wave frequency omega_k = sqrt(g k tanh(k h)) [rad/s] of wavenumber k [1/m] (tanh = 1 for h = inf)."""
+    t = 1.0 if math.isinf(depth) else np.tanh(k * depth)
+    return np.sqrt(g * k * t)
+
+
+def _group_velocity(k, depth, g):
+    """d omega_k / d k [m/s]."""
+    w = _omega_k(k, depth, g)
+    if math.isinf(depth):
+        return 0.5 * w / k
+    t = np.tanh(k * depth)
+    return g * (t + k * depth * (1.0 - t * t)) / (2.0 * w)
+
+
+def _check_patch(length, beam, speed, depth, rho, g):
+    for name, value in (("length", length), ("beam", beam), ("rho", rho), ("g", g)):
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"cushion water model: {name} must be finite and > 0, got {value!r}")
+    if not (np.isfinite(speed) and speed >= 0):
+        raise ValueError(f"cushion water model: speed must be finite and >= 0 m/s, got {speed!r}")
+    if not (depth > 0):
+        raise ValueError(f"cushion water model: depth must be > 0 m (inf for deep water), got {depth!r}")
+
+
+def patch_spectrum(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None,
+                   k_max=None, n_theta=None, d_omega=None) -> PatchSpectrum:
+    """The spectrum S(W) and the remainder D of a uniform pressure patch L x B [m] moving at U [m/s] over
+    depth h [m] (module docstring).
+
+    Resolution (defaults scale with the patch; tau = sqrt(L/g)): `omega_max` [rad/s], the highest encounter
+    frequency to be represented (default 25/tau); `k_max` [1/m], the spectrum's cut-off (default 3 k(omega_max),
+    the deep-water wavenumber of omega_max times 3); `n_theta`, angles over [0, pi] (default
+    max(2000, k_max (L + B))); `d_omega` [rad/s], the bin width (default 0.04/tau).
+    """
+    length, beam, speed, rho, g = (float(v) for v in (length, beam, speed, rho, g))
+    depth = float(depth)
+    _check_patch(length, beam, speed, depth, rho, g)
+    tau = math.sqrt(length / g)
+    omega_max = 25.0 / tau if omega_max is None else float(omega_max)
+    k_max = 3.0 * omega_max**2 / g if k_max is None else float(k_max)
+    n_theta = int(max(2000, math.ceil(k_max * (length + beam)))) if n_theta is None else int(n_theta)
+    d_omega = 0.04 / tau if d_omega is None else float(d_omega)
+
+    # k grid uniform in xi = omega_k + U k (midpoints), spacing d_omega / 2.
+    kk = np.linspace(0.0, k_max, 20001)
+    xi_k = _omega_k(kk, depth, g) + speed * kk
+    d_xi = 0.5 * d_omega
+    xi = np.arange(0.5 * d_xi, xi_k[-1], d_xi)
+    k = np.interp(xi, xi_k, kk)
+    dk = d_xi / (_group_velocity(k, depth, g) + speed)
+    wk = _omega_k(k, depth, g)
+    T = 1.0 if math.isinf(depth) else np.tanh(k * depth)
+    weight_k = (k * T / wk) / (4.0 * np.pi**2 * rho) * k * dk      # W = Hh^2 * weight_k * dtheta
+    d_theta = np.pi / n_theta
+    theta = (np.arange(n_theta) + 0.5) * d_theta
+
+    n_pos = int(math.ceil((xi[-1] + 2 * d_omega) / d_omega))
+    deposit = np.zeros(2 * n_pos + 2)
+    h2_sum = 0.0
+    for i0 in range(0, n_theta, 32):
+        c = np.cos(theta[i0:i0 + 32])[:, None]
+        s = np.sin(theta[i0:i0 + 32])[:, None]
+        a, b = k[None, :] * c, k[None, :] * s
+        h2 = (length * beam * np.sinc(a * length / (2 * np.pi)) * np.sinc(b * beam / (2 * np.pi))) ** 2
+        h2_sum += 2.0 * d_theta * np.sum(h2 * (k * dk)[None, :])   # theta in [0, pi], twice for b < 0
+        mass = (2.0 * d_theta * h2 * weight_k[None, :]).ravel()
+        x = (wk[None, :] + speed * a).ravel() / d_omega + n_pos
+        j = np.floor(x).astype(np.int64)
+        f = x - j
+        deposit += np.bincount(j, mass * (1.0 - f), minlength=deposit.size)
+        deposit += np.bincount(j + 1, mass * f, minlength=deposit.size)
+    mu = deposit[:2 * n_pos + 1] / d_omega
+    density = mu[n_pos:] - mu[n_pos::-1]
+    nodes = np.arange(n_pos + 1) * d_omega
+    remainder = (length * beam - h2_sum / (4.0 * np.pi**2)) / (rho * g)
+    return PatchSpectrum(omega=nodes, density=density, remainder=float(remainder), length=length, beam=beam,
+                         speed=speed, depth=depth, rho=rho, g=g, k_max=k_max)
+
+
+def patch_compliance(spectrum: PatchSpectrum, omega):
+    """C(w) [m^3/Pa] (complex, e^{+i w t}) at encounter frequencies omega [rad/s] >= 0 (module docstring):
+    D + PV int S(W) W/(W^2 - w^2) dW - i (pi/2) S(w), with the principal value exact for piecewise-linear S."""
+    W, S = np.asarray(spectrum.omega), np.asarray(spectrum.density)
+    w = np.atleast_1d(np.asarray(omega, float))
+    if np.any(w < 0) or np.any(~np.isfinite(w)):
+        raise ValueError("omega must be finite and >= 0 rad/s")
+    a, b = W[:-1], W[1:]
+    sa, sb = S[:-1], S[1:]
+    slope = (sb - sa) / (b - a)
+    out = np.empty(w.size, complex)
+    for i, wi in enumerate(w):
+        # W/(W^2 - w^2) = (1/2) [1/(W - w) + 1/(W + w)]; for S = s0 + s1 (W - a) on [a, b]:
+        # int S/(W - c) dW = (s0 + s1 (c - a)) log|(b - c)/(a - c)| + s1 (b - a)   (principal value).
+        total = 0.0
+        for c in (wi, -wi):
+            num = sa + slope * (c - a)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                logs = np.log(np.abs((b - c) / (a - c)))
+            logs = np.where(np.isfinite(logs), logs, 0.0)   # a node at the pole: its two logs cancel
+            total += 0.5 * np.sum(num * logs + slope * (b - a))
+        s_w = np.interp(wi, W, S, right=0.0)
+        out[i] = spectrum.remainder + total - 0.5j * np.pi * s_w
+    return out if np.ndim(omega) else out[0]
+
+
+def patch_kernel(spectrum: PatchSpectrum, t):
+    """Impulse response h(t) = int S(W) sin(W t) dW [m^3/(Pa s)] at times t [s] >= 0 (module docstring);
+    exact for the piecewise-linear S. The remainder D acts instantaneously and is not part of h."""
+    from .radiation import _fourier_pl
+
+    t = np.asarray(t, float)
+    return _fourier_pl(spectrum.omega, np.asarray(spectrum.density)[:, None], np.atleast_1d(t), "sin")[:, 0].reshape(t.shape)
+
+
+class CushionWater(eqx.Module):
+    """The water under the cushion in the time domain (module docstring).
+
+    ss_A (n, n) [1/s], ss_B (n,) [1], ss_C (n,) [m^3/(Pa s)]: x' = A x + B p_c, Delta V = C x + D p_c;
+    instantaneous [m^3/Pa]: D; omega_table (m,) [rad/s] and compliance_table (m,) complex [m^3/Pa]: C(w)
+    from the spectrum (what the "exact" linear model uses); fit_error [-]: max |C_ss(w) - C(w)| / max |C|
+    over the table. length, beam, speed, depth (static): the patch it was made for [m, m, m/s, m].
+    """
+
+    ss_A: jnp.ndarray
+    ss_B: jnp.ndarray
+    ss_C: jnp.ndarray
+    instantaneous: jnp.ndarray
+    omega_table: jnp.ndarray
+    compliance_table: jnp.ndarray
+    fit_error: float = eqx.field(static=True)
+    length: float = eqx.field(static=True)
+    beam: float = eqx.field(static=True)
+    speed: float = eqx.field(static=True)
+    depth: float = eqx.field(static=True)
+
+    @property
+    def n_states(self) -> int:
+        return self.ss_A.shape[0]
+
+
+def _blocks(poles):
+    """Real block-diagonal A (n, n) and input B (n,) for poles p (real ones, and one of each complex pair):
+    a real pole is the state x' = p x + u; a pair p = a + i b the two states
+    [x1, x2]' = [[a, -b], [b, a]] [x1, x2] + [u, 0] (the realisation of jaxses.radiation.fit_state_space)."""
+    sizes = [1 if p.imag == 0 else 2 for p in poles]
+    n = sum(sizes)
+    A, B = np.zeros((n, n)), np.zeros(n)
+    i = 0
+    for p, m in zip(poles, sizes):
+        if m == 1:
+            A[i, i] = p.real
+        else:
+            A[i:i + 2, i:i + 2] = [[p.real, -abs(p.imag)], [abs(p.imag), p.real]]
+        B[i] = 1.0
+        i += m
+    return A, B
+
+
+def _poles_of(A):
+    """The poles of a block-diagonal realisation made by `_blocks` (real, or Im > 0 for a pair)."""
+    out, i, n = [], 0, A.shape[0]
+    while i < n:
+        if i + 1 < n and A[i + 1, i] != 0.0:
+            out.append(complex(A[i, i], abs(A[i + 1, i])))
+            i += 2
+        else:
+            out.append(complex(A[i, i], 0.0))
+            i += 1
+    return np.array(out)
+
+
+def _basis(poles, omega):
+    """G (m, n) complex: column j is the transfer function of state j, e_j^T (i w - A)^{-1} B, of the
+    `_blocks` realisation; for a pair (s - a, b) / ((s - a)^2 + b^2), s = i w."""
+    s = 1j * np.asarray(omega, float)[:, None]
+    cols = []
+    for p in poles:
+        if p.imag == 0:
+            cols.append(1.0 / (s[:, 0] - p.real))
+        else:
+            d = (s[:, 0] - p.real) ** 2 + p.imag**2
+            cols += [(s[:, 0] - p.real) / d, abs(p.imag) / d]
+    return np.stack(cols, axis=1)
+
+
+def state_space_compliance(A, B, C, D, omega):
+    """C_ss(w) = D + C (i w I - A)^{-1} B [m^3/Pa] of a block-diagonal realisation (NumPy) at omega [rad/s]."""
+    A, C = np.asarray(A, float), np.asarray(C, float)
+    out = D + _basis(_poles_of(A), np.atleast_1d(np.asarray(omega, float))) @ C
+    return out if np.ndim(omega) else out[0]
+
+
+def vector_fit(omega, f, n_pairs, *, n_iter=20, weights=None, min_rel_damping=1e-3):
+    """A strictly proper real rational fit f(w) ~ C (i w - A)^{-1} B by vector fitting (Gustavsen &
+    Semlyen 1999): start from n_pairs lightly damped complex pole pairs spread over (0, max omega], relocate
+    the poles n_iter times as the zeros of the weighting function sigma(s) = 1 + c~ (s - A)^{-1} B of the
+    linearised least-squares problem sigma f = C (s - A)^{-1} B, reflecting unstable poles and keeping
+    Re p <= -min_rel_damping |p|; then the residues C by least squares with the poles fixed. omega (m,)
+    [rad/s], f (m,) complex, weights (m,) >= 0 (default 1). Returns (A (n, n), B (n,), C (n,))."""
+    w = np.asarray(omega, float)
+    f = np.asarray(f, complex)
+    wt = np.ones_like(w) if weights is None else np.asarray(weights, float)
+    top = w.max()
+    poles = np.array([complex(-0.02 * b, b) for b in np.linspace(top / (2 * n_pairs), top, n_pairs)])
+
+    def lstsq(M, rhs):
+        # real least squares on the stacked real and imaginary parts, columns scaled to unit norm (QR)
+        Mr = np.concatenate([(wt[:, None] * M).real, (wt[:, None] * M).imag])
+        rr = np.concatenate([(wt * rhs).real, (wt * rhs).imag])
+        norms = np.linalg.norm(Mr, axis=0)
+        norms = np.where(norms > 0, norms, 1.0)
+        q, r = np.linalg.qr(Mr / norms)
+        return np.linalg.solve(r, q.T @ rr) / norms
+
+    for _ in range(n_iter):
+        G = _basis(poles, w)
+        n = G.shape[1]
+        c_sigma = lstsq(np.concatenate([G, -f[:, None] * G], axis=1), f)[n:]
+        A, B = _blocks(poles)
+        z = np.linalg.eigvals(A - np.outer(B, c_sigma))
+        re = -np.maximum(np.abs(z.real), min_rel_damping * np.abs(z))
+        z = re + 1j * z.imag
+        real = z[np.abs(z.imag) <= 1e-9 * np.abs(z)].real.astype(complex)
+        poles = np.concatenate([real, z[z.imag > 1e-9 * np.abs(z)]])
+    A, B = _blocks(poles)
+    return A, B, lstsq(_basis(poles, w), f)
+
+
+def cushion_water_model(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None,
+                        n_pairs=12, spectrum: PatchSpectrum | None = None, max_fit_error=0.01) -> CushionWater:
+    """The time-domain model of the water under a cushion L x B [m] at U [m/s] over depth h [m].
+
+    C(w) - D from the spectrum on w = 0 and 400 frequencies over (0, omega_max] (default 25/tau,
+    tau = sqrt(L/g)) is fitted by `n_pairs` complex pole pairs (`vector_fit`; the w = 0 row, the steady
+    state, weighted 10 times); the fit is compared with C(w) on another 200 frequencies over the band
+    and a UserWarning names the error when it exceeds `max_fit_error` (fraction of max |C|).
+    `spectrum`: a precomputed `patch_spectrum` (else made with this omega_max).
+    """
+    spec = spectrum if spectrum is not None else patch_spectrum(length, beam, speed, depth, rho, g,
+                                                                omega_max=omega_max)
+    tau = math.sqrt(spec.length / spec.g)
+    omega_max = 25.0 / tau if omega_max is None else float(omega_max)
+    D = spec.remainder
+    w_fit = np.concatenate([[0.0], np.linspace(omega_max / 400, omega_max, 400)])
+    A, B, C = vector_fit(w_fit, patch_compliance(spec, w_fit) - D, n_pairs,
+                         weights=np.where(w_fit == 0.0, 10.0, 1.0))
+    w = np.linspace(omega_max / 200, omega_max, 200) - omega_max / 400
+    w[0] = omega_max / 1000
+    exact = patch_compliance(spec, w)
+    err = float(np.max(np.abs(state_space_compliance(A, B, C, D, w) - exact)) / np.max(np.abs(exact)))
+    if err > max_fit_error:
+        warnings.warn(f"cushion water model (L = {spec.length:g} m, B = {spec.beam:g} m, U = {spec.speed:g} m/s): "
+                      f"the state-space fit reproduces C(omega) to {100 * err:.2g} % of its largest value only "
+                      f"(limit {100 * max_fit_error:g} %); raise n_pairs", UserWarning, stacklevel=2)
+    w_table = np.concatenate([w_fit, [omega_max * 1.5, omega_max * 2.0]])
+    return CushionWater(ss_A=jnp.asarray(A), ss_B=jnp.asarray(B), ss_C=jnp.asarray(C),
+                        instantaneous=jnp.asarray(D), omega_table=jnp.asarray(w_table),
+                        compliance_table=jnp.asarray(patch_compliance(spec, w_table), dtype=jnp.complex128),
+                        fit_error=err, length=spec.length, beam=spec.beam, speed=spec.speed, depth=spec.depth)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Run time (JAX)
+
+
+def water_volume(model: CushionWater, x, p_c):
+    """Air-volume change Delta V = C x + D p_c [m^3] from the states x (n,) and p_c [Pa]."""
+    return model.ss_C @ x + model.instantaneous * p_c
+
+
+def water_state_derivative(model: CushionWater, x, p_c):
+    """x' = A x + B p_c."""
+    return model.ss_A @ x + model.ss_B * p_c
+
+
+def water_memory_rate(model: CushionWater, x, p_c):
+    """d(C x)/dt = C (A x + B p_c) [m^3/s]: the rate of the memory part of Delta V."""
+    return model.ss_C @ water_state_derivative(model, x, p_c)
+
+
+def water_steady_state(model: CushionWater, p_c):
+    """The states at rest under a constant p_c [Pa]: x = -A^{-1} B p_c."""
+    return -jnp.linalg.solve(model.ss_A, model.ss_B) * p_c
+
+
+def water_compliance(model: CushionWater, omega_e):
+    """C(omega_e) [m^3/Pa] by linear interpolation of the table (clamped beyond its last frequency)."""
+    re = jnp.interp(omega_e, model.omega_table, jnp.real(model.compliance_table))
+    im = jnp.interp(omega_e, model.omega_table, jnp.imag(model.compliance_table))
+    return re + 1j * im
+
+
+# ----------------------------------------------------------------------------------------------------
+# Cache (set-up time)
+
+_SPECTRUM_VERSION = 1
+_MEMORY_CACHE: dict = {}
+
+
+def cache_dir() -> Path:
+    """Where computed spectra are kept: $JAXSES_CACHE_DIR, else $XDG_CACHE_HOME/jaxses, else ~/.cache/jaxses."""
+    env = os.environ.get("JAXSES_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "jaxses"
+
+
+def cached_cushion_water(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None) -> CushionWater:
+    """`cushion_water_model` with its spectrum computed once per machine: kept in memory and in
+    `cache_dir()`/cushion_water/<key>.npz, the key a hash of the inputs; written to a temporary file and
+    renamed into place, so a half-written file never stands under the key."""
+    inputs = tuple(float(v) for v in (length, beam, speed, depth, rho, g)) + (
+        None if omega_max is None else float(omega_max), _SPECTRUM_VERSION)
+    if inputs in _MEMORY_CACHE:
+        return _MEMORY_CACHE[inputs]
+    _check_patch(*inputs[:6])
+    key = hashlib.sha256(repr(inputs).encode()).hexdigest()[:20]
+    path = cache_dir() / "cushion_water" / f"{key}.npz"
+    spec = None
+    if path.is_file():
+        try:
+            with np.load(path) as z:
+                spec = PatchSpectrum(omega=z["omega"], density=z["density"], remainder=float(z["remainder"]),
+                                     length=inputs[0], beam=inputs[1], speed=inputs[2], depth=inputs[3],
+                                     rho=inputs[4], g=inputs[5], k_max=float(z["k_max"]))
+        except (OSError, KeyError, ValueError):
+            spec = None                      # unreadable: recompute and overwrite
+    if spec is None:
+        spec = patch_spectrum(*inputs[:6], omega_max=omega_max)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    np.savez(f, omega=spec.omega, density=spec.density, remainder=spec.remainder, k_max=spec.k_max)
+                    f.flush()
+                    os.fsync(f.fileno())
+                os.replace(tmp, path)
+            finally:
+                if os.path.exists(tmp):
+                    os.remove(tmp)
+        except OSError:
+            pass                             # a read-only cache folder: compute each time
+    model = cushion_water_model(*inputs[:6], omega_max=omega_max, spectrum=spec)
+    _MEMORY_CACHE[inputs] = model
+    return model
