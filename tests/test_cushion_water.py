@@ -122,9 +122,10 @@ def test_state_space_fit_reproduces_compliance(spectra, name):
                                cw.patch_compliance(spectra[name], w), rtol=0, atol=2e-3 * np.max(np.abs(table)))
 
 
+@pytest.mark.slow
 def test_grid_convergence(spectra):
     """Halving the bin, doubling the angles and raising the cut-off 1.5 times moves C by < 0.5 % of max |C|
-    over the HYDROSES band (measured 0.3 %)."""
+    over the HYDROSES band (measured 0.25 %). Slow: the refined spectrum takes about 25 s."""
     L, B, U, h, rho = CASES["hydroses"]
     base = spectra["hydroses"]
     tau = math.sqrt(L / G)

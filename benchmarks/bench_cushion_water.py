@@ -1,0 +1,100 @@
+"""Cost of the dynamic water under the cushion (docs/design.md 3.2.1) in the nonlinear sweep.
+
+    python benchmarks/bench_cushion_water.py [--vessel HYDROSES] [--n-omega 8] [--steepness 0.05]
+        [--periods 10] [--transient 5] [--repeat 2]
+
+Runs the same jit-compiled sweep (jaxses.sweep.response_grid: one steepness x n_omega frequencies,
+the full nonlinear model) with cushion.free_surface = "rigid" and "dynamic" in one process, interleaved
+`--repeat` times, and prints each one's compile time, its best warm time, the steps taken, the number of
+valid runs and the ratio dynamic / rigid of the warm times (the target: at most 1.3). The time to build
+the water model (its spectrum and fit, cached per machine afterwards) is printed separately. One JSON
+record per run is appended to benchmarks/results.jsonl (date, machine, load, figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from jaxses.simulate import Settings, valid
+from jaxses.sweep import response_grid
+from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+
+RESULTS = Path(__file__).resolve().parent / "results.jsonl"
+
+
+def load_average():
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def vessel_with(name, free_surface):
+    d = read_vessel_dict(name)
+    d["cushion"]["free_surface"] = free_surface
+    return vessel_from_dict(d, where=f"{name} ({free_surface} water)")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vessel", default="HYDROSES")
+    ap.add_argument("--n-omega", type=int, default=8)
+    ap.add_argument("--omega-min", type=float, default=0.3)
+    ap.add_argument("--omega-max", type=float, default=1.2)
+    ap.add_argument("--steepness", type=float, default=0.05)
+    ap.add_argument("--periods", type=int, default=10)
+    ap.add_argument("--transient", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args(argv)
+    jax.config.update("jax_enable_x64", True)
+
+    load_start = load_average()
+    settings = Settings(n_transient=args.transient, n_periods=args.periods)
+    omega = np.linspace(args.omega_min, args.omega_max, args.n_omega)
+    from jaxses.waves import wavenumber
+
+    vessels, build = {}, {}
+    for fs in ("rigid", "dynamic"):
+        t0 = time.perf_counter()
+        vessels[fs] = vessel_with(args.vessel, fs)
+        build[fs] = time.perf_counter() - t0
+    depth = vessels["rigid"].environment.depth
+    amplitude = args.steepness / np.asarray(wavenumber(omega, depth))
+    fns, compile_s, warm, out = {}, {}, {fs: [] for fs in vessels}, {}
+    for fs, v in vessels.items():
+        fns[fs] = jax.jit(lambda w, a, v=v: response_grid(v, w, a, settings))
+        t0 = time.perf_counter()
+        out[fs] = jax.block_until_ready(fns[fs](omega, amplitude))
+        compile_s[fs] = time.perf_counter() - t0
+        print(f"{fs}: vessel built in {build[fs]:.1f} s, sweep compile + first run {compile_s[fs]:.1f} s", flush=True)
+    for _ in range(args.repeat):
+        for fs in vessels:
+            t0 = time.perf_counter()
+            out[fs] = jax.block_until_ready(fns[fs](omega, amplitude))
+            warm[fs].append(time.perf_counter() - t0)
+    rec = {"benchmark": "cushion_water", "date": datetime.datetime.now().isoformat(timespec="seconds"),
+           "machine": f"{platform.machine()} {os.cpu_count()} CPUs", "jax": jax.__version__,
+           "load_start": load_start, "load_end": load_average(), "args": vars(args)}
+    for fs in vessels:
+        r = out[fs]
+        n_valid = int(np.sum(np.asarray(valid(r))))
+        steps = int(np.sum(np.asarray(r.n_steps)))
+        rec[fs] = {"build_s": round(build[fs], 2), "compile_s": round(compile_s[fs], 1),
+                   "warm_s": round(min(warm[fs]), 3), "steps": steps, "valid": n_valid}
+        print(f"{fs}: warm sweep {min(warm[fs]):.2f} s (best of {args.repeat}), steps {steps}, "
+              f"valid runs {n_valid}/{omega.size}", flush=True)
+    rec["ratio_warm"] = round(min(warm["dynamic"]) / min(warm["rigid"]), 3)
+    print(f"dynamic / rigid warm sweep: {rec['ratio_warm']:.2f} (target <= 1.3); load {load_start} -> "
+          f"{rec['load_end']}", flush=True)
+    with open(RESULTS, "a") as f:
+        f.write(json.dumps(rec) + "\n")
+
+
+if __name__ == "__main__":
+    main()
