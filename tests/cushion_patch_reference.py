@@ -30,8 +30,8 @@ oscillation (R_osc U; the earth-frame power is -int p (d/dt - U d/dx) zeta dA); 
 
     P_total / |p_hat|^2 = 1/(8 pi^2 rho) int int Hh^2 k T |sigma| pi delta(G(k) - sigma^2) da db >= 0,
 
-which is `patch_radiated_power_reference`; -(w/2) Im C_w alone can be negative (and is, where the sigma < 0
-waves dominate).
+which is `patch_radiated_power_reference`. -(w/2) Im C_w alone is not sign-definite at U > 0 (the sigma < 0
+waves contribute Im C_w > 0), and the mean added drag R_osc = (P_total - P_pressure)/U can have either sign.
 
 Method of `patch_compliance_reference` (Cartesian, one residue variable; a direct frequency-domain
 evaluation of the double integral, not via a time-domain kernel). The integrand is even in b; for a fixed a
@@ -55,12 +55,15 @@ Ha^2 and of the oscillation of Hb(b0(a))^2, graded towards the singular points a
 |a| > A the a-integral is closed by J ~ 2 pi B F(a, 0) + Delta (A/a)^2 (Delta matched at A). Symmetries: at
 U = 0 the integrand is even in a (only a > 0 is computed); at U > 0 both signs of a are computed.
 
-Accuracy: about 1e-5 relative to L B/(rho g) (so far better than 0.3 % of C_w in the cases of
-tests/test_cushion_patch_reference.py), established by the convergence of the result in `n_gauss`,
-`refine` (all panel widths divided by it) and `cutoff` (the outer cut-off A and the inner X multiplied by
-it). Singular points beyond a_lim = 600/min(L, B) (e.g. the root a ~ g/U^2 at very small U) are left out of
-the a-range; their neighbourhood |a| > a_x/2 is dropped, an error of about 2/(pi L a_x) relative to the
-static value. Near tau = U w/g = 1/4 two singular points merge and the accuracy degrades.
+Accuracy: errors of a few 1e-6 of L B/(rho g) or less, which is far inside 0.3 % of C_w also where
+|C_w| is a few % of L B/(rho g). Evidence: the change of the result with `n_gauss` and `refine` (all panel
+widths divided by it) and with `cutoff` (the outer cut-off A and the inner X multiplied by it; the largest
+change, from the closure of the a-integral beyond A); and, in tests/test_cushion_patch_reference.py, Im C_w
+against the residue integral over the wave angle in polar coordinates. Singular points beyond
+a_lim = 600/min(L, B) (e.g. the root a ~ g/U^2 at very small U) are left out of the a-range; their
+neighbourhood |a| > a_x/2 is dropped, an error of about 2/(pi L a_x) relative to the static value. Near
+tau = U w/g = 1/4 two singular points merge and the accuracy degrades. Running time: seconds (U = 0: well
+under one; U > 0: grows like B U^2 A^2/g, the number of oscillations of Hb(b0(a))^2 resolved along a).
 
 Units: m, s, rad/s, Pa, kg/m^3; compliances m^3/Pa (3-D) and m^3/Pa per m of beam (2-D); forces N (3-D)
 and N/m (2-D); elevations per unit pressure m/Pa; powers per |p_hat|^2 W/Pa^2.
@@ -287,7 +290,7 @@ class _Patch:
             acoef = sig * sig * 2.0 * k0 / float(water.dG(k0)) * _hb2_of_s(s0, B)
         else:
             acoef = 0.0
-        X = max(20.0 * per * self.cutoff, 1.5 * b0 + per)
+        X = max(40.0 * per * self.cutoff, 1.5 * b0 + per)
         X = math.ceil(X / per - 1e-9) * per
         # breakpoints: uniform (half a period of Hb^2), geometric towards 0, and b0
         hstep = 0.5 * per / self.refine
@@ -375,8 +378,8 @@ class _Patch:
         return np.concatenate(nodes), np.concatenate(weights)
 
     def a_range(self):
-        """Singular points kept, those left out, and the cut-off A = max(3 max|a_c| over the kept a_c with
-        sigma > 0, 1.5 max|a_c| over those with sigma < 0, 10 pi/L, 20/B) times `cutoff`, rounded up to a
+        """Singular points kept, those left out, and the cut-off A = max(6 max|a_c| over the kept a_c with
+        sigma > 0, 3 max|a_c| over those with sigma < 0, 20 pi/L, 20/B) times `cutoff`, rounded up to a
         multiple of 2 pi/L."""
         sing = _singular_points(self.w, self.U, self.water)
         a_lim = 600.0 / min(self.L, self.B)
@@ -385,7 +388,7 @@ class _Patch:
         per = 2.0 * math.pi / self.L
         pos = max([abs(c) for c in kept if self.w - self.U * c > 0.0], default=0.0)
         neg = max([abs(c) for c in kept if self.w - self.U * c < 0.0], default=0.0)
-        A = max(3.0 * pos, 1.5 * neg, 5.0 * per, 20.0 / self.B) * self.cutoff
+        A = max(6.0 * pos, 3.0 * neg, 10.0 * per, 20.0 / self.B) * self.cutoff
         A = math.ceil(A / per - 1e-9) * per
         return kept, dropped, A
 
@@ -438,10 +441,13 @@ def _patch_compliance(omega, length, beam, speed, depth=math.inf, rho=1025.0, g=
                           (1j, lambda t: delta.imag * (A / t) ** 2)):
             g2 = lambda t, fun=fun: 2.0 * fun(t) / t**2  # noqa: E731
             for x0, x1 in zip(cuts[:-1], cuts[1:]):
-                if x1 > x0:
-                    tail += part * integrate.quad(g2, x0, x1, limit=400, epsabs=1e-14 * B * L)[0]
+                if math.isinf(x1):  # t = x0/u, u in (0, 1]
+                    tail += part * integrate.quad(lambda u, x0=x0, g2=g2: g2(x0 / u) * x0 / u**2 if u > 0.0
+                                                  else 0.0, 0.0, 1.0, limit=400, epsabs=1e-9 * B * L)[0]
+                elif x1 > x0:
+                    tail += part * integrate.quad(g2, x0, x1, limit=400, epsabs=1e-9 * B * L)[0]
             tail -= part * integrate.quad(g2, A, cos_end, weight="cos", wvar=L, limlst=200, limit=400,
-                                          epsabs=1e-14 * B * L)[0]
+                                          epsabs=1e-9 * B * L)[0]
         tail_total += tail
         total += tail
     fac = 2.0 if U == 0.0 else 1.0

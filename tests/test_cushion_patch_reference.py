@@ -5,6 +5,7 @@ angle), the energy sign, Havelock's resistance against the 2-D closed form and a
 Run with -s to see the numbers."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -34,6 +35,7 @@ def _imag_polar(w, L, B, U, depth=math.inf, rho=1025.0, g=G):
     water = ref._Water(depth, g)
     assert U == 0.0 or water.deep
     sg = math.sqrt(g)
+    k_cap = 4000.0 / min(L, B)
 
     def roots(c):
         if U == 0.0:
@@ -44,7 +46,8 @@ def _imag_polar(w, L, B, U, depth=math.inf, rho=1025.0, g=G):
             return [w * w / g] if uc == 0.0 else []
         sq = math.sqrt(disc)
         qs = [(-sg + sq) / (2 * uc), (-sg - sq) / (2 * uc), (sg + sq) / (2 * uc), (sg - sq) / (2 * uc)]
-        return [q * q for q in qs if q > 0.0]
+        # roots k > k_cap (theta near pi/2, k ~ g/(U cos)^2, Hh^2 ~ 16 U^8 cos^6/g^4) are left out
+        return [q * q for q in qs if q > 0.0 and q * q < k_cap]
 
     def integrand(th):
         c, s = math.cos(th), math.sin(th)
@@ -56,9 +59,15 @@ def _imag_polar(w, L, B, U, depth=math.inf, rho=1025.0, g=G):
         return tot
 
     edges = np.linspace(0.0, math.pi, 241)
-    if U > 0.0 and 4.0 * U * w > g:
-        edges = np.unique(np.append(edges, math.acos(-g / (4.0 * U * w))))
-    val = sum(integrate.quad(integrand, a, b, limit=200, epsabs=1e-14)[0] for a, b in zip(edges[:-1], edges[1:]))
+    if U > 0.0:  # where the root k ~ g/(U cos)^2 crosses k_cap, and the critical angle of tau > 1/4
+        cc = math.sqrt(g / k_cap) / U
+        edges = np.append(edges, [math.acos(cc), math.acos(-cc)] if cc < 1.0 else [])
+        if 4.0 * U * w > g:
+            edges = np.append(edges, math.acos(-g / (4.0 * U * w)))
+    edges = np.unique(edges)
+    with warnings.catch_warnings():  # quad's round-off notices at the critical angle's 1/sqrt singularity
+        warnings.simplefilter("ignore", integrate.IntegrationWarning)
+        val = sum(integrate.quad(integrand, a, b, limit=200, epsabs=1e-14)[0] for a, b in zip(edges[:-1], edges[1:]))
     return -2.0 * val / (4.0 * math.pi * rho * g)  # even in theta
 
 
@@ -98,7 +107,8 @@ def test_wide_patch_2d_limit(w, depth):
     for bl in (10, 80):
         c3 = ref.patch_compliance_reference(w, L, bl * L, 0.0, depth, rho, G) / (bl * L)
         err[bl] = abs(c3 - c2) / st
-        print(f"\nw={w} h={depth}: B/L={bl}: C_w/B/st = {c3 / st:.5f}, C_2/st = {c2 / st:.5f}, |diff|/st = {err[bl]:.5f}")
+        print(f"\nw={w} h={depth}: B/L={bl}: C_w/B/st = {c3 / st:.5f}, C_2/st = {c2 / st:.5f}, "
+              f"|diff|/st = {err[bl]:.5f}")
     assert err[80] < 1e-2
     assert err[80] < err[10]
 
@@ -134,7 +144,8 @@ def test_energy_sign():
         for w in (0.6, 3.0) if p is HYDROSES else (5.0, 18.0):
             d = ref._patch_compliance(w, **dict(p, speed=0.0))
             c, pt, pp = d["C"], d["P_total"], d["P_pressure"]
-            print(f"\nU=0 w={w}: Im C/st = {c.imag / _static(p):.6f}, P_total = {pt:.4e}, -(w/2)Im C = {-0.5 * w * c.imag:.4e}")
+            print(f"\nU=0 w={w}: Im C/st = {c.imag / _static(p):.6f}, P_total = {pt:.4e}, "
+                  f"-(w/2)Im C = {-0.5 * w * c.imag:.4e}")
             assert c.imag < 0.0
             assert abs(pt - (-0.5 * w * c.imag)) < 1e-6 * pt
             assert abs(pp - pt) < 1e-6 * pt
