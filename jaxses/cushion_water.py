@@ -28,7 +28,8 @@ sign: the waves slower than the ship in their direction). Then, with the causal 
 
 where D [m^3/Pa] is the quasi-static response of the modes beyond the spectrum's cut-off wavenumber k_max
 (those with omega_k far above w): D = (L B - (1/(4 pi^2)) int int_{k < k_max} Hh^2 da db) / (rho g), exact
-by Parseval's theorem. Im C < 0: the oscillating pressure does work on the water, which radiates it away.
+by Parseval's theorem. At U = 0, Im C < 0: the oscillating pressure does work on the water, which radiates it
+away (at U > 0 only the total radiated power, with the patch's mean wave drag, is bound to be positive).
 
 Numerics (`patch_spectrum`): mu is built by depositing the quadrature weights of a polar grid in (k, theta)
 onto a uniform grid in W (linear "cloud-in-cell" weights); the k grid is uniform in omega_k + U k, so that
