@@ -276,11 +276,7 @@ def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     m_hs = -rho_g * jnp.sum(h.weights * h.x * immersion) - rho_g * h.volume * h.z_buoyancy * q[1]
     weight = vessel.weight
     m_grav = weight * vessel.body.z_cg * q[1]
-    A_c = vessel.cushion_area
-    xc = vessel.cushion_centroid
-    zd = vessel.cushion.deck_height
-    f_cush = p[0] * A_c
-    m_cush = -(xc + zd * q[1]) * f_cush
+    f_cush, m_cush, _ = deck_pressure_load(vessel, p[0], q[1])
     f_exc, m_exc = excitation(vessel, wave, t)
 
     fz = -weight + f_hs + f_exc + f_cush + bow.Fz + bag.Fz
@@ -288,6 +284,20 @@ def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     forces = jnp.stack([fz, my])
     return dict(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol, q_fc=q_fc, q_fs=q_fs, q_bow=q_bow, q_stern=q_stern,
                 q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
+
+
+def deck_pressure_load(vessel: Vessel, p_c, pitch):
+    """(F_z, M_y, F_x) [N, N m, N]: the cushion pressure's load on the wet deck (docs/design.md 3.1, paper
+    eq. 6), linear in the pitch angle eta5 [rad] (bow down positive):
+
+        F_z = p_c A_c,   F_x = p_c A_c eta5 (forward),   M_y = z F_x - x F_z = -x_c p_c A_c,
+
+    a force p_c A_c along the deck's body-fixed normal at the deck centroid (x_c, z_d). The moment of a
+    body-fixed force about the origin does not change when the body pitches: the horizontal component's
+    moment z_d p_c A_c eta5 cancels the shift z_d eta5 of the point of action. p_c [Pa] gauge.
+    Checked by tests/test_dynamics.py::test_deck_pressure_load_is_the_rotated_body_force."""
+    f_z = p_c * vessel.cushion_area
+    return f_z, -vessel.cushion_centroid * f_z, f_z * pitch
 
 
 def excitation(vessel: Vessel, wave: RegularWave, t):
@@ -316,7 +326,8 @@ def mass_matrix(vessel: Vessel):
 def rhs(t, y, args):
     """dy/dt of the full nonlinear model (diffrax signature: args = (vessel, layout, forcing) or
     (vessel, layout, forcing, memory_force) where memory_force (2,) [N, N m] is the directly evaluated
-    convolution, used by the fixed-step direct-convolution integrator instead of state-space states)."""
+    convolution scaled by hulls.damping_scale plus the forward-speed restoring C_inf (eta - eta_0), used by
+    the fixed-step direct-convolution integrator instead of state-space states)."""
     return rhs_with_bag_guess(t, y, args)[0]
 
 
@@ -337,14 +348,13 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     forces = ev["forces"]
     dy_rad = None
     if rad is not None:
-        from .radiation import memory_force_state_space, memory_state_derivative
+        from .radiation import memory_state_derivative, radiation_force_state_space
 
         x_r = layout.radiation_states(y)
-        scale = vessel.hulls.damping_scale
-        forces = forces - scale * (rad.B_inf @ v + memory_force_state_space(rad, x_r))
+        forces = forces - radiation_force_state_space(rad, x_r, v, vessel.hulls.damping_scale)
         dy_rad = memory_state_derivative(rad, x_r, v) if layout.n_rad else None
     if len(args) == 4:
-        forces = forces - vessel.hulls.damping_scale * args[3]
+        forces = forces - args[3]
     if forcing.mode == "free":
         accel = jnp.linalg.solve(mass_matrix(vessel), forces)
         dq, dv = v, accel
@@ -399,20 +409,19 @@ def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
     wave = forcing.wave
     forces = ev["forces"]
     if len(args) == 4:
-        forces = forces - vessel.hulls.damping_scale * args[3]
+        forces = forces - args[3]
     rad = vessel.hulls.radiation
     if rad is not None:
-        from .radiation import memory_force_state_space
+        from .radiation import radiation_force_state_space
 
-        scale = vessel.hulls.damping_scale
-        forces = forces - scale * (rad.B_inf @ v + memory_force_state_space(rad, layout.radiation_states(y)))
+        forces = forces - radiation_force_state_space(rad, layout.radiation_states(y), v, vessel.hulls.damping_scale)
         if forcing.mode == "forced":
             forces = forces - rad.A_inf @ forcing.acceleration(t)
     B = vessel.cushion.beam
     zeta_b = wave.elevation(vessel.x_bow, t)
     zeta_s = wave.elevation(vessel.x_stern, t)
     r_cushion = p[0] * (zeta_b - zeta_s) * B
-    r_seals = -ev["bag"].Fx_connection - ev["bow"].Fx - p[0] * vessel.cushion_area * q[1]
+    r_seals = -ev["bag"].Fx_connection - ev["bow"].Fx - deck_pressure_load(vessel, p[0], q[1])[2]
     vol = ev["vol"]
     return Diagnostics(eta=q, p=p, force_z=forces[0], moment_y=forces[1], r_cushion=r_cushion,
                        r_seals=r_seals, gap_bow=ev["gap_b"], gap_stern=ev["gap_s"], q_leak_bow=ev["q_bow"],

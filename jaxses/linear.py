@@ -11,7 +11,8 @@ Two radiation treatments:
 * `radiation="state_space"`: the fitted state-space kernel, exactly the time-domain model's (the check
   of the nonlinear simulation at small amplitude, and its warm start);
 * `radiation="exact"`: the memory is replaced by its exact frequency-domain value
-  -s [i w (A(w) - A_inf) + B(w) - B_inf] v_hat (Ogilvie, docs/design.md 3.1), s = hulls.damping_scale; and with
+  -Z(w) v_hat, Z = s [i w (A(w) - A_inf) + B(w) - B_inf - C_inf/(i w)] + C_inf/(i w) (Ogilvie,
+  docs/design.md 3.1; jaxses.radiation.radiation_impedance), s = hulls.damping_scale; and with
   dynamic water under the cushion (docs/design.md 3.2.1) its state-space states by the exact compliance:
   the cushion volume rate i w (C(w) - D) p_c_hat enters the plenum equations through M^{-1}, M the
   plenum compliance matrix at the equilibrium (jaxses.dynamics.plenum_compliance).
@@ -25,6 +26,7 @@ import jax.numpy as jnp
 
 from .dynamics import I_PC, I_PS, I_V3, I_V5, diagnostics, layout_of, make_forcing, mass_matrix, plenum_compliance, rhs
 from .equilibrium import Equilibrium, _state_from
+from .radiation import radiation_impedance
 
 
 def complex_amplitude(fun, omega):
@@ -68,14 +70,6 @@ def _water_memory_compliance(vessel, omega_e):
     if water is None:
         return jnp.zeros((), complex)
     return water_compliance(water, omega_e) - water.instantaneous
-
-
-def _radiation_table(rad, omega_e):
-    from .radiation import _interp_table
-
-    A = _interp_table(rad.omega_table, rad.added_mass_table, omega_e)
-    B = _interp_table(rad.omega_table, rad.damping_table, omega_e)
-    return A, B
 
 
 def _check_radiation(radiation):
@@ -138,10 +132,7 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", j
     F_hat = complex_amplitude(lambda t: jax.jacfwd(lambda e: f_of(y0, e, t))(0.0), w)
     Amat = 1j * w * jnp.eye(layout.size) - J
     if radiation == "exact" and vessel.hulls.radiation is not None:
-        rad = vessel.hulls.radiation
-        A_w, B_w = _radiation_table(rad, w)
-        s = vessel.hulls.damping_scale
-        gamma = -s * (1j * w * (A_w - rad.A_inf) + (B_w - rad.B_inf))
+        gamma = -radiation_impedance(vessel.hulls.radiation, w, vessel.hulls.damping_scale)
         if forcing.mode == "free":
             rows = jnp.array([I_V3, I_V5])
             block = jnp.linalg.solve(mass_matrix(vessel), gamma)
@@ -175,13 +166,11 @@ def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_spa
     out = complex_amplitude(diag_at, w)
     rad = v_lin.hulls.radiation
     if radiation == "exact" and rad is not None:
-        A_w, B_w = _radiation_table(rad, w)
-        s = v_lin.hulls.damping_scale
         if fo.mode == "free":
             v_hat = y_hat[jnp.array([I_V3, I_V5])]
         else:
             v_hat = 1j * w * fo.motion_hat
-        f_mem = -s * (1j * w * (A_w - rad.A_inf) + (B_w - rad.B_inf)) @ v_hat
+        f_mem = -radiation_impedance(rad, w, v_lin.hulls.damping_scale) @ v_hat
         out = eqx.tree_at(lambda d: (d.force_z, d.moment_y), out, (out.force_z + f_mem[0], out.moment_y + f_mem[1]))
     if radiation == "exact" and v_lin.cushion.water is not None:
         dv = _water_memory_compliance(v_lin, w) * y_hat[I_PC]

@@ -30,6 +30,7 @@ Units of the (2, 2) coefficient blocks, entry [i, j] = force on dof i due to mot
 Set-up (NumPy, not differentiated): `retardation_kernel`, `added_mass_infinity`,
 `coefficients_from_kernel`, `fit_state_space`, `radiation_model_from_dataset`.
 Run time (JAX; jit/vmap/grad safe): `memory_force_direct`, `push_velocity`, `memory_force_state_space`,
+`radiation_force_state_space`, `radiation_impedance`,
 `memory_state_derivative`, `excitation_coefficients`, `added_mass_coefficients`,
 `damping_coefficients`.  Python-side input check: `check_frequency_range`.
 
@@ -88,6 +89,8 @@ __all__ = [
     "push_velocity",
     "memory_force_state_space",
     "memory_state_derivative",
+    "radiation_force_state_space",
+    "radiation_impedance",
     "excitation_frequency",
     "excitation_coefficients",
     "added_mass_coefficients",
@@ -685,6 +688,38 @@ def memory_force_state_space(model: RadiationModel, x):
 def memory_state_derivative(model: RadiationModel, x, velocity):
     """x' = Ar x + Br v for the auxiliary states x (n_s,), v = (heave, pitch) velocity [m/s, rad/s]."""
     return model.ss_A @ x + model.ss_B @ velocity
+
+
+def radiation_force_state_space(model: RadiationModel, x, velocity, damping_scale):
+    """The radiation force of Cummins' equation less its inertial term, as it enters the right-hand side
+    with the subtracted sign (docs/design.md 3.1):
+
+        F = s (B_inf v + Cr_K x_K) + C_inf x_I     [N, N m],
+
+    x_K the kernel's states, x_I the two C_inf integrator states (x_I = eta - eta_0; present at U > 0 only,
+    `RadiationModel.n_integrators`), v (2,) [m/s, rad/s], s = hulls.damping_scale [-]. The damping scale
+    multiplies the damping and the memory, not the forward-speed restoring C_inf (a stiffness). A model
+    without state space (the direct convolution, the exact linear model) gives s B_inf v.
+    Checked by tests/test_radiation.py::test_damping_scale_leaves_the_forward_speed_restoring."""
+    n_k = model.n_states - model.n_integrators
+    f_k = model.ss_C[:, :n_k] @ x[:n_k]
+    f_i = model.ss_C[:, n_k:] @ x[n_k:]
+    return damping_scale * (model.B_inf @ velocity + f_k) + f_i
+
+
+def radiation_impedance(model: RadiationModel, omega_e, damping_scale):
+    """Z(omega_e) (2, 2) [kg/s, kg m/s; kg m/s, kg m^2/s]: the frequency-domain counterpart of
+    `radiation_force_state_space` less s B_inf, from the tables (Ogilvie 1964; docs/design.md 3.1, 3.7):
+
+        F_hat = (Z + s B_inf) v_hat,  Z = s [i w (A(w) - A_inf) + B(w) - B_inf - C_inf / (i w)] + C_inf / (i w),
+
+    w = omega_e > 0 [rad/s]; A(w) - A_inf holds -C_inf / w^2 at forward speed, so at s = 1 Z is
+    i w (A - A_inf) + B - B_inf. Tables interpolated linearly (clamped outside). Checked against the state
+    space by tests/test_radiation.py::test_damping_scale_leaves_the_forward_speed_restoring."""
+    A = added_mass_coefficients(model, omega_e)
+    B = damping_coefficients(model, omega_e)
+    restoring = model.C_inf / (1j * omega_e)
+    return damping_scale * (1j * omega_e * (A - model.A_inf) + (B - model.B_inf) - restoring) + restoring
 
 
 def _interp_table(omega_table, table, omega_e):

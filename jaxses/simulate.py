@@ -339,9 +339,11 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
     def step(carry, n):
         z, hist = carry
         t0 = n * dt
-        # memory (trapezoid convolution) plus the forward-speed restoring C_inf (eta - eta_0) (radiation.py),
-        # eta_0 the position the state-space integrators refer to: the equilibrium when free, else the hold
-        f_mem = memory_force_direct(K, hist, dt) + rad.C_inf @ (forcing.motion(t0, z * scale)[0] - eta_0)
+        # memory (trapezoid convolution) times the damping scale, plus the forward-speed restoring
+        # C_inf (eta - eta_0) (radiation.radiation_force_state_space), eta_0 the position the state-space
+        # integrators refer to: the equilibrium when free, else the hold
+        f_mem = (vessel.hulls.damping_scale * memory_force_direct(K, hist, dt)
+                 + rad.C_inf @ (forcing.motion(t0, z * scale)[0] - eta_0))
         a = (stripped, layout, forcing, f_mem)
         state = solver.init(term, t0, t0 + dt, z, a)
         z1, _, _, _, res = solver.step(term, t0, t0 + dt, z, a, state, made_jump=False)

@@ -1,12 +1,15 @@
 """The right-hand side (jaxses.dynamics): the rate of the carried stern-bag unknowns is the exact
-derivative of the bag solution along the trajectory (a consistency relation against central differences)."""
+derivative of the bag solution along the trajectory (a consistency relation against central differences);
+the deck-pressure load is the rotated body-fixed force; the damping scale leaves the forward-speed
+restoring; the dynamic water states rest at the equilibrium."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxses.dynamics import I_PC, I_PS, layout_of, make_forcing, rhs, rhs_with_bag_guess, seal_states
+from jaxses.dynamics import (I_PC, I_PS, I_V3, I_V5, deck_pressure_load, layout_of, make_forcing, mass_matrix, rhs,
+                             rhs_with_bag_guess, seal_states)
 from jaxses.equilibrium import _state_from, equilibrium
 from jaxses.vessel_io import load_vessel
 
@@ -75,3 +78,49 @@ def test_dynamic_water_states_rest_at_the_equilibrium():
     dy1 = f_rhs(y0.at[I_PC].add(dp))
     np.testing.assert_allclose(np.asarray(layout.water_states(dy1)), np.asarray(water.ss_B) * dp,
                                rtol=1e-9, atol=1e-12 * float(jnp.max(jnp.abs(water.ss_B))))
+
+
+def test_deck_pressure_load_is_the_rotated_body_force(hydroses_setup):
+    """The wet deck's load (paper eq. 6, docs/design.md 3.1.1) against the exact rotation of the body-fixed
+    force p_c A_c (0, 1) applied at the deck centroid (x_c, z_d): moment z F_x - x F_z about the origin
+    (bow-down pitch positive: a body point (x, z) goes to (x + z eta5, z - x eta5) to first order). At
+    eta5 = 1e-3 the linear load agrees to second order in eta5 (1e-6 relative); the moment
+    -(x_c + z_d eta5) p_c A_c would be off by z_d eta5 / x_c = 1.5e-3."""
+    v = hydroses_setup[0]
+    p_c, th = 5000.0, 1e-3
+    xc, zd, A_c = float(v.cushion_centroid), float(v.cushion.deck_height), float(v.cushion_area)
+    c, s = np.cos(th), np.sin(th)
+    x_e, z_e = xc * c + zd * s, -xc * s + zd * c          # the centroid, rotated bow down by th
+    fx_e, fz_e = p_c * A_c * s, p_c * A_c * c             # the body normal (0, 1), rotated
+    m_exact = z_e * fx_e - x_e * fz_e
+    f_z, m_y, f_x = (float(a) for a in deck_pressure_load(v, p_c, th))
+    assert abs(f_z - fz_e) < 1e-6 * abs(fz_e)
+    assert abs(f_x - fx_e) < 1e-6 * abs(fx_e)
+    assert abs(m_y - m_exact) < 2e-6 * abs(m_exact), (m_y, m_exact)
+
+
+def test_damping_scale_leaves_the_forward_speed_restoring(hydroses_setup):
+    """HYDROSES at 45 kn (forward-speed hull table, C55_inf ~ -3.3e9 N m/rad): with hulls.damping_scale
+    = 0 the rate of the heave and pitch velocities still answers the C_inf integrator states x_I
+    (eta - eta_0) with -(M + A_inf)^{-1} C_inf x_I (docs/design.md 3.1), and with s = 0.5 the kernel
+    states' force is halved."""
+    import equinox as eqx
+
+    v, eq, f, layout, y0 = hydroses_setup
+    rad = v.hulls.radiation
+    assert rad.n_integrators == 2
+    f_rhs = jax.jit(lambda vv, y: rhs(0.7, y, (vv, layout, f)))
+    v0 = eqx.tree_at(lambda m: m.hulls.damping_scale, v, jnp.asarray(0.0))
+    i_int = layout.i_rad + rad.n_states - 2
+    dx = jnp.array([1e-3, 2e-4])
+    rows = jnp.array([I_V3, I_V5])
+    d_acc = f_rhs(v0, y0.at[i_int:i_int + 2].add(dx))[rows] - f_rhs(v0, y0)[rows]
+    expect = -np.linalg.solve(np.asarray(mass_matrix(v)), np.asarray(rad.C_inf) @ np.asarray(dx))
+    np.testing.assert_allclose(np.asarray(d_acc), expect, rtol=1e-6)
+    # a kernel state: its force scales with s
+    v5 = eqx.tree_at(lambda m: m.hulls.damping_scale, v, jnp.asarray(0.5))
+    v1 = eqx.tree_at(lambda m: m.hulls.damping_scale, v, jnp.asarray(1.0))
+    e = jnp.zeros(layout.size).at[layout.i_rad].set(1e-2)
+    a5 = f_rhs(v5, y0 + e)[rows] - f_rhs(v5, y0)[rows]
+    a1 = f_rhs(v1, y0 + e)[rows] - f_rhs(v1, y0)[rows]
+    np.testing.assert_allclose(np.asarray(a5), 0.5 * np.asarray(a1), rtol=1e-6, atol=1e-12)

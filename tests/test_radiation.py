@@ -106,6 +106,49 @@ def test_forward_speed_restoring_and_state_space(lorentz):
     assert m0.n_integrators == 0 and not np.any(np.asarray(m0.C_inf))
 
 
+def test_damping_scale_leaves_the_forward_speed_restoring(lorentz):
+    """hulls.damping_scale s multiplies damping and memory, not the forward-speed restoring C_inf
+    (docs/design.md 3.1). In the time domain: F = s (B_inf v + Cr_K x_K) + C_inf x_I exactly (s = 0 leaves
+    the stiffness C_inf x_I); in the frequency domain the state space's transfer function
+    s (B_inf + H_K(i w)) + C_inf/(i w) equals radiation_impedance + s B_inf from the tables (the fit's
+    accuracy, measured 1e-3 of max|Z|) at s = 0.3."""
+    L = lorentz
+    w = L["w"]
+    cinf = np.array([[-2.0e5, 3.0e4], [-1.0e4, -8.0e5]])
+    binf = np.array([[4.0e4, 1.0e3], [2.0e3, 9.0e4]])
+    shape = np.array([[1.0, 0.1], [0.1, 2.0]])
+    B = binf + (L["b0"] / (1 + (w / L["a"]) ** 2))[:, None, None] * shape
+    A = L["ainf"] * shape - cinf / w[:, None, None] ** 2 - (L["b0"] * L["a"] / (L["a"] ** 2 + w**2))[:, None, None] * shape
+    X = np.ones((w.size, 1, 2), complex)
+    ds = hydro_data.make_hydro_dataset(w, A, B, X, wave_direction=["head"], forward_speed=5.0)
+    m = radiation.radiation_model_from_dataset(ds, dt=0.05, t_max=60.0, order=6, damping_inf=binf)
+    n = m.n_states
+    rng = np.random.default_rng(0)
+    x = jnp.asarray(rng.normal(size=n))
+    v = jnp.asarray([0.3, -0.02])
+    Cr = np.asarray(m.ss_C)
+    f0 = np.asarray(radiation.radiation_force_state_space(m, x, v, 0.0))
+    np.testing.assert_allclose(f0, Cr[:, n - 2:] @ np.asarray(x)[n - 2:], rtol=1e-12)
+    np.testing.assert_allclose(f0, np.asarray(m.C_inf) @ np.asarray(x)[n - 2:], rtol=1e-12)
+    s = 0.3
+    fs = np.asarray(radiation.radiation_force_state_space(m, x, v, s))
+    np.testing.assert_allclose(fs, s * (binf @ np.asarray(v) + Cr[:, :n - 2] @ np.asarray(x)[:n - 2]) + f0,
+                               rtol=1e-12)
+    Ass, Bss = np.asarray(m.ss_A), np.asarray(m.ss_B)
+    nk = n - 2
+    wt = w[(w > 0.05) & (w < 2.9)]
+    Z_ss = np.stack([s * (binf + Cr[:, :nk] @ np.linalg.solve(1j * wi * np.eye(nk) - Ass[:nk, :nk], Bss[:nk]))
+                     + np.asarray(m.C_inf) / (1j * wi) for wi in wt])
+    Z_tab = np.stack([np.asarray(radiation.radiation_impedance(m, wi, s)) + s * binf for wi in wt])
+    err = np.max(np.abs(Z_ss - Z_tab)) / np.max(np.abs(Z_tab))
+    print("impedance at s = 0.3: state space vs tables", err)
+    assert err < 5e-3
+    # s = 1: the table's own impedance i w (A - A_inf) + B, C_inf included through A(w)
+    Z1 = np.asarray(radiation.radiation_impedance(m, wt[10], 1.0)) + binf
+    Zex = 1j * wt[10] * (np.interp(wt[10], w, A[:, 0, 0]) - np.asarray(m.A_inf)[0, 0]) + np.interp(wt[10], w, B[:, 0, 0])
+    assert abs(Z1[0, 0] - Zex) < 1e-12 * abs(Zex)
+
+
 def test_taper_goes_to_zero():
     w = np.linspace(0.1, 3.0, 40)
     t = np.arange(0.0, 20.0 + 1e-9, 0.1)
