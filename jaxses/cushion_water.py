@@ -51,13 +51,14 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import tempfile
 import warnings
 from pathlib import Path
 
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
+
+from ._files import atomic_file
 
 
 class PatchSpectrum(eqx.Module):
@@ -409,17 +410,8 @@ def cached_cushion_water(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81
     if spec is None:
         spec = patch_spectrum(*inputs[:6], omega_max=omega_max)
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-            try:
-                with os.fdopen(fd, "wb") as f:
-                    np.savez(f, omega=spec.omega, density=spec.density, remainder=spec.remainder, k_max=spec.k_max)
-                    f.flush()
-                    os.fsync(f.fileno())
-                os.replace(tmp, path)
-            finally:
-                if os.path.exists(tmp):
-                    os.remove(tmp)
+            with atomic_file(path) as tmp, open(tmp, "wb") as f:
+                np.savez(f, omega=spec.omega, density=spec.density, remainder=spec.remainder, k_max=spec.k_max)
         except OSError:
             pass                             # a read-only cache folder: compute each time
     model = cushion_water_model(*inputs[:6], omega_max=omega_max, spectrum=spec)

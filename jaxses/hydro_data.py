@@ -34,12 +34,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import warnings
-from pathlib import Path
 
 import numpy as np
 import xarray as xr
+
+from ._files import atomic_file, merge_complex, split_complex
 
 __all__ = [
     "DOFS",
@@ -379,57 +379,22 @@ def from_capytaine(ds_or_path, rotation_center_tol: float = 1e-9) -> xr.Dataset:
 
 
 def save_hydro_dataset(ds: xr.Dataset, path) -> None:
-    """Write a hydro Dataset to netCDF (complex variables split into `<name>_real`, `<name>_imag`).
-
-    Written to a temporary file in the target directory and moved into place with os.replace, so an
-    interrupted write never leaves a half-written file at `path`.
-    """
+    """Write a hydro Dataset to netCDF, each complex variable as `<name>_real`, `<name>_imag`
+    (jaxses._files.split_complex), atomically (jaxses._files.atomic_file: an interrupted write never
+    leaves a half-written file at `path`). Checked by tests/test_hydro_data.py."""
     ds = validate_hydro_dataset(ds)
-    out = xr.Dataset(coords=ds.coords)
-    for var in ds.data_vars:
-        da = ds[var]
-        if np.iscomplexobj(da.values):
-            for part, fn in (("real", np.real), ("imag", np.imag)):
-                p = xr.DataArray(fn(da.values), dims=da.dims, attrs=dict(da.attrs))
-                p.attrs["complex_part"] = part
-                out[f"{var}_{part}"] = p
-        else:
-            out[var] = da
-    out.attrs.update({k: v for k, v in ds.attrs.items()})
+    out = split_complex(ds)
     for k, v in list(out.attrs.items()):
         if isinstance(v, bool):
             out.attrs[k] = int(v)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        encoding = {v: {"zlib": True, "complevel": 4} for v in out.data_vars}
+    encoding = {v: {"zlib": True, "complevel": 4} for v in out.data_vars}
+    with atomic_file(path) as tmp:
         out.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
 
 
 def load_hydro_dataset(path) -> xr.Dataset:
-    """Read a file written by `save_hydro_dataset` (merging `_real`/`_imag`) and validate it."""
+    """Read a file written by `save_hydro_dataset` (jaxses._files.merge_complex joins the `_real`/`_imag`
+    pairs) and validate it."""
     with xr.open_dataset(path, engine="netcdf4") as f:
         raw = f.load()
-    ds = xr.Dataset(coords=raw.coords, attrs=dict(raw.attrs))
-    names = list(raw.data_vars)
-    for var in names:
-        if var.endswith("_real") and var[:-5] + "_imag" in raw:
-            base = var[:-5]
-            da = raw[var] + 1j * raw[base + "_imag"]
-            da.attrs = {k: v for k, v in raw[var].attrs.items() if k != "complex_part"}
-            ds[base] = da
-        elif var.endswith("_imag") and var[:-5] + "_real" in raw:
-            continue
-        else:
-            ds[var] = raw[var]
-    return validate_hydro_dataset(ds)
+    return validate_hydro_dataset(merge_complex(raw))

@@ -1,36 +1,33 @@
 """Output files: RAO tables (netCDF and CSV, with units) and PNG plots; atomic writes only.
 
-Every file is written to a temporary name in the target folder and moved into place with os.replace,
-so an interrupted run leaves no half-written result.
+Every file is written through jaxses._files.atomic_file (a temporary file in the target folder, fsync,
+os.replace), so an interrupted run leaves no half-written result.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import xarray as xr
 
+from ._files import atomic_file
+
 
 def _atomic(path: Path, writer):
+    """writer(tmp) writes the file at `path` through jaxses._files.atomic_file; returns the Path
+    (the form jaxses.vessel_io.save_vessel_dict calls)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_file(path) as tmp:
         writer(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     return path
 
 
 def save_netcdf(ds: xr.Dataset, path) -> Path:
-    """Write a Dataset to netCDF (string variables kept as text) atomically."""
-    return _atomic(path, lambda tmp: ds.to_netcdf(tmp))
+    """Write a Dataset to netCDF (string variables kept as text) atomically; returns the Path."""
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        ds.to_netcdf(tmp)
+    return path
 
 
 def save_csv(ds: xr.Dataset, path) -> Path:
@@ -39,7 +36,10 @@ def save_csv(ds: xr.Dataset, path) -> Path:
     df = ds[flat].to_dataframe().reset_index()
     units = {c: ds[c].attrs.get("units", "") if c in ds.variables else "" for c in df.columns}
     df.columns = [f"{c} [{units[c]}]" if units[c] else c for c in df.columns]
-    return _atomic(path, lambda tmp: df.to_csv(tmp, index=False))
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        df.to_csv(tmp, index=False)
+    return path
 
 
 PLOTS = {
@@ -79,7 +79,8 @@ def save_plots(ds: xr.Dataset, folder, prefix: str, variables=None) -> list[Path
         ax.grid(True, alpha=0.3)
         fig.tight_layout()
         path = Path(folder) / f"{prefix}_{var}.png"
-        _atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+        with atomic_file(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=110)
         plt.close(fig)
         out.append(path)
     return out

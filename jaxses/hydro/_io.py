@@ -1,31 +1,23 @@
-"""netCDF save/load of hydrodynamic Datasets (complex split into real/imag variables)."""
+"""netCDF save/load of hydrodynamic Datasets, complex variables as NAME_real / NAME_imag
+(the convention of jaxses._files.split_complex; files with the older NAME__re / NAME__im pairs are read too)."""
 
 from __future__ import annotations
 
-import numpy as np
 import xarray as xr
+
+from .._files import atomic_file, merge_complex, split_complex
 
 
 def save(ds: xr.Dataset, path: str) -> None:
-    """Write ``ds`` to netCDF; complex variables become NAME__re and NAME__im."""
-    out = ds.copy()
-    for name in list(out.data_vars):
-        v = out[name]
-        if np.iscomplexobj(v.values):
-            out[name + "__re"] = (v.dims, v.values.real, dict(v.attrs))
-            out[name + "__im"] = (v.dims, v.values.imag, dict(v.attrs))
-            out = out.drop_vars(name)
-    out.to_netcdf(path)
+    """Write ``ds`` to netCDF atomically (jaxses._files.atomic_file); a complex variable NAME becomes
+    NAME_real and NAME_imag (jaxses._files.split_complex). Checked by tests/test_files.py."""
+    out = split_complex(ds)
+    with atomic_file(path) as tmp:
+        out.to_netcdf(tmp)
 
 
 def load(path: str) -> xr.Dataset:
-    """Read a Dataset written by `save`, restoring the complex variables."""
+    """Read a Dataset written by `save`, restoring the complex variables (jaxses._files.merge_complex)."""
     with xr.open_dataset(path) as f:
         ds = f.load()
-    for name in list(ds.data_vars):
-        if name.endswith("__re"):
-            base = name[:-4]
-            re, im = ds[name], ds[base + "__im"]
-            ds[base] = (re.dims, re.values + 1j * im.values, dict(re.attrs))
-            ds = ds.drop_vars([name, base + "__im"])
-    return ds
+    return merge_complex(ds)
