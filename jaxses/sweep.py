@@ -19,8 +19,9 @@ import numpy as np
 import xarray as xr
 
 from .analysis import harmonics, period_to_period_change
-from .dynamics import diagnostics, layout_of, make_forcing
+from .dynamics import diagnostics, layout_of
 from .equilibrium import Equilibrium, _state_from, check_equilibrium, equilibrium
+from .linear import equilibrium_forcing
 from .simulate import PhysicsError, Run, Settings, describe_failures, simulate
 from .waves import HEADINGS, check_wave_inputs
 
@@ -72,8 +73,7 @@ class Response(eqx.Module):
 def calm_diagnostics(vessel, eq: Equilibrium, heading="head"):
     """Diagnostics at rest in calm water at the equilibrium (the reference of every 'added' quantity)."""
     layout = layout_of(vessel)
-    mode = "free" if vessel.experiment == "free" else "captive"
-    forcing = make_forcing(vessel, 1.0, 0.0, mode=mode, heading=heading, hold=eq.eta, bag_guess=eq.bag_solution)
+    forcing = equilibrium_forcing(vessel, eq, 1.0, 0.0, heading=heading)
     y = _state_from(vessel, eq.eta, eq.p, layout)
     return diagnostics(jnp.asarray(0.0), y, (vessel, layout, forcing))
 
@@ -110,9 +110,7 @@ def response(vessel, omega, amplitude, settings: Settings | None = None, eq: Equ
     """
     settings = Settings() if settings is None else settings
     eq = equilibrium(vessel) if eq is None else eq
-    mode = "free" if vessel.experiment == "free" else "captive"
-    forcing = make_forcing(vessel, omega, amplitude, mode=mode, heading=heading,
-                           hold=eq.eta if mode == "captive" else None, bag_guess=eq.bag_solution)
+    forcing = equilibrium_forcing(vessel, eq, omega, amplitude, heading=heading)
     run = simulate(vessel, forcing, eq, settings)
     calm = calm_diagnostics(vessel, eq, heading)
     return analyse(run, forcing, eq, calm, settings)
@@ -315,7 +313,7 @@ def to_dataset(vessel, resp: Response, by, levels, omega, heading="head", on_fai
 
 def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Dataset:
     """RAOs of the linear frequency-domain model (jaxses.linear) for each omega (one vmapped jit call)."""
-    from .linear import calm_jacobian, equilibrium_forcing, linear_diagnostics
+    from .linear import calm_jacobian, linear_diagnostics
 
     env = vessel.environment
     omega, k = check_wave_inputs(omega, depth=env.depth, speed=float(vessel.speed), heading=heading, g=float(env.g))
