@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxses.equilibrium import equilibrium
-from jaxses.vessel import set_parameters
+from jaxses.vessel import get_parameter, set_parameters
 from jaxses.vessel_io import load_vessel
 
 HERE = Path(__file__).parent
@@ -43,7 +43,7 @@ def design(name, iterations=12):
     vessel = load_vessel(name)
     spec = DESIGNS[name]
     names, targets = spec["unknowns"], spec["targets"]
-    x = jnp.array([float(getattr(getattr(vessel, n.split(".")[0]), n.split(".")[1])) for n in names])
+    x = jnp.array([float(get_parameter(vessel, n)) for n in names])
     tvals = jnp.array(list(targets.values()))
 
     @jax.jit
