@@ -1,7 +1,8 @@
 """Hydromechanics: 3-D Rankine panel method in the frequency domain (docs/design.md 3.5).
 
-Public API: `Mesh` (`Mesh.from_panels`), the parametric shapes, `free_surface_grid`,
-`solve`, and netCDF `save` / `load`.
+Public API: `Mesh` (`Mesh.from_panels`), the parametric shapes, a user's mesh (`hull_mesh`,
+`read_hull`), its waterline (`clip_at_waterline`, `waterline_loops`,
+`waterplane_from_waterline`), `free_surface_grid`, `solve`, and netCDF `save` / `load`.
 """
 
 from ._freesurface import FreeSurface as FreeSurface
@@ -14,5 +15,12 @@ from ._mesh import barge as barge
 from ._mesh import catamaran as catamaran
 from ._mesh import hemisphere as hemisphere
 from ._mesh import wigley as wigley
+from ._meshfile import hull_mesh as hull_mesh
+from ._meshfile import read_gdf as read_gdf
+from ._meshfile import read_hull as read_hull
 from ._solve import hydro_core as hydro_core
 from ._solve import solve as solve
+from ._waterline import Waterline as Waterline
+from ._waterline import clip_at_waterline as clip_at_waterline
+from ._waterline import waterline_loops as waterline_loops
+from ._waterline import waterplane_from_waterline as waterplane_from_waterline

@@ -21,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._mesh import Mesh
+from ._waterline import waterline_loops, waterplane_from_waterline
 
 
 class FreeSurface(eqx.Module):
@@ -83,12 +84,26 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
                       panels_per_wavelength: float = 10.0, n_wavelengths: float = 3.0,
                       beach_wavelengths: float = 1.5, min_extent: float = 2.0,
                       growth: float = 1.15, cushion=None, first_spacing: float = 1.0,
-                      speed: float = 0.0, lateral_extent: float | None = None) -> FreeSurface:
+                      speed: float = 0.0, lateral_extent: float | None = None,
+                      waterline: str = "mesh", grid: str = "auto") -> FreeSurface:
     """Build a conforming free-surface grid for ``hull`` at frequency ``omega`` [rad/s].
+
+    The waterline: ``waterline`` = "mesh" (default) takes it from the hull's panels
+    (`waterline_loops`, `waterplane_from_waterline`; any hull mesh in z <= 0, one or several
+    hulls side by side); "parametric" uses the description a parametric shape carries
+    (``hull.waterplane``; the same grid for those shapes, tests/test_hydro_fsgrid.py). A
+    single circular waterline gets the polar grid at speed = 0 when ``grid`` = "auto", every
+    other (and every one with ``grid`` = "strips") the strip (H-) grid.
 
     The extent beyond the waterline is max(n_wavelengths * lambda, min_extent * hull length);
     the spacing grows geometrically (ratio ``growth``) from the hull waterline spacing up to
-    lambda / panels_per_wavelength (``first_spacing`` scales the first spacing). Requires ``hull.waterplane`` (the parametric shapes set it).
+    lambda / panels_per_wavelength (``first_spacing`` scales the first spacing).
+
+    ``cushion``: the cushion patch H (panels flagged 1): None takes the parametric shape's
+    own (catamarans: the strip between the hulls) or none; (x_stern, x_bow, y_half) [m]
+    flags the panels with centroid x_stern < x < x_bow, y < y_half; "between" flags the
+    strip between the centreline and the innermost hull within that hull's length (a
+    catamaran's inner strip).
 
     ``speed`` > 0 [m/s] (strip grids only) sizes the grid anisotropically for a forward-speed
     problem at encounter frequency omega, tau = U omega / g: along x by the shortest wave on
@@ -103,17 +118,30 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     Kelvin waves) are not resolved, as in any Rankine grid. speed = 0 gives the isotropic
     grid above unchanged.
     """
-    wp = hull.waterplane
-    if wp is None:
-        raise ValueError("this hull has no waterplane description; pass free_surface= built by"
-                         " free_surface_grid from a parametric hull, or use a parametric shape")
     if not omega > 0:
         raise ValueError(f"omega must be > 0 rad/s, got {omega}")
+    if not (math.isfinite(speed) and speed >= 0):
+        raise ValueError(f"speed must be finite and >= 0 m/s, got {speed}")
+    if waterline not in ("mesh", "parametric"):
+        raise ValueError(f"waterline must be 'mesh' or 'parametric', got {waterline!r}")
+    if grid not in ("auto", "strips"):
+        raise ValueError(f"grid must be 'auto' or 'strips', got {grid!r}")
+    if isinstance(cushion, str) and cushion != "between":
+        raise ValueError(f"cushion must be None, (x_stern, x_bow, y_half) in m or 'between'; got {cushion!r}")
+    wp_param = hull.waterplane
+    if waterline == "parametric":
+        if wp_param is None:
+            raise ValueError("waterline='parametric': this hull has no parametric waterplane description"
+                             " (a mesh made by Mesh.from_panels or read from a file); use waterline='mesh'")
+        wp = wp_param
+    else:
+        wl = waterline_loops(np.asarray(hull.vertices))
+        wp = waterplane_from_waterline(wl, polar=(speed == 0 and grid == "auto"))
+    if cushion is None and wp_param is not None:
+        cushion = wp_param.cushion
     k = wavenumber_np(float(omega), depth, g)
     lam = 2 * math.pi / k
     hmax = lam / panels_per_wavelength
-    if not (math.isfinite(speed) and speed >= 0):
-        raise ValueError(f"speed must be finite and >= 0 m/s, got {speed}")
     if speed > 0 and wp.kind == "polar":
         raise ValueError("speed > 0: the anisotropic forward-speed grid is built for strip (H-) grids only")
     if wp.kind == "polar":
@@ -123,6 +151,7 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         ext = max(n_wavelengths * lam, min_extent * 2 * R)
         r = R + _stretched(ext, h0, hmax, growth)
         v, rc = _polar_rings(r, phi, max(R * float(np.max(np.diff(phi))), hmax))
+        v[:, :, 0] += wp.x_centre
         beach = _beach_weight(r[-1] - rc, beach_wavelengths * lam)
         nxt = -np.ones((v.shape[0], 3), int)
         cush = np.zeros(v.shape[0])
@@ -152,6 +181,15 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     ia, ib = len(xa), len(xa) + len(xh) - 1          # hull range X[ia..ib]
     inside = np.zeros(len(X), bool)
     inside[ia:ib + 1] = True
+    ranges = tuple(wp.x_ranges) + (None,) * (len(curves) + 1 - len(wp.x_ranges))
+
+    def inside_of(m):
+        """X nodes within the x range of the hull bounding strip m."""
+        if not wp.x_ranges or ranges[m] is None:
+            return inside
+        out = np.zeros(len(X), bool)
+        out[ia + ranges[m][0]:ia + ranges[m][1] + 1] = True
+        return out
 
     def curve_on_X(c):
         out = np.empty(len(X))
@@ -164,9 +202,8 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     ymax_hull = max(c.max() for c in cX)
     Y = ymax_hull + ext_y
     bounds = [np.zeros(len(X))] + cX + [np.full(len(X), Y)]
-    solid_flags = [False]
-    # strips alternate: strip m lies between bounds[m] and bounds[m+1]
-    # wp.solid[i] tells whether the strip *below* curve i+1 ... build explicit list:
+    # strip m lies between bounds[m] and bounds[m+1]; wp.solid[m] tells whether it is hull
+    # inside the hull's x range
     strip_solid = []
     strip_nodes = []
     # strip 0: [0, c0]; for a centred hull it is solid (c0 = half breadth)
@@ -175,11 +212,19 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         strip_nodes.append(wp.y_nodes[i])
     strip_solid.append(False)
     strip_nodes.append(None)
-    del solid_flags
     panels, beachw, cush, rows = [], [], [], []
     hy0 = min(hx_b, hx_s)
+    c = cushion
+    if isinstance(c, str):              # "between": strip 0 of water, within the next hull's length
+        if strip_solid[0] or len(curves) < 2:
+            raise ValueError("cushion='between' needs two hulls side by side (a catamaran): this hull has"
+                             " no water strip between the centreline and a hull")
+        r1 = ranges[1] if wp.x_ranges and ranges[1] is not None else (0, len(xh) - 1)
+        c_strip, c_x = 0, (xh[r1[0]], xh[r1[1]])
+        c = None
     for m in range(len(bounds) - 1):
         lo, hi = bounds[m], bounds[m + 1]
+        inside = inside_of(m)
         width = hi - lo
         if m == len(bounds) - 2:
             t = _stretched(Y - ymax_hull, hy0, hmax_y, growth)
@@ -217,8 +262,10 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
                 w_x = _beach_weight(min(X[-1] - xc, xc - X[0]), beach_wavelengths * lam_x)
                 w_y = _beach_weight(Y - yc, beach_wavelengths * lam_y)
                 beachw.append(float(max(w_x, w_y)))
-                c = wp.cushion if cushion is None else cushion
-                cush.append(1.0 if (c is not None and c[0] < xc < c[1] and yc < c[2]) else 0.0)
+                if isinstance(cushion, str):
+                    cush.append(1.0 if (m == c_strip and c_x[0] < xc < c_x[1]) else 0.0)
+                else:
+                    cush.append(1.0 if (c is not None and c[0] < xc < c[1] and yc < c[2]) else 0.0)
             rows.append(row)
     nxt = -np.ones((len(panels), 3), int)
     for row in rows:

@@ -112,28 +112,20 @@ class Mesh(eqx.Module):
         self.to_meshio().write(path)
 
     @classmethod
-    def read(cls, path: str, **kwargs) -> "Mesh":
-        """Read a mesh file through meshio (quads and triangles), validated."""
-        import meshio
+    def read(cls, path: str, *, half: bool | None = None) -> "Mesh":
+        """Read a hull mesh file (meshio formats, GDF), cut at z = 0, mirrored if a half,
+        oriented and checked: `jaxses.hydro.read_hull` (tests/test_hydro_meshfile.py)."""
+        from ._meshfile import read_hull
 
-        m = meshio.read(path)
-        return cls.from_meshio(m, **kwargs)
+        return read_hull(path, half=half)
 
     @classmethod
     def from_meshio(cls, m, **kwargs) -> "Mesh":
-        pts = np.asarray(m.points, dtype=float)
-        if pts.shape[1] == 2:
-            pts = np.column_stack([pts, np.zeros(len(pts))])
-        panels = []
-        for block in m.cells:
-            if block.type == "quad":
-                panels.append(pts[block.data])
-            elif block.type == "triangle":
-                t = pts[block.data]
-                panels.append(np.concatenate([t, t[:, 2:3]], axis=1))
-        if not panels:
-            raise ValueError("mesh file contains no triangle or quad cells")
-        return cls.from_panels(np.concatenate(panels, axis=0), **kwargs)
+        """A Mesh from a meshio.Mesh's triangle and quad cells (`panels_from_meshio`), through
+        `from_panels` (``kwargs``)."""
+        from ._meshfile import panels_from_meshio
+
+        return cls.from_panels(panels_from_meshio(m), **kwargs)
 
 
 def _tri_area(a, b, c):
@@ -157,7 +149,7 @@ def validate_hull(v: np.ndarray, above_tol: float = 1e-9) -> None:
     if bad.size:
         raise ValueError(
             f"panel {bad[0]}: lies above the free surface (max z = {v[bad[0], :, 2].max():.4g} m > 0);"
-            " clip the mesh at z = 0")
+            " clip the mesh at z = 0 (jaxses.hydro.hull_mesh cuts it there)")
     # edge orientation consistency (a flipped panel runs its shared edges the same way
     # as its neighbours)
     key = np.round(v.reshape(-1, 3) / scale * 1e8).astype(np.int64)
@@ -215,7 +207,10 @@ class Waterplane:
     (H-grid: ``x_hull`` waterline x nodes, ``curves`` (n_curves, n_x) y-values of the
     strip boundary curves on x_hull, ``solid`` which strips are hull inside the hull x range,
     ``y_nodes`` per strip (tuple of fixed y nodes for solid strips, else None), and
-    ``cushion`` (x_stern, x_bow, y_half) or None).
+    ``cushion`` (x_stern, x_bow, y_half) or None). ``x_centre`` [m] is the polar grid's centre
+    on y = 0; ``x_ranges`` per strip the (first, last) index into ``x_hull`` of the hull
+    bounding it, or None for a strip of water (empty: every solid strip spans all of
+    ``x_hull``). Waterlines read from a mesh: `jaxses.hydro.waterplane_from_waterline`.
     """
 
     kind: str
@@ -228,6 +223,8 @@ class Waterplane:
     cushion: Any = None
     draft: float = 0.0
     length: float = 0.0
+    x_centre: float = 0.0
+    x_ranges: tuple = ()
 
 
 def _quad_grid(P):

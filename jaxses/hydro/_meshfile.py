@@ -1,0 +1,181 @@
+"""A user's hull mesh into the panel method: reading, cutting, mirroring, orienting, checking
+(docs/design.md 3.5.1).
+
+`hull_mesh` turns any (n, 4, 3) panel array [m] into a hull `Mesh` the solver takes: cut at
+z = 0 (`clip_at_waterline`), one half of a symmetric hull mirrored about y = 0, normals
+pointing into the body flipped (with a note on the "jaxses.hydro" logger, level INFO),
+and checked (`validate_hull`, `waterline_loops`): an open, degenerate or non-manifold mesh is
+refused with an error saying where. `read_hull` reads a mesh file first: every format
+meshio reads (STL, OBJ, VTK/VTU, PLY, OFF, Gmsh MSH, ...; triangles and quads) and the
+WAMIT/Nemoh GDF panel format.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+
+from ._mesh import Mesh, validate_hull
+from ._waterline import boundary_edges, clip_at_waterline, mesh_tolerance, waterline_loops
+
+log = logging.getLogger("jaxses.hydro")
+
+
+def _fmt(p) -> str:
+    """Coordinates for an error message, rounded to 1e-9 m."""
+    return "(" + ", ".join(f"{round(float(c), 9) + 0.0:.6g}" for c in p) + ")"
+
+
+def mirrored_panels(v: np.ndarray, axis: int = 1) -> np.ndarray:
+    """Panels (n, 4, 3) [m] reflected in the plane coordinate ``axis`` = 0 (1: y = 0,
+    0: x = 0), corner order reversed so that the normals still point out of the body."""
+    s = np.ones(3)
+    s[axis] = -1.0
+    return (v * s)[:, ::-1, :]
+
+
+def hull_mesh(vertices, *, half: bool | None = None, tol: float | None = None) -> Mesh:
+    """A hull `Mesh` for `jaxses.hydro.solve` from panels (n, 4, 3) [m] (corners
+    counter-clockwise seen from the water, a triangle repeating its last corner).
+
+    Steps: (1) NaN/infinite corners and zero-area panels are refused (panel index and
+    centroid named); (2) the mesh is cut at z = 0 (`clip_at_waterline`: parts above water
+    dropped, panels crossing z = 0 clipped); (3) ``half`` = True mirrors the mesh about
+    y = 0 (one half of a symmetric hull, e.g. one demi-hull of a catamaran); None mirrors
+    when the mesh lies in y >= 0 and is open along y = 0 only (the usual half-hull file); panels
+    lying in the plane y = 0 are dropped before mirroring; (4) a mesh whose normals all point
+    into the body (negative enclosed volume sum z n_z dS) is flipped, with a note (logger
+    "jaxses.hydro", INFO); inconsistent orientation between neighbours is refused
+    (`validate_hull`); (5) the waterline is found and checked (`waterline_loops`: an open
+    mesh, non-manifold edges, a waterline that branches, crosses itself or another).
+    Tolerance ``tol`` [m] default `mesh_tolerance`. Raises ValueError with what and where.
+    Tested in tests/test_hydro_meshfile.py.
+    """
+    v = np.array(vertices, dtype=float)
+    if v.ndim != 3 or v.shape[1:] != (4, 3):
+        raise ValueError(f"vertices must have shape (n, 4, 3) (panels x corners x xyz); got {v.shape}")
+    if v.shape[0] == 0:
+        raise ValueError("the mesh has no panels")
+    bad = np.nonzero(~np.all(np.isfinite(v), axis=(1, 2)))[0]
+    if bad.size:
+        raise ValueError(f"panel {bad[0]}: NaN or infinite corner coordinates ({bad.size} panel(s))")
+    if tol is None:
+        tol = mesh_tolerance(v)
+    area = 0.5 * np.linalg.norm(np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1]), axis=-1)
+    bad = np.nonzero(area <= tol**2)[0]
+    if bad.size:
+        raise ValueError(f"panel {bad[0]} (centroid {_fmt(v[bad[0]].mean(axis=0))} m): zero area, its corners"
+                         f" are degenerate (coincident or collinear); {bad.size} such panel(s)")
+    v, _ = clip_at_waterline(v, tol)
+    if v.shape[0] == 0:
+        raise ValueError("no part of the mesh lies below the free surface z = 0 (is z up, with the origin on"
+                         " the calm-water plane?)")
+    if half is None:
+        half = _is_open_half(v, tol)
+        if half:
+            log.info("the mesh lies in y >= 0 and is open along y = 0: taken as one half of a symmetric hull"
+                     " and mirrored about y = 0")
+    if half:
+        if np.any(v[:, :, 1] < -tol):
+            k = int(np.nonzero(np.any(v[:, :, 1] < -tol, axis=1))[0][0])
+            raise ValueError(f"half=True (one half of a symmetric hull) but panel {k} reaches y ="
+                             f" {v[k, :, 1].min():.6g} m < 0; give the half in y >= 0")
+        v[:, :, 1][np.abs(v[:, :, 1]) <= tol] = 0.0
+        flat = np.all(v[:, :, 1] == 0.0, axis=1)
+        if np.any(flat):
+            log.info(f"dropped {int(flat.sum())} panel(s) lying in the plane y = 0 before mirroring")
+            v = v[~flat]
+        v = np.concatenate([v, mirrored_panels(v, 1)], axis=0)
+    nrm = np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1])
+    vol = float(np.sum(v.mean(axis=1)[:, 2] * nrm[:, 2] * 0.5))
+    try:
+        validate_hull(v)
+    except ValueError as e:
+        if vol < 0 and "negative volume" in str(e):
+            log.info(f"the mesh's normals point into the body (enclosed volume {vol:.6g} m^3 < 0):"
+                     " flipped all panels")
+            v = v[:, ::-1, :].copy()
+            validate_hull(v)
+        else:
+            raise
+    waterline_loops(v, tol)
+    return Mesh.from_panels(v)
+
+
+def _is_open_half(v, tol) -> bool:
+    """Whether a mesh in y >= 0 has boundary edges below the waterline, all on y = 0."""
+    if np.any(v[:, :, 1] < -tol):
+        return False
+    edges, _, pts, _, _ = boundary_edges(v, tol)
+    p, q = pts[edges[:, 0]], pts[edges[:, 1]]
+    below = ~((np.abs(p[:, 2]) <= tol) & (np.abs(q[:, 2]) <= tol))
+    if not np.any(below):
+        return False
+    return bool(np.all((np.abs(p[below, 1]) <= tol) & (np.abs(q[below, 1]) <= tol)))
+
+
+def read_gdf(path: str) -> tuple[np.ndarray, int, int]:
+    """Panels (n, 4, 3) [m] of a WAMIT/Nemoh GDF file and its symmetry flags (ISX, ISY).
+
+    Format (WAMIT User Manual, section 6.1): a title line; ULEN GRAV; ISX ISY (1: the file
+    holds the half x >= 0, resp. y >= 0, of a body symmetric about x = 0, resp. y = 0); NPAN;
+    then 12 numbers per panel, the four corners' x y z, counter-clockwise seen from the
+    water (triangles repeat a corner). Tested in tests/test_hydro_meshfile.py (against
+    Capytaine's reader).
+    """
+    with open(path) as f:
+        lines = f.read().splitlines()
+    try:
+        isx, isy = (int(float(t)) for t in lines[2].split()[:2])
+        npan = int(float(lines[3].split()[0]))
+        nums = np.array(" ".join(lines[4:]).split(), dtype=float)
+    except (IndexError, ValueError) as e:
+        raise ValueError(f"{path}: not a GDF file (title, ULEN GRAV, ISX ISY, NPAN, then 12 numbers per"
+                         f" panel): {e}") from None
+    if nums.size < 12 * npan:
+        raise ValueError(f"{path}: NPAN = {npan} panels need {12 * npan} coordinates, the file has {nums.size}")
+    return nums[:12 * npan].reshape(npan, 4, 3), isx, isy
+
+
+def panels_from_meshio(m) -> np.ndarray:
+    """Panels (n, 4, 3) [m] of a meshio.Mesh's triangle and quad cells (a triangle repeats
+    its last corner); points and line cells are ignored, other surface cells refused."""
+    pts = np.asarray(m.points, dtype=float)
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    panels = []
+    for block in m.cells:
+        if block.type == "quad":
+            panels.append(pts[block.data])
+        elif block.type == "triangle":
+            t = pts[block.data]
+            panels.append(np.concatenate([t, t[:, 2:3]], axis=1))
+        elif block.type not in ("vertex", "line", "line3"):
+            raise ValueError(f"mesh cells of type {block.type!r} are not supported; use flat triangles or quads")
+    if not panels:
+        raise ValueError("the mesh file contains no triangle or quad cells")
+    return np.concatenate(panels, axis=0)
+
+
+def read_hull(path: str, *, half: bool | None = None) -> Mesh:
+    """Read a hull mesh file into a solver-ready `Mesh` (`hull_mesh`): GDF by its extension
+    (.gdf; ISY = 1 mirrors about y = 0, ISX = 1 about x = 0), any other through meshio
+    (format from the extension). ``half`` as in `hull_mesh`."""
+    if not os.path.exists(path):
+        raise ValueError(f"mesh file {path!r} not found")
+    if path.lower().endswith(".gdf"):
+        v, isx, isy = read_gdf(path)
+        if isx == 1:
+            v = np.concatenate([v, mirrored_panels(v, 0)], axis=0)
+        if isy == 1:
+            half = True
+        return hull_mesh(v, half=half)
+    import meshio
+
+    try:
+        m = meshio.read(path)
+    except Exception as e:                          # meshio raises its own types
+        raise ValueError(f"{path}: meshio cannot read it ({type(e).__name__}: {e})") from None
+    return hull_mesh(panels_from_meshio(m), half=half)
