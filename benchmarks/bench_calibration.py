@@ -200,11 +200,11 @@ def prepare_functions(pr):
     import jax
     import jax.numpy as jnp
 
-    from calibration.problem import _group_vessel
+    from calibration.problem import group_vessel
 
     def prepared(z, problem):
         v = problem.vessel_at(z)
-        out = [problem.prepare(_group_vessel(v, g)) for g in problem.groups]
+        out = [problem.prepare(group_vessel(v, g)) for g in problem.groups]
         leaves = jax.tree_util.tree_leaves(eqx.filter(out, eqx.is_inexact_array))
         return jnp.concatenate([jnp.ravel(x) for x in leaves])
 
@@ -279,9 +279,9 @@ def main(argv=None):
     model, prepare = get_model(model_name)
     settings = None
     if model_name == "nonlinear":
-        from calibration import _sim
+        from jaxses import Settings
 
-        settings = _sim.settings(**md.get("settings", {}))
+        settings = Settings(**md.get("settings", {}))
     pr = make_problem(data, vessel, params, settings=settings, model=model, prepare=prepare,
                       initial=start)
     if a.params == ["determined"]:

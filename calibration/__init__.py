@@ -20,5 +20,5 @@ from .tankdata import load as load_data, load_csv as load_csv, load_netcdf as lo
 from .tankdata import save_csv as save_csv, save_netcdf as save_netcdf
 from .uncertainty import NonIdentifiableWarning as NonIdentifiableWarning, Uncertainty as Uncertainty
 from .uncertainty import gauss_newton as gauss_newton
-from ._sim import load_vessel as load_vessel
+from jaxses import load_vessel as load_vessel
 from .models import get_model as get_model

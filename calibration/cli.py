@@ -92,14 +92,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _settings(data, args):
-    from . import _sim
+    from jaxses import Settings
 
     kw = dict(data.metadata.get("settings", {}))
     if args.n_periods is not None:
         kw["n_periods"] = args.n_periods
     if args.n_transient is not None:
         kw["n_transient"] = args.n_transient
-    return _sim.settings(**kw) if kw else None
+    return Settings(**kw) if kw else None
 
 
 def _import(spec):
@@ -110,11 +110,11 @@ def _import(spec):
 
 
 def _load_vessel(spec):
-    from . import _sim
+    from jaxses import load_vessel
 
     if ":" in spec and not os.path.exists(spec):
         return _import(spec)()
-    return _sim.load_vessel(spec)
+    return load_vessel(spec)
 
 
 def _model(spec, data):
@@ -132,12 +132,13 @@ def _model(spec, data):
 def main(argv: list[str] | None = None) -> int:
     """Run `jaxses calibrate` with argv (without the program and subcommand names); returns the exit status."""
     args = build_parser().parse_args(argv)
+    from jaxses._files import write_text
     from tqdm import tqdm
 
     from .fit import CheckpointMismatch, FitOptions, fit
     from .parameters import get_parameter
     from .problem import frequency_range, make_problem
-    from .report import plot_fit, report_dict, save_fitted_vessel, write_report, write_text_atomic
+    from .report import plot_fit, report_dict, save_fitted_vessel, write_report
     from .tankdata import TankDataError, load
     from .uncertainty import NonIdentifiableWarning, competing_minima, gauss_newton, profile_likelihood
 
@@ -228,12 +229,12 @@ def main(argv: list[str] | None = None) -> int:
     text = write_report(os.path.join(args.out, "report.txt"), problem, data, result, unc, init_values, true,
                         header=header, profiles=profiles)
     rep = report_dict(problem, data, result, unc, init_values, true, profiles=profiles)
-    write_text_atomic(os.path.join(args.out, "report.json"), json.dumps(rep, indent=1, default=float) + "\n")
+    write_text(os.path.join(args.out, "report.json"), json.dumps(rep, indent=1, default=float) + "\n")
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(rep["parameters"][0]), lineterminator="\n")
     w.writeheader()
     w.writerows(rep["parameters"])
-    write_text_atomic(os.path.join(args.out, "parameters.csv"), buf.getvalue())
+    write_text(os.path.join(args.out, "parameters.csv"), buf.getvalue())
     vessel_path = save_fitted_vessel(args.vessel, result.values, os.path.join(args.out, f"{name}_fitted.toml"),
                                      source=f"fitted by jaxses calibrate to {os.path.basename(args.data)}")
     plots = [] if args.no_plots else plot_fit(problem, data, result.z, args.out, z_initial=problem.z0)

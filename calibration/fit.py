@@ -45,8 +45,8 @@ numpy.random.default_rng(seed) (reproducible). The best start (lowest final loss
 
 Checkpoints (`checkpoint=path`): every `checkpoint_every` iterations, at the end of every start and on
 KeyboardInterrupt, the whole fit state (current start, iterate, optimiser state leaves, stopping counters,
-history, finished starts) is written to `path + ".tmp"` and renamed to `path` with os.replace, so a
-checkpoint file is always complete. `resume=True` loads it (after checking it belongs to the same problem
+history, finished starts) is written through jaxses._files.atomic_file (temporary file in the same folder,
+fsync, os.replace), so a checkpoint file is always complete. `resume=True` loads it (after checking it belongs to the same problem
 and options) and continues; because every step is the same compiled function of the same float64 state, the
 resumed fit is bit-for-bit the uninterrupted one.
 """
@@ -65,6 +65,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from jaxses._files import atomic_file
 
 from .problem import Problem, evaluate, loss
 
@@ -308,12 +309,8 @@ def _save_checkpoint(path, fingerprint, start, iteration, z, state, counters, hi
             "fresh": bool(fresh),
             "counters": counters, "history": history, "finished": [_start_to_json(s) for s in finished]}
     arrays = {f"state_{i}": np.asarray(leaf) for i, leaf in enumerate(leaves)}
-    tmp = path + ".tmp"
-    with open(tmp, "wb") as f:
+    with atomic_file(path) as tmp, open(tmp, "wb") as f:
         np.savez(f, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), z=np.asarray(z), **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def _load_checkpoint(path, fingerprint, state_template):

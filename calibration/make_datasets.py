@@ -34,6 +34,10 @@ import sys
 import time
 
 import numpy as np
+from jaxses import Settings, load_vessel
+from jaxses._files import write_text
+
+from .parameters import get_parameter
 
 __all__ = ["DATASETS", "DatasetSpec", "draw", "synthesize", "make_all", "main"]
 
@@ -132,8 +136,6 @@ def _template_rows(spec: DatasetSpec, speed: float):
 
 def true_values(spec: DatasetSpec, vessel) -> dict:
     """{name: factor * vessel-file value}."""
-    from .parameters import get_parameter
-
     return {n: f * float(get_parameter(vessel, n)) for n, f in spec.factors.items()}
 
 
@@ -157,16 +159,15 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     inside, display units per row). noise=False gives the exact model output (twin experiments) with the same
     sigma. Returns (data, vessel), or (data, vessel, p) with with_prediction: p [n] the exact complex model
     output per row (normalised like the row's quantity), which the noise of `draw` is added to."""
-    from . import _sim
     from .problem import make_problem, predict
     from .tankdata import QUANTITIES, TankData
 
-    vessel = _sim.load_vessel(spec.vessel)
+    vessel = load_vessel(spec.vessel)
     truth = true_values(spec, vessel) if values is None else dict(values)
-    start = {n: float(np.asarray(getattr_path(vessel, n))) for n in spec.params}
+    start = {n: float(get_parameter(vessel, n)) for n in spec.params}
     template = TankData.from_rows(_template_rows(spec, float(vessel.speed)))
     # settings only matter for the nonlinear model (None otherwise, so the fit's compiled function is reused)
-    settings = _sim.settings(**spec.settings) if spec.model == "nonlinear" else None
+    settings = Settings(**spec.settings) if spec.model == "nonlinear" else None
     from .models import get_model
 
     model, prepare = get_model(spec.model)
@@ -202,22 +203,15 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     return (data, vessel, p) if with_prediction else (data, vessel)
 
 
-def getattr_path(obj, name):
-    for part in name.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
 def write_dataset(data, folder, name) -> list[str]:
     """CSV (+ JSON sidecar with units and metadata) and netCDF copies, written atomically."""
-    from .report import write_text_atomic
     from .tankdata import save_csv, save_netcdf
 
     csv_path = os.path.join(folder, f"{name}.csv")
     save_csv(data, csv_path)
     side = {"units": {"speed": "m/s", "omega": "rad/s", "amplitude": "m", "phase": "rad"},
             "metadata": {k: v for k, v in data.metadata.items() if k != "units"}}
-    write_text_atomic(os.path.join(folder, f"{name}.json"), json.dumps(side, indent=1) + "\n")
+    write_text(os.path.join(folder, f"{name}.json"), json.dumps(side, indent=1) + "\n")
     nc_path = os.path.join(folder, f"{name}.nc")
     save_netcdf(data, nc_path)
     return [csv_path, nc_path]

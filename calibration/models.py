@@ -21,6 +21,10 @@ from typing import Any
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
+from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
+from jaxses.equilibrium import equilibrium
+from jaxses.linear import calm_jacobian, equilibrium_forcing, linear_diagnostics
 
 __all__ = ["MODELS", "get_model", "LinearResponse", "LinearPoint", "linear_model", "linear_prepare"]
 
@@ -49,11 +53,7 @@ class LinearPoint(eqx.Module):
 
 def linear_prepare(vessel) -> LinearPoint:
     """Once per group: the calm-water equilibrium and the linear model's state matrix (frequency-free)."""
-    from jaxses.linear import calm_jacobian, equilibrium_forcing
-
-    from . import _sim
-
-    eq = _sim.equilibrium(vessel)
+    eq = equilibrium(vessel)
     return LinearPoint(eq=eq, jacobian=calm_jacobian(vessel, equilibrium_forcing(vessel, eq, 1.0, 0.0), eq,
                                                      radiation="exact"))
 
@@ -67,15 +67,10 @@ def linear_model(vessel, omega, amplitude, settings, point) -> LinearResponse:
     solution). In free mode the forces are not provided (NaN): fit motions and pressures. The output is
     linear in the amplitude (attribute linear_in_amplitude).
     """
-    import jax.numpy as jnp
-    from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
-    from jaxses.linear import equilibrium_forcing, linear_diagnostics
-
     eq = point.eq
-    mode = "free" if vessel.experiment == "free" else "captive"
     forcing = equilibrium_forcing(vessel, eq, omega, amplitude)
     y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation="exact", jacobian=point.jacobian)
-    if mode == "captive":
+    if forcing.mode == "captive":
         forces = jnp.stack([d_hat.force_z, d_hat.moment_y])
     else:
         forces = jnp.full(2, jnp.nan + 0j)

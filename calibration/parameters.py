@@ -12,8 +12,9 @@ Default bounds (none given): (0, inf) for a positive initial value, (-inf, 0) fo
 slope dQ/dp < 0), unbounded for zero.
 
 Parameters are addressed by dotted paths into the vessel pytree ("leakage.bow_coefficient",
-"fan_cushion.slope", "stern_seal.x_web", "speed"); `get_parameter` / `set_parameters` work for any
-equinox Module tree (the jaxses Vessel or a test stand-in) and with traced values under jit/grad.
+"fan_cushion.slope", "stern_seal.x_web", "speed"). The lookup is jaxses.get_parameter /
+jaxses.set_parameters (any equinox Module tree: the jaxses Vessel or a test stand-in; traced values under
+jit/grad); `get_parameter` / `set_parameters` here add that a fitted parameter is a scalar array.
 """
 
 from __future__ import annotations
@@ -22,42 +23,31 @@ import dataclasses
 import math
 from typing import Sequence
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxses.vessel import get_parameter as vessel_parameter
+from jaxses.vessel import set_parameters as set_vessel_parameters
+from jaxses.vessel_io import SCHEMA
 
 __all__ = ["ParameterSpec", "parse_parameter", "make_specs", "get_parameter", "set_parameters",
            "to_physical", "to_unconstrained"]
 
 
-def _resolve(tree, name):
-    obj = tree
-    for part in name.split("."):
-        if not hasattr(obj, part):
-            raise KeyError(f"unknown vessel parameter {name!r}: {type(obj).__name__} has no field {part!r}")
-        obj = getattr(obj, part)
-    return obj
-
-
 def get_parameter(tree, name: str):
-    """The scalar array at a dotted name; KeyError if absent or not a scalar array leaf."""
-    value = _resolve(tree, name)
-    if not (eqx.is_array(value) or isinstance(value, (float, np.floating))) or jnp.ndim(value) != 0:
-        raise KeyError(f"vessel parameter {name!r} is not a scalar array (it is {type(value).__name__} "
-                       f"with shape {getattr(value, 'shape', None)})")
+    """The scalar array at a dotted name (jaxses.get_parameter); KeyError naming the parameter if the path
+    does not exist or its leaf is not a scalar array. Checked by tests/test_calibration_fit.py."""
+    value = vessel_parameter(tree, name)
+    if jnp.ndim(value) != 0:
+        raise KeyError(f"vessel parameter {name!r} is not a scalar array (it has shape {jnp.shape(value)})")
     return value
 
 
 def set_parameters(tree, values: dict):
-    """A copy of tree with the named scalar leaves replaced (values may be traced)."""
-    names = list(values)
-    for n in names:
+    """A copy of tree with the named scalar leaves replaced (jaxses.set_parameters; values may be traced)."""
+    for n in values:
         get_parameter(tree, n)
-    if not names:
-        return tree
-    return eqx.tree_at(lambda t: [_resolve(t, n) for n in names], tree,
-                       [jnp.asarray(values[n], dtype=float) for n in names])
+    return set_vessel_parameters(tree, values) if values else tree
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,10 +134,6 @@ def parse_parameter(text: str, initial=None) -> ParameterSpec:
 
 def schema_bounds(name: str):
     """(lower, upper) of a jaxses vessel-file field (jaxses.vessel_io.SCHEMA), or None if unknown."""
-    try:
-        from jaxses.vessel_io import SCHEMA
-    except Exception:  # noqa: BLE001 - no simulator: no schema
-        return None
     sec, _, key = ("vessel.speed" if name == "speed" else name).partition(".")
     entry = SCHEMA.get((sec, key))
     return None if entry is None else (float(entry[1]), float(entry[2]))

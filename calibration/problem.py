@@ -35,25 +35,26 @@ from typing import Any, Callable, Optional
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import jaxses
 import numpy as np
+from jaxses.waves import wavenumber
 
 from .parameters import ParameterSpec, get_parameter, make_specs, set_parameters, to_physical, to_unconstrained
-from .tankdata import QUANTITIES, TankData, _wavenumber_np
+from .tankdata import QUANTITIES, TankData
 
 __all__ = ["Problem", "make_problem", "residuals", "loss", "loss_and_grad", "residual_jacobian", "predict",
-           "frequency_range", "default_model"]
+           "frequency_range", "default_model", "group_vessel"]
 
 
 def default_model():
     """(model, prepare) for the jaxses simulator: model(vessel, omega, A, settings, eq) = jaxses.response with
     the calm-water equilibrium eq = prepare(vessel) = jaxses.equilibrium(vessel) solved ONCE per group (outside
-    the vmap over conditions) instead of once per condition. Imported lazily."""
-    from . import _sim
+    the vmap over conditions) instead of once per condition."""
 
     def model(vessel, omega, amplitude, settings, eq):
-        return _sim.response(vessel, omega, amplitude, settings, eq=eq)
+        return jaxses.response(vessel, omega, amplitude, settings, eq=eq)
 
-    return model, _sim.equilibrium
+    return model, jaxses.equilibrium
 
 
 def _env(vessel, name, default):
@@ -174,11 +175,11 @@ def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = 
     specs = make_specs(vessel, params)
     z0 = to_unconstrained(specs, [float(get_parameter(vessel, s.name)) for s in specs])
     g, depth = _env(vessel, "g", 9.81), _depth(vessel)
-    n = len(data)
     amp = np.array(data.amplitude, dtype=float)
-    for i in range(n):
-        if not np.isfinite(amp[i]):
-            amp[i] = data.steepness[i] / _wavenumber_np(float(data.omega[i]), depth, g)
+    given_by_steepness = ~np.isfinite(amp)
+    if np.any(given_by_steepness):  # A = kA / k, k from omega^2 = g k tanh(k h) (jaxses.waves.wavenumber)
+        k = np.asarray(wavenumber(np.asarray(data.omega[given_by_steepness], dtype=float), depth, g), dtype=float)
+        amp[given_by_steepness] = data.steepness[given_by_steepness] / k
     mode = np.where([QUANTITIES[q].kind == "mean" for q in data.quantity], 2,
                     np.where(np.isfinite(data.phase) & use_phase, 0, 1))
     phase = np.where(mode == 0, data.phase, 0.0)
@@ -230,7 +231,9 @@ def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = 
                    specs=specs, model=model, prepare=prepare, settings=settings)
 
 
-def _group_vessel(vessel, group):
+def group_vessel(vessel, group):
+    """The vessel a group's rows are simulated with: its experiment set to the group's and its speed to the
+    group's speed [m/s] (the vessel itself where both already agree)."""
     v = vessel
     if getattr(v, "experiment", group.experiment) != group.experiment:
         v = dataclasses.replace(v, experiment=group.experiment)
@@ -245,7 +248,7 @@ def _group_vessel(vessel, group):
 
 def _group_predictions(problem: Problem, vessel, group: _Group):
     """Complex predictions for the group's rows (normalised as each row's quantity says)."""
-    v = _group_vessel(vessel, group)
+    v = group_vessel(vessel, group)
     settings = problem.settings
     aux = problem.prepare(v) if problem.prepare is not None else None
 

@@ -1,8 +1,8 @@
 """Fit reports: parameter table (value, standard error, true value where known), correlations, data-vs-model
 plots per experiment, quantity and wave amplitude (or steepness), and the fitted vessel file.
 
-Every file is written to a temporary name in the target folder and renamed with os.replace, so an
-interrupted run never leaves a half-written result.
+Every file is written through jaxses._files.atomic_file (a temporary file in the target folder, fsync,
+os.replace), so an interrupted run never leaves a half-written result.
 """
 
 from __future__ import annotations
@@ -10,32 +10,18 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 
 import numpy as np
+from jaxses import vessel_io
+from jaxses._files import atomic_file, write_text
 
 from .fit import FitResult
 from .problem import Problem, predict
-from .tankdata import QUANTITIES, TankData, _UNIT_FACTORS
+from .tankdata import QUANTITIES, TankData, unit_factor
 from .uncertainty import Uncertainty
 
-__all__ = ["parameter_table", "format_table", "write_text_atomic", "write_report", "plot_fit",
+__all__ = ["parameter_table", "format_table", "write_report", "plot_fit",
            "save_fitted_vessel", "report_dict", "unwrap_phase", "nearest_branch"]
-
-
-def write_text_atomic(path, text: str):
-    """Write text to path via a temporary file in the same folder and os.replace."""
-    path = os.fspath(path)
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix="." + os.path.basename(path),
-                               suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def parameter_table(result: FitResult, unc: Uncertainty, initial: dict, true: dict | None = None) -> list[dict]:
@@ -118,14 +104,14 @@ def write_report(path, problem: Problem, data: TankData, result: FitResult, unc:
     if unc.messages:
         lines += ["", "WARNINGS:"] + [f"  {m}" for m in unc.messages]
     text = "\n".join(lines) + "\n"
-    write_text_atomic(path, text)
+    write_text(path, text)
     return text
 
 
 def _display_factor(data: TankData, q: str) -> tuple[float, str]:
     units = data.unit[data.quantity == q]
     u = units[0] if len(units) else QUANTITIES[q].unit
-    return _UNIT_FACTORS[QUANTITIES[q].unit].get(u, 1.0), u
+    return unit_factor(q, u), u
 
 
 def unwrap_phase(phase) -> np.ndarray:
@@ -200,11 +186,9 @@ def plot_fit(problem: Problem, data: TankData, z, folder, *, z_initial=None, pre
             axes[-1, 0].set_xlabel("wave frequency omega [rad/s]")
             fig.tight_layout()
             path = os.path.join(folder, f"{prefix}_{exp}_{q}.png")
-            fd, tmp = tempfile.mkstemp(dir=folder, prefix=".plot", suffix=".png")
-            os.close(fd)
-            fig.savefig(tmp, dpi=110)
+            with atomic_file(path) as tmp:
+                fig.savefig(tmp, format="png", dpi=110)
             plt.close(fig)
-            os.replace(tmp, path)
             paths.append(path)
     return paths
 
@@ -219,13 +203,11 @@ def save_fitted_vessel(vessel_name_or_path, values: dict, path, source: str) -> 
     a [fitted] table of "dotted.name" = value.
     """
     try:
-        from jaxses import vessel_io
-
         data = vessel_io.read_vessel_dict(vessel_name_or_path)
-    except (ImportError, AttributeError, ValueError, FileNotFoundError, OSError):
+    except (AttributeError, ValueError, FileNotFoundError, OSError):  # not a jaxses vessel file
         lines = [f"# {source}", f"# base vessel: {vessel_name_or_path}", "[fitted]"]
         lines += [f'"{k}" = {float(v)!r}' for k, v in values.items()]
-        write_text_atomic(path, "\n".join(lines) + "\n")
+        write_text(path, "\n".join(lines) + "\n")
         return os.fspath(path)
     file_values, other = {}, {}
     for k, v in values.items():
@@ -237,6 +219,6 @@ def save_fitted_vessel(vessel_name_or_path, values: dict, path, source: str) -> 
     if other:
         with open(path) as f:
             text = f.read()
-        write_text_atomic(path, "# fitted values of derived fields (not vessel-file fields): "
+        write_text(path, "# fitted values of derived fields (not vessel-file fields): "
                           + json.dumps(other) + "\n" + text)
     return os.fspath(path)

@@ -41,7 +41,11 @@ import dataclasses
 import json
 import math
 import os
+
 import numpy as np
+from jaxses._files import atomic_file
+from jaxses.vessel import EXPERIMENTS
+from jaxses.waves import breaking_steepness, wavenumber
 
 __all__ = [
     "QUANTITIES",
@@ -54,9 +58,11 @@ __all__ = [
     "load_netcdf",
     "save_csv",
     "save_netcdf",
+    "UNIT_FACTORS",
+    "unit_factor",
 ]
 
-EXPERIMENTS = ("free", "captive", "forced_heave", "forced_pitch")
+# EXPERIMENTS (the experiment names a row may give) is jaxses.vessel.EXPERIMENTS, the vessel's own list
 _EXPERIMENT_ALIASES = {"captive_wave_force": "captive", "wave_force": "captive", "free_sailing": "free"}
 
 
@@ -100,7 +106,7 @@ QUANTITIES = {
 }
 
 # unit -> factor to SI, per SI unit
-_UNIT_FACTORS = {
+UNIT_FACTORS = {
     "m": {"m": 1.0, "cm": 1e-2, "mm": 1e-3},
     "rad": {"rad": 1.0, "deg": math.pi / 180.0},
     "Pa": {"Pa": 1.0, "kPa": 1e3, "hPa": 1e2, "mbar": 1e2},
@@ -118,8 +124,19 @@ _COLUMN_UNITS = {"speed": "m/s", "omega": "rad/s", "amplitude": "m", "phase": "r
 REQUIRED = ("vessel", "experiment", "speed", "omega", "quantity", "value", "uncertainty")
 OPTIONAL = ("amplitude", "steepness", "phase", "unit", "run", "note", "comment")
 
-# Miche's breaking limit in deep water, kA <= 0.142 pi (docs/design.md; jaxses.waves.breaking_steepness)
-MAX_STEEPNESS = 0.142 * math.pi
+# the largest steepness kA of any row: Miche's breaking limit in deep water (jaxses.waves.breaking_steepness;
+# there it does not depend on k). Rows in finite depth h are held to the limit at their k h in `_Table.finish`.
+MAX_STEEPNESS = float(breaking_steepness(math.inf))
+
+
+def unit_factor(quantity: str, unit: str) -> float:
+    """The SI value of one `unit` of `quantity` (a QUANTITIES name), e.g. unit_factor("heave", "mm") = 1e-3;
+    ValueError naming the quantity if the unit is not one of UNIT_FACTORS for its SI unit.
+    Checked by tests/test_calibration_data.py."""
+    factors = UNIT_FACTORS[QUANTITIES[quantity].unit]
+    if unit not in factors:
+        raise ValueError(f"unit {unit!r} is not allowed for {quantity}; allowed: {', '.join(factors)}")
+    return factors[unit]
 
 
 class TankDataError(ValueError):
@@ -268,7 +285,7 @@ class _Table:
                              "quantity")
         q = QUANTITIES[qname]
         unit = self.text(rec.get("unit"), row, line, "unit", required=False) or units.get(qname, q.unit)
-        factors = _UNIT_FACTORS[q.unit]
+        factors = UNIT_FACTORS[q.unit]
         if unit not in factors:
             raise self.error(f"unit {unit!r} is not allowed for {qname}; allowed: {', '.join(factors)}", row,
                              line, "unit")
@@ -297,6 +314,9 @@ class _Table:
         if not self.where:
             raise TankDataError("no data rows", source=self.source)
         c = self.cols
+        # k of every row from omega^2 = g k tanh(k h) (jaxses.waves.wavenumber) and its breaking limit
+        k_rows = np.asarray(wavenumber(np.asarray(c["omega"], dtype=float), depth, g), dtype=float)
+        limit_rows = np.broadcast_to(np.asarray(breaking_steepness(k_rows, depth), dtype=float), k_rows.shape)
         for i, (row, line) in enumerate(self.where):
             if vessel_name is not None and c["vessel"][i].lower() != vessel_name.lower():
                 raise self.error(f"vessel {c['vessel'][i]!r} does not match the vessel being fitted "
@@ -306,15 +326,17 @@ class _Table:
                 if not (lo <= c["omega"][i] <= hi):
                     raise self.error(f"omega = {c['omega'][i]:.4g} rad/s is outside the vessel's range "
                                      f"[{lo:.4g}, {hi:.4g}] rad/s", row, line, "omega")
-            amp, steep, w = c["amplitude"][i], c["steepness"][i], c["omega"][i]
-            k = _wavenumber_np(w, depth, g)
+            amp, steep = c["amplitude"][i], c["steepness"][i]
+            k, limit = float(k_rows[i]), float(limit_rows[i])
             if not math.isnan(amp) and not math.isnan(steep) and abs(k * amp - steep) > 1e-3 * steep + 1e-9:
                 raise self.error(f"amplitude {amp} m and steepness {steep} disagree (k A = {k * amp:.4g})",
                                  row, line, "steepness")
-            if not math.isnan(amp) and k * amp > MAX_STEEPNESS * math.tanh(k * depth if math.isfinite(depth)
-                                                                          else math.inf):
-                raise self.error(f"amplitude {amp} m gives kA = {k * amp:.3g} above the breaking limit", row,
-                                 line, "amplitude")
+            if not math.isnan(amp) and k * amp > limit:
+                raise self.error(f"amplitude {amp} m gives kA = {k * amp:.3g} above the breaking limit "
+                                 f"0.142 pi tanh(kh) = {limit:.3g}", row, line, "amplitude")
+            if math.isnan(amp) and steep > limit:
+                raise self.error(f"steepness kA = {steep:.3g} is above the breaking limit 0.142 pi tanh(kh) = "
+                                 f"{limit:.3g} at depth {depth:g} m", row, line, "steepness")
         arrays = {k: np.asarray(v, dtype=object if k in ("vessel", "experiment", "quantity", "unit", "run")
                                 else float) for k, v in c.items()}
         for k in ("vessel", "experiment", "quantity", "unit", "run"):
@@ -328,23 +350,11 @@ def _column_factor(column, units):
     unit = units.get(column, _COLUMN_UNITS[column])
     if column == "omega" and unit == "Hz":
         return 2 * math.pi
-    table = _UNIT_FACTORS[_COLUMN_UNITS[column]]
+    table = UNIT_FACTORS[_COLUMN_UNITS[column]]
     if unit not in table:
         raise TankDataError(f"unit {unit!r} not allowed for column {column!r}; allowed: {', '.join(table)}",
                             column=column)
     return table[unit]
-
-
-def _wavenumber_np(omega, depth, g):
-    """k from omega^2 = g k tanh(k h) by Newton (NumPy; deep water k = omega^2/g)."""
-    k = omega**2 / g
-    if not math.isfinite(depth):
-        return k
-    k = max(k, omega / math.sqrt(g * depth))
-    for _ in range(50):
-        t = math.tanh(k * depth)
-        k -= (g * k * t - omega**2) / (g * t + g * k * depth * (1 - t * t))
-    return k
 
 
 def _parse_units(text, source):
@@ -368,9 +378,9 @@ def _check_units(units, source):
             except TankDataError as e:
                 raise TankDataError(str(e), source=source, column=k) from None
         elif k in QUANTITIES:
-            if u not in _UNIT_FACTORS[QUANTITIES[k].unit]:
+            if u not in UNIT_FACTORS[QUANTITIES[k].unit]:
                 raise TankDataError(f"unit {u!r} not allowed for {k}; allowed: "
-                                    f"{', '.join(_UNIT_FACTORS[QUANTITIES[k].unit])}", source=source, column=k)
+                                    f"{', '.join(UNIT_FACTORS[QUANTITIES[k].unit])}", source=source, column=k)
         else:
             raise TankDataError(f"units header names unknown column or quantity {k!r}", source=source)
 
@@ -504,25 +514,18 @@ def load(path, **kwargs) -> TankData:
 
 
 # ----------------------------------------------------------------------------------------------------
-# writers (atomic: temp file + os.replace)
-
-
-def _si_to_unit(data, i):
-    q = QUANTITIES[data.quantity[i]]
-    return _UNIT_FACTORS[q.unit].get(data.unit[i], 1.0)
+# writers (atomic: jaxses._files.atomic_file)
 
 
 def save_csv(data: TankData, path, *, digits=10):
     """Write TankData as CSV (SI units, except value/uncertainty in each row's unit) with a units header
-    and the metadata as '# key: json' lines. Written to a temporary file and renamed (atomic)."""
-    path = os.fspath(path)
-    tmp = path + ".tmp"
+    and the metadata as '# key: json' lines, atomically (jaxses._files.atomic_file)."""
     fmt = f"{{:.{digits}g}}"
 
     def num(x):
         return "" if not np.isfinite(x) else fmt.format(x)
 
-    with open(tmp, "w", newline="") as f:
+    with atomic_file(path) as tmp, open(tmp, "w", newline="") as f:
         f.write("# jaxses tank data (format: calibration/tankdata.py)\n")
         f.write("# units: speed=m/s, omega=rad/s, amplitude=m, phase=rad\n")
         for k, v in data.metadata.items():
@@ -533,20 +536,18 @@ def save_csv(data: TankData, path, *, digits=10):
         w.writerow(["vessel", "experiment", "speed", "omega", "amplitude", "steepness", "quantity", "value",
                     "phase", "uncertainty", "unit", "run"])
         for i in range(len(data)):
-            fac = _si_to_unit(data, i)
+            fac = unit_factor(data.quantity[i], data.unit[i])
             w.writerow([data.vessel[i], data.experiment[i], num(data.speed[i]), num(data.omega[i]),
                         num(data.amplitude[i]), num(data.steepness[i]), data.quantity[i],
                         num(data.value[i] / fac), num(data.phase[i]), num(data.uncertainty[i] / fac),
                         data.unit[i], data.run[i]])
-    os.replace(tmp, path)
 
 
 def save_netcdf(data: TankData, path):
-    """Write TankData as netCDF (the layout load_netcdf reads); atomic via temp file + os.replace."""
+    """Write TankData as netCDF (the layout load_netcdf reads), atomically (jaxses._files.atomic_file)."""
     import xarray as xr
 
-    path = os.fspath(path)
-    fac = np.array([_si_to_unit(data, i) for i in range(len(data))])
+    fac = np.array([unit_factor(data.quantity[i], data.unit[i]) for i in range(len(data))])
     ds = xr.Dataset(
         {
             "vessel": ("row", data.vessel.astype(str)),
@@ -565,9 +566,8 @@ def save_netcdf(data: TankData, path):
         attrs={"metadata": json.dumps({k: v for k, v in data.metadata.items() if k != "units"}),
                "format": "jaxses tank data (calibration/tankdata.py)"},
     )
-    tmp = path + ".tmp"
-    ds.to_netcdf(tmp)
-    os.replace(tmp, path)
+    with atomic_file(path) as tmp:
+        ds.to_netcdf(tmp)
 
 
 def dataset_summary(data: TankData) -> str:

@@ -6,7 +6,7 @@ draw by the best of several starts."""
 import numpy as np
 import pytest
 
-from calibration import _sim, coverage, models
+from calibration import coverage, make_datasets, models
 from calibration.fit import FitOptions, fit
 from calibration.make_datasets import DATASETS, DatasetSpec, synthesize
 from calibration.problem import make_problem
@@ -23,7 +23,7 @@ SPEC = DatasetSpec(
 @pytest.fixture()
 def toy_set(monkeypatch):
     monkeypatch.setitem(models.MODELS, "linear", lambda: (toy_response, None))
-    monkeypatch.setattr(_sim, "load_vessel", lambda name: toy_vessel())
+    monkeypatch.setattr(make_datasets, "load_vessel", lambda name: toy_vessel())
     monkeypatch.setitem(DATASETS, SPEC.name, SPEC)
     return SPEC
 

@@ -149,3 +149,58 @@ def test_bad_units_header(tmp_path):
     p = write(tmp_path, [HEADER.replace("phase", "phse")] + GOOD_ROWS)
     with pytest.raises(TankDataError, match="unknown column 'phse'"):
         load_csv(p)
+
+
+def test_wavenumber_breaking_limit_and_experiments_are_jaxses_own(tmp_path):
+    """The tank-data checks use jaxses.waves.wavenumber (exact at finite depth), jaxses.waves.breaking_steepness
+    and jaxses.vessel.EXPERIMENTS: at h = 2.3 m an amplitude/steepness pair consistent with the finite-depth k
+    loads while the deep-water k would reject it, a steepness above Miche's finite-depth limit (but below the
+    deep-water one) is refused naming the column, and the experiment list is the vessel's."""
+    import jax.numpy as jnp
+
+    from calibration import tankdata
+    from jaxses.vessel import EXPERIMENTS
+    from jaxses.waves import breaking_steepness, wavenumber
+
+    assert tankdata.EXPERIMENTS is EXPERIMENTS
+    assert tankdata.MAX_STEEPNESS == float(breaking_steepness(math.inf))
+    depth, omega, amp = 2.3, 1.2, 0.05
+    k = float(wavenumber(jnp.asarray(omega), depth, 9.81))
+    assert abs(k - omega**2 / 9.81) > 0.1 * k  # finite depth matters here
+    head = "vessel,experiment,speed,omega,amplitude,steepness,quantity,value,uncertainty"
+    ok = write(tmp_path, [head, f"DUTSES,free,1.0,{omega},{amp},{k * amp!r},heave,0.01,0.001"], "ok.csv")
+    d = load_csv(ok, depth=depth)
+    assert d.steepness[0] == k * amp
+    with pytest.raises(TankDataError, match="disagree"):
+        load_csv(ok)  # deep water: k = omega^2/g does not match the stated steepness
+    # omega = 0.6 rad/s at h = 2.3 m: the limit 0.142 pi tanh(kh) is about half the deep-water one
+    k2 = float(wavenumber(jnp.asarray(0.6), depth, 9.81))
+    limit = float(breaking_steepness(k2, depth))
+    steep = 0.5 * (limit + tankdata.MAX_STEEPNESS)
+    bad = write(tmp_path, [head, f"DUTSES,free,1.0,0.6,,{steep},heave,0.01,0.001"], "bad.csv")
+    load_csv(bad)  # below the deep-water limit
+    with pytest.raises(TankDataError, match=f"breaking limit.*{limit:.3g}") as e:
+        load_csv(bad, depth=depth)
+    assert e.value.column == "steepness" and e.value.row == 1
+
+
+def test_unit_factor_and_writers_leave_no_temporary_file(tmp_path):
+    """tankdata.unit_factor is the one unit table lookup (the report's display units use it); a write that
+    fails half way leaves the previous file and no temporary file (jaxses._files.atomic_file)."""
+    import dataclasses
+
+    from calibration.tankdata import unit_factor
+
+    assert unit_factor("heave", "mm") == 1e-3 and unit_factor("pitch", "deg") == math.pi / 180.0
+    with pytest.raises(ValueError, match="not allowed for heave"):
+        unit_factor("heave", "furlong")
+    d = load_csv(write(tmp_path, [HEADER] + GOOD_ROWS))
+    target = tmp_path / "out.csv"
+    save_csv(d, target)
+    before = target.read_bytes()
+    broken = dataclasses.replace(d, unit=np.array(["N", "parsec", "N"]))  # the second row fails mid-write
+    for save, name in ((save_csv, "out.csv"), (save_netcdf, "out.nc")):
+        with pytest.raises(ValueError, match="parsec"):
+            save(broken, tmp_path / name)
+    assert target.read_bytes() == before
+    assert not [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")]

@@ -371,7 +371,7 @@ def test_resume_equals_uninterrupted(tmp_path, noisy, optimizer):
     # a hard failure in the second start: only the last periodic (or start-of-run) checkpoint survives
     with pytest.raises(_Stop):
         fit(pr, FitOptions(**kw, checkpoint=ck, resume=True), callback=interrupt_at(1, second, _Stop()))
-    assert not (tmp_path / f"{optimizer}.npz.tmp").exists()
+    assert not [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
     res = fit(pr, FitOptions(**kw, checkpoint=ck, resume=True))
     assert len(res.starts) == 2
     for a, b in zip(ref.starts, res.starts):
@@ -479,3 +479,45 @@ def test_lm_rosenbrock_iterations_and_optimum():
     np.testing.assert_allclose(x, [1.0, 1.0], atol=1e-8)
     np.testing.assert_allclose(x, ls.x, atol=1e-8)
     assert res.iterations <= 35, msg
+
+
+def test_parameter_lookup_is_jaxses_own():
+    """calibration.parameters looks parameters up with jaxses.get_parameter / jaxses.set_parameters (one
+    dotted-name rule): the same leaf, the same error for a missing field, the same replaced tree; it only adds
+    that a fitted parameter is a scalar."""
+    import jaxses
+
+    v = toy_vessel()
+    for name in ("body.mass", "environment.g", "leak", "speed"):
+        assert get_parameter(v, name) is jaxses.get_parameter(v, name)
+    for bad in ("body.nope", "nope.mass"):
+        with pytest.raises(KeyError) as ours:
+            get_parameter(v, bad)
+        with pytest.raises(KeyError) as theirs:
+            jaxses.get_parameter(v, bad)
+        assert str(ours.value) == str(theirs.value)
+    a = set_parameters(v, {"body.mass": 7.0, "leak": 0.25})
+    b = jaxses.set_parameters(v, {"body.mass": 7.0, "leak": 0.25})
+    assert bool(eqx.tree_equal(a, b))
+    with pytest.raises(KeyError, match="not a scalar"):
+        get_parameter(eqx.tree_at(lambda t: t.leak, v, jnp.ones(3)), "leak")
+
+
+def test_amplitude_from_steepness_uses_the_finite_depth_wavenumber():
+    """A row given by its steepness kA is simulated at A = kA / k with k = jaxses.waves.wavenumber at the
+    vessel's depth (here h = 2 m, where k differs from omega^2/g by up to 30 %)."""
+    from jaxses.waves import wavenumber
+
+    class DepthEnv(eqx.Module):
+        g: jax.Array
+        rho_water: jax.Array
+        depth: float = eqx.field(static=True, default=2.0)
+
+    v = dataclasses.replace(toy_vessel(), environment=DepthEnv(jnp.asarray(9.81), jnp.asarray(1025.0)))
+    omega = np.array([1.0, 2.0, 3.0])
+    d = TankData.from_rows([dict(vessel="TOY", experiment="free", speed=2.0, omega=w, steepness=0.02,
+                                 quantity="heave", value=0.01, uncertainty=0.001) for w in omega], depth=2.0)
+    pr = make_problem(d, v, ["leak"], model=toy_response)
+    k = np.asarray(wavenumber(jnp.asarray(omega), 2.0, 9.81))
+    assert np.max(np.abs(k / (omega**2 / 9.81) - 1.0)) > 0.1
+    np.testing.assert_allclose(np.asarray(pr.groups[0].row_amplitude), 0.02 / k, rtol=1e-14)

@@ -34,9 +34,9 @@ def _settings(data):
     """jaxses.Settings for the nonlinear model, None for the linear one (it has none)."""
     if data.metadata.get("model", "nonlinear") != "nonlinear":
         return None
-    from calibration import _sim
+    from jaxses import Settings
 
-    return _sim.settings(**data.metadata["settings"])
+    return Settings(**data.metadata["settings"])
 
 
 @pytest.mark.parametrize("name", sorted(DATASETS))
@@ -201,3 +201,19 @@ def test_resume_equals_uninterrupted_jaxses(tmp_path):
     res = calibration.fit(pr, calibration.FitOptions(**kw, checkpoint=ck, resume=True))
     np.testing.assert_array_equal(res.z, ref.z)
     assert res.best.loss_history == ref.best.loss_history
+
+
+def test_calibration_imports_jaxses_directly_and_no_private_names():
+    """Every calibration module imports what it uses by its public name (no `from x import _name`, no
+    indirection module looking jaxses up), so a helper has one home and one name."""
+    import ast
+    import pathlib
+
+    offenders = []
+    for f in sorted(pathlib.Path(calibration.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+                offenders += [f"{f.name}: from {node.module or '.'} import {a.name}" for a in node.names
+                              if a.name.startswith("_")]
+    assert not offenders, offenders
+    assert calibration.load_vessel is __import__("jaxses").load_vessel

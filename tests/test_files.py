@@ -1,6 +1,8 @@
 """jaxses._files: the atomic writer every result file goes through, and the one complex-netCDF convention."""
 
 import os
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +10,9 @@ import xarray as xr
 
 from jaxses import _files, hydro, hydro_data
 from jaxses._files import atomic_file, merge_complex, split_complex, write_text
+
+ROOT = Path(__file__).resolve().parents[1]
+
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs /proc to name the fsynced file")
 def test_atomic_file_replaces_fsyncs_and_sets_permissions(tmp_path, monkeypatch):
@@ -44,6 +49,21 @@ def test_atomic_file_leaves_nothing_behind_on_error(tmp_path):
             raise RuntimeError("half way")
     assert path.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["out.bin"]
+
+
+def test_no_other_atomic_writer_in_the_packages():
+    """Every file of jaxses and calibration that replaces a file does it through jaxses._files: no other
+    os.replace / os.rename / mkstemp / "+ '.tmp'" in the source (a second writer would diverge again)."""
+    pattern = re.compile(r"os\.replace\(|os\.rename\(|mkstemp\(|\+ ?[\"']\.tmp[\"']")
+    offenders = []
+    for pkg in ("jaxses", "calibration"):
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            if f.name == "_files.py":
+                continue
+            for no, line in enumerate(f.read_text().splitlines(), start=1):
+                if pattern.search(line):
+                    offenders.append(f"{f.relative_to(ROOT)}:{no}: {line.strip()}")
+    assert not offenders, "\n".join(offenders)
 
 
 def _complex_dataset():
