@@ -87,3 +87,15 @@ def test_bad_wave_inputs():
         check_wave_inputs([1.0], speed=20.0, heading="following")
     with pytest.raises(ValueError, match="heading"):
         check_wave_inputs([1.0], heading="beam")
+
+
+@pytest.mark.parametrize("depth", [0.5, 2.3, 30.0, math.inf])
+def test_panel_method_wavenumber_agrees(depth):
+    """jaxses.hydro.wavenumber (the panel method's float Newton, jaxses/hydro/_freesurface.py) gives
+    jaxses.waves.wavenumber to 1e-14 relative, from shallow to deep water (the two must not diverge)."""
+    from jaxses.hydro import wavenumber as hydro_wavenumber
+
+    omega = np.linspace(0.05, 15.0, 60)
+    k = np.asarray(wavenumber(jnp.asarray(omega), depth))
+    k_hydro = np.array([hydro_wavenumber(float(w), depth) for w in omega])
+    np.testing.assert_allclose(k_hydro, k, rtol=1e-14)
