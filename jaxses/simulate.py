@@ -35,6 +35,7 @@ are recorded at `samples_per_period` points each.
 from __future__ import annotations
 
 import math
+import warnings
 
 import diffrax
 import equinox as eqx
@@ -236,11 +237,27 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its)[1]
 
     def at_end(t, z, args):
-        # the final time (the event time when a terminating event fires) and the bag's status there
-        return t, bag_at(t, z).status
+        # the final time (the event time when a terminating event fires) and the bag's status there (as a
+        # float: diffrax fills its output buffers with inf before the save, which an integer cannot hold)
+        return t, bag_at(t, z).status.astype(jnp.float64)
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
-    sol = diffrax.diffeqsolve(
+    with warnings.catch_warnings():
+        # The state is real; the complex leaves of args are constant tables (hull excitation, water
+        # compliance, the forced motion's amplitude) that are only read, never integrated, so diffrax's
+        # warning about complex states does not apply.
+        warnings.filterwarnings("ignore", message="Complex dtype support in Diffrax", category=UserWarning)
+        sol = _solve(f, settings, t1, T, z0, args, ts, save, at_end, left_physics, left_bag_model)
+    event = sol.result == diffrax.RESULTS.event_occurred
+    ok = sol.result == diffrax.RESULTS.successful
+    bag_event = event & sol.event_mask[1]
+    return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], event & sol.event_mask[0],
+                     bag_event, sol.ys[1][0][0], jnp.where(bag_event, sol.ys[1][1][0], 0.0).astype(jnp.int32))
+
+
+def _solve(f, settings, t1, T, z0, args, ts, save, at_end, left_physics, left_bag_model):
+    """diffrax.diffeqsolve of the scaled system z' = f(t, z) from 0 to t1 (`simulate`)."""
+    return diffrax.diffeqsolve(
         diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, t1, T / settings.samples_per_period, z0, args,
         # the recorded outputs, and the final time and bag status
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts, fn=save), diffrax.SubSaveAt(t1=True, fn=at_end)]),
@@ -251,11 +268,6 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         max_steps=settings.max_steps, throw=False, event=diffrax.Event((left_physics, left_bag_model)),
         adjoint=_adjoint(settings),
     )
-    event = sol.result == diffrax.RESULTS.event_occurred
-    ok = sol.result == diffrax.RESULTS.successful
-    bag_event = event & sol.event_mask[1]
-    return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], event & sol.event_mask[0],
-                     bag_event, sol.ys[1][0][0], jnp.where(bag_event, sol.ys[1][1][0], 0))
 
 
 def _adjoint(settings: Settings):
