@@ -25,12 +25,25 @@ def box(L=2.0, B=1.0, T=0.5, F=0.0, nx=8, ny=4, nz=4, xc=0.0, yc=0.0, deck=True)
 
 
 def tri(v):
-    """Each quad split into two triangles (0, 1, 2) and (0, 2, 3), repeated last corner
-    (triangles kept)."""
+    """Each quad split into two triangles (repeated last corner; triangles kept), along the
+    diagonal whose triangles' normals stay closest to the quad's (as a CAD export would)."""
     q = ~np.all(v[:, 2] == v[:, 3], axis=1)
-    a = np.stack([v[:, 0], v[:, 1], v[:, 2], v[:, 2]], axis=1)
-    b = np.stack([v[q, 0], v[q, 2], v[q, 3], v[q, 3]], axis=1)
-    return np.concatenate([a, b])
+    n = np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1])
+
+    def unit(a):
+        return a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-300)
+
+    def pair(i, j, k, l):
+        t1 = np.stack([v[:, i], v[:, j], v[:, k], v[:, k]], axis=1)
+        t2 = np.stack([v[:, i], v[:, k], v[:, l], v[:, l]], axis=1)
+        c = [np.sum(unit(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])) * unit(n), axis=1) for t in (t1, t2)]
+        return t1, t2, np.minimum(*c)
+
+    a1, a2, ca = pair(0, 1, 2, 3)
+    b1, b2, cb = pair(1, 2, 3, 0)
+    use_b = (cb > ca)[:, None, None]
+    t1, t2 = np.where(use_b, b1, a1), np.where(use_b, b2, a2)
+    return np.concatenate([np.where(q[:, None, None], t1, v), t2[q]])
 
 
 def test_clip_box_reaching_above():
@@ -182,6 +195,7 @@ def _hulme(K, n_polar, **kw):
 @pytest.mark.parametrize("K", sorted(HULME))
 def test_raw_hemisphere_hulme(K):
     """24 x 32 raw panels, desingularise = 2 (the polar grid from the mesh's circular
-    waterline). Measured (A, B): see the report in docs/design.md 3.5.1; within 2%."""
+    waterline; the same grid as the parametric hemisphere's). Measured (A, B): K=0.1 +0.92%,
+    +1.25%; K=0.5 +1.02%, +0.74%; K=1 +1.36%, +0.13%; K=2 +1.68%, -0.38%; K=3 +1.77%, +0.09%."""
     ea, eb = _hulme(K, 24, desingularise=2.0)
     assert abs(ea) < 0.02 and abs(eb) < 0.02

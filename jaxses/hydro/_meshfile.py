@@ -24,13 +24,14 @@ log = logging.getLogger("jaxses.hydro")
 
 
 def _fmt(p) -> str:
-    """Coordinates for an error message, rounded to 1e-9 m."""
+    """Coordinates for an error message, rounded to 1e-9 m (tests/test_hydro_meshfile.py, the error tests)."""
     return "(" + ", ".join(f"{round(float(c), 9) + 0.0:.6g}" for c in p) + ")"
 
 
 def mirrored_panels(v: np.ndarray, axis: int = 1) -> np.ndarray:
     """Panels (n, 4, 3) [m] reflected in the plane coordinate ``axis`` = 0 (1: y = 0,
-    0: x = 0), corner order reversed so that the normals still point out of the body."""
+    0: x = 0), corner order reversed so that the normals still point out of the body
+    (tests/test_hydro_meshfile.py: half hulls, GDF)."""
     s = np.ones(3)
     s[axis] = -1.0
     return (v * s)[:, ::-1, :]
@@ -105,7 +106,8 @@ def hull_mesh(vertices, *, half: bool | None = None, tol: float | None = None) -
 
 
 def _is_open_half(v, tol) -> bool:
-    """Whether a mesh in y >= 0 has boundary edges below the waterline, all on y = 0."""
+    """Whether a mesh in y >= 0 has boundary edges below the waterline, all on y = 0
+    (tests/test_hydro_meshfile.py::test_half_hull_open_along_centreplane_is_mirrored)."""
     if np.any(v[:, :, 1] < -tol):
         return False
     edges, _, pts, _, _ = boundary_edges(v, tol)
@@ -141,7 +143,8 @@ def read_gdf(path: str) -> tuple[np.ndarray, int, int]:
 
 def panels_from_meshio(m) -> np.ndarray:
     """Panels (n, 4, 3) [m] of a meshio.Mesh's triangle and quad cells (a triangle repeats
-    its last corner); points and line cells are ignored, other surface cells refused."""
+    its last corner); points and line cells are ignored, other surface cells refused
+    (tests/test_hydro_meshfile.py: file round trips)."""
     pts = np.asarray(m.points, dtype=float)
     if pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(len(pts))])
@@ -162,7 +165,8 @@ def panels_from_meshio(m) -> np.ndarray:
 def read_hull(path: str, *, half: bool | None = None) -> Mesh:
     """Read a hull mesh file into a solver-ready `Mesh` (`hull_mesh`): GDF by its extension
     (.gdf; ISY = 1 mirrors about y = 0, ISX = 1 about x = 0), any other through meshio
-    (format from the extension). ``half`` as in `hull_mesh`."""
+    (format from the extension). ``half`` as in `hull_mesh`. Tested in tests/test_hydro_meshfile.py
+    (OBJ, VTK, STL, GDF)."""
     if not os.path.exists(path):
         raise ValueError(f"mesh file {path!r} not found")
     if path.lower().endswith(".gdf"):
@@ -175,7 +179,8 @@ def read_hull(path: str, *, half: bool | None = None) -> Mesh:
     import meshio
 
     try:
-        m = meshio.read(path)
+        with np.errstate(over="ignore"):           # meshio's STL binary/ASCII sniffing overflows harmlessly
+            m = meshio.read(path)
     except Exception as e:                          # meshio raises its own types
         raise ValueError(f"{path}: meshio cannot read it ({type(e).__name__}: {e})") from None
     return hull_mesh(panels_from_meshio(m), half=half)

@@ -309,8 +309,9 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
     problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
 
-    Builds a free-surface grid per frequency (``free_surface_grid``) unless ``free_surface``
-    is given. ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson 1977), "central", or
+    Builds a free-surface grid per frequency (``free_surface_grid``, the waterline taken from
+    the mesh, ``cushion`` passed on: None, (x_stern, x_bow, y_half) [m] or "between") unless
+    ``free_surface`` is given. ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson 1977), "central", or
     "auto" (upwind where tau = U omega/g > 1/4, central with the damping zone otherwise).
     ``force_form``: "tuck" (default) integrates F_k = rho int phi (i omega n_k - U m_k) dS,
     the form obtained with Tuck's theorem (Ogilvie & Tuck 1969) for which the Timman-Newman

@@ -23,13 +23,14 @@ _REL_TOL = 1e-9        # coordinates within this fraction of the mesh size are t
 
 
 def mesh_tolerance(v: np.ndarray) -> float:
-    """Length tolerance [m] for a mesh: 1e-9 of its largest bounding-box side (at least 1e-9 m)."""
+    """Length tolerance [m] for a mesh: 1e-9 of its largest bounding-box side (at least 1e-9 m).
+    Used by every test of tests/test_hydro_waterline.py."""
     pts = np.asarray(v, float).reshape(-1, 3)
     return _REL_TOL * max(float(np.ptp(pts, axis=0).max()), 1.0)
 
 
 def _fmt(p) -> str:
-    """Coordinates for an error message, rounded to 1e-9 m."""
+    """Coordinates for an error message, rounded to 1e-9 m (tests/test_hydro_waterline.py, the error tests)."""
     return "(" + ", ".join(f"{round(float(c), 9) + 0.0:.6g}" for c in p) + ")"
 
 
@@ -75,7 +76,8 @@ def clip_at_waterline(vertices, tol: float | None = None) -> tuple[np.ndarray, n
 
 
 def _distinct_corners(p):
-    """The corners of a panel without consecutive repeats (a triangle's repeated corner)."""
+    """The corners of a panel without consecutive repeats (a triangle's repeated corner);
+    tests/test_hydro_waterline.py::test_clip_triangles_and_sloped."""
     keep = [q for j, q in enumerate(p) if not np.array_equal(q, p[j - 1]) or j == 0]
     if len(keep) > 1 and np.array_equal(keep[0], keep[-1]):
         keep = keep[:-1]
@@ -83,7 +85,8 @@ def _distinct_corners(p):
 
 
 def _cut(a, b):
-    """Point of the segment a-b on z = 0, computed in lexicographic endpoint order."""
+    """Point [m] of the segment a-b on z = 0, linear interpolation t = z_a / (z_a - z_b)
+    computed in lexicographic endpoint order (tests/test_hydro_waterline.py, clipping tests)."""
     if tuple(b) < tuple(a):
         a, b = b, a
     t = a[2] / (a[2] - b[2])
@@ -93,7 +96,7 @@ def _cut(a, b):
 
 
 def _clip_polygon(poly):
-    """Sutherland-Hodgman clip of a polygon (list of corners) to z <= 0."""
+    """Sutherland-Hodgman clip of a polygon (list of corners [m]) to z <= 0 (tests/test_hydro_waterline.py)."""
     out = []
     n = len(poly)
     for j in range(n):
@@ -114,7 +117,7 @@ def _clip_polygon(poly):
 
 def _split_polygon(poly):
     """A clipped polygon as panels of 4 corners: triangle (last repeated), quad, or a quad
-    and a triangle for 5 corners."""
+    and a triangle for 5 corners (tests/test_hydro_waterline.py::test_clip_box_reaching_above)."""
     if len(poly) < 3:
         return []
     if len(poly) == 3:
@@ -128,7 +131,7 @@ def _split_polygon(poly):
 
 def vertex_ids(v: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Merge panel corners closer than about ``tol`` [m] (rounded to a grid of spacing tol):
-    returns the corner ids (n, 4) and the unique points (k, 3) [m]."""
+    returns the corner ids (n, 4) and the unique points (k, 3) [m] (tests/test_hydro_waterline.py)."""
     key = np.round(v.reshape(-1, 3) / tol).astype(np.int64)
     uniq, first, vid = np.unique(key, axis=0, return_index=True, return_inverse=True)
     return vid.reshape(v.shape[0], 4), v.reshape(-1, 3)[first]
@@ -139,7 +142,8 @@ def boundary_edges(v: np.ndarray, tol: float):
 
     Returns (edges (e, 2) directed as in their panel, panel index (e,), points (k, 3),
     non-manifold edges (f, 2) undirected, non-manifold panel index (f,)). Edges of zero
-    length (a triangle's repeated corner) are skipped.
+    length (a triangle's repeated corner) are skipped. Tested in tests/test_hydro_waterline.py
+    (test_error_open_mesh, test_error_non_manifold).
     """
     vid, pts = vertex_ids(v, tol)
     n = v.shape[0]
@@ -162,7 +166,7 @@ def boundary_edges(v: np.ndarray, tol: float):
 class Waterline:
     """Waterline loops of a hull mesh: ``loops`` a tuple of (m_k, 2) arrays of (x, y) [m],
     one per hull, each counter-clockwise seen from above and not repeating its first point;
-    ``tol`` the length tolerance used [m]."""
+    ``tol`` the length tolerance used [m]. Made by `waterline_loops` (tests/test_hydro_waterline.py)."""
 
     loops: tuple
     tol: float
@@ -237,7 +241,7 @@ def waterline_loops(vertices, tol: float | None = None) -> Waterline:
 
 def _chain(edges, pts, tol):
     """Closed loops (lists of (x, y)) from undirected waterline edges; ValueError where a
-    corner does not join exactly two of them."""
+    corner does not join exactly two of them (tests/test_hydro_waterline.py::test_error_branching)."""
     from collections import defaultdict
 
     adj = defaultdict(list)
@@ -269,14 +273,16 @@ def _chain(edges, pts, tol):
 
 
 def _area(lp):
-    """Signed (shoelace) area [m^2] of a closed polygon (m, 2), > 0 counter-clockwise."""
+    """Signed (shoelace) area [m^2] of a closed polygon (m, 2), > 0 counter-clockwise
+    (tests/test_hydro_waterline.py::test_clip_box_reaching_above)."""
     x, y = lp[:, 0], lp[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
 def _segment_hits(p1, p2, q1, q2, tol):
     """For segment arrays p1-p2 (m, 2) and q1-q2 (k, 2): (m, k) mask of proper crossings or
-    touchings (the segments meet at a point away from shared endpoints)."""
+    touchings: p1 + s (p2 - p1) = q1 + t (q2 - q1) with s, t in [0, 1] (widened by tol [m]
+    along each segment); parallel segments never hit (tests/test_hydro_waterline.py, crossing tests)."""
     d1 = (p2 - p1)[:, None, :]
     d2 = (q2 - q1)[None, :, :]
     r = q1[None, :, :] - p1[:, None, :]
@@ -292,7 +298,8 @@ def _segment_hits(p1, p2, q1, q2, tol):
 
 
 def _self_crossing(lp, tol):
-    """A point where a closed polygon crosses itself (non-adjacent edges meet), or None."""
+    """A point [m] where a closed polygon crosses itself (non-adjacent edges meet), or None
+    (tests/test_hydro_waterline.py::test_error_self_crossing)."""
     m = len(lp)
     a, b = lp, np.roll(lp, -1, axis=0)
     hit, s = _segment_hits(a, b, a, b, tol)
@@ -306,7 +313,7 @@ def _self_crossing(lp, tol):
 
 
 def _crossing(p, q, tol):
-    """A point where polygons p and q meet, or None."""
+    """A point [m] where polygons p and q meet, or None (tests/test_hydro_waterline.py::test_error_crossing_hulls)."""
     hit, s = _segment_hits(p, np.roll(p, -1, axis=0), q, np.roll(q, -1, axis=0), tol)
     if not np.any(hit):
         return None
@@ -316,7 +323,8 @@ def _crossing(p, q, tol):
 
 
 def _inside(pt, lp):
-    """Whether the point lies inside the closed polygon (even-odd ray casting)."""
+    """Whether the point lies inside the closed polygon (even-odd ray casting;
+    tests/test_hydro_waterline.py::test_error_nested_hulls)."""
     x, y = lp[:, 0], lp[:, 1]
     xn, yn = np.roll(x, -1), np.roll(y, -1)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -406,7 +414,8 @@ def waterplane_from_waterline(wl: Waterline, polar: bool = True, circle_tol: flo
 
 
 def _port_half(lp, k, tol):
-    """The y >= 0 part of a loop straddling y = 0, closed along y = 0 (counter-clockwise)."""
+    """The y >= 0 part (m, 2) [m] of a loop straddling y = 0, from its foremost to its aftmost
+    y = 0 corner, closed along y = 0 (counter-clockwise; tests/test_hydro_fsgrid.py, centred shapes)."""
     on = np.nonzero(np.abs(lp[:, 1]) <= tol)[0]
     if len(on) != 2:
         raise ValueError(f"waterline {k} straddles y = 0 but meets it at {len(on)} corner(s), not 2 (at its"
@@ -428,7 +437,8 @@ def _port_half(lp, k, tol):
 
 def _chains(h, k, tol):
     """Lower and upper chains (x strictly increasing) of a counter-clockwise polygon in
-    y >= 0, and its end-segment node fractions (None for pointed ends)."""
+    y >= 0, and its end-segment node fractions (None for pointed ends); ValueError where the
+    polygon is not single-valued in x (tests/test_hydro_fsgrid.py; tests/test_hydro_waterline.py::test_error_not_x_monotone)."""
     x, y = h[:, 0], h[:, 1]
     m = len(h)
     xmin, xmax = x.min(), x.max()

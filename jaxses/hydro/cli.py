@@ -1,17 +1,22 @@
 """`jaxses hydro` command: coefficients of a hull over a frequency range (issue 3 item 6).
 
     jaxses hydro MESH_OR_SHAPE [--shape hemisphere|barge|catamaran|wigley] --speed U --depth H
-                 --omega-min W0 --omega-max W1 --n-omega N --out DIR
+                 --omega-min W0 --omega-max W1 --n-omega N [--half] [--cushion X0,X1,Y|between]
+                 [--desingularise ALPHA] --out DIR
 
-Writes DIR/hydro.nc (complex split into real/imag, read back with jaxses.hydro.load) and
+MESH: any file meshio reads (STL, OBJ, VTK, PLY, Gmsh, ...) or a WAMIT/Nemoh .gdf, read by
+jaxses.hydro.read_hull (cut at z = 0, a half hull mirrored, inward normals flipped with a
+note, checked). Writes DIR/hydro.nc (complex split into real/imag, read back with jaxses.hydro.load) and
 DIR/added_mass.png, DIR/damping.png, DIR/excitation.png. Units: SI (rad/s, m/s, m).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
+import sys
 
 import numpy as np
 
@@ -34,7 +39,24 @@ def _build_mesh(args):
         raise ValueError("give a mesh file or --shape")
     if not os.path.exists(name):
         raise ValueError(f"{name!r} is neither a mesh file nor one of the shapes {_SHAPES}")
-    return M.Mesh.read(name)
+    from ._meshfile import read_hull
+
+    return read_hull(name, half=True if args.half else None)
+
+
+def _cushion(text):
+    """--cushion: None, 'between' or (x_stern, x_bow, y_half) [m] from 'X0,X1,Y'
+    (tests/test_hydro_meshfile.py::test_cli_reads_mesh_file)."""
+    if text is None or text == "between":
+        return text
+    try:
+        c = tuple(float(t) for t in text.split(","))
+    except ValueError:
+        c = ()
+    if len(c) != 3 or not c[0] < c[1] or not c[2] > 0:
+        raise ValueError(f"--cushion must be 'between' or X_STERN,X_BOW,Y_HALF in m with X_STERN < X_BOW and"
+                         f" Y_HALF > 0; got {text!r}")
+    return c
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,16 +70,30 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--omega-max", type=float, default=6.0, help="[rad/s]")
     p.add_argument("--n-omega", type=int, default=6)
     p.add_argument("--panels-per-wavelength", type=float, default=8.0)
+    p.add_argument("--half", action="store_true",
+                   help="the mesh is the y >= 0 half of a symmetric hull: mirror it (found by itself when the"
+                        " mesh is open along y = 0)")
+    p.add_argument("--cushion", default=None,
+                   help="cushion patch: 'between' (the strip between the hulls) or X_STERN,X_BOW,Y_HALF [m]")
+    p.add_argument("--desingularise", type=float, default=0.0,
+                   help="free-surface sources raised ALPHA sqrt(panel area) (speed 0 only; 0: on the surface)")
     p.add_argument("--out", default="hydro_out")
     args = p.parse_args(argv)
     from . import save, solve
 
+    log = logging.getLogger("jaxses.hydro")
+    if not log.handlers:
+        h = logging.StreamHandler(sys.stdout)
+        h.setFormatter(logging.Formatter("jaxses hydro: note: %(message)s"))
+        log.addHandler(h)
+        log.setLevel(logging.INFO)
     try:
         mesh = _build_mesh(args)
         om = np.linspace(args.omega_min, args.omega_max, args.n_omega)
         ds = solve(mesh, om, speed=args.speed, depth=args.depth,
                    panels_per_wavelength=args.panels_per_wavelength, n_wavelengths=2.0,
-                   beach_wavelengths=1.0)
+                   beach_wavelengths=1.0, cushion=_cushion(args.cushion),
+                   desingularise=args.desingularise)
     except ValueError as e:
         print(f"jaxses hydro: error: {e}")
         return 2
