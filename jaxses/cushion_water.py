@@ -387,31 +387,53 @@ def cache_dir() -> Path:
     return Path(base) / "jaxses"
 
 
+SHIPPED_SPECTRA = Path(__file__).resolve().parent / "vessels" / "cushion_water"
+
+
+def spectrum_key(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None) -> str:
+    """The cache key of a patch spectrum: a hash of its inputs (floats) and of the spectrum's version."""
+    inputs = tuple(float(v) for v in (length, beam, speed, depth, rho, g)) + (
+        None if omega_max is None else float(omega_max), _SPECTRUM_VERSION)
+    return hashlib.sha256(repr(inputs).encode()).hexdigest()[:20]
+
+
+def _read_spectrum(path: Path, inputs) -> PatchSpectrum | None:
+    try:
+        with np.load(path) as z:
+            return PatchSpectrum(omega=z["omega"], density=z["density"], remainder=float(z["remainder"]),
+                                 length=inputs[0], beam=inputs[1], speed=inputs[2], depth=inputs[3],
+                                 rho=inputs[4], g=inputs[5], k_max=float(z["k_max"]))
+    except (OSError, KeyError, ValueError):
+        return None                          # missing or unreadable: recompute (and overwrite the cache)
+
+
+def write_spectrum(spec: PatchSpectrum, path: Path) -> None:
+    """Write a spectrum to `path` (.npz) atomically (jaxses._files.atomic_file)."""
+    with atomic_file(path) as tmp, open(tmp, "wb") as f:
+        np.savez(f, omega=spec.omega, density=spec.density, remainder=spec.remainder, k_max=spec.k_max)
+
+
 def cached_cushion_water(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None) -> CushionWater:
-    """`cushion_water_model` with its spectrum computed once per machine: kept in memory and in
-    `cache_dir()`/cushion_water/<key>.npz, the key a hash of the inputs; written to a temporary file and
-    renamed into place, so a half-written file never stands under the key."""
+    """`cushion_water_model` with its spectrum computed once per machine: kept in memory and looked up
+    first among the spectra shipped for the shipped vessels (`SHIPPED_SPECTRA`/<key>.npz, made by
+    `python -m jaxses.vessels.generate_cushion_water`), then in `cache_dir()`/cushion_water/<key>.npz, the
+    key `spectrum_key` of the inputs; a new spectrum is written there atomically (a half-written file never
+    stands under the key). Checked by tests/test_cushion_water.py (the cache tests)."""
     inputs = tuple(float(v) for v in (length, beam, speed, depth, rho, g)) + (
         None if omega_max is None else float(omega_max), _SPECTRUM_VERSION)
     if inputs in _MEMORY_CACHE:
         return _MEMORY_CACHE[inputs]
     _check_patch(*inputs[:6])
-    key = hashlib.sha256(repr(inputs).encode()).hexdigest()[:20]
+    key = spectrum_key(*inputs[:6], omega_max=omega_max)
     path = cache_dir() / "cushion_water" / f"{key}.npz"
     spec = None
-    if path.is_file():
-        try:
-            with np.load(path) as z:
-                spec = PatchSpectrum(omega=z["omega"], density=z["density"], remainder=float(z["remainder"]),
-                                     length=inputs[0], beam=inputs[1], speed=inputs[2], depth=inputs[3],
-                                     rho=inputs[4], g=inputs[5], k_max=float(z["k_max"]))
-        except (OSError, KeyError, ValueError):
-            spec = None                      # unreadable: recompute and overwrite
+    for candidate in (SHIPPED_SPECTRA / f"{key}.npz", path):
+        if spec is None and candidate.is_file():
+            spec = _read_spectrum(candidate, inputs)
     if spec is None:
         spec = patch_spectrum(*inputs[:6], omega_max=omega_max)
         try:
-            with atomic_file(path) as tmp, open(tmp, "wb") as f:
-                np.savez(f, omega=spec.omega, density=spec.density, remainder=spec.remainder, k_max=spec.k_max)
+            write_spectrum(spec, path)
         except OSError:
             pass                             # a read-only cache folder: compute each time
     model = cushion_water_model(*inputs[:6], omega_max=omega_max, spectrum=spec)
