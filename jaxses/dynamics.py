@@ -176,7 +176,7 @@ def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_g
     with the incident-wave integral in closed form, A_bow/A_bag the x-z areas that the seals cut out of the
     cushion prism, C_d the diaphragm compliance, and the last term only for the quasi-static free-surface
     model. With dynamic water the instantaneous part D p_c of its response is included here (the memory
-    part C_w x_water, which depends on the state, is added by `_evaluate`). `seals` = (bow, bag) responses
+    part C_w x_water, which depends on the state, is added by `rhs_terms`). `seals` = (bow, bag) responses
     if already solved at (q, p, t).
     """
     bow, bag = seal_states(vessel, q, p, t, wave, bag_guess) if seals is None else seals
@@ -236,10 +236,15 @@ class Diagnostics(eqx.Module):
     bag_converged: jax.Array
 
 
-def _evaluate(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_volume_derivatives=False,
+def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_volume_derivatives=False,
               bag_guess=None, bag_iterations=None):
-    """Shared core of the right-hand side and the diagnostics (one seal solve). bag_guess overrides
-    forcing.bag_guess (a guess carried along the trajectory, see rhs_with_bag_guess)."""
+    """The terms of the right-hand side at (t, y), shared by `rhs`, the diagnostics and the calm-water
+    equilibrium (one seal solve). A dict: q, v (2,) displacement and velocity [m, rad; m/s, rad/s]; p (2,)
+    plenum pressures [Pa]; bow, bag the seal responses; vol (2,) plenum volumes [m^3] (with the water's
+    memory part), dvol their derivatives and dsol the bag solution's (only with_volume_derivatives, else
+    None); flows [m^3/s] q_fc, q_fs (fans), q_bow, q_stern (leakage), q_sc (bag to cushion); gap_b, gap_s
+    smoothed seal gaps [m]; forces (2,) = (F_z [N], M_y [N m]) on the vessel (docs/design.md 3.1-3.4).
+    bag_guess overrides forcing.bag_guess (a guess carried along the trajectory, see rhs_with_bag_guess)."""
     env, lk = vessel.environment, vessel.leakage
     wave = forcing.wave
     q, v = forcing.motion(t, y)
@@ -339,7 +344,7 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     the solution, so a few Newton iterations suffice and the solve follows the contact branch.
     u (9,) is the bag solution found at (t, y)."""
     vessel, layout, forcing = args[:3]
-    ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True, bag_guess=bag_guess,
+    ev = rhs_terms(vessel, layout, forcing, t, y, with_volume_derivatives=True, bag_guess=bag_guess,
                    bag_iterations=bag_iterations)
     v, p = ev["v"], ev["p"]
 
@@ -387,7 +392,7 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
 
 
 def _compliance_matrix(vessel: Vessel, ev):
-    """The plenums' compliance M = diag(V / (kappa (p + p_a))) + dV/dp (2, 2) [m^3/Pa] at an `_evaluate`
+    """The plenums' compliance M = diag(V / (kappa (p + p_a))) + dV/dp (2, 2) [m^3/Pa] at a `rhs_terms`
     result with volume derivatives: M (p_c', p_s') = net inflow - dV/dt at fixed pressures (docs/design.md 3.2)."""
     env = vessel.environment
     return jnp.diag(ev["vol"] / (env.kappa * (ev["p"] + env.p_atm))) + ev["dvol"][:, 2:4]
@@ -397,14 +402,14 @@ def plenum_compliance(t, y, args):
     """The compliance matrix M (2, 2) [m^3/Pa] of the plenum equations at (t, y) (`_compliance_matrix`);
     the linear model's exact water term enters through M^{-1} (jaxses.linear)."""
     vessel, layout, forcing = args[:3]
-    ev = _evaluate(vessel, layout, forcing, t, y, with_volume_derivatives=True)
+    ev = rhs_terms(vessel, layout, forcing, t, y, with_volume_derivatives=True)
     return _compliance_matrix(vessel, ev)
 
 
 def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
     """The recorded quantities at (t, y) (docs/design.md 3.6 for the resistance terms)."""
     vessel, layout, forcing = args[:3]
-    ev = _evaluate(vessel, layout, forcing, t, y, bag_guess=bag_guess, bag_iterations=bag_iterations)
+    ev = rhs_terms(vessel, layout, forcing, t, y, bag_guess=bag_guess, bag_iterations=bag_iterations)
     q, v, p = ev["q"], ev["v"], ev["p"]
     wave = forcing.wave
     forces = ev["forces"]

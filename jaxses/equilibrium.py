@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from .dynamics import I_PC, I_PS, _evaluate, layout_of, make_forcing
+from .dynamics import I_PC, I_PS, layout_of, make_forcing, rhs_terms
 from .vessel import Vessel
 
 
@@ -60,7 +60,11 @@ def _scales(vessel: Vessel):
     return L, zd, p0, q0, W
 
 
-def _state_from(vessel, eta, p, layout):
+def state_at_rest(vessel, eta, p, layout):
+    """The state vector (layout.size,) of `vessel` at rest at displacement eta = (eta3 [m], eta5 [rad]) and
+    plenum pressures p = (p_c, p_s) [Pa]: velocities zero, lagged fan flows at their static values
+    Q(p) [m^3/s], radiation states zero, and the water states under the cushion at their steady response
+    to p_c (docs/design.md 3.2.1). The calm equilibrium and the start of every run use it."""
     y = jnp.zeros(layout.size)
     y = y.at[0].set(eta[0]).at[1].set(eta[1]).at[I_PC].set(p[0]).at[I_PS].set(p[1])
     if layout.fan_cushion_lag:
@@ -79,8 +83,8 @@ def residuals(vessel: Vessel, eta, p):
     """Scaled residuals (F_z/W, M_y/(W L), flow balances / Q0) at rest in calm water."""
     layout = layout_of(vessel)
     forcing = make_forcing(vessel, amplitude=0.0, mode="captive", hold=eta)
-    y = _state_from(vessel, eta, p, layout)
-    ev = _evaluate(vessel, layout, forcing, jnp.asarray(0.0), y)
+    y = state_at_rest(vessel, eta, p, layout)
+    ev = rhs_terms(vessel, layout, forcing, jnp.asarray(0.0), y)
     L, _, _, q0, W = _scales(vessel)
     f = ev["forces"]
     r_c = ev["q_fc"] + ev["q_sc"] - ev["q_bow"] - ev["q_stern"]

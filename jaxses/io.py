@@ -13,15 +13,6 @@ import xarray as xr
 from ._files import atomic_file
 
 
-def _atomic(path: Path, writer):
-    """writer(tmp) writes the file at `path` through jaxses._files.atomic_file; returns the Path
-    (the form jaxses.vessel_io.save_vessel_dict calls)."""
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        writer(tmp)
-    return path
-
-
 def save_netcdf(ds: xr.Dataset, path) -> Path:
     """Write a Dataset to netCDF (string variables kept as text) atomically; returns the Path."""
     path = Path(path)

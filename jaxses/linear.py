@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 
 from .dynamics import I_PC, I_PS, I_V3, I_V5, diagnostics, layout_of, make_forcing, mass_matrix, plenum_compliance, rhs
-from .equilibrium import Equilibrium, _state_from
+from .equilibrium import Equilibrium, state_at_rest
 from .radiation import radiation_impedance
 
 
@@ -42,7 +42,7 @@ def complex_amplitude(fun, omega):
     return jax.tree_util.tree_map(combine, a, b)
 
 
-def _strip_state_space(vessel):
+def strip_state_space(vessel):
     """The vessel without the hull radiation's state-space memory states (the direct convolution and the
     exact linear model supply that force themselves)."""
     rad = vessel.hulls.radiation
@@ -83,9 +83,9 @@ def _linearisation_point(vessel, forcing, eq: Equilibrium, radiation):
     (free mode: hold = eq.eta)."""
     _check_radiation(radiation)
     if radiation == "exact":
-        vessel = _strip_water_states(_strip_state_space(vessel))
+        vessel = _strip_water_states(strip_state_space(vessel))
     layout = layout_of(vessel)
-    y0 = _state_from(vessel, eq.eta, eq.p, layout)
+    y0 = state_at_rest(vessel, eq.eta, eq.p, layout)
     hold = forcing.hold if forcing.mode != "free" else eq.eta
     return vessel, layout, y0, eqx.tree_at(lambda f: f.hold, forcing, hold)
 

@@ -93,6 +93,7 @@ __all__ = [
     "radiation_impedance",
     "excitation_frequency",
     "excitation_coefficients",
+    "fourier_pl",
     "added_mass_coefficients",
     "damping_coefficients",
     "check_frequency_range",
@@ -117,10 +118,11 @@ def _q(x):
     return out
 
 
-def _fourier_pl(x, f, y, kind, block=256):
+def fourier_pl(x, f, y, kind, block=256):
     """int_{x[0]}^{x[-1]} f(x) cos(y x) dx (kind="cos") or sin(y x) dx for piecewise-linear f.
 
-    Exact for f linear between the nodes x (Filon-type rule; no aliasing for any y).
+    Exact for f linear between the nodes x (Filon-type rule; no aliasing for any y). Used for the
+    radiation kernel transforms here and the water compliance's sine transform (jaxses.cushion_water).
 
     Args:
         x: (n,) increasing nodes.
@@ -154,6 +156,10 @@ def _fourier_pl(x, f, y, kind, block=256):
             raise ValueError(f"kind must be 'cos' or 'sin', got {kind!r}")
         out[start : start + block] = w1 @ fbar + w2 @ slope
     return out
+
+
+# The former private name, still imported by jaxses.cushion_water (to be switched to fourier_pl there).
+_fourier_pl = fourier_pl
 
 
 def _as_entries(arr):
@@ -271,7 +277,7 @@ def retardation_kernel(
         raise ValueError(f"tail must be 'power' or 'none', got {tail!r}")
     w_all = np.concatenate(pieces_w)
     f_all = np.concatenate(pieces_f, axis=0)
-    K = (2.0 / np.pi) * _fourier_pl(w_all, f_all, t, "cos")
+    K = (2.0 / np.pi) * fourier_pl(w_all, f_all, t, "cos")
     if taper > 0:
         K = K * _taper_window(t, taper)[:, None]
     K = K.reshape((t.size,) + shape)
@@ -305,8 +311,8 @@ def coefficients_from_kernel(t, K, omega, added_mass_inf, damping_inf=None):
     omega = np.asarray(omega, float)
     ainf = np.broadcast_to(np.asarray(added_mass_inf, float), shape).reshape(-1)
     binf = np.zeros(Kf.shape[1]) if damping_inf is None else np.broadcast_to(np.asarray(damping_inf, float), shape).reshape(-1)
-    S = _fourier_pl(t, Kf, omega, "sin")
-    C = _fourier_pl(t, Kf, omega, "cos")
+    S = fourier_pl(t, Kf, omega, "sin")
+    C = fourier_pl(t, Kf, omega, "cos")
     A = ainf[None, :] - S / omega[:, None]
     B = binf[None, :] + C
     return A.reshape((omega.size,) + shape), B.reshape((omega.size,) + shape)
@@ -328,7 +334,7 @@ def added_mass_infinity(omega, added_mass, t, K, weights="uniform", return_all=F
     omega = np.asarray(omega, float)
     Am, shape = _as_entries(added_mass)
     Kf, _ = _as_entries(K)
-    S = _fourier_pl(t, Kf, omega, "sin")
+    S = fourier_pl(t, Kf, omega, "sin")
     est = Am + S / omega[:, None]
     if weights == "uniform":
         wts = np.ones_like(omega)
@@ -359,7 +365,7 @@ def infinite_frequency_terms(omega, added_mass, t, K, return_residual=False):
     omega = np.asarray(omega, float)
     Am, shape = _as_entries(added_mass)
     Kf, _ = _as_entries(K)
-    est = Am + _fourier_pl(t, Kf, omega, "sin") / omega[:, None]
+    est = Am + fourier_pl(t, Kf, omega, "sin") / omega[:, None]
     G = np.stack([np.ones_like(omega), -1.0 / omega**2], axis=1)
     # relative weights: entry (i, j) at w weighted by 1 / sqrt(|A_ii(w) A_jj(w)|), so that the large
     # low-frequency values (~ C_inf / w^2) do not decide the fit alone

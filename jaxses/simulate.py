@@ -44,7 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .dynamics import I_PC, I_PS, Diagnostics, diagnostics, layout_of, rhs, rhs_with_bag_guess, seal_states
-from .equilibrium import Equilibrium, _state_from, equilibrium
+from .equilibrium import Equilibrium, equilibrium, state_at_rest
 from .linear import linear_state
 from .seals import STATUS_MESSAGES
 
@@ -141,7 +141,7 @@ def state_scale(vessel, layout):
 
 
 def initial_state(vessel, forcing, eq, layout, warm_start=True):
-    y0 = _state_from(vessel, eq.eta, eq.p, layout)
+    y0 = state_at_rest(vessel, eq.eta, eq.p, layout)
     if forcing.mode != "free":
         y0 = y0.at[0].set(forcing.hold[0]).at[1].set(forcing.hold[1])
     if warm_start:
@@ -309,7 +309,7 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
     rad = vessel.hulls.radiation
     if rad is None:
         raise ValueError("simulate_direct needs hull radiation coefficients (vessel hydro is 'none')")
-    from .linear import _strip_state_space
+    from .linear import strip_state_space
 
     spp = settings.samples_per_period
     steps_per_period = steps_per_period or 8 * spp
@@ -326,7 +326,7 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
 
     full_layout = layout_of(vessel)
     y_full = initial_state(vessel, forcing, eq, full_layout, settings.warm_start)
-    stripped = _strip_state_space(vessel)
+    stripped = strip_state_space(vessel)
     layout = layout_of(stripped)
     # the stripped state: everything but the radiation memory states (the water states stay)
     y0 = jnp.concatenate([y_full[:full_layout.i_rad], full_layout.water_states(y_full)])

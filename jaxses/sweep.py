@@ -20,7 +20,7 @@ import xarray as xr
 
 from .analysis import harmonics, period_to_period_change
 from .dynamics import diagnostics, layout_of
-from .equilibrium import Equilibrium, _state_from, check_equilibrium, equilibrium
+from .equilibrium import Equilibrium, check_equilibrium, equilibrium, state_at_rest
 from .linear import equilibrium_forcing
 from .simulate import PhysicsError, Run, Settings, describe_failures, simulate
 from .waves import HEADINGS, check_wave_inputs
@@ -74,7 +74,7 @@ def calm_diagnostics(vessel, eq: Equilibrium, heading="head"):
     """Diagnostics at rest in calm water at the equilibrium (the reference of every 'added' quantity)."""
     layout = layout_of(vessel)
     forcing = equilibrium_forcing(vessel, eq, 1.0, 0.0, heading=heading)
-    y = _state_from(vessel, eq.eta, eq.p, layout)
+    y = state_at_rest(vessel, eq.eta, eq.p, layout)
     return diagnostics(jnp.asarray(0.0), y, (vessel, layout, forcing))
 
 

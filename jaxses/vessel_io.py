@@ -336,12 +336,13 @@ def dumps_vessel_dict(data: dict) -> str:
 
 
 def save_vessel_dict(data: dict, path) -> None:
-    """Write a vessel TOML atomically (temp file + os.replace: nothing half-written on disk)."""
-    from .io import _atomic
+    """Write a vessel TOML atomically (jaxses._files.write_text: temporary file, fsync, os.replace; nothing
+    half-written on disk)."""
+    from ._files import write_text
 
     text = dumps_vessel_dict(data)
     tomllib.loads(text)  # round-trip check before anything touches the target
-    _atomic(Path(path), lambda tmp: Path(tmp).write_text(text))
+    write_text(Path(path), text)
 
 
 def updated_vessel_dict(data: dict, values: dict, source: str) -> dict:

@@ -10,7 +10,7 @@ import pytest
 
 from jaxses.dynamics import (I_PC, I_PS, I_V3, I_V5, deck_pressure_load, layout_of, make_forcing, mass_matrix, rhs,
                              rhs_with_bag_guess, seal_states)
-from jaxses.equilibrium import _state_from, equilibrium
+from jaxses.equilibrium import equilibrium, state_at_rest
 from jaxses.vessel_io import load_vessel
 
 
@@ -22,7 +22,7 @@ def hydroses_setup():
     layout = layout_of(v)
     # a state off the equilibrium: heaving down at 0.2 m/s, pitching, cushion pressure 2% low (2% high
     # would put p_c on p_s, the straight-front-span snap-through point of the bag model)
-    y0 = _state_from(v, eq.eta, eq.p, layout)
+    y0 = state_at_rest(v, eq.eta, eq.p, layout)
     y0 = y0.at[2].set(-0.2).at[3].set(0.002).at[I_PC].multiply(0.98)
     return v, eq, f, layout, y0
 
@@ -66,7 +66,7 @@ def test_dynamic_water_states_rest_at_the_equilibrium():
     assert layout.n_water == water.n_states > 0 and layout.size == layout.i_water + layout.n_water
     eq = jax.jit(equilibrium)(v)
     f = make_forcing(v, 4.0, 0.0, mode="captive", hold=eq.eta, bag_guess=eq.bag_solution)
-    y0 = _state_from(v, eq.eta, eq.p, layout)
+    y0 = state_at_rest(v, eq.eta, eq.p, layout)
     x0 = layout.water_states(y0)
     steady = complex(water.compliance_table[0]).real * float(eq.p_c)
     assert abs(float(water_volume(water, x0, eq.p_c)) - steady) < 5e-3 * abs(steady)

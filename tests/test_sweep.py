@@ -34,7 +34,7 @@ def test_response_and_calm_reference_use_the_equilibrium_forcing(experiment, mon
     with pytest.raises(_Caught):
         sweep.response(vessel, 3.0, 0.02, eq=eq)
     monkeypatch.setattr(sweep, "diagnostics", stop("diagnostics"))
-    monkeypatch.setattr(sweep, "_state_from", lambda *a: None)
+    monkeypatch.setattr(sweep, "state_at_rest", lambda *a: None)
     with pytest.raises(_Caught):
         sweep.calm_diagnostics(vessel, eq)
     for name, (w, a) in (("simulate", (3.0, 0.02)), ("diagnostics", (1.0, 0.0))):

@@ -28,6 +28,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from .._checks import check_value
+
 __all__ = ["BowFingerSeal", "BowSealResponse", "bow_seal_response", "body_to_earth"]
 
 
@@ -43,19 +45,6 @@ def body_to_earth(xb: ArrayLike, zb: ArrayLike, heave: ArrayLike, pitch: ArrayLi
         (x, z) earth (translating-frame) coordinates [m]: x = xb + zb eta5, z = zb + eta3 - xb eta5.
     """
     return xb + zb * pitch, zb + heave - xb * pitch
-
-
-def _is_concrete(value) -> bool:
-    return not isinstance(value, jax.core.Tracer)
-
-
-def _check(name: str, value, ok, allowed: str) -> None:
-    """Raise ValueError naming ``name`` when a concrete ``value`` fails ``ok`` (or is not finite)."""
-    if not _is_concrete(value):
-        return
-    v = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(v)) or not np.all(ok(v)):
-        raise ValueError(f"{name}={value!r} is invalid: {name} must be {allowed} (and finite).")
 
 
 class BowFingerSeal(eqx.Module):
@@ -80,10 +69,10 @@ class BowFingerSeal(eqx.Module):
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field for concrete bad values (skipped for tracers)."""
-        _check("x_attach", self.x_attach, lambda v: True, "a real number [m]")
-        _check("z_attach", self.z_attach, lambda v: True, "a real number [m]")
-        _check("length", self.length, lambda v: v > 0.0, "> 0 [m]")
-        _check("angle", self.angle, lambda v: np.abs(v) < np.pi / 2, "in (-pi/2, pi/2) [rad]")
+        check_value("x_attach", self.x_attach, lambda v: True, "a real number [m]")
+        check_value("z_attach", self.z_attach, lambda v: True, "a real number [m]")
+        check_value("length", self.length, lambda v: v > 0.0, "> 0 [m]")
+        check_value("angle", self.angle, lambda v: np.abs(v) < np.pi / 2, "in (-pi/2, pi/2) [rad]")
 
 
 class BowSealResponse(eqx.Module):

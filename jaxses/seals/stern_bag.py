@@ -96,7 +96,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .bow_finger import _check, _is_concrete, body_to_earth
+from .._checks import check_value, is_concrete
+from .bow_finger import body_to_earth
 
 __all__ = [
     "STATUS_MESSAGES",
@@ -269,11 +270,11 @@ class SternBagSeal(eqx.Module):
     def validate(self) -> None:
         """Raise ValueError naming the offending field (concrete values only)."""
         for name in ("x_front", "z_front", "x_aft", "z_aft", "x_web", "z_web"):
-            _check(name, getattr(self, name), lambda v: True, "a real number [m]")
+            check_value(name, getattr(self, name), lambda v: True, "a real number [m]")
         for name in ("length_front", "length_aft", "length_web"):
-            _check(name, getattr(self, name), lambda v: v > 0.0, "> 0 [m]")
+            check_value(name, getattr(self, name), lambda v: v > 0.0, "> 0 [m]")
         vals = [getattr(self, f) for f in self.__dataclass_fields__]
-        if not all(_is_concrete(v) for v in vals):
+        if not all(is_concrete(v) for v in vals):
             return
         if any(np.ndim(v) != 0 for v in vals):
             return  # batched geometry: per-element closure checks are the caller's business
