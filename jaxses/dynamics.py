@@ -29,7 +29,7 @@ import jax.numpy as jnp
 from .air import orifice_flow, smooth_gap
 from .seals.bow_finger import bow_seal_response
 from .seals.stern_bag import stern_bag_response
-from .vessel import Vessel
+from .vessel import EXPERIMENTS, Vessel
 from .waves import RegularWave
 
 I_ETA3, I_ETA5, I_V3, I_V5, I_PC, I_PS = range(6)
@@ -137,13 +137,40 @@ def _real_pair(a):
     return jnp.stack([jnp.real(a), jnp.imag(a)])
 
 
+# The Forcing mode of each vessel experiment (jaxses.vessel.EXPERIMENTS): the one experiment-to-mode
+# mapping, used by make_forcing, the calm-water equilibrium and the linear model's forcing.
+EXPERIMENT_MODES = {"free": "free", "captive": "captive", "forced_heave": "forced", "forced_pitch": "forced"}
+# The experiments a wave-response run (jaxses.response, raos, linear_raos, the calibration's models) models.
+WAVE_EXPERIMENTS = tuple(e for e in EXPERIMENTS if EXPERIMENT_MODES[e] != "forced")
+
+
+def experiment_mode(experiment: str) -> str:
+    """The Forcing mode of a vessel experiment: "free" (heave and pitch free), "captive" (held) or "forced"
+    (forced_heave, forced_pitch: imposed motions). ValueError naming the allowed experiments for any other
+    name. Checked by tests/test_dynamics.py::test_experiment_modes."""
+    if experiment not in EXPERIMENT_MODES:
+        raise ValueError(f"experiment = {experiment!r} is unknown; allowed: {', '.join(EXPERIMENTS)}")
+    return EXPERIMENT_MODES[experiment]
+
+
+def wave_response_mode(vessel: Vessel) -> str:
+    """The Forcing mode ("free" or "captive") of a wave-response run of `vessel`. The wave-response paths
+    do not model forced oscillation: a forced experiment raises a ValueError naming vessel.experiment and
+    the allowed values (a forced oscillation is run with `make_forcing(..., motion_amplitude=,
+    omega_forced=)` and jaxses.simulate). Checked by tests/test_dynamics.py::test_experiment_modes."""
+    mode = experiment_mode(vessel.experiment)
+    if mode == "forced":
+        raise ValueError(f"experiment = {vessel.experiment!r} is a forced-oscillation experiment; a wave "
+                         f"response needs experiment = {' or '.join(repr(e) for e in WAVE_EXPERIMENTS)}")
+    return mode
+
+
 def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading="head", hold=None,
                  motion_amplitude=None, omega_forced=None, bag_guess=None) -> Forcing:
     env = vessel.environment
     wave = RegularWave(omega=jnp.asarray(omega, float), amplitude=jnp.asarray(amplitude, float),
                        speed=vessel.speed, depth=env.depth, heading=heading, g=_static_g(vessel))
-    mode = mode or ("free" if vessel.experiment == "free" else
-                    "captive" if vessel.experiment == "captive" else "forced")
+    mode = mode or experiment_mode(vessel.experiment)
     return Forcing(wave=wave,
                    hold=jnp.zeros(2) if hold is None else jnp.asarray(hold, float),
                    motion_amplitude=jnp.zeros((2, 2)) if motion_amplitude is None

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from .dynamics import I_PC, I_PS, layout_of, make_forcing, rhs_terms
+from .dynamics import I_PC, I_PS, experiment_mode, layout_of, make_forcing, rhs_terms
 from .vessel import Vessel
 
 
@@ -93,8 +93,9 @@ def residuals(vessel: Vessel, eta, p):
 
 
 def equilibrium(vessel: Vessel, *, captive=None, rtol=1e-12, atol=1e-12, max_steps=64) -> Equilibrium:
-    """Solve the calm-water equilibrium of `vessel` (free unless vessel.experiment == "captive")."""
-    captive = (vessel.experiment == "captive") if captive is None else captive
+    """Solve the calm-water equilibrium of `vessel`: held at eta = 0 when captive (default: when the
+    experiment's mode, jaxses.dynamics.experiment_mode, is "captive"), free otherwise."""
+    captive = (experiment_mode(vessel.experiment) == "captive") if captive is None else captive
     L, zd, p0, _, _ = _scales(vessel)
     ps0 = vessel.fan_bag.pressure0
 

@@ -24,7 +24,8 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .dynamics import I_PC, I_PS, I_V3, I_V5, diagnostics, layout_of, make_forcing, mass_matrix, plenum_compliance, rhs
+from .dynamics import (I_PC, I_PS, I_V3, I_V5, diagnostics, layout_of, make_forcing, mass_matrix, plenum_compliance,
+                       rhs, wave_response_mode)
 from .equilibrium import Equilibrium, state_at_rest
 from .radiation import radiation_impedance
 
@@ -97,9 +98,11 @@ def _calm(forcing):
 
 
 def equilibrium_forcing(vessel, eq: Equilibrium, omega, amplitude=1.0, *, heading="head"):
-    """The forcing of the linear model about `eq`: a regular wave (omega [rad/s], amplitude [m]), free
-    unless vessel.experiment == "captive" (then held at eq.eta), the bag solve warm-started from eq."""
-    mode = "free" if vessel.experiment == "free" else "captive"
+    """The forcing of the linear model about `eq`: a regular wave (omega [rad/s], amplitude [m]) in the
+    mode of vessel.experiment (jaxses.dynamics.wave_response_mode: "free", or "captive" held at eq.eta; a
+    forced experiment raises ValueError), the bag solve warm-started from eq. jaxses.response and
+    calm_diagnostics drive the nonlinear model with it too."""
+    mode = wave_response_mode(vessel)
     return make_forcing(vessel, omega, amplitude, mode=mode, heading=heading,
                         hold=eq.eta if mode == "captive" else None, bag_guess=eq.bag_solution)
 

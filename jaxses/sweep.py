@@ -19,7 +19,7 @@ import numpy as np
 import xarray as xr
 
 from .analysis import harmonics, period_to_period_change
-from .dynamics import diagnostics, layout_of
+from .dynamics import diagnostics, layout_of, wave_response_mode
 from .equilibrium import Equilibrium, check_equilibrium, equilibrium, state_at_rest
 from .linear import equilibrium_forcing
 from .simulate import PhysicsError, Run, Settings, describe_failures, simulate
@@ -174,6 +174,7 @@ def _response_grid(vessel, omega, amplitude, settings, heading, batch_size, n_de
 
 
 def _validate_sweep(vessel, omega, steepness, amplitude, heading):
+    wave_response_mode(vessel)  # a forced experiment is refused before anything is compiled
     if (steepness is None) == (amplitude is None):
         raise ValueError("give exactly one of steepness (kA) or amplitude (m)")
     env = vessel.environment
@@ -315,6 +316,7 @@ def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Datas
     """RAOs of the linear frequency-domain model (jaxses.linear) for each omega (one vmapped jit call)."""
     from .linear import calm_jacobian, linear_diagnostics
 
+    wave_response_mode(vessel)  # a forced experiment is refused before anything is compiled
     env = vessel.environment
     omega, k = check_wave_inputs(omega, depth=env.depth, speed=float(vessel.speed), heading=heading, g=float(env.g))
     check_hull_table(vessel, omega, k, heading)

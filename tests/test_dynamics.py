@@ -124,3 +124,40 @@ def test_damping_scale_leaves_the_forward_speed_restoring(hydroses_setup):
     a5 = f_rhs(v5, y0 + e)[rows] - f_rhs(v5, y0)[rows]
     a1 = f_rhs(v1, y0 + e)[rows] - f_rhs(v1, y0)[rows]
     np.testing.assert_allclose(np.asarray(a5), 0.5 * np.asarray(a1), rtol=1e-6, atol=1e-12)
+
+
+def test_experiment_modes():
+    """One experiment-to-mode mapping (jaxses.dynamics.EXPERIMENT_MODES): make_forcing and the linear model's
+    forcing give free -> "free", captive -> "captive" (held at the equilibrium); the forced experiments map
+    to "forced" in make_forcing, and every wave-response path refuses them with a ValueError naming the
+    experiment and the allowed values, before anything is solved or compiled."""
+    import dataclasses
+    import types
+
+    from jaxses import sweep
+    from jaxses.dynamics import EXPERIMENT_MODES, WAVE_EXPERIMENTS, experiment_mode, wave_response_mode
+    from jaxses.linear import equilibrium_forcing
+    from jaxses.vessel import EXPERIMENTS
+
+    assert set(EXPERIMENT_MODES) == set(EXPERIMENTS) and WAVE_EXPERIMENTS == ("free", "captive")
+    base = load_vessel("DUTSES")
+    eq = types.SimpleNamespace(eta=jnp.array([0.01, 0.002]), p=None, bag_solution=None)
+    for experiment, mode in (("free", "free"), ("captive", "captive"), ("forced_heave", "forced"),
+                             ("forced_pitch", "forced")):
+        v = dataclasses.replace(base, experiment=experiment)
+        assert experiment_mode(experiment) == mode
+        assert make_forcing(v, 2.0, 0.01).mode == mode
+        if mode != "forced":
+            assert wave_response_mode(v) == mode
+            f = equilibrium_forcing(v, eq, 2.0, 0.01)
+            assert f.mode == mode
+            assert np.array_equal(np.asarray(f.hold), np.asarray(eq.eta) if mode == "captive" else np.zeros(2))
+            continue
+        calls = [lambda: wave_response_mode(v), lambda: equilibrium_forcing(v, eq, 2.0, 0.01),
+                 lambda: sweep.response(v, 2.0, 0.01, eq=eq), lambda: sweep.raos(v, [2.0], steepness=0.05),
+                 lambda: sweep.linear_raos(v, [2.0])]
+        for call in calls:
+            with pytest.raises(ValueError, match=rf"experiment = '{experiment}'.*'free' or 'captive'"):
+                call()
+    with pytest.raises(ValueError, match="experiment = 'towed' is unknown; allowed: free, captive, forced_heave"):
+        experiment_mode("towed")
