@@ -1,112 +1,48 @@
 """Benchmark of the calibration fit on the shipped (synthetic) DUTSES captive data set.
 
     python benchmarks/bench_calibration.py [--data calibration/data/dutses_captive.csv] [--optimizers lm lbfgs]
-                                           [--params realistic|sidecar|NAME ...] [--skip-reverse]
+                                           [--params realistic|determined|sidecar|NAME ...] [--skip-reverse]
 
-Parameters (--params): "realistic" (default) fits the parameter set a naval architect would calibrate
-(issue 4) as far as the model depends on it -- for DUTSES: the leakage coefficients under the bow and stern
-seals and of the bag-to-cushion feed holes, both fan slopes, the bow finger length, the stern bag's aft
-membrane length and the web position: 8 parameters. The fan lag and the hull damping scale are in the
-issue's list but not in this data set's model (DUTSES has static fans, `fan_*.dynamic = false`, and no hull
-hydrodynamics, `hydro = "none"`): their sensitivity is exactly zero, so fitting them would only make the
-problem singular. For HYDROSES (hull tables) the realistic set adds `hulls.damping_scale` (9). The
-parameters listed in the sidecar's start_parameters start there; the others start at the vessel file's
-(design) values, where a naval architect would start them -- in these twin data sets that is their true
-value, so say so when quoting the figures. --offset-start moves those others to the offsets of
-REALISTIC_START (a few per cent; 1 % of the aft membrane is 3 mm against a 0.7 mm bag clearance): measured
-2026-12-14 on DUTSES captive, neither LM (100 iterations, loss 694) nor SciPy (800 evaluations of the
-Jacobian budget, loss 758) converged from there -- the 8-parameter problem is multimodal that far out.
-"sidecar" fits only the sidecar's fit_parameters (3 for DUTSES captive). "determined" starts from the
-realistic set and keeps the parameters the data determine: from the residual Jacobian at the start (one
-compile of the 8-parameter problem), the parameter with the largest Gauss-Newton relative standard error
-(with the others still kept) is dropped, held at its start value, until every kept one has a relative
-standard error <= --max-relative-error (default 10 %) and the condition number of the column-equilibrated
-Jacobian is <= --max-condition (default 1e3); the benchmark then fits the kept ones (a second compile).
+Parameters (--params): "realistic" (default) fits the parameter set a naval architect would calibrate, as far
+as the model depends on it -- for DUTSES: the leakage coefficients under the bow and stern seals and of the
+bag-to-cushion feed holes, both fan slopes, the bow finger length, the stern bag's aft membrane length and
+the web position: 8 parameters. The fan lag and the hull damping scale are not in this data set's model
+(DUTSES has static fans, `fan_*.dynamic = false`, and no hull hydrodynamics, `hydro = "none"`): their
+sensitivity is exactly zero, so fitting them would only make the problem singular. For HYDROSES (hull
+tables) the realistic set adds `hulls.damping_scale` (9). The parameters listed in the sidecar's
+start_parameters start there; the others start at the vessel file's (design) values -- in these twin data
+sets that is their true value, so say so when quoting the figures. --offset-start moves those others to the
+offsets of REALISTIC_START (a few per cent). "sidecar" fits only the sidecar's fit_parameters. "determined"
+starts from the realistic set and keeps the parameters the data determine (`determined`): from the residual
+Jacobian at the start, the parameter with the largest Gauss-Newton relative standard error (with the others
+still kept) is dropped, held at its start value, until every kept one has a relative standard error
+<= --max-relative-error (default 10 %) and the condition number of the column-equilibrated Jacobian is
+<= --max-condition (default 1e3); the benchmark then fits the kept ones (a second compile).
 
-Prints, on this machine (uses the model named in the data file's metadata):
+Measures, with the model named in the data file's metadata:
   * compile time and warm time of ONE loss+gradient evaluation over the whole data set, in forward mode
     (`calibration.problem.evaluate`: residuals and their Jacobian by jax.jacfwd, gradient J^T r) and in
     reverse mode (`loss_and_grad`, jax.value_and_grad), both vmapped over the rows' conditions; and of the
-    forward model alone (residuals), for the ratios gradient/forward; and the split of both into the
-    per-group `prepare` (equilibrium, and for the linear model its state matrix) and the rest. Best of
-    3 x --repeat rounds in which every function runs once (interleaved, so that all see the same load);
+    forward model alone (residuals), for the ratio gradient / forward ("forwards per evaluation"); and the
+    split of both into the per-group `prepare` (equilibrium, and for the linear model its state matrix) and
+    the rest. Best of 3 x --repeat rounds in which every function runs once (interleaved, so that all see
+    the same load);
   * for each gradient optimiser: compile time, iterations, wall time to converge (warm, best and median of
-    --repeat 5 rounds; every round runs each fit once and then the baseline, so the ratios compare runs
-    made under the same load; the median of the rounds' ratios is printed beside best/best), fitted
-    values; for LM three runs: "lm" with the package's default tolerances
-    (gtol 1e-6, ftol 1e-12, xtol 1e-10), "lm-tol8" with SciPy least_squares' defaults ftol = xtol = gtol =
-    1e-8 (same meaning: calibration.fit module docstring) and "lm-tau3", that with the start damping used
-    before 2026-12-17 (lm_tau 1e-3), for the record;
+    --repeat rounds; every round runs each fit once and then the baseline, so the ratios compare runs made
+    under the same load; the median of the rounds' ratios is printed beside best/best), fitted values; for
+    LM three runs: "lm" with the package's default tolerances (gtol 1e-6, ftol 1e-12, xtol 1e-10), "lm-tol8"
+    with SciPy least_squares' defaults ftol = xtol = gtol = 1e-8 (same meaning: calibration.fit module
+    docstring) and "lm-tau3", that with the larger start damping lm_tau 1e-3, for comparison;
   * the baseline: the same weighted least-squares problem solved by scipy.optimize.least_squares (its default
     method trf and default tolerances, from the same start) with a finite-difference ('2-point') Jacobian of
     the SAME jit-compiled residual function: iterations, residual evaluations, wall time (best and median of
     --repeat), and the ratio baseline time / gradient-fit time.
 Compile time is reported separately and excluded from the fit times on BOTH sides (both methods reuse
-compiled code: LM the residual-and-Jacobian function `evaluate`, SciPy the residual function); the compile
-times are printed, and they are not small (below).
-Targets (issue 4): the gradient fit converges in <= 100 iterations and >= 5x faster than the baseline.
-
-Measured 2026-12-17, `--params determined --skip-reverse` on dutses_captive (pinned to one core with `taskset
--c 1`, the other core busy with another session's runs; load average 2.6 at the start, 2.3 at the end). The
-determined set is as before: bow coefficient, bow_seal.length, stern_seal.length_aft, stern_seal.x_web
-(relative se 3.35, 0.25, 2.76, 0.44 %, condition 205; dropped in order fan_bag.slope, stern coefficient,
-fan_cushion.slope, bag orifice). Compile: 8-parameter analysis 346 s, 4-parameter residuals+Jacobian 338 s,
-residuals alone 102 s, the LM update 4 s. Warm: one residuals+Jacobian evaluation (forward mode, 4 tangents)
-22.6 ms = 1.73 forwards (13.1 ms). Wall time to converge, warm, best of 3:
-
-    lm        (package tolerances)            7 evaluations (6 iterations)   0.158 s   2.18x
-    lm-tol8   (SciPy's tolerances)            5 evaluations (4 iterations)   0.113 s   3.06x
-    lm-tau3   (SciPy's tolerances, tau 1e-3) 14 evaluations (13 iterations)  0.309 s   1.12x
-    scipy trf (2-point FD Jacobian)           6 iterations, 30 residual evaluations, 0.345 s
-
-All converged to the same optimum: loss 32.0215402 (lm, scipy), 32.0215403 (lm-tol8), 32.0215404 (lm-tau3);
-max |z - z_scipy| 1.1e-6 (lm), 1.3e-5 (lm-tol8), 1.9e-5 (lm-tau3) in the unconstrained coordinates, where the
-smallest Gauss-Newton standard error is 2.5e-3 (bow_seal.length, log transform): within 0.01 se. The LM before
-2026-12-17 (start damping 1e-3, /3 on success, *4 on failure, decrement test only after a rejection) took 19
-evaluations, 0.372 s, 0.88x on the same machine (separate run, load ~1-2.5). The iteration target is met. The
-5x target is NOT met, and cannot be on this problem with these costs: Gauss-Newton needs 4 steps from this
-start (trf too: its losses 260.4, 89.5, 33.1, 32.022, then two confirming evaluations; LM's 260.4, 88.2,
-32.94, 32.0216, 32.02154), so LM evaluates residuals and Jacobian at least 5 times, 5 x 22.6 ms = 113 ms = 8.6
-forwards, against trf's 30 forwards (6 x (p + 1), 345 ms): 3.5x at most from the counts, 3.06x measured (0.113
-s / 5 = 22.6 ms per iteration: the Python overhead is below 1 ms). 5x would need 3 evaluations, or a Jacobian
-at <= 1.05 forwards. Per-iteration Python dispatch is not the limit, so the whole LM loop as one jit-compiled
-lax.while_loop would save at most ~5 % and cost another ~340 s compile of the model graph (the persistent
-cache does not store it: host callbacks). Counting compile time, a single fit is far slower with the exact
-Jacobian: 338 + 4 + 0.11 s against 102 + 0.35 s for SciPy. The gain per iteration grows with the number of
-parameters ((p + 1)/1.73), but the data determine 4. The held stern coefficient and fan_cushion.slope stay at
-their start values, 1/0.8 and 1/1.2 of the truth, so the fitted bow coefficient (0.8135, true 0.7625) absorbs
-that mismatch; both methods solve the same problem, so this does not affect the timing.
-Rerun the same day with the final code (default xtol 1e-10; load 2.6 at the start, 3.0 at the end): the same
-iteration counts, losses and optima; one evaluation 24.6 ms = 1.82 forwards (13.5 ms); lm 0.155 s (2.37x),
-lm-tol8 0.111 s (3.30x), lm-tau3 0.320 s (1.14x), SciPy 0.366 s; compile 323 s (Jacobian), 113 s (residuals).
-
-Measured 2026-12-18 after the linear model's state matrix moved to the per-group prepare (computed once, not
-once per frequency) and the per-frequency evaluation of models linear in the amplitude (6 conditions instead
-of 12), same command, both cores free (load average 1.8 at the start, 1.7 at the end), interleaved timing.
-The machine was slow and noisy during this run: the residuals' best was 17.47 ms, against 10.54 ms in a
-separate process 50 minutes earlier (one core, the other busy), and 30 back-to-back residual calls (as SciPy
-makes them) took min 20-22 ms, median 29-34 ms each in a separate check just after. Best
-single evaluations: residuals 17.47 ms; residuals + Jacobian 26.12 ms = 1.49 forwards (was 1.73-1.82); of
-which prepare 14.80 ms forward, 21.53 ms with the 4 tangents (1.46x), the rest 2.67 ms and 4.59 ms. Compile:
-evaluate 388 s, residuals 117 s. Same optima and iteration counts as before (loss 32.0215402/403/404):
-
-    lm        (package tolerances)            7 evaluations   0.317 s (45.3 ms each)   3.48x (median of rounds 3.63x)
-    lm-tol8   (SciPy's tolerances)            5 evaluations   0.202 s (40.5 ms each)   5.45x (median of rounds 5.22x)
-    lm-tau3   (SciPy's tolerances, tau 1e-3) 14 evaluations   0.626 s (44.7 ms each)   1.76x (1.76x)
-    scipy trf (2-point FD Jacobian)           30 residual evaluations, 1.104 s (36.8 ms each)
-
-So the 5x target is met in this run's wall times, but not with margin, and not in the compute alone. From the best
-single-call times the counts give 30 x 17.47 / (5 x 26.12) = 4.0x (3.5x at most before this change). Inside the
-fits every call cost 14-19 ms more than its best (SciPy 36.8 against 17.5 ms, LM 40.5 against 26.1 ms). Such
-a per-call latency costs SciPy's 30 calls more than LM's 5. On 2026-12-17 the per-call cost inside the fits
-was within 1 ms of the best, and the ratio was 3.06-3.30x. A quiet machine is expected to give 3-4x. A
-robust 5x needs an evaluation at <= 1.2 forwards. The prepare's tangents are what cost: the state matrix is
-a Jacobian of a right-hand side that itself differentiates the seal solve, so its tangents are third
-derivatives through the bag's implicit solve.
-A second run an hour later (same command, both cores free, load 1.8): residuals 14.25 ms, residuals + Jacobian
-27.32 ms (1.92 forwards; the best times scatter by as much as the difference); lm-tol8 0.230 s, SciPy 0.986 s:
-4.29x (median of rounds 4.45x); lm 3.59x (3.32x); lm-tau3 1.84x (1.86x). So, over the two runs: 4.3-5.5x in
-wall time, 3.1-4.0x from the best single-call times: the 5x target is not robustly met.
+compiled code: LM the residual-and-Jacobian function `evaluate`, SciPy the residual function).
+Targets: the gradient fit converges in <= 100 iterations and >= 5x faster than the baseline.
+Each run appends one JSON record to benchmarks/results.jsonl (benchmarks/_record.py); benchmarks/README.md
+has the latest figures and their history. tests/test_calibration_bench.py checks `determined`, the prepare
+split and the record.
 """
 
 from __future__ import annotations
@@ -120,6 +56,9 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+
+from _record import append_record, load_average  # noqa: E402
 
 
 # realistic parameter sets per vessel (see module docstring) and start offsets for the parameters that the
@@ -224,6 +163,30 @@ def print_split(best, compiles, n_params):
           + (f" ({rest_j / rest_f:.2f}x)" if rest_f > 0 else " (the rest is within the timing noise)"))
 
 
+def figures_of(best, compiles, results, walls, ls, n_scipy_evals):
+    """The figures of a run for its results record: best single-call times [ms] and compile times [s] of the
+    timed functions, forwards per evaluation, and per fit (label: calibration.FitResult, walls: label ->
+    wall times [s] of the rounds, "scipy" included) iterations, evaluations, best and median wall time [s],
+    loss, convergence and the baseline's time over the fit's (best/best and median of the rounds' ratios);
+    ls: SciPy's least_squares result, n_scipy_evals its residual evaluations in the last round."""
+    base = np.asarray(walls["scipy"])
+    fits = {}
+    for label, res in results.items():
+        w = np.asarray(walls[label])
+        fits[label] = {"iterations": int(res.iterations), "evaluations": int(res.iterations) + 1,
+                       "best_s": round(float(w.min()), 4), "median_s": round(float(np.median(w)), 4),
+                       "loss": float(res.loss), "converged": bool(res.converged),
+                       "ratio_best": round(float(base.min() / w.min()), 3),
+                       "ratio_median": round(float(np.median(base / w)), 3)}
+    return {"best_ms": {k: round(v * 1e3, 3) for k, v in best.items()},
+            "compile_s": {k: round(v, 1) for k, v in compiles.items()},
+            "forwards_per_evaluation": round(best["evaluate"] / best["forward"], 3),
+            "fits": fits,
+            "scipy": {"iterations": int(ls.nfev), "residual_evaluations": int(n_scipy_evals),
+                      "best_s": round(float(base.min()), 4), "median_s": round(float(np.median(base)), 4),
+                      "loss": float(0.5 * np.sum(np.asarray(ls.fun) ** 2))}}
+
+
 def eqx_jit(f):
     import equinox as eqx
 
@@ -255,6 +218,7 @@ def main(argv=None):
     ap.add_argument("--skip-reverse", action="store_true",
                     help="skip the reverse-mode loss+gradient timing (its compile takes long on the nonlinear model)")
     a = ap.parse_args(argv)
+    load_start = load_average()
 
     import jax
     import jax.numpy as jnp
@@ -344,7 +308,7 @@ def main(argv=None):
         runs.append((opt, opt, {}))
         if opt == "lm":
             runs.append((opt, "lm-tol8", dict(ftol=1e-8, xtol=1e-8, gtol=1e-8)))
-            # the start damping used before 2026-12-17 (tau 1e-3), for the record
+            # the larger start damping tau 1e-3, for comparison (benchmarks/README.md)
             runs.append((opt, "lm-tau3", dict(ftol=1e-8, xtol=1e-8, gtol=1e-8, lm_tau=1e-3)))
     for opt in dict.fromkeys(o for o, _, _ in runs):
         t = time.perf_counter()
@@ -404,6 +368,9 @@ def main(argv=None):
     if truth:
         print("true values (the data set's sidecar; parameters it does not list are at the vessel file's value): "
               + ", ".join(f"{n} {truth.get(n, float(get_parameter(vessel, n))):.6g}" for n in params))
+    figures = {"model": model_name, "params": list(params), "rows": len(data), "conditions": n_cond,
+               "residuals": int(pr.n_residuals), **figures_of(best, compiles, results, walls, ls, n_eval[0])}
+    append_record("calibration", a, figures, load_start)
     return 0
 
 

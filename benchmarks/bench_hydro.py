@@ -1,11 +1,11 @@
-"""Benchmark of the Rankine panel method (issue 3), all in one run:
+"""Benchmark of the Rankine panel method (jaxses.hydro), all in one run:
 
 1. assembly and solve time per frequency at about 1000/2000/4000 unknowns (hemisphere and
    its polar free-surface grid, the default panels on the surface, hull lid images) vs the
    NumPy/LAPACK dense LU of the same N (the floor); the assembly both with the near-pair
    lists that `solve` uses (exact panel integrals within `FAR_RATIO` panel diameters, the
-   2x2 Gauss rule as point sources beyond; the list build is shown separately) and, as the
-   "before" figure, with near=None (exact and Gauss for every pair, then selected);
+   2x2 Gauss rule as point sources beyond; the list build is shown separately) and, for
+   comparison, with near=None (exact and Gauss for every pair, then selected);
 2. time to reach 1 % against Hulme (1982) for the floating hemisphere in heave, U = 0, deep
    water, K = omega^2 R / g = 1: a refinement sequence for jaxses and for Capytaine, the
    first mesh where both A33 and B33 are within 1 %, and the wall time of one frequency there
@@ -15,32 +15,11 @@
     nice -n 5 python benchmarks/bench_hydro.py [--sizes 1000 2000 4000] [--K 1.0]
         [--skip-capytaine] [--skip-dense]
 
-Times are wall-clock seconds on this machine (best of ``--repeat`` runs). Not a test.
-
-Measured (one run, 2-core machine shared with other jobs: load average 2.1 at the start,
-4.6 at the end; jax 0.10.2 CPU, float64):
-
-       N  near list  assembly  asm(None)  solve  LAPACK LU  solve/LU  asm/solve  None/solve
-    1024      0.026     0.175      1.129  0.331      0.248      1.34       0.61        3.41
-    2096      0.048     0.636      5.067  1.057      0.747      1.41       0.65        4.79
-    4336      0.103     3.642     25.307  5.861      5.350      1.10       0.64        4.32
-
-(asm/solve counts the near-list build; exact pairs 5.8 / 2.6 / 1.2 % of all pair-images;
-compile 4.0 / 6.1 / 9.2 s.) Targets: assembly <= solve met at all three N (0.61-0.65x; with
-near=None, the previous default, 3.4-4.8x); solve within 1.5x LAPACK met (1.10-1.41x). An
-earlier run at load 6.6-7.5 gave assembly 0.17 / 0.86 / 3.14 s, near=None 1.83 / 5.73 /
-36.0 s, solve 0.44 / 0.95 / 8.42 s, LU 0.27 / 0.79 / 6.99 s (solve/LU 1.66 at N = 1024):
-at these sizes the timings vary by tens of per cent with the load.
-
-Hemisphere heave at K = 1, first mesh within 1 % of Hulme for both A33 and B33:
-  jaxses 12x32 (N = 2640 unknowns, half hull + free surface): A +0.999 %, B +0.655 %,
-  3.15 s per frequency (compile 8.8 s); 8x24: +3.94 %, +3.84 %. 12x32 is only just within;
-  16x32 (checked separately, loaded machine): +0.34 %, +0.31 %, 4.45 s.
-  Capytaine 3.0.0 on the same hull panels (A converges slowly, +1.17 % at 32x64): 48x64
-  (3072 panels) A +0.941 %, B -0.441 %, 10.26 s on the full mesh, 8.14 s with the xOz
-  reflection symmetry.
-So jaxses reaches 1 % in 0.39x the time of Capytaine with symmetry (0.31x without): the
-"no slower than Capytaine" target is met at K = 1 (loaded run: 4.91 s vs 6.38 / 9.77 s).
+Times are wall-clock seconds on this machine (best of ``--repeat`` runs). Not a test: the panel
+method's accuracy is checked by tests/hydro (Hulme's hemisphere among them).
+Targets: assembly (with the near list) <= solve; solve within 1.5x LAPACK's LU; 1 % against Hulme
+no slower than Capytaine. Each run appends one JSON record to benchmarks/results.jsonl
+(benchmarks/_record.py); benchmarks/README.md has the latest figures and their history.
 """
 
 from __future__ import annotations
@@ -48,6 +27,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import sys
 import time
 
 import jax
@@ -59,6 +39,9 @@ import numpy as np  # noqa: E402
 import jaxses.hydro as H  # noqa: E402
 from jaxses.hydro._rankine import FAR_RATIO, lu_solve_implicit  # noqa: E402
 from jaxses.hydro._solve import influence, influence_near  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _record import append_record, load_average  # noqa: E402
 
 RHO, G = 1025.0, 9.81
 HULME = {0.5: (0.5861, 0.3391), 1.0: (0.4284, 0.2484), 2.0: (0.3884, 0.1031)}
@@ -100,6 +83,7 @@ def bench_sizes(sizes, repeat=2, dense=True):
     asm = jax.jit(lambda h, f, n: influence(h, f, near=n))
     asm0 = jax.jit(lambda h, f: influence(h, f))
     sol = jax.jit(lambda A, B: lu_solve_implicit(A, B)[0])
+    rows = []
     for n in sizes:
         half, fs = _problem(n)
         tn, near = _best(lambda: influence_near(half.vertices, fs.vertices), repeat)
@@ -123,8 +107,13 @@ def bench_sizes(sizes, repeat=2, dense=True):
         tot = tn + ta
         print(f"{N:>6} {tn:>9.3f} {ta:>9.3f} {ta0:>10.3f} {ts:>7.3f} {tl:>10.3f} {ts / tl:>9.2f}"
               f" {tot / ts:>10.2f} {ta0 / ts:>11.2f} {tc:>8.2f} {npairs / (N * nimg):>10.1%}", flush=True)
+        rows.append({"N": int(N), "near_list_s": round(tn, 4), "assembly_s": round(ta, 4),
+                     "assembly_none_s": None if np.isnan(ta0) else round(ta0, 4), "solve_s": round(ts, 4),
+                     "lapack_s": round(tl, 4), "compile_s": round(tc, 2),
+                     "near_pairs": round(npairs / (N * nimg), 4)})
     print("   asm/solve: (near list + assembly) / solve; None/solve: the near=None assembly / solve;"
           " near pairs: exact pairs / all pair-images")
+    return rows
 
 
 def _hulme_err(a_b, K):
@@ -207,17 +196,25 @@ def bench_hulme(K, skip_capytaine, repeat=2, tol=0.01):
     return first
 
 
-if __name__ == "__main__":
-    p = argparse.ArgumentParser()
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", type=int, nargs="+", default=[1000, 2000, 4000])
     p.add_argument("--K", type=float, nargs="+", default=[1.0], help=f"K values among {sorted(HULME)}")
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--skip-capytaine", action="store_true")
-    p.add_argument("--skip-dense", action="store_true", help="skip the near=None ('before') assembly")
-    a = p.parse_args()
+    p.add_argument("--skip-dense", action="store_true", help="skip the near=None assembly (the comparison)")
+    a = p.parse_args(argv)
+    load_start = load_average()
     print(f"start: {_load()}; jax {jax.__version__}, {jax.devices()[0].platform}")
+    fig = {"sizes": [], "hulme": {}}
     if a.sizes and a.sizes[0] > 0:
-        bench_sizes(a.sizes, a.repeat, dense=not a.skip_dense)
+        fig["sizes"] = bench_sizes(a.sizes, a.repeat, dense=not a.skip_dense)
     for K in a.K:
-        bench_hulme(K, a.skip_capytaine, a.repeat)
+        first = bench_hulme(K, a.skip_capytaine, a.repeat)
+        fig["hulme"][f"K={K:g}"] = {k: {"mesh": f"{v[0]}x{v[1]}", "s": round(v[2], 3)} for k, v in first.items()}
     print(f"end: {_load()}")
+    append_record("hydro", a, fig, load_start)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,77 +1,35 @@
-"""Benchmark of the nonlinear simulator (issue 2): prints ratios against baselines measured in the same run.
+"""Benchmark of the nonlinear simulator: a HYDROSES RAO sweep, its SciPy baseline and its exact gradient.
 
     python benchmarks/bench_simulator.py [--n-omega 32] [--periods 30] [--baseline-conditions 4]
         [--grad-runs N] [--grad-params n] [--skip-grad] [--cpu-devices N]
 
-Figures printed, each as soon as it is known (the load average at start and end too: the figures are
+Figures printed, each as soon as it is known (with the load average at start and end: the figures are
 only comparable on a quiet machine):
-* compile time and warm time of one jit-compiled HYDROSES sweep (jaxses.sweep.response_grid), 4 steepnesses x n_omega
-  frequencies, full nonlinear model, `--periods` encounter periods analysed after the transient;
+* compile time and warm time of one jit-compiled HYDROSES sweep (jaxses.sweep.response_grid), 4 steepnesses
+  kA = 0.01, 0.05, 0.10, 0.15 x n_omega frequencies 0.2-1.4 rad/s, full nonlinear model, `--periods`
+  encounter periods analysed after `--transient` ones, and the number of valid runs;
 * peak resident memory of the process after the forward sweep and at the end (the gradient's compile
   included);
 * the baseline: the same equations integrated by scipy.integrate.solve_ivp (RK45, same tolerances), one
   condition at a time from Python, in a fresh child process with one CPU device (`--baseline-only`),
   with the right-hand side evaluated by NumPy calls into the same model function (jitted per call: the
-  straightforward way to drive these equations from SciPy). The baseline
-  runs `--baseline-conditions` conditions and is scaled to the full sweep (stated in the output). It runs
-  before the gradient, so its figures survive a gradient that takes too long;
-* the exact gradient of a least-squares loss over the same sweep (w.r.t. leakage and fan parameters,
-  `--grad-params` of them): its trace+lower and compile times and its run time as a ratio to the warm
-  forward time. `--grad-runs N`: the gradient over N runs spread over the sweep instead; the forward
-  sweep of those runs is then compiled and timed too, and the ratio is to it (the output says so).
-  `--grad-mode forward` (default): forward mode, jax.jacfwd over the parameters, with diffrax.ForwardMode
-  (Settings(adjoint="forward")); the tangents ride along the same solver steps (1 x 2 HYDROSES sweep,
-  1 + 2 periods, loaded 2-core machine: run 0.44 s against 0.27 s forward, compile 168 s against 69 s).
-  `--grad-mode reverse`: jax.grad through diffrax.RecursiveCheckpointAdjoint (`--checkpoints`); its
-  compile is impractical on a small machine (the same 1 x 2 sweep did not finish tracing and compiling in
-  23 min and grew past 14 GB on 2 loaded cores). The gradient is compiled ahead of time
+  straightforward way to drive these equations from SciPy). The baseline runs `--baseline-conditions`
+  conditions spread over the mildest steepness and is scaled to the full sweep (stated in the output). It
+  runs before the gradient, so its figures survive a gradient that takes too long;
+* the exact gradient of a least-squares loss (heave RAO amplitudes against a target, over the valid runs)
+  with respect to the first `--grad-params` of GRAD_PARAMETERS: its trace+lower and compile times and its
+  run time as a ratio to the warm forward time. `--grad-runs N`: the gradient over N runs spread over the
+  sweep instead; the forward sweep of those runs is then compiled and timed too, and the ratio is to it
+  (the output says so). `--grad-mode forward` (default): forward mode, jax.jacfwd over the parameters,
+  with diffrax.ForwardMode (Settings(adjoint="forward")); the tangents ride along the same solver steps.
+  `--grad-mode reverse`: jax.grad through diffrax.RecursiveCheckpointAdjoint (`--checkpoints`); its compile
+  is impractical on a small machine (benchmarks/README.md). The gradient is compiled ahead of time
   (jit(...).lower(x).compile()), so its run time contains no compilation.
-Measured (default arguments, 2 CPU cores shared with other workers' jobs, load average 7.5 at the start,
-6.4 when the gradient began; jax 0.10.2 CPU): sweep compile + first run 1123 s, warm run 467 s
-(84/128 runs valid); peak memory 2.71 GB after the forward sweep; baseline 4 runs in 53.8 s (51002 RHS
-calls) -> 1721 s scaled to the sweep, so the warm sweep is 3.7 x faster; gradient (3 parameters, all
-128 runs): trace+lower 57.3 s, compile 335.1 s, then its run hung in the XLA CPU runtime (no CPU time
-for minutes, the main thread blocked in
-CpuPjRtRawLoadedExecutable::Execute -> BlockUntilReady, every XLA worker thread idle waiting for work;
-resident memory 8.5 GB by then) and was killed after 7 min; the same happened in an earlier session.
-XLA_FLAGS=--xla_cpu_use_thunk_runtime=false is ignored by this jaxlib ("no longer supported").
-With XLA_FLAGS=--xla_cpu_multi_thread_eigen=false (set by default here, --eigen-threads to undo) the
-hang did not occur: --n-omega 1 --grad-runs 2 --baseline-conditions 1 (load 2.2-3.1): sweep compile +
-first run 111.9 s, warm 10.25 s (3/4 valid), baseline 9.7 x slower, gradient over 2 runs compile
-220.4 s, run 15.51 s = 2.59 x their warm forward sweep (6.00 s), peak memory 9.33 GB at the end (the
-gradient's compile); its value was NaN because one of the 2 runs was stopped outside the model, so the
-loss is now over the valid runs only: rerun (load 0.9-1.6) warm sweep 14.87 s, baseline 8.0 x slower,
-gradient run 14.07 s = 2.17 x its forward sweep (6.47 s), finite. Without the flag, a gradient over 8 runs
-(--n-omega 4) hung too.
-Fifth session (2026-12-15; early-stopping warm bag solve, memory-state step scale W/|C|, runs one at a
-time per CPU device in order of frequency; pinned to one core, the other busy; load 1.5-2.7), defaults:
-sweep compile + first run 158.4 s, warm 58.06 s (84/128 valid), peak 2.84 GB; baseline 4 runs in 19.3 s
-(41546 RHS calls: it calls the same, now cheaper, right-hand side) -> 618.6 s scaled, 10.7 x. Second
-run, --baseline-conditions 1: warm 50.37 s; gradient over all 128 runs (3 parameters, forward mode):
-trace+lower 44.1 s, compile 492.3 s, run 267.2 s = 5.31 x the warm forward sweep, finite (d loss /
-d (bow coefficient, stern coefficient, fan slope) = -0.571, 0.185, -1.87), peak memory 8.22 GB (the
-gradient's compile). Its single baseline condition is omega = 0.2 rad/s, the longest run, so that run's
-"55.5 x" over-scales; quote the 4-condition ratio.
-Sixth session (2026-12-17; same code as the fifth for the simulator; both cores free, load 1.0-2.8):
---cpu-devices 2: sweep compile + first run 138.8 s, warm 44.08 s (84/128 valid), peak 2.51 GB after the
-forward sweep; gradient over all 128 runs (3 parameters, forward mode): trace+lower 30.7 s, compile
-187.5 s, run 190.57 s = 4.32 x the warm forward sweep (same derivatives as the fifth session to 4
-digits), peak 7.54 GB at the end (the gradient's compile: a 2-run gradient peaks at 8.36 GB too). One
-device (--skip-grad): compile + first run 139.4 s, warm 53.30 s, so two CPU devices in one process
-gain only 1.21 x (two plain processes, one per core, each run at full speed: the XLA CPU runtime, not the
-machine, is the limit). The baseline is now run in a fresh child process: 4 runs in 24.5 s (41546 RHS
-calls) -> 784.9 s scaled, 17.8 x the 2-device warm sweep (14.7 x the 1-device one). In the process that
-had run the sweep it took 48.1-48.3 s (41354 calls), which would have read 28.9-35.1 x.
-Seventh session (2026-12-17; stern bag with the front contact forward of the web junction, bag_iterations
-16; both cores free, load 0.8-2.1), --cpu-devices 2: sweep compile + first run 139.9 s, warm 52.22 s
-(90/128 valid: more runs now go all 35 periods), peak 2.86 GB after the forward sweep; baseline 4 runs
-in 24.9 s (41576 RHS calls) -> 797.3 s scaled, 15.3 x; gradient over all 128 runs (3 parameters, forward
-mode): trace+lower 32.2 s, compile 262.2 s, run 189.80 s = 3.63 x the warm forward sweep, d loss / d
-(bow, stern, fan slope) = -0.572253, 0.184632, -1.87256; peak 10.23 GB at the end (the gradient's
-compile). XLA printed one "waiting for all gather rendezvous ... for 20 seconds" during the gradient run
-on 2 devices; the run finished.
-Targets (issue 2): warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward,
-peak memory <= 4 GB.
+XLA's multithreaded Eigen CPU kernels are switched off (XLA_FLAGS=--xla_cpu_multi_thread_eigen=false;
+--eigen-threads keeps them): with them the gradient's run deadlocked in the XLA CPU runtime.
+Targets: warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward, peak memory
+<= 4 GB. Each run (not the --baseline-only child) appends one JSON record to benchmarks/results.jsonl
+(benchmarks/_record.py); benchmarks/README.md has the latest figures and their history.
 """
 
 from __future__ import annotations
@@ -93,6 +51,8 @@ if "--cpu-devices" in sys.argv:
 import resource
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -103,6 +63,9 @@ from jaxses.equilibrium import equilibrium
 from jaxses.simulate import Settings, initial_state, state_scale, valid
 from jaxses.sweep import response_grid
 from jaxses.vessel import set_parameters
+
+from _record import append_record  # noqa: E402
+from _record import load_average as load_triple  # noqa: E402
 
 GRAD_PARAMETERS = ["leakage.bow_coefficient", "leakage.stern_coefficient", "fan_cushion.slope"]
 
@@ -209,6 +172,8 @@ def main(argv=None):
     say(f"{vessel.name}: {len(steep)} steepnesses x {args.n_omega} frequencies = {n} runs, "
         f"{args.transient} + {args.periods} encounter periods each, devices {jax.devices()}")
     say(f"start: {load_average()}")
+    load_start = load_triple()
+    fig = {"runs": n}
 
     if args.warm_time is None:
         t0 = time.perf_counter()
@@ -221,20 +186,21 @@ def main(argv=None):
         t_warm = time.perf_counter() - t0
         ok = int(np.sum(np.asarray(valid(r))))
         say(f"sweep: compile+first run {t_first:.1f} s, warm run {t_warm:.2f} s ({ok}/{n} runs valid)")
+        fig.update(compile_first_s=round(t_first, 1), warm_s=round(t_warm, 2), valid=ok)
     else:
         t_warm = args.warm_time
         say(f"sweep: using the given warm time {t_warm:.2f} s")
     rss_forward = peak_rss_gb()
     say(f"peak resident memory after the forward sweep: {rss_forward:.2f} GB")
+    fig["peak_rss_forward_gb"] = round(rss_forward, 2)
 
     # Baseline: scipy solve_ivp, one condition at a time (before the gradient, whose compile is long).
     if args.baseline_only:
         t_base, nfev, m = baseline(vessel, settings, W, A, args)
     else:
         # In a fresh child process with one CPU device, as a SciPy user would run it. In the process that
-        # had just run the sweep the same 4 baseline runs took twice as long (2026-12-17: 48.1 s, 41354
-        # RHS calls, with one device or two, against 24.5 s, 41546 calls, in a fresh process; the cause was
-        # not found), which flattered the ratio; the child gives the conservative figure.
+        # had just run the sweep the same baseline runs took about twice as long (the cause was not found;
+        # benchmarks/README.md), which flattered the ratio; the child gives the conservative figure.
         t_base, nfev, m = baseline_in_child(args, t_warm)
     say(f"baseline scipy solve_ivp(RK45): {m} runs in {t_base * m / n:.1f} s ({nfev} RHS calls"
         f"{'' if args.baseline_only else ', in a fresh process with one CPU device'}) "
@@ -242,6 +208,8 @@ def main(argv=None):
     if args.baseline_only:
         print("BASELINE " + json.dumps({"t_base": t_base, "nfev": int(nfev), "m": int(m)}), flush=True)
         return
+    fig["baseline"] = {"conditions": int(m), "rhs_calls": int(nfev), "scaled_s": round(t_base, 1),
+                       "ratio": round(t_base / t_warm, 2)}
 
     if not args.skip_grad and args.warm_time is None:
         sel = sub_sweep(n, args.grad_runs)
@@ -288,10 +256,15 @@ def main(argv=None):
         t_g = time.perf_counter() - t0
         say(f"  run {t_g:.2f} s = {t_g / t_ref:.2f} x the warm forward sweep of the same {ng} runs")
         say("  d loss / d " + ", ".join(f"{nm} = {float(grad[nm]):.6g}" for nm in names))
+        fig["gradient"] = {"mode": args.grad_mode, "runs": int(ng), "trace_lower_s": round(t_gl, 1),
+                           "compile_s": round(t_gc, 1), "run_s": round(t_g, 2), "forward_s": round(t_ref, 2),
+                           "ratio": round(t_g / t_ref, 2), "value": {nm: float(grad[nm]) for nm in names}}
 
     say(f"peak resident memory: {rss_forward:.2f} GB after the forward sweep, {peak_rss_gb():.2f} GB at the end")
     say(f"end: {load_average()}")
     say("targets: warm sweep <= 20 s, >= 30x baseline, gradient <= 5x forward, memory <= 4 GB")
+    fig["peak_rss_end_gb"] = round(peak_rss_gb(), 2)
+    append_record("simulator", args, fig, load_start)
 
 
 if __name__ == "__main__":

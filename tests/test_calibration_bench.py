@@ -56,3 +56,25 @@ def test_prepare_split_times_and_prints(noisy, capsys):
     out = capsys.readouterr().out
     assert "forward 250.00 ms, with the 3 tangents 500.00 ms (2.00x" in out
     assert "forward 750.00 ms, with tangents 1500.00 ms (2.00x)" in out
+
+
+def test_figures_of_a_run_for_the_results_record():
+    """The calibration benchmark's record figures: best times in ms, evaluations = iterations + 1, the
+    baseline's time over the fit's (best/best and the median of the rounds' ratios), JSON-serialisable."""
+    import json
+    import types
+
+    import numpy as np
+
+    best = {"forward": 0.010, "evaluate": 0.015}
+    res = types.SimpleNamespace(iterations=4, loss=np.float64(32.02), converged=np.bool_(True))
+    ls = types.SimpleNamespace(nfev=6, fun=np.array([3.0, 4.0]))
+    walls = {"lm": [0.2, 0.1, 0.3], "scipy": [0.6, 0.5, 0.9]}
+    fig = bench_calibration.figures_of(best, {"forward": 100.04, "evaluate": 300.0}, {"lm": res}, walls, ls, 30)
+    assert fig["best_ms"] == {"forward": 10.0, "evaluate": 15.0} and fig["compile_s"]["forward"] == 100.0
+    assert fig["forwards_per_evaluation"] == 1.5
+    assert fig["fits"]["lm"] == {"iterations": 4, "evaluations": 5, "best_s": 0.1, "median_s": 0.2, "loss": 32.02,
+                                 "converged": True, "ratio_best": 5.0, "ratio_median": 3.0}
+    assert fig["scipy"] == {"iterations": 6, "residual_evaluations": 30, "best_s": 0.5, "median_s": 0.6,
+                            "loss": 12.5}
+    json.dumps(fig)

@@ -1,0 +1,48 @@
+"""The benchmark scripts' plumbing (not their timings): each parses its arguments (--help), and
+benchmarks/_record.py appends one JSON record per run in the format benchmarks/README.md describes."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+sys.path.insert(0, str(BENCH))
+import _record  # noqa: E402
+
+
+def test_append_record_writes_one_json_line_per_run(tmp_path):
+    path = tmp_path / "results.jsonl"
+    load = _record.load_average()
+    assert len(load) == 3 and all(isinstance(x, float) for x in load)
+    rec = _record.append_record("demo", {"n": 2}, {"warm_s": np.float64(1.25), "steps": np.arange(3)}, load,
+                                path=path)
+    _record.append_record("demo", {"n": 3}, {"warm_s": 2.0}, load, path=path)
+    lines = path.read_text().splitlines()
+    assert len(lines) == 2
+    first = json.loads(lines[0])
+    assert first == rec
+    assert set(first) == {"benchmark", "date", "machine", "jax", "load_start", "load_end", "args", "warm_s",
+                          "steps"}
+    assert first["benchmark"] == "demo" and first["args"] == {"n": 2} and first["load_start"] == load
+    assert first["warm_s"] == 1.25 and first["steps"] == [0, 1, 2] and len(first["load_end"]) == 3
+    assert json.loads(lines[1])["args"] == {"n": 3}
+    with pytest.raises(TypeError, match="object is not JSON serialisable"):
+        _record.append_record("demo", {}, {"bad": object()}, load, path=tmp_path / "other.jsonl")
+
+
+@pytest.mark.parametrize("script, option", [("bench_calibration.py", "--optimizers"),
+                                            ("bench_simulator.py", "--baseline-conditions"),
+                                            ("bench_hydro.py", "--skip-capytaine")])
+def test_benchmark_parses_its_arguments(script, option):
+    """--help prints the usage and exits 0 (the script imports and builds its parser; nothing is run)."""
+    root = BENCH.parent
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, str(BENCH / script), "--help"], capture_output=True, text=True,
+                          cwd=root, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.startswith("usage:") and option in proc.stdout
