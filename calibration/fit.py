@@ -17,11 +17,12 @@ Optimisers (all work on the unconstrained vector z of `calibration.parameters`, 
            nu *= 2 (nu = 2 after an acceptance). Not an optax optimiser; the classical choice for least
            squares. One iteration = one evaluation of residuals AND Jacobian at a trial point (accepted or
            rejected), so an accepted point's Jacobian is already there; a rejected step costs one such
-           evaluation (1.73 forwards on DUTSES captive). With lm_tau 1e-3 the damping decays by at most 3x
-           per step and stays above the smallest eigenvalue of the scaled J^T J for several steps, holding
-           the weakest direction back (DUTSES captive, 4 determined parameters: the equilibrated J has
-           condition 205, so that eigenvalue is 1/205^2 of the largest, which lies in [1, 4]: 2.4e-5 to
-           9.5e-5); measured there, 14 evaluations against 5 with 1e-6.
+           evaluation (its cost in forward runs: benchmarks/README.md). A larger lm_tau (1e-3) is slower: the
+           damping decays by at most 3x per step and stays above the smallest eigenvalue of the scaled
+           J^T J (for a column-equilibrated J of condition c, 1/c^2 of the largest, which lies in [1, p])
+           for several steps, holding the weakest direction back. Checked on linear least squares (one
+           step) and Rosenbrock (tests/test_calibration_fit.py::test_lm_solves_linear_least_squares_in_one_step,
+           test_lm_rosenbrock_iterations_and_optimum).
 
 Stopping (checked after every iteration k on the iterate z_k): converged when ||dL/dz||_inf <= gtol, or when
 |L_k - L_{k-1}| <= ftol * max(L_k, 1) for `patience` consecutive iterations (for LM: consecutive ACCEPTED
@@ -34,10 +35,9 @@ step is then sqrt(2 ftol L) standard errors, ~1e-5 at L ~ 50), or (LM, xtol > 0)
 from the current point has ||dz||_2 <= xtol (||z||_2 + xtol) (MNT Algorithm 3.16; SciPy least_squares'
 xtol tests the trial step the same way): after a run of rejected steps the doubled damping has shrunk the
 step below anything the model's evaluation noise resolves, which is convergence to that noise (default
-1e-10: measured 2026-12-17 on hydroses_free, a start whose point lay 1e-9 below the others' in loss -- the
-implicit solves' noise -- had 12 rejections at max|g| 3.2e-3 with the decrement just above ftol*L);
-otherwise stop at max_iter. SciPy's defaults
-ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
+1e-10; the fit that set it: benchmarks/README.md, history; checked by tests/test_calibration_fit.py::
+test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates); otherwise stop at max_iter. SciPy's
+defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
 max|J^T r|; ftol on the predicted rather than the last actual decrease).
 
 Starts: start 0 is the initial vector z0; start j > 0 is z0 + spread * N(0, I) drawn from

@@ -1,4 +1,4 @@
-"""Calm-water equilibrium: sinkage, trim, cushion and bag pressures (issue 2, item 4; docs/design.md 3.1-3.4).
+"""Calm-water equilibrium: sinkage, trim, cushion and bag pressures (docs/design.md 3.1-3.4, 3.8).
 
 Unknowns u = (eta3 [m], eta5 [rad], p_c [Pa], p_s [Pa]) (captive: only p_c, p_s; the model is held at
 eta = 0, the design reference). Residuals, all with the vessel at rest in calm water:

@@ -1,4 +1,9 @@
-"""Time-domain simulation to a periodic steady state (issue 2 item 8; docs/design.md 3.1-3.4).
+"""Time-domain simulation to a periodic steady state (docs/design.md 3.1-3.4, 3.9).
+
+`simulate` integrates the nonlinear model y' = f(t, y; vessel, forcing) of jaxses.dynamics with diffrax
+from the calm-water equilibrium and records whole encounter periods of the diagnostics; `simulate_direct`
+does the same with the radiation memory as a direct convolution. Time t [s], the state as in
+jaxses.dynamics (SI units).
 
 Solver: `Settings.solver` = "tsit5" (default: Tsitouras' explicit 5(4) Runge-Kutta pair with a PID
 step-size controller) or "kvaerno5" (an L-stable ESDIRK 5(4) method for stiff cases). The plenum
@@ -8,28 +13,33 @@ at model scale (DUTSES) tau is a few ms against periods of 0.25-2 s: mildly stif
 method then takes steps of order tau (it stays stable, just smaller steps). The implicit method needs
 the Jacobian of the right-hand side, i.e. second derivatives through the stern-bag solve, which makes
 it far slower to compile; it is offered for strongly stiff vessel definitions. The state is scaled to
-O(1) (deck height, fan pressures, fan flows) so that one rtol/atol pair controls all components.
+O(1) (`state_scale`: deck height, fan pressures, fan flows, memory and water states by the force or
+volume change of one unit) so that one rtol/atol pair controls all components.
 The radiation memory uses the state-space realisation (auxiliary ODE states, adaptive steps). The direct
 convolution over a stored velocity history needs a fixed step: `simulate_direct` advances a lax.scan
-with a preallocated history buffer and one Kvaerno3 step per time step; the two must agree (tests).
+with a preallocated history buffer and one Kvaerno3 step per time step; the two agree
+(tests/test_radiation.py::test_direct_vs_state_space_convolution).
 
 The stern-bag shape (9 scaled unknowns of an implicit Newton solve, docs/design.md 3.4) is carried along as
-extra ODE states with its exact rate from the implicit function theorem, so each right-hand side
-warm-starts the bag solve one step away from its solution and follows the water-contact branch.
-`Settings.bag_iterations` = at most 16 Newton iterations; the solve stops once max|residual| <= 1e-12
-(jaxses.seals.stern_bag), which is after 0-2 iterations almost everywhere along a run (HYDROSES runs
-2.0-2.6 x faster than with a fixed 6 at omega <= 0.8 rad/s, 1.1-1.3 x at 1.3 rad/s). The cap matters
-where the bag's state is near-singular: 3 are too few where the water contact switches on or off (e.g.
-HYDROSES kA = 0.05 at omega = 1.06 and 1.4 rad/s), and 6 too few where the pocket under the web junction
-closes as the web goes slack (the web tension and the pocket length then vary as the square root of the
-distance to the closure, and Newton's steps shrink): HYDROSES kA = 0.01 at omega 0.54 and kA = 0.05 at
-0.37 rad/s stopped at t = 25 s and 68 s with 6 and run all 35 periods with 16 (and with 30).
-A second terminating event stops a run whose stern bag leaves its model (e.g. the wet deck at the bag
-reaching the water); the message names the reason (jaxses.seals.STATUS_MESSAGES) and the time.
+extra ODE states with its exact rate from the implicit function theorem (jaxses.dynamics.rhs_with_bag_guess),
+so each right-hand side warm-starts the bag solve one step away from its solution and follows the
+water-contact branch. `Settings.bag_iterations` caps the Newton iterations per right-hand side (default 16);
+the solve stops once max|residual| <= 1e-12 (jaxses.seals.stern_bag), after 0-2 iterations almost everywhere
+along a run. The cap matters where the bag's state is near-singular: where the water contact switches on or
+off, and where the pocket under the web junction closes as the web goes slack (the web tension and the
+pocket length then vary as the square root of the distance to the closure, and Newton's steps shrink);
+tests/test_seals_stern_bag.py::test_warm_solves_cross_the_pocket_closure_within_the_simulators_cap checks
+that the default cap converges there (the measurements behind it: benchmarks/README.md).
+A terminating event stops a run whose cushion pressure falls below zero or whose state stops being finite
+(`Run.left_physics`), a second one a run whose stern bag leaves its model (e.g. the wet deck at the bag
+reaching the water, `Run.left_bag_model`); `describe_failures` names the reason
+(jaxses.seals.STATUS_MESSAGES) and the time (tests/test_simulate.py::test_large_waves_leave_physics_in_words,
+test_bag_stop_names_the_reason).
 
-Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start"),
-so the transient is small; `n_transient` periods are discarded and `n_periods` whole encounter periods
-are recorded at `samples_per_period` points each.
+Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start",
+jaxses.linear.linear_state), so the transient is small; `n_transient` periods are discarded and `n_periods`
+whole encounter periods are recorded at `samples_per_period` points each. At small amplitude the run agrees
+with the linear model (tests/test_simulate.py::test_small_amplitude_matches_linear_model).
 """
 
 from __future__ import annotations
@@ -119,10 +129,9 @@ def state_scale(vessel, layout):
         rad = vessel.hulls.radiation
         # A unit of a scaled memory state is a memory force of the weight, x ~ W / |C|, so the step
         # control allows the same force error through the memory states as through heave (a unit of
-        # heave, the deck height, also moves forces of the order of W). With 1e-3 W / |C| (before), the
+        # heave, the deck height, also moves forces of the order of W). A much smaller scale lets the
         # lightly damped memory modes near the table's top frequency (6.2 rad/s for HYDROSES) set the
-        # step: HYDROSES kA 0.05 at omega 0.3 rad/s took 4174 steps, now 2733, and its RAOs stay within
-        # 6e-6 (heave), 3e-6 (pitch), 6e-5 (p_c) and 3e-4 (R_add) of a run at rtol 1e-8.
+        # step for no gain in accuracy (benchmarks/README.md, history).
         cnorm = jnp.max(jnp.abs(rad.ss_C), axis=0) + 1e-300
         x_scale = vessel.weight / cnorm
         if rad.n_integrators:

@@ -6,8 +6,16 @@ R_add = mean over whole periods of p_c (zeta_b - zeta_s) B_c in waves minus its 
 the calm water surface is flat in this model), and the cross-check from the seal connection forces
 (paper eq. 6) R = -F_x,stern - F_x,bow - p_c A_d eta5 (mean in waves minus calm value). Complex
 amplitudes follow a(t) = Re{a_hat exp(i omega_e t)} with phases relative to the incident wave crest at
-x = 0. The vessel's `experiment` decides what is free: "free" (heave and pitch), "captive" (held at the
-design reference; the heave force and pitch moment are the measured quantities).
+x = 0. The vessel's `experiment` decides what is free (jaxses.dynamics.wave_response_mode): "free" (heave
+and pitch), "captive" (held at the design reference; the heave force and pitch moment are the measured
+quantities); a forced-oscillation experiment is refused with a ValueError.
+
+`response` runs one condition (jaxses.simulate from the equilibrium, then jaxses.analysis.harmonics over
+whole periods); `response_grid` and `raos` sweep frequency x steepness or amplitude in one jit-compiled
+call per level, `linear_raos` gives the linear model's RAOs (jaxses.linear). Units: omega [rad/s], A [m],
+heave [m], pitch [rad], pressures [Pa], forces [N], moments [N m]. Checked by tests/test_simulate.py
+(small-amplitude agreement with the linear model, vmapped sweep equal to a loop, gradients against finite
+differences) and tests/test_sweep.py (the forcing of the nonlinear runs).
 """
 
 from __future__ import annotations
@@ -126,8 +134,7 @@ def response_grid(vessel, omega, amplitude, settings: Settings, heading="head", 
     * "auto" (default): "all" on an accelerator, None on a CPU.
     A vmapped adaptive solve advances every run of its batch until the slowest one ends, so a batch
     costs max(steps) x B right-hand sides. On a CPU the batch gains almost nothing from vectorising
-    (measured: HYDROSES, 8 frequencies 0.2-1.4 rad/s, kA 0.05: all 8 vmapped 12.7 s, batches of 2
-    12.3 s, one at a time 6.7 s), so there the runs go one at a time, sorted by frequency.
+    (benchmarks/README.md, history), so there the runs go one at a time, sorted by frequency.
     With several devices (several GPUs, or CPU cores exposed as devices by setting
     XLA_FLAGS=--xla_force_host_platform_device_count=N before JAX starts) the runs are dealt out over
     the devices in order of frequency (shard_map), so each device gets a similar mix of short and long

@@ -1,5 +1,5 @@
 """Design of the shipped vessel files: choose the assumed fan flows and seal lengths so that the SOLVED
-calm-water equilibrium reproduces the paper's figures (issue 2, item 4).
+calm-water equilibrium reproduces the paper's figures (docs/design.md 3.8).
 
     python -m jaxses.vessels.design            # print the chosen values and the resulting equilibrium
     python -m jaxses.vessels.design --write    # also write them into jaxses/vessels/*.toml
