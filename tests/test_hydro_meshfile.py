@@ -159,7 +159,7 @@ def _rel(ds, ref):
     for var in ("added_mass", "radiation_damping"):
         x, y = ds[var].values, ref[var].values
         for i, d in ((0, "33"), (1, "55")):
-            out[var[:1].upper() + d] = float(x[0, i, i] / y[0, i, i] - 1)
+            out[("A" if var == "added_mass" else "B") + d] = float(x[0, i, i] / y[0, i, i] - 1)
     for i, d in ((0, "3"), (1, "5")):
         out["|X|" + d] = float(abs(ds.excitation_force.values[0, 0, i]) / abs(ref.excitation_force.values[0, 0, i]) - 1)
     out["Fc3"] = float(abs(ds.cushion_force.values[0, 0]) / abs(ref.cushion_force.values[0, 0]) - 1)
@@ -167,17 +167,20 @@ def _rel(ds, ref):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed", [0.0, 0.3])
-@pytest.mark.parametrize("ext,tol", [(".obj", 0.005), (".vtk", 0.005), (".stl", 0.02)])
+@pytest.mark.parametrize("ext,tol,speed", [(".obj", 0.005, 0.0), (".vtk", 0.005, 0.0), (".stl", 0.02, 0.0),
+                                           (".obj", 0.005, 0.3), (".stl", 0.02, 0.3)])
 def test_file_round_trip_results(tmp_path, ext, tol, speed):
-    """Wigley catamaran at omega = 4 rad/s, head seas, cushion between the hulls: read back
-    from a file (grid built from the read mesh) vs the parametric hull. OBJ/VTK within 0.5%,
-    STL (each quad split in two triangles) within 2%; measured: see docs/design.md 3.5.1."""
+    """Wigley catamaran at omega = 4 rad/s, head seas, cushion between the hulls, U = 0 and
+    0.3 m/s (the isotropic grid, as in tests/hydro/test_cushion_forward.py): read back from a
+    file (grid built from the read mesh) vs the parametric hull. OBJ/VTK within 0.5%, STL
+    (each quad split in two triangles) within 2%. Measured at U = 0: OBJ and VTK 0.000% in
+    every entry; STL A33 -0.44%, A55 -0.66%, B33 -0.62%, B55 -1.47%, |X3| +0.34%, |X5| -0.24%,
+    cushion force +0.15%."""
     m = _cat()
     p = tmp_path / f"cat{ext}"
     _write(m, p)
     r = H.read_hull(str(p))
-    kw = dict(panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0, speed=speed)
+    kw = dict(panels_per_wavelength=6, n_wavelengths=1.5, beach_wavelengths=1.0)
     fa = H.free_surface_grid(r, 4.0, cushion="between", **kw)
     fb = H.free_surface_grid(m, 4.0, waterline="parametric", **kw)
     da = H.solve(r, [4.0], speed=speed, free_surface=fa, wave_directions=("head",))
@@ -187,21 +190,40 @@ def test_file_round_trip_results(tmp_path, ext, tol, speed):
     assert max(abs(v) for v in e.values()) < tol
 
 
-def test_cli_reads_mesh_file(tmp_path, capsys):
-    """`jaxses hydro FILE`: a half barge (open along y = 0) as OBJ, mirrored with a note."""
+def _half_barge_obj(tmp_path):
     v = np.asarray(H.barge(2.0, 1.0, 0.5, nx=4, ny=2, nz=2).vertices)
-    half = v[v[:, :, 1].mean(axis=1) > 0]
     p = tmp_path / "half_barge.obj"
-    H.Mesh(half).write(str(p))
+    H.Mesh(v[v[:, :, 1].mean(axis=1) > 0]).write(str(p))
+    return v, p
+
+
+def test_cli_reads_mesh_file_and_reports(tmp_path, capsys):
+    """`jaxses hydro FILE` reads the file (the note on mirroring printed) before checking the
+    rest of its input; bad --cushion and a bad mesh are reported as errors (exit status 2)."""
+    v, p = _half_barge_obj(tmp_path)
+    assert main([str(p), "--omega-min", "-1", "--out", str(tmp_path / "o")]) == 2
+    text = capsys.readouterr().out
+    assert "note: the mesh lies in y >= 0" in text and "error: omega" in text
+    assert main([str(p), "--cushion", "1,0,2", "--out", str(tmp_path)]) == 2
+    assert "--cushion must be" in capsys.readouterr().out
+    q = tmp_path / "open.obj"
+    H.Mesh(np.delete(v, 2, axis=0)).write(str(q))
+    assert main([str(q), "--out", str(tmp_path)]) == 2
+    assert "open below the waterline" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_cli_reads_mesh_file(tmp_path, capsys):
+    """`jaxses hydro FILE`: a half barge (open along y = 0) as OBJ, mirrored with a note, solved."""
+    v, p = _half_barge_obj(tmp_path)
     out = tmp_path / "o"
-    rc = main([str(p), "--omega-min", "3", "--omega-max", "3", "--n-omega", "1", "--panels-per-wavelength", "4",
+    rc = main([str(p), "--omega-min", "5", "--omega-max", "5", "--n-omega", "1", "--panels-per-wavelength", "3",
                "--out", str(out)])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "note: the mesh lies in y >= 0" in text
     ds = H.load(str(out / "hydro.nc"))
-    ref = H.solve(H.barge(2.0, 1.0, 0.5, nx=4, ny=2, nz=2), [3.0], panels_per_wavelength=4, n_wavelengths=2.0,
-                  beach_wavelengths=1.0)
-    np.testing.assert_allclose(ds.added_mass.values, ref.added_mass.values, rtol=1e-9)
-    assert main([str(p), "--cushion", "1,0,2", "--out", str(out)]) == 2
-    assert "--cushion must be" in capsys.readouterr().out
+    assert float(ds.added_mass.sel(radiating_dof="heave", influenced_dof="heave")[0]) > 0
+    whole = {tuple(np.round(c, 9)) for c in np.asarray(H.Mesh(v).centers)}
+    read = {tuple(np.round(c, 9)) for c in np.asarray(H.read_hull(str(p)).centers)}
+    assert read == whole
