@@ -115,8 +115,8 @@ def _capytaine(mesh, w, depth):
 def test_raw_barge_finite_depth_vs_capytaine():
     """A 2 x 1 x 0.5 m box barge given as bare panels reaching 0.25 m above water (cut at
     z = 0 by hull_mesh, no waterplane description), depth 2 m, omega 3 rad/s: A, B, |X| in
-    heave and pitch within 3% of Capytaine on the same cut mesh. Measured: see
-    docs/design.md 3.5.1."""
+    heave and pitch within 3% of Capytaine on the same cut mesh. Measured: A33 +1.21%,
+    B33 +0.09%, |X3| -1.20%, A55 -0.03%, B55 -1.68%, |X5| +0.35%."""
     raw = box(L=2.0, B=1.0, T=0.5, F=0.25, nx=8, ny=4, nz=4)
     m = H.hull_mesh(raw)
     assert m.waterplane is None and float(np.max(np.asarray(m.vertices)[:, :, 2])) == 0.0

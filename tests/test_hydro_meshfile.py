@@ -175,7 +175,8 @@ def test_file_round_trip_results(tmp_path, ext, tol, speed):
     file (grid built from the read mesh) vs the parametric hull. OBJ/VTK within 0.5%, STL
     (each quad split in two triangles) within 2%. Measured at U = 0: OBJ and VTK 0.000% in
     every entry; STL A33 -0.44%, A55 -0.66%, B33 -0.62%, B55 -1.47%, |X3| +0.34%, |X5| -0.24%,
-    cushion force +0.15%."""
+    cushion force +0.15%; at U = 0.3 m/s: OBJ 0.000%; STL A33 -0.53%, A55 -0.44%, B33 -0.63%,
+    B55 -1.05%, |X3| +0.26%, |X5| -0.31%, cushion force +0.12%."""
     m = _cat()
     p = tmp_path / f"cat{ext}"
     _write(m, p)
