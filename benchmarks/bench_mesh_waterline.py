@@ -11,27 +11,21 @@ Timed, each as the best of ``--repeat``: (a) the waterline (`waterline_loops` an
 includes (a)), (c) one frequency's `solve` with that grid given (head and following seas, the cushion
 patch between the hulls), cold (first call, with the JIT compile) and warm. Prints the ratio
 (b) / (c warm) (the target: at most 10 %) and appends one JSON record to benchmarks/results.jsonl
-(date, machine, load, figures).
+(benchmarks/_record.py: date, machine, load, args and the figures below).
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
-import json
-import os
-import platform
+import sys
 import time
 from pathlib import Path
 
 import jax
 import numpy as np
 
-RESULTS = Path(__file__).resolve().parent / "results.jsonl"
-
-
-def load_average():
-    return [round(x, 2) for x in os.getloadavg()]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _record import append_record, load_average  # noqa: E402
 
 
 def best(f, repeat):
@@ -74,21 +68,17 @@ def main(argv=None):
     t_cold = time.perf_counter() - t0
     t_warm, _ = best(one_solve, max(1, args.repeat - 1))
     ratio = t_grid / t_warm
-    rec = {"benchmark": "mesh_waterline", "date": datetime.datetime.now().isoformat(timespec="seconds"),
-           "machine": f"{platform.machine()} {os.cpu_count()} CPUs", "jax": jax.__version__,
-           "load_start": load_start, "load_end": load_average(), "args": vars(args),
-           "hull_panels": int(hull.n_panels), "hull_panels_half": int(hull.half().n_panels),
+    fig = {"hull_panels": int(hull.n_panels), "hull_panels_half": int(hull.half().n_panels),
            "free_surface_panels": int(fs.n_panels), "t_waterline_s": round(t_wl, 4),
            "t_grid_s": round(t_grid, 4), "t_solve_cold_s": round(t_cold, 3), "t_solve_warm_s": round(t_warm, 3),
            "ratio_grid_to_solve": round(ratio, 4)}
+    rec = append_record("mesh_waterline", args, fig, load_start)
     print(f"hull {rec['hull_panels']} panels ({rec['hull_panels_half']} solved, y > 0), free surface"
           f" {rec['free_surface_panels']} panels", flush=True)
     print(f"waterline {t_wl * 1e3:.1f} ms; grid build (waterline included) {t_grid:.3f} s; one frequency's"
           f" solve {t_cold:.2f} s cold, {t_warm:.2f} s warm", flush=True)
     print(f"grid build / warm solve: {100 * ratio:.2f} % (target <= 10 %); load {load_start} -> "
           f"{rec['load_end']}", flush=True)
-    with open(RESULTS, "a") as f:
-        f.write(json.dumps(rec) + "\n")
     return rec
 
 
