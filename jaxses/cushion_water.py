@@ -34,7 +34,7 @@ away (at U > 0 only the total radiated power, with the patch's mean wave drag, i
 Numerics (`patch_spectrum`): mu is built by depositing the quadrature weights of a polar grid in (k, theta)
 onto a uniform grid in W (linear "cloud-in-cell" weights); the k grid is uniform in omega_k + U k, so that
 one step moves any mode's encounter frequency by at most half a bin. S is taken piecewise linear on the bins,
-which makes the sine transform (h) exact (`jaxses.radiation._fourier_pl`, a Filon rule) and the principal
+which makes the sine transform (h) exact (`jaxses.radiation.fourier_pl`, a Filon rule) and the principal
 value exact per segment (`patch_compliance`). Convergence in the grid and the cut-off, and the comparison
 with an independent frequency-domain solution, are in tests/test_cushion_water.py.
 
@@ -187,10 +187,10 @@ def patch_compliance(spectrum: PatchSpectrum, omega):
 def patch_kernel(spectrum: PatchSpectrum, t):
     """Impulse response h(t) = int S(W) sin(W t) dW [m^3/(Pa s)] at times t [s] >= 0 (module docstring);
     exact for the piecewise-linear S. The remainder D acts instantaneously and is not part of h."""
-    from .radiation import _fourier_pl
+    from .radiation import fourier_pl
 
     t = np.asarray(t, float)
-    return _fourier_pl(spectrum.omega, np.asarray(spectrum.density)[:, None], np.atleast_1d(t), "sin")[:, 0].reshape(t.shape)
+    return fourier_pl(spectrum.omega, np.asarray(spectrum.density)[:, None], np.atleast_1d(t), "sin")[:, 0].reshape(t.shape)
 
 
 class CushionWater(eqx.Module):

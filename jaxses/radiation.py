@@ -158,10 +158,6 @@ def fourier_pl(x, f, y, kind, block=256):
     return out
 
 
-# The former private name, still imported by jaxses.cushion_water (to be switched to fourier_pl there).
-_fourier_pl = fourier_pl
-
-
 def _as_entries(arr):
     """(n, ...) -> (n, m) and the trailing shape."""
     arr = np.asarray(arr, float)

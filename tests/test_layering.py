@@ -15,10 +15,8 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("jaxses", "calibration")
 
-# (file, name) pairs still waiting for their user to switch to the public name. jaxses/cushion_water.py is
-# being edited elsewhere: it should import jaxses.radiation.fourier_pl; then delete this entry and the
-# alias radiation._fourier_pl.
-PENDING = {("jaxses/cushion_water.py", "_fourier_pl")}
+# (file, name) pairs allowed to cross a module border for now: none.
+PENDING: set = set()
 
 
 def _private(name: str) -> bool:
