@@ -6,18 +6,16 @@ import numpy as np
 import pytest
 
 import jaxses.hydro as H
-from jaxses.hydro._mesh import _box_panels
 
 RHO, G = 1025.0, 9.81
 
 
 def box(L=2.0, B=1.0, T=0.5, F=0.0, nx=8, ny=4, nz=4, xc=0.0, yc=0.0, deck=True):
     """Closed box x in xc +- L/2, y in yc +- B/2, z from -T to F (a deck at z = F when F > 0)."""
-    v, X, Y = _box_panels(xc - L / 2, xc + L / 2, yc - B / 2, yc + B / 2, T + F, nx, ny, nz)
-    v = np.asarray(v).copy()
-    v[:, :, 2] += F
+    v = np.asarray(H.barge(L, B, T + F, nx=nx, ny=ny, nz=nz).vertices) + [xc, yc, F]
     if F > 0 and deck:
-        Xg, Yg = np.meshgrid(np.asarray(X), np.asarray(Y), indexing="ij")
+        X, Y = np.linspace(xc - L / 2, xc + L / 2, nx + 1), np.linspace(yc - B / 2, yc + B / 2, ny + 1)
+        Xg, Yg = np.meshgrid(X, Y, indexing="ij")
         P = np.stack([Xg, Yg, np.full_like(Xg, F)], -1)
         top = np.stack([P[:-1, :-1], P[1:, :-1], P[1:, 1:], P[:-1, 1:]], axis=2).reshape(-1, 4, 3)
         v = np.concatenate([v, top])
