@@ -2,9 +2,11 @@
 
 Public API: `Mesh` (`Mesh.from_panels`), the parametric shapes, a user's mesh (`hull_mesh`,
 `read_hull`), its waterline (`clip_at_waterline`, `waterline_loops`,
-`waterplane_from_waterline`), `free_surface_grid`, `solve`, and netCDF `save` / `load`.
+`waterplane_from_waterline`), `free_surface_grid`, `solve`, `cached_solve` (a mesh file's
+coefficients cached beside it), and netCDF `save` / `load`.
 """
 
+from ._cache import cached_solve as cached_solve
 from ._freesurface import FreeSurface as FreeSurface
 from ._freesurface import free_surface_grid as free_surface_grid
 from ._freesurface import wavenumber_np as wavenumber

@@ -3,8 +3,9 @@
 The grid covers the half plane y >= 0 (the solver uses port/starboard symmetry), lies on
 z = 0 with normals +z, conforms to the hull waterline (its inner edges run along the
 hull's waterline edges, taken from the hull mesh by `jaxses.hydro.waterline_loops`; where
-several hulls or a transom add nodes, hull edges carry hanging grid nodes) and extends ``n_wavelengths`` wavelengths beyond the hull, the outer
-``beach_wavelengths`` being the damping zone ("numerical beach"; Nakos 1990).
+several hulls or a transom add nodes, hull edges carry hanging grid nodes) and extends
+``n_wavelengths`` wavelengths beyond the hull, the outer ``beach_wavelengths`` being the
+damping zone ("numerical beach"; Nakos 1990).
 Panels are ordered in rows along x so that upwind (Dawson 1977) differences can be formed:
 ``upstream[i] = (i+1, i+2, i+3)`` are the neighbours ahead (larger x) in the same row, -1
 where absent.

@@ -43,7 +43,7 @@ def hull_mesh(vertices, *, half: bool | None = None, tol: float | None = None) -
 
     Steps: (1) NaN/infinite corners and zero-area panels are refused (panel index and
     centroid named); (2) the mesh is cut at z = 0 (`clip_at_waterline`: parts above water
-    dropped, panels crossing z = 0 clipped); (3) ``half`` = True mirrors the mesh about
+    dropped, panels crossing z = 0 clipped; a note says how many); (3) ``half`` = True mirrors the mesh about
     y = 0 (one half of a symmetric hull, e.g. one demi-hull of a catamaran); None mirrors
     when the mesh lies in y >= 0 and is open along y = 0 only (the usual half-hull file); panels
     lying in the plane y = 0 are dropped before mirroring; (4) a mesh whose normals all point
@@ -69,7 +69,13 @@ def hull_mesh(vertices, *, half: bool | None = None, tol: float | None = None) -
     if bad.size:
         raise ValueError(f"panel {bad[0]} (centroid {_fmt(v[bad[0]].mean(axis=0))} m): zero area, its corners"
                          f" are degenerate (coincident or collinear); {bad.size} such panel(s)")
-    v, _ = clip_at_waterline(v, tol)
+    n_in = v.shape[0]
+    v, origin = clip_at_waterline(v, tol)
+    kept = np.unique(origin)
+    cut = int(np.count_nonzero(np.bincount(origin, minlength=n_in) > 1)) if origin.size else 0
+    if kept.size < n_in or v.shape[0] != kept.size:
+        log.info(f"cut at z = 0: {n_in - kept.size} panel(s) at or above the waterline dropped, panels crossing"
+                 f" it clipped ({v.shape[0]} panels below, {cut} of them split in two)")
     if v.shape[0] == 0:
         raise ValueError("no part of the mesh lies below the free surface z = 0 (is z up, with the origin on"
                          " the calm-water plane?)")

@@ -313,7 +313,8 @@ def _self_crossing(lp, tol):
 
 
 def _crossing(p, q, tol):
-    """A point [m] where polygons p and q meet, or None (tests/test_hydro_waterline.py::test_error_crossing_hulls)."""
+    """A point [m] where polygons p and q meet, or None
+    (tests/test_hydro_waterline.py::test_error_crossing_hulls)."""
     hit, s = _segment_hits(p, np.roll(p, -1, axis=0), q, np.roll(q, -1, axis=0), tol)
     if not np.any(hit):
         return None
@@ -438,7 +439,8 @@ def _port_half(lp, k, tol):
 def _chains(h, k, tol):
     """Lower and upper chains (x strictly increasing) of a counter-clockwise polygon in
     y >= 0, and its end-segment node fractions (None for pointed ends); ValueError where the
-    polygon is not single-valued in x (tests/test_hydro_fsgrid.py; tests/test_hydro_waterline.py::test_error_not_x_monotone)."""
+    polygon is not single-valued in x (tests/test_hydro_fsgrid.py;
+    tests/test_hydro_waterline.py::test_error_not_x_monotone)."""
     x, y = h[:, 0], h[:, 1]
     m = len(h)
     xmin, xmax = x.min(), x.max()

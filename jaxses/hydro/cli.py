@@ -2,11 +2,12 @@
 
     jaxses hydro MESH_OR_SHAPE [--shape hemisphere|barge|catamaran|wigley] --speed U --depth H
                  --omega-min W0 --omega-max W1 --n-omega N [--half] [--cushion X0,X1,Y|between]
-                 [--desingularise ALPHA] --out DIR
+                 [--desingularise ALPHA] [--cache] --out DIR
 
 MESH: any file meshio reads (STL, OBJ, VTK, PLY, Gmsh, ...) or a WAMIT/Nemoh .gdf, read by
 jaxses.hydro.read_hull (cut at z = 0, a half hull mirrored, inward normals flipped with a
-note, checked). Writes DIR/hydro.nc (complex split into real/imag, read back with jaxses.hydro.load) and
+note, checked); --cache keeps the coefficients beside the mesh file, keyed by a hash of the
+mesh and the settings (jaxses.hydro.cached_solve), and reuses them. Writes DIR/hydro.nc (complex split into real/imag, read back with jaxses.hydro.load) and
 DIR/added_mass.png, DIR/damping.png, DIR/excitation.png. Units: SI (rad/s, m/s, m).
 """
 
@@ -77,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="cushion patch: 'between' (the strip between the hulls) or X_STERN,X_BOW,Y_HALF [m]")
     p.add_argument("--desingularise", type=float, default=0.0,
                    help="free-surface sources raised ALPHA sqrt(panel area) (speed 0 only; 0: on the surface)")
+    p.add_argument("--cache", action="store_true",
+                   help="mesh files: reuse / write the coefficients beside the file (<stem>.hydro-<hash>.nc)")
     p.add_argument("--out", default="hydro_out")
     args = p.parse_args(argv)
     from . import save, solve
@@ -90,10 +93,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         mesh = _build_mesh(args)
         om = np.linspace(args.omega_min, args.omega_max, args.n_omega)
-        ds = solve(mesh, om, speed=args.speed, depth=args.depth,
-                   panels_per_wavelength=args.panels_per_wavelength, n_wavelengths=2.0,
-                   beach_wavelengths=1.0, cushion=_cushion(args.cushion),
-                   desingularise=args.desingularise)
+        kw = dict(panels_per_wavelength=args.panels_per_wavelength, n_wavelengths=2.0, beach_wavelengths=1.0,
+                  cushion=_cushion(args.cushion), desingularise=args.desingularise)
+        if args.cache and (args.shape or args.vessel) not in _SHAPES:
+            from ._cache import cached_solve
+
+            ds, where, hit = cached_solve(args.vessel, om, speed=args.speed, depth=args.depth,
+                                          half=True if args.half else None, **kw)
+            print(f"{'read the cached coefficients' if hit else 'cached the coefficients in'} {where}")
+        else:
+            ds = solve(mesh, om, speed=args.speed, depth=args.depth, **kw)
     except ValueError as e:
         print(f"jaxses hydro: error: {e}")
         return 2
