@@ -128,8 +128,11 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         raise ValueError(f"waterline must be 'mesh' or 'parametric', got {waterline!r}")
     if grid not in ("auto", "strips"):
         raise ValueError(f"grid must be 'auto' or 'strips', got {grid!r}")
-    if isinstance(cushion, str) and cushion != "between":
-        raise ValueError(f"cushion must be None, (x_stern, x_bow, y_half) in m or 'between'; got {cushion!r}")
+    if isinstance(cushion, str) and cushion != "between" or (
+            cushion is not None and not isinstance(cushion, str)
+            and not (len(cushion) == 3 and cushion[0] < cushion[1] and cushion[2] > 0)):
+        raise ValueError("cushion must be None, (x_stern, x_bow, y_half) in m with x_stern < x_bow and"
+                         f" y_half > 0, or 'between'; got {cushion!r}")
     wp_param = hull.waterplane
     if waterline == "parametric":
         if wp_param is None:
@@ -186,7 +189,8 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     ranges = tuple(wp.x_ranges) + (None,) * (len(curves) + 1 - len(wp.x_ranges))
 
     def inside_of(m):
-        """X nodes within the x range of the hull bounding strip m."""
+        """X nodes within the x range of the hull bounding strip m (all hulls' range when the
+        description gives none)."""
         if not wp.x_ranges or ranges[m] is None:
             return inside
         out = np.zeros(len(X), bool)
@@ -226,7 +230,7 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         c = None
     for m in range(len(bounds) - 1):
         lo, hi = bounds[m], bounds[m + 1]
-        inside = inside_of(m)
+        inside_m = inside_of(m)
         width = hi - lo
         if m == len(bounds) - 2:
             t = _stretched(Y - ymax_hull, hy0, hmax_y, growth)
@@ -246,7 +250,7 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         for j in range(len(t) - 1):
             row = []
             for i in range(len(X) - 1):
-                cell_inside = inside[i] and inside[i + 1]
+                cell_inside = inside_m[i] and inside_m[i + 1]
                 if strip_solid[m] and cell_inside:
                     row.append(None)
                     continue
