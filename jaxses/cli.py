@@ -107,7 +107,29 @@ def cmd_equilibrium(args):
         if f == "bag_solution":
             continue
         print(f"{f:>18} = {float(getattr(eq, f)):.6g} {units.get(f, 'm^3/s' if f.startswith('q_') else '')}")
+    _print_steady_cushion_wave(vessel, float(eq.p_c))
     return 0
+
+
+def _print_steady_cushion_wave(vessel, p_c):
+    """The steady wave of the mean cushion pressure p_c [Pa] (jaxses.cushion_steady, docs/design.md 3.2.2):
+    the elevation at the bow and stern seal lines and the wave resistance, for the cushion as a pressure
+    patch on deep water (a deep-water estimate where the vessel's water is shallower). Not part of the
+    model's equilibrium: the seal gaps above are measured from calm water (docs/design.md 6)."""
+    import math
+
+    from .cushion_steady import steady_elevation, steady_wave_resistance
+
+    L, B, U = float(vessel.cushion_length), float(vessel.cushion.beam), float(vessel.speed)
+    env = vessel.environment
+    rho, g = float(env.rho_water), float(env.g)
+    note = "" if math.isinf(float(env.depth)) else f" (deep-water estimate; the water is {float(env.depth):g} m deep)"
+    z_bow, z_stern = (p_c * float(z) for z in steady_elevation([0.5 * L, -0.5 * L], L, B, U, rho=rho, g=g))
+    r_w = steady_wave_resistance(p_c, L, B, U, rho=rho, g=g)
+    print(f"steady cushion wave{note}, not in the equilibrium above:")
+    print(f"{'zeta_bow_seal':>18} = {z_bow:.6g} m")
+    print(f"{'zeta_stern_seal':>18} = {z_stern:.6g} m")
+    print(f"{'wave_resistance':>18} = {r_w:.6g} N")
 
 
 def cmd_hydro(argv):

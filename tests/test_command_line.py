@@ -53,3 +53,6 @@ def test_console_script_installed():
                          text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     assert "p_c" in out.stdout
+    # the steady cushion wave of the mean pressure (docs/design.md 3.2.2): DUTSES's stern seal sits in its trough
+    lines = {ln.split("=")[0].strip(): ln.split("=")[1].split()[0] for ln in out.stdout.splitlines() if "=" in ln}
+    assert float(lines["wave_resistance"]) > 0.0 and float(lines["zeta_stern_seal"]) < 0.0
