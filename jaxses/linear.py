@@ -14,8 +14,9 @@ Two radiation treatments:
   -Z(w) v_hat, Z = s [i w (A(w) - A_inf) + B(w) - B_inf - C_inf/(i w)] + C_inf/(i w) (Ogilvie,
   docs/design.md 3.1; jaxses.radiation.radiation_impedance), s = hulls.damping_scale; and with
   dynamic water under the cushion (docs/design.md 3.2.1) its state-space states by the exact compliance:
-  the cushion volume rate i w (C(w) - D) p_c_hat enters the plenum equations through M^{-1}, M the
-  plenum compliance matrix at the equilibrium (jaxses.dynamics.plenum_compliance).
+  the states are frozen at their steady values (they keep the steady memory volume (C(0) - D) p_c0 in the
+  air volume V_c) and the cushion volume rate i w (C(w) - D) p_c_hat enters the plenum equations through
+  M^{-1}, M the plenum compliance matrix at the equilibrium (jaxses.dynamics.plenum_compliance).
 """
 
 from __future__ import annotations
@@ -54,13 +55,16 @@ def strip_state_space(vessel):
     return eqx.tree_at(lambda v: v.hulls.radiation, vessel, empty)
 
 
-def _strip_water_states(vessel):
-    """The vessel without the water's state-space states (the instantaneous part D p_c stays)."""
+def _freeze_water_states(vessel):
+    """The vessel with the water's state-space states frozen (x' = 0): they keep holding the steady memory
+    volume C x_0 = (C(0) - D) p_c0 of the equilibrium, part of the air volume V_c and so of the plenum
+    stiffness, while the exact linear model supplies their dynamic part itself (the instantaneous D p_c
+    stays). Checked by tests/test_linear.py::test_dynamic_water_state_space_matches_exact_compliance."""
     water = vessel.cushion.water
     if water is None:
         return vessel
-    return eqx.tree_at(lambda v: (v.cushion.water.ss_A, v.cushion.water.ss_B, v.cushion.water.ss_C), vessel,
-                       (jnp.zeros((0, 0)), jnp.zeros(0), jnp.zeros(0)))
+    return eqx.tree_at(lambda v: (v.cushion.water.ss_A, v.cushion.water.ss_B), vessel,
+                       (jnp.zeros_like(water.ss_A), jnp.zeros_like(water.ss_B)))
 
 
 def _water_memory_compliance(vessel, omega_e):
@@ -79,14 +83,16 @@ def _check_radiation(radiation):
 
 
 def _linearisation_point(vessel, forcing, eq: Equilibrium, radiation):
-    """(vessel, layout, y0, forcing): the vessel as linearised ("exact" drops the state-space memory
-    states), its state layout, the calm equilibrium state y0 and the forcing held at the equilibrium
+    """(vessel, layout, y0, forcing): the vessel as linearised ("exact" drops the hull radiation's
+    state-space memory states and freezes the water's at their steady values), its state layout, the calm equilibrium state y0 and the forcing held at the equilibrium
     (free mode: hold = eq.eta)."""
     _check_radiation(radiation)
     if radiation == "exact":
-        vessel = _strip_water_states(strip_state_space(vessel))
+        vessel = strip_state_space(vessel)
     layout = layout_of(vessel)
     y0 = state_at_rest(vessel, eq.eta, eq.p, layout)
+    if radiation == "exact":
+        vessel = _freeze_water_states(vessel)   # after y0: the steady states come from the water's own model
     hold = forcing.hold if forcing.mode != "free" else eq.eta
     return vessel, layout, y0, eqx.tree_at(lambda f: f.hold, forcing, hold)
 
