@@ -1,0 +1,38 @@
+"""The README picture: linear RAOs with rigid against dynamic water under the cushion (docs/design.md 3.2.1),
+HYDROSES free at 45 kn and DUTSES captive at 3.72 m/s, from `jaxses.linear_raos` on the shipped vessel files
+with `cushion.free_surface` switched; prints the values at three frequencies per vessel.
+
+    python docs/figures/make_linear_raos_rigid_vs_dynamic.py docs/figures/linear_raos_rigid_vs_dynamic.png
+
+(about 8 minutes on two cores, mostly compilation).
+"""
+import jax, numpy as np, sys, time
+jax.config.update("jax_enable_x64", True)
+import matplotlib; matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+from jaxses.sweep import linear_raos
+cases = {"HYDROSES": ("free", [0.34, 0.61, 0.94], np.linspace(0.2, 1.4, 25), ["heave_rao", "pitch_rao", "cushion_pressure_rao"]),
+         "DUTSES": ("captive", [2.5, 4.0, 6.0], np.linspace(2.0, 7.0, 26), ["heave_force_rao", "pitch_moment_rao", "cushion_pressure_rao"])}
+fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), constrained_layout=True)
+for row, (name, (exp, om3, band, qs)) in enumerate(cases.items()):
+    out = {}
+    for fs in ("rigid", "dynamic"):
+        t0 = time.perf_counter()
+        d = read_vessel_dict(name); d["cushion"]["free_surface"] = fs; d["vessel"]["experiment"] = exp
+        v = vessel_from_dict(d, where=f"{name} {fs}")
+        om = np.unique(np.concatenate([om3, band]))
+        out[fs] = linear_raos(v, om)
+        print(name, fs, f"{time.perf_counter() - t0:.0f} s", flush=True)
+    for j, q in enumerate(qs):
+        r = out["rigid"][q].sel(omega=om3).values; dd = out["dynamic"][q].sel(omega=om3).values
+        print(name, exp, q, " ".join(f"w={w}: {a:.4g} -> {b:.4g} (x{b/a:.3f})" for w, a, b in zip(om3, r, dd)), flush=True)
+        ax = axes[row, j]
+        for fs, style in (("rigid", "--"), ("dynamic", "-")):
+            ax.plot(out[fs].omega, out[fs][q], style, label=f"{fs} water")
+        ax.set_xlabel("wave frequency omega [rad/s]")
+        ax.set_ylabel(f"{out['rigid'][q].attrs['long_name']} [{out['rigid'][q].attrs['units']}]")
+        ax.set_title(f"{name} {exp}")
+        ax.legend()
+fig.suptitle("Linear model: rigid water vs the dynamic water under the cushion (docs/design.md 3.2.1)")
+fig.savefig(sys.argv[1], dpi=90)
