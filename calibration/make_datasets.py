@@ -90,20 +90,6 @@ DATASETS = {
                         "heave force, pitch moment, cushion and bag pressure amplitudes and phases; amplitudes "
                         "0.01 and 0.04 m (the paper's range), omega 2-7 rad/s."),
         DatasetSpec(
-            name="dutses_free", vessel="DUTSES", experiment="free",
-            omega=(2.5, 3.5, 4.5, 5.5, 6.5), levels=(0.02,), by="amplitude",
-            quantities=("heave", "pitch", "cushion_pressure"),
-            factors={"leakage.bow_coefficient": 1.25, "leakage.stern_coefficient": 0.8},
-            units={"heave": "mm", "pitch": "deg", "cushion_pressure": "Pa"},
-            phases=("heave", "pitch", "cushion_pressure"),
-            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=2, model="linear",
-            fit=("leakage.stern_coefficient",),
-            description="DUTSES free sailing at 3.72 m/s, amplitude 0.02 m: heave, pitch and cushion pressure "
-                        "amplitudes and phases. The bow leakage coefficient is part of the truth but not a fit "
-                        "parameter: in the free-sailing equilibrium the bow fingers stay in the water, no air "
-                        "leaks under them and the data do not depend on it (its Gauss-Newton standard error "
-                        "is 1e78)."),
-        DatasetSpec(
             name="hydroses_free", vessel="HYDROSES", experiment="free",
             omega=(0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4),
             levels=(0.01, 0.05, 0.10, 0.15), by="steepness",
@@ -171,7 +157,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     from .models import get_model
 
     model, prepare = get_model(spec.model)
-    # every parameter of the truth is set (the fitted ones are a subset: dutses_free fits only the stern)
+    # every parameter of the truth is set (the fitted ones, spec.params, may be a subset)
     pr = make_problem(template, vessel, list(truth), settings=settings, initial=truth, model=model,
                       prepare=prepare)
     p = predict(pr, pr.z0)

@@ -59,7 +59,8 @@ def _freeze_water_states(vessel):
     """The vessel with the water's state-space states frozen (x' = 0): they keep holding the steady memory
     volume C x_0 = (C(0) - D) p_c0 of the equilibrium, part of the air volume V_c and so of the plenum
     stiffness, while the exact linear model supplies their dynamic part itself (the instantaneous D p_c
-    stays). Checked by tests/test_linear.py::test_dynamic_water_state_space_matches_exact_compliance."""
+    stays). Checked by tests/test_linear.py::test_state_space_radiation_matches_exact_frequency_domain
+    (HYDROSES free, whose air compliance the steady depression changes by a third)."""
     water = vessel.cushion.water
     if water is None:
         return vessel

@@ -106,8 +106,7 @@ def test_loss_gradient_equals_central_differences_jaxses():
 def test_shipped_set_is_what_its_script_makes(name):
     """`python -m calibration.make_datasets` remakes each shipped file with the current simulator: values,
     phases and uncertainties equal the shipped CSV (rel 1e-6, 1e-6 rad; a simulator change that moved
-    the data, or a script that no longer runs, fails here; dutses_free's truth has a parameter it does not
-    fit, which the script once refused)."""
+    the data, or a script that no longer runs, fails here)."""
     from calibration.tankdata import load
 
     made, _ = synthesize(DATASETS[name])
@@ -217,3 +216,28 @@ def test_calibration_imports_jaxses_directly_and_no_private_names():
                               if a.name.startswith("_")]
     assert not offenders, offenders
     assert calibration.load_vessel is __import__("jaxses").load_vessel
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(n for n, s in DATASETS.items() if s.experiment == "free"))
+def test_free_sets_are_made_about_a_stable_equilibrium(name):
+    """A linear steady response is physical only about a stable equilibrium: every eigenvalue of the
+    calm-water Jacobian of a free-sailing set's true vessel has a negative real part (the DUTSES plates,
+    without hull hydrodynamics, fail this when free: +0.15 +- 4.89i rad/s, so no DUTSES free set ships)."""
+    import dataclasses
+
+    import jax
+
+    from calibration.make_datasets import true_values
+    from jaxses import load_vessel, set_parameters
+    from jaxses.dynamics import make_forcing
+    from jaxses.equilibrium import equilibrium
+    from jaxses.linear import calm_jacobian
+
+    spec = DATASETS[name]
+    vessel = load_vessel(spec.vessel)
+    vessel = dataclasses.replace(set_parameters(vessel, true_values(spec, vessel)), experiment="free")
+    eq = equilibrium(vessel)
+    f = make_forcing(vessel, 1.0, 0.0, mode="free", bag_guess=eq.bag_solution)
+    ev = np.linalg.eigvals(np.asarray(jax.jit(calm_jacobian)(vessel, f, eq)))
+    assert np.max(ev.real) < 0.0, ev[np.argsort(-ev.real)][:4]

@@ -76,11 +76,16 @@ def test_long_waves_zero_speed_table():
     # radiation model represents A(w) as A_inf - C_inf/w^2 - (1/w) int K sin, which fits the Rankine A55 only
     # to 19 % at the table's low end (w^2 A against the largest impedance: 1.7 %); the frequency-domain
     # "exact" model uses the table itself. (With the zero-speed table it was 8 % in heave at the gap resonance.)
-    pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason="1.2% heave, 2.7% pitch difference at the pitch peak")),
+    pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason="1.3% heave, 2.7% pitch difference at the pitch peak")),
     0.7,
     0.85,
-])  # omega_e inside the 0.1-3 rad/s table
+    1.0,
+])  # omega_e inside the table
 def test_state_space_radiation_matches_exact_frequency_domain(hydroses_linear, omega):
+    """HYDROSES free (dynamic water, the shipped default): the state-space radiation and water states and
+    the exact frequency-domain memory and compliance give the same heave, pitch and p_c within 1 %
+    (measured 0.02-0.9 % at 0.7-1.0 rad/s). With the water's states removed instead of frozen, the air
+    volume lost the steady depression and the two differed by 17 % at omega = 1.0 rad/s."""
     exact, ss, _ = hydroses_linear(omega, True)
     for a, b in [(exact.eta[0], ss.eta[0]), (exact.eta[1], ss.eta[1]), (exact.p[0], ss.p[0])]:
         assert abs(a - b) < 0.01 * abs(a), (omega, a, b)
