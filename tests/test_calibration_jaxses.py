@@ -137,10 +137,11 @@ def test_twin_noise_free_recovers_parameters_jaxses():
 
 
 _CAPTIVE_SEED_NOTE = (
-    "the documented noise draw (seed 1) puts leakage.stern_coefficient at -2.54 se (chi2/dof 0.69): "
-    "python -m calibration.coverage dutses_captive shows the weights and standard errors are right (200 draws: "
-    "deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so this is the draw: |dev| >= 2.54 has probability 1.1 % "
-    "under N(0, 1) and chi2 <= 64.4 1.0 % under chi2(93)")
+    "the documented noise draw (seed 1, an unusually small one: its raw noise is at the 2.6th percentile of "
+    "chi2(96)) puts leakage.bow_coefficient at -2.51 se and leakage.stern_coefficient at -2.63 se (chi2/dof "
+    "0.67); python -m calibration.coverage dutses_captive showed, on this matrix with rigid water, that the "
+    "weights and standard errors are right (200 draws: deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so "
+    "this is the draw")
 
 
 _XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE}
