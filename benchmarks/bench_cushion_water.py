@@ -8,16 +8,13 @@ the full nonlinear model) with cushion.free_surface = "rigid" and "dynamic" in o
 `--repeat` times, and prints each one's compile time, its best warm time, the steps taken, the number of
 valid runs and the ratio dynamic / rigid of the warm times (the target: at most 1.3). The time to build
 the water model (its spectrum and fit, cached per machine afterwards) is printed separately. One JSON
-record per run is appended to benchmarks/results.jsonl (date, machine, load, figures).
+record per run is appended to benchmarks/results.jsonl (benchmarks/_record.py).
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
-import json
-import os
-import platform
+import sys
 import time
 from pathlib import Path
 
@@ -28,11 +25,8 @@ from jaxses.simulate import Settings, valid
 from jaxses.sweep import response_grid
 from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
 
-RESULTS = Path(__file__).resolve().parent / "results.jsonl"
-
-
-def load_average():
-    return [round(x, 2) for x in os.getloadavg()]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _record import append_record, load_average  # noqa: E402
 
 
 def vessel_with(name, free_surface):
@@ -78,22 +72,19 @@ def main(argv=None):
             t0 = time.perf_counter()
             out[fs] = jax.block_until_ready(fns[fs](omega, amplitude))
             warm[fs].append(time.perf_counter() - t0)
-    rec = {"benchmark": "cushion_water", "date": datetime.datetime.now().isoformat(timespec="seconds"),
-           "machine": f"{platform.machine()} {os.cpu_count()} CPUs", "jax": jax.__version__,
-           "load_start": load_start, "load_end": load_average(), "args": vars(args)}
+    fig = {}
     for fs in vessels:
         r = out[fs]
         n_valid = int(np.sum(np.asarray(valid(r))))
         steps = int(np.sum(np.asarray(r.n_steps)))
-        rec[fs] = {"build_s": round(build[fs], 2), "compile_s": round(compile_s[fs], 1),
+        fig[fs] = {"build_s": round(build[fs], 2), "compile_s": round(compile_s[fs], 1),
                    "warm_s": round(min(warm[fs]), 3), "steps": steps, "valid": n_valid}
         print(f"{fs}: warm sweep {min(warm[fs]):.2f} s (best of {args.repeat}), steps {steps}, "
               f"valid runs {n_valid}/{omega.size}", flush=True)
-    rec["ratio_warm"] = round(min(warm["dynamic"]) / min(warm["rigid"]), 3)
+    fig["ratio_warm"] = round(min(warm["dynamic"]) / min(warm["rigid"]), 3)
+    rec = append_record("cushion_water", args, fig, load_start)
     print(f"dynamic / rigid warm sweep: {rec['ratio_warm']:.2f} (target <= 1.3); load {load_start} -> "
           f"{rec['load_end']}", flush=True)
-    with open(RESULTS, "a") as f:
-        f.write(json.dumps(rec) + "\n")
 
 
 if __name__ == "__main__":

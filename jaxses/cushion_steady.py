@@ -66,18 +66,14 @@ import math
 import numpy as np
 from scipy import special
 
+from .cushion_water import check_patch
+
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 _EULER = 0.5772156649015329
 
 
 def _check(length, beam, speed, depth, rho, g):
-    for name, value in (("length", length), ("beam", beam), ("rho", rho), ("g", g)):
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"steady cushion wave: {name} must be finite and > 0, got {value!r}")
-    if not (np.isfinite(speed) and speed >= 0):
-        raise ValueError(f"steady cushion wave: speed must be finite and >= 0 m/s, got {speed!r}")
-    if not (depth > 0):
-        raise ValueError(f"steady cushion wave: depth must be > 0 m (inf for deep water), got {depth!r}")
+    check_patch(length, beam, speed, depth, rho, g, where="steady cushion wave")
     if not math.isinf(depth):
         raise ValueError(f"steady cushion wave: depth must be inf (deep water only), got {depth!r}")
 

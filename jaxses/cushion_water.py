@@ -93,14 +93,17 @@ def _group_velocity(k, depth, g):
     return g * (t + k * depth * (1.0 - t * t)) / (2.0 * w)
 
 
-def _check_patch(length, beam, speed, depth, rho, g):
+def check_patch(length, beam, speed, depth, rho, g, where="cushion water model"):
+    """ValueError, its message starting with `where`, unless the pressure patch is physical: length, beam
+    [m], rho [kg/m^3] and g [m/s^2] finite and > 0, speed [m/s] finite and >= 0, depth [m] > 0 (inf: deep
+    water). Shared by this module and jaxses.cushion_steady; checked by their input tests."""
     for name, value in (("length", length), ("beam", beam), ("rho", rho), ("g", g)):
         if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"cushion water model: {name} must be finite and > 0, got {value!r}")
+            raise ValueError(f"{where}: {name} must be finite and > 0, got {value!r}")
     if not (np.isfinite(speed) and speed >= 0):
-        raise ValueError(f"cushion water model: speed must be finite and >= 0 m/s, got {speed!r}")
+        raise ValueError(f"{where}: speed must be finite and >= 0 m/s, got {speed!r}")
     if not (depth > 0):
-        raise ValueError(f"cushion water model: depth must be > 0 m (inf for deep water), got {depth!r}")
+        raise ValueError(f"{where}: depth must be > 0 m (inf for deep water), got {depth!r}")
 
 
 def patch_spectrum(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None,
@@ -115,7 +118,7 @@ def patch_spectrum(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, o
     """
     length, beam, speed, rho, g = (float(v) for v in (length, beam, speed, rho, g))
     depth = float(depth)
-    _check_patch(length, beam, speed, depth, rho, g)
+    check_patch(length, beam, speed, depth, rho, g)
     tau = math.sqrt(length / g)
     omega_max = 25.0 / tau if omega_max is None else float(omega_max)
     k_max = 3.0 * omega_max**2 / g if k_max is None else float(k_max)
@@ -390,10 +393,18 @@ def cache_dir() -> Path:
 SHIPPED_SPECTRA = Path(__file__).resolve().parent / "vessels" / "cushion_water"
 
 
+def _spectrum_inputs(length, beam, speed, depth, rho, g, omega_max):
+    """The inputs that decide a patch spectrum, as floats, with the spectrum's version."""
+    return tuple(float(v) for v in (length, beam, speed, depth, rho, g)) + (
+        None if omega_max is None else float(omega_max), _SPECTRUM_VERSION)
+
+
 def spectrum_key(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None) -> str:
     """The cache key of a patch spectrum: a hash of its inputs (floats) and of the spectrum's version."""
-    inputs = tuple(float(v) for v in (length, beam, speed, depth, rho, g)) + (
-        None if omega_max is None else float(omega_max), _SPECTRUM_VERSION)
+    return _key(_spectrum_inputs(length, beam, speed, depth, rho, g, omega_max))
+
+
+def _key(inputs) -> str:
     return hashlib.sha256(repr(inputs).encode()).hexdigest()[:20]
 
 
@@ -419,12 +430,11 @@ def cached_cushion_water(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81
     `python -m jaxses.vessels.generate_cushion_water`), then in `cache_dir()`/cushion_water/<key>.npz, the
     key `spectrum_key` of the inputs; a new spectrum is written there atomically (a half-written file never
     stands under the key). Checked by tests/test_cushion_water.py (the cache tests)."""
-    inputs = tuple(float(v) for v in (length, beam, speed, depth, rho, g)) + (
-        None if omega_max is None else float(omega_max), _SPECTRUM_VERSION)
+    inputs = _spectrum_inputs(length, beam, speed, depth, rho, g, omega_max)
     if inputs in _MEMORY_CACHE:
         return _MEMORY_CACHE[inputs]
-    _check_patch(*inputs[:6])
-    key = spectrum_key(*inputs[:6], omega_max=omega_max)
+    check_patch(*inputs[:6])
+    key = _key(inputs)
     path = cache_dir() / "cushion_water" / f"{key}.npz"
     spec = None
     for candidate in (SHIPPED_SPECTRA / f"{key}.npz", path):

@@ -85,8 +85,8 @@ def _check_radiation(radiation):
 
 def _linearisation_point(vessel, forcing, eq: Equilibrium, radiation):
     """(vessel, layout, y0, forcing): the vessel as linearised ("exact" drops the hull radiation's
-    state-space memory states and freezes the water's at their steady values), its state layout, the calm equilibrium state y0 and the forcing held at the equilibrium
-    (free mode: hold = eq.eta)."""
+    state-space memory states and freezes the water's at their steady values), its state layout, the calm
+    equilibrium state y0 and the forcing held at the equilibrium (free mode: hold = eq.eta)."""
     _check_radiation(radiation)
     if radiation == "exact":
         vessel = strip_state_space(vessel)

@@ -122,6 +122,13 @@ def test_raw_barge_finite_depth_vs_capytaine():
     assert m.waterplane is None and float(np.max(np.asarray(m.vertices)[:, :, 2])) == 0.0
     w, h = 3.0, 2.0
     ds = H.solve(m, [w], depth=h, panels_per_wavelength=8, n_wavelengths=2, beach_wavelengths=1.0)
+    errs = _relative_errors_vs_capytaine(ds, m, w, h)
+    assert max(abs(v) for v in errs.values()) < 0.03
+
+
+def _relative_errors_vs_capytaine(ds, m, w, h):
+    """Relative errors of A, B and |X| (head seas) in heave and pitch of the jaxses Dataset `ds` against
+    Capytaine on the same mesh m at omega w [rad/s], depth h [m] (printed in per cent)."""
     rad, X = _capytaine(m, w, h)
     errs = {}
     for dof, d in (("Heave", "heave"), ("Pitch", "pitch")):
@@ -129,7 +136,7 @@ def test_raw_barge_finite_depth_vs_capytaine():
         errs["B_" + d] = float(ds.radiation_damping.sel(radiating_dof=d, influenced_dof=d)[0]) / rad[dof][1] - 1
         errs["|X|_" + d] = abs(complex(ds.excitation_force.sel(wave_direction=np.pi, influenced_dof=d)[0])) / X[dof] - 1
     print({k: f"{100 * v:+.2f}%" for k, v in errs.items()})
-    assert max(abs(v) for v in errs.values()) < 0.03
+    return errs
 
 
 @pytest.mark.slow
@@ -145,11 +152,5 @@ def test_raw_box_catamaran_finite_depth_vs_capytaine():
     ds = H.solve(m, [w], depth=h, panels_per_wavelength=10, n_wavelengths=2, beach_wavelengths=1.0,
                  cushion="between")
     assert "cushion_force" in ds
-    rad, X = _capytaine(m, w, h)
-    errs = {}
-    for dof, d in (("Heave", "heave"), ("Pitch", "pitch")):
-        errs["A_" + d] = float(ds.added_mass.sel(radiating_dof=d, influenced_dof=d)[0]) / rad[dof][0] - 1
-        errs["B_" + d] = float(ds.radiation_damping.sel(radiating_dof=d, influenced_dof=d)[0]) / rad[dof][1] - 1
-        errs["|X|_" + d] = abs(complex(ds.excitation_force.sel(wave_direction=np.pi, influenced_dof=d)[0])) / X[dof] - 1
-    print({k: f"{100 * v:+.2f}%" for k, v in errs.items()})
+    errs = _relative_errors_vs_capytaine(ds, m, w, h)
     assert max(abs(v) for v in errs.values()) < 0.03

@@ -74,12 +74,10 @@ def test_ogilvie_added_mass_and_reconstruction(lorentz):
     assert np.max(np.abs(A[:, 0, 0] - L["A"])) / np.max(np.abs(L["A"] - L["ainf"])) < 1e-3
 
 
-def test_forward_speed_restoring_and_state_space(lorentz):
+@pytest.fixture(scope="module")
+def lorentz_forward(lorentz):
     """A forward-speed table A(w) = A_inf - C_inf/w^2 - b0 a/(a^2 + w^2), B = B_inf + b0/(1 + (w/a)^2)
-    (closed form: K = b0 a exp(-a t)). radiation_model_from_dataset recovers A_inf and C_inf, and its state
-    space (kernel poles plus the two C_inf integrators) reproduces the radiation impedance
-    -w^2 A(w) + i w B(w) = -w^2 A_inf + i w B_inf + C_inf + i w H(i w), H(s) = C (s - A_ss)^-1 B_ss.
-    Measured (weighted fit): A_inf to 2.9e-6, C_inf to 7.9e-5, impedance to 1.0e-6 (relative)."""
+    (closed form: K = b0 a exp(-a t)) and its radiation model: dict(w, A, B, X, cinf, binf, shape, m)."""
     L = lorentz
     w = L["w"]           # from 0.02 rad/s: K below the table is extrapolated (B constant), 0.1 would cost 3 % in C_inf
     cinf = np.array([[-2.0e5, 3.0e4], [-1.0e4, -8.0e5]])
@@ -90,6 +88,18 @@ def test_forward_speed_restoring_and_state_space(lorentz):
     X = np.ones((w.size, 1, 2), complex)
     ds = hydro_data.make_hydro_dataset(w, A, B, X, wave_direction=["head"], forward_speed=5.0)
     m = radiation.radiation_model_from_dataset(ds, dt=0.05, t_max=60.0, order=6, damping_inf=binf)
+    return dict(w=w, A=A, B=B, X=X, cinf=cinf, binf=binf, shape=shape, m=m)
+
+
+def test_forward_speed_restoring_and_state_space(lorentz, lorentz_forward):
+    """A forward-speed table A(w) = A_inf - C_inf/w^2 - b0 a/(a^2 + w^2), B = B_inf + b0/(1 + (w/a)^2)
+    (closed form: K = b0 a exp(-a t)). radiation_model_from_dataset recovers A_inf and C_inf, and its state
+    space (kernel poles plus the two C_inf integrators) reproduces the radiation impedance
+    -w^2 A(w) + i w B(w) = -w^2 A_inf + i w B_inf + C_inf + i w H(i w), H(s) = C (s - A_ss)^-1 B_ss.
+    Measured (weighted fit): A_inf to 2.9e-6, C_inf to 7.9e-5, impedance to 1.0e-6 (relative)."""
+    L = lorentz
+    F = lorentz_forward
+    w, A, B, X, cinf, binf, shape, m = (F[k] for k in ("w", "A", "B", "X", "cinf", "binf", "shape", "m"))
     assert _rel(m.A_inf, L["ainf"] * shape) < 2e-3
     assert np.max(np.abs(np.asarray(m.C_inf) - cinf)) / np.max(np.abs(cinf)) < 2e-3
     assert m.n_integrators == 2
@@ -106,22 +116,14 @@ def test_forward_speed_restoring_and_state_space(lorentz):
     assert m0.n_integrators == 0 and not np.any(np.asarray(m0.C_inf))
 
 
-def test_damping_scale_leaves_the_forward_speed_restoring(lorentz):
+def test_damping_scale_leaves_the_forward_speed_restoring(lorentz_forward):
     """hulls.damping_scale s multiplies damping and memory, not the forward-speed restoring C_inf
     (docs/design.md 3.1). In the time domain: F = s (B_inf v + Cr_K x_K) + C_inf x_I exactly (s = 0 leaves
     the stiffness C_inf x_I); in the frequency domain the state space's transfer function
     s (B_inf + H_K(i w)) + C_inf/(i w) equals radiation_impedance + s B_inf from the tables (the fit's
-    accuracy, measured 1e-3 of max|Z|) at s = 0.3."""
-    L = lorentz
-    w = L["w"]
-    cinf = np.array([[-2.0e5, 3.0e4], [-1.0e4, -8.0e5]])
-    binf = np.array([[4.0e4, 1.0e3], [2.0e3, 9.0e4]])
-    shape = np.array([[1.0, 0.1], [0.1, 2.0]])
-    B = binf + (L["b0"] / (1 + (w / L["a"]) ** 2))[:, None, None] * shape
-    A = L["ainf"] * shape - cinf / w[:, None, None] ** 2 - (L["b0"] * L["a"] / (L["a"] ** 2 + w**2))[:, None, None] * shape
-    X = np.ones((w.size, 1, 2), complex)
-    ds = hydro_data.make_hydro_dataset(w, A, B, X, wave_direction=["head"], forward_speed=5.0)
-    m = radiation.radiation_model_from_dataset(ds, dt=0.05, t_max=60.0, order=6, damping_inf=binf)
+    accuracy, measured 2.6e-6 of max|Z|) at s = 0.3."""
+    F = lorentz_forward
+    w, A, B, binf, m = (F[k] for k in ("w", "A", "B", "binf", "m"))
     n = m.n_states
     rng = np.random.default_rng(0)
     x = jnp.asarray(rng.normal(size=n))

@@ -32,20 +32,33 @@ def main(argv=None) -> int:
     ap.add_argument("vessels", nargs="*", default=None)
     args = ap.parse_args(argv)
     SHIPPED_SPECTRA.mkdir(parents=True, exist_ok=True)
+    saved = os.environ.get("JAXSES_CACHE_DIR")
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["JAXSES_CACHE_DIR"] = tmp
-        for name in args.vessels or shipped_vessels():
-            d = read_vessel_dict(name)
-            d.setdefault("cushion", {})["free_surface"] = "dynamic"
-            t0 = time.perf_counter()
-            vessel_from_dict(d, where=name)
-            new = sorted((Path(tmp) / "cushion_water").glob("*.npz"))
-            for f in new:
-                shutil.move(str(f), SHIPPED_SPECTRA / f.name)
-                print(f"{name}: spectrum {f.name} computed in {time.perf_counter() - t0:.1f} s")
-            if not new:
-                print(f"{name}: its spectrum is already shipped")
+        try:
+            _generate(args.vessels or shipped_vessels(), Path(tmp))
+        finally:
+            if saved is None:
+                os.environ.pop("JAXSES_CACHE_DIR", None)
+            else:
+                os.environ["JAXSES_CACHE_DIR"] = saved
     return 0
+
+
+def _generate(names, cache: Path) -> None:
+    """Build each vessel with dynamic water (the user cache at `cache`) and move the new spectra into
+    the package."""
+    for name in names:
+        d = read_vessel_dict(name)
+        d.setdefault("cushion", {})["free_surface"] = "dynamic"
+        t0 = time.perf_counter()
+        vessel_from_dict(d, where=name)
+        new = sorted((cache / "cushion_water").glob("*.npz"))
+        for f in new:
+            shutil.move(str(f), SHIPPED_SPECTRA / f.name)
+            print(f"{name}: spectrum {f.name} computed in {time.perf_counter() - t0:.1f} s")
+        if not new:
+            print(f"{name}: its spectrum is already shipped")
 
 
 if __name__ == "__main__":
