@@ -6,9 +6,11 @@ Heave eta3 is up-positive, pitch eta5 bow-down-positive; a hull point at x moves
 eta3 - x*eta5. Complex amplitudes follow a(t) = Re{a_hat exp(+i omega_e t)}. SI units throughout.
 """
 
-import jax as _jax
+from ._compilation_cache import enable_default_compilation_cache as _enable_cache  # first: sets EQX_ON_ERROR
+import jax as _jax  # noqa: E402
 
 _jax.config.update("jax_enable_x64", True)
+_enable_cache()
 
 from .air import Fan as Fan, Leakage as Leakage  # noqa: E402
 from .dynamics import make_forcing as make_forcing  # noqa: E402

@@ -8,7 +8,9 @@ untouched. `write_text(path, text)` is its text shortcut.
 netCDF has no complex type. A complex variable NAME is stored as two real variables NAME_real and
 NAME_imag with the same dimensions and attributes plus the attribute complex_part = "real" / "imag"
 (`split_complex`); `merge_complex` restores it, and also reads the pair NAME__re / NAME__im of files
-written by earlier versions of jaxses.hydro.save. Checked by tests/test_files.py.
+written by earlier versions of jaxses.hydro.save. `user_cache_dir()` is the one folder where jaxses
+keeps what it computes once per machine (cushion-water spectra, hull coefficients of a user's mesh, JAX's
+compiled programs). Checked by tests/test_files.py.
 """
 
 from __future__ import annotations
@@ -20,11 +22,21 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_file", "write_text", "split_complex", "merge_complex"]
+__all__ = ["atomic_file", "write_text", "split_complex", "merge_complex", "user_cache_dir"]
 
 # the suffixes of the two halves of a complex netCDF variable (and the older pair, read only)
 COMPLEX_PARTS = ("_real", "_imag")
 _LEGACY_PARTS = ("__re", "__im")
+
+
+def user_cache_dir() -> Path:
+    """The user's cache folder for jaxses: $JAXSES_CACHE_DIR, else $XDG_CACHE_HOME/jaxses, else
+    ~/.cache/jaxses (not created here)."""
+    env = os.environ.get("JAXSES_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "jaxses"
 
 
 def _fsync_path(path, directory=False):

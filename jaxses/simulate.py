@@ -203,10 +203,13 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     args = (vessel, layout, forcing)
     w = forcing.omega_e
     T = 2 * jnp.pi / w
-    n_out = settings.n_periods * settings.samples_per_period
-    t_start = settings.n_transient * T
-    ts = t_start + T * jnp.arange(n_out) / settings.samples_per_period
-    t1 = t_start + settings.n_periods * T
+    # The solve runs in encounter periods s = t/T_e, so its interval, first step and output times are
+    # Python numbers whatever omega is: diffrax's checks of them resolve while tracing, and the compiled
+    # graph has no host callback (which would keep it out of JAX's persistent compilation cache).
+    spp = settings.samples_per_period
+    s_out = settings.n_transient + np.arange(settings.n_periods * spp) / spp
+    s1 = float(settings.n_transient + settings.n_periods)
+    ts = T * jnp.asarray(s_out)
     scale = state_scale(vessel, layout)
     y0 = initial_state(vessel, forcing, eq, layout, settings.warm_start)
     n = layout.size
@@ -221,13 +224,14 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     tau = 1.0 / w
     its = settings.bag_iterations
 
-    def f(t, z, args):
+    def f(s, z, args):
+        # dz/ds = T dz/dt
         y, u = z[:n] * scale, z[n:] * u_scale
-        dy, du_star, u_star = rhs_with_bag_guess(t, y, args, u, its)
-        return jnp.concatenate([dy / scale, (du_star + (u_star - u) / tau) / u_scale])
+        dy, du_star, u_star = rhs_with_bag_guess(s * T, y, args, u, its)
+        return T * jnp.concatenate([dy / scale, (du_star + (u_star - u) / tau) / u_scale])
 
-    def save(t, z, args):
-        return diagnostics(t, z[:n] * scale, args, z[n:] * u_scale, its)
+    def save(s, z, args):
+        return diagnostics(s * T, z[:n] * scale, args, z[n:] * u_scale, its)
 
     def left_physics(t, z, args, **kwargs):
         # Terminating event: the cushion pressure falls below ambient (the seals collapse) or the state
@@ -235,20 +239,20 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         y = z[:n] * scale
         return (y[I_PC] < 0.0) | jnp.any(~jnp.isfinite(z))
 
-    def left_bag_model(t, z, args, **kwargs):
+    def left_bag_model(s, z, args, **kwargs):
         # Terminating event: the stern bag leaves its model at an accepted step (e.g. the wet deck at the
         # bag reaches the water, docs/design.md 3.4; jaxses.seals.STATUS_MESSAGES).
-        return ~bag_at(t, z).converged
+        return ~bag_at(s * T, z).converged
 
     def bag_at(t, z):
         y = z[:n] * scale
         q, _ = forcing.motion(t, y)
         return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its)[1]
 
-    def at_end(t, z, args):
-        # the final time (the event time when a terminating event fires) and the bag's status there (as a
-        # float: diffrax fills its output buffers with inf before the save, which an integer cannot hold)
-        return t, bag_at(t, z).status.astype(jnp.float64)
+    def at_end(s, z, args):
+        # the final time [s] (the event time when a terminating event fires) and the bag's status there (as
+        # a float: diffrax fills its output buffers with inf before the save, which an integer cannot hold)
+        return s * T, bag_at(s * T, z).status.astype(jnp.float64)
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
     with warnings.catch_warnings():
@@ -256,7 +260,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         # compliance, the forced motion's amplitude) that are only read, never integrated, so diffrax's
         # warning about complex states does not apply.
         warnings.filterwarnings("ignore", message="Complex dtype support in Diffrax", category=UserWarning)
-        sol = _solve(f, settings, t1, T, z0, args, ts, save, at_end, left_physics, left_bag_model)
+        sol = _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_bag_model)
     event = sol.result == diffrax.RESULTS.event_occurred
     ok = sol.result == diffrax.RESULTS.successful
     bag_event = event & sol.event_mask[1]
@@ -264,15 +268,17 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
                      bag_event, sol.ys[1][0][0], jnp.where(bag_event, sol.ys[1][1][0], 0.0).astype(jnp.int32))
 
 
-def _solve(f, settings, t1, T, z0, args, ts, save, at_end, left_physics, left_bag_model):
-    """diffrax.diffeqsolve of the scaled system z' = f(t, z) from 0 to t1 (`simulate`)."""
+def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_bag_model):
+    """diffrax.diffeqsolve of the scaled system dz/ds = f(s, z) in encounter periods s = t/T_e from 0 to s1
+    (`simulate`); s1, the first step (1/samples_per_period) and the output times s_out are Python/NumPy
+    numbers, so nothing in the solve's set-up is checked at run time."""
     return diffrax.diffeqsolve(
-        diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, t1, T / settings.samples_per_period, z0, args,
+        diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, s1, 1.0 / settings.samples_per_period, z0, args,
         # the recorded outputs, and the final time and bag status
-        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts, fn=save), diffrax.SubSaveAt(t1=True, fn=at_end)]),
+        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=s_out, fn=save), diffrax.SubSaveAt(t1=True, fn=at_end)]),
         # dtmin (1e-7 of a period, not forced): a run whose right-hand side stops being finite fails
         # fast with dt_min_reached instead of shrinking its step until max_steps.
-        stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-7 * T,
+        stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-7,
                                                   force_dtmin=False),
         max_steps=settings.max_steps, throw=False, event=diffrax.Event((left_physics, left_bag_model)),
         adjoint=_adjoint(settings),

@@ -1,8 +1,10 @@
-"""Test configuration: float64 everywhere (docs/design.md 1)."""
+"""Test configuration: float64 everywhere (docs/design.md 1), jaxses imported first as in a user's process."""
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
+
+import jaxses  # noqa: E402, F401  before any test imports equinox: as a user's process (jaxses/_compilation_cache.py)
 
 
 import warnings  # noqa: E402
