@@ -9,6 +9,8 @@ the `jaxses calibrate` command line (`cli`). Conventions and units: docs/design.
 a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0).
 """
 
+import jaxses as _jaxses  # noqa: F401  first: float64, the compilation cache and EQX_ON_ERROR (jaxses/_compilation_cache.py)
+
 from .fit import FitOptions as FitOptions, FitResult as FitResult, fit as fit
 from .parameters import ParameterSpec as ParameterSpec, get_parameter as get_parameter
 from .parameters import set_parameters as set_parameters

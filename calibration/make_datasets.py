@@ -139,6 +139,28 @@ def draw(p, sigma, mean, has_phase, seed, noise: bool = True):
     return value, phase
 
 
+def _drop_failed_conditions(spec: DatasetSpec, template, p):
+    """Rows whose model output is not finite (a nonlinear run that stopped: p_c < 0, the wet deck, the bag
+    model) are dropped by condition (omega, level): every row of such a condition goes, and the condition is
+    named in the returned list (for the sidecar) and printed. A matrix with no condition left is refused."""
+    lev = template.amplitude if spec.by == "amplitude" else template.steepness
+    bad = ~np.isfinite(p)
+    conds = sorted({(float(w), float(a)) for w, a, b in zip(template.omega, lev, bad) if b})
+    if not conds:
+        return template, p, []
+    drop = np.zeros(len(p), bool)
+    for w, a in conds:
+        drop |= (template.omega == w) & (lev == a)
+    if drop.all():
+        raise RuntimeError(f"{spec.name}: the {spec.model} model gave no finite result at any condition of the matrix")
+    dropped = [{"omega": w, spec.by: a, "reason": f"the {spec.model} model gave no finite result (a run that left "
+                "its physical range; `jaxses raos` names why)"} for w, a in conds]
+    for d in dropped:
+        print(f"{spec.name}: condition omega = {d['omega']:g} rad/s, {spec.by} = {d[spec.by]:g} dropped: "
+              f"{d['reason']}")
+    return template.select(~drop), p[~drop], dropped
+
+
 def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict | None = None,
                with_prediction: bool = False):
     """Simulate the test matrix of `spec` at the true parameters (or `values`) and return TankData (SI units
@@ -161,6 +183,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     pr = make_problem(template, vessel, list(truth), settings=settings, initial=truth, model=model,
                       prepare=prepare)
     p = predict(pr, pr.z0)
+    template, p, dropped = _drop_failed_conditions(spec, template, p)
     q = template.quantity
     mean = np.array([QUANTITIES[x].kind == "mean" for x in q])
     size = np.where(mean, np.abs(p.real), np.abs(p))
@@ -180,6 +203,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
         "fit_parameters": spec.params,
         "model": spec.model,
         "settings": dict(spec.settings),
+        "dropped_conditions": dropped,
         "noise": {"model": "sigma = rel*|a| + floor*max|a| per quantity; circular Gaussian for phased rows",
                   "rel": spec.rel, "floor": spec.floor, "rel_mean": spec.rel_mean, "floor_mean": spec.floor_mean,
                   "seed": spec.seed if seed is None else seed, "applied": bool(noise)},

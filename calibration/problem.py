@@ -23,6 +23,15 @@ e.g. heave_rao = heave / A), the residual pair is
 
 and the loss is L(z) = 1/2 sum r^2 = chi^2 / 2 with x = x(z) the transformed parameters
 (`calibration.parameters`). `loss_and_grad` is ONE jit-compiled function of z over the whole data set.
+
+Derivatives through the nonlinear simulation are taken in forward mode: the simulator's default model
+(`default_model`, marked `model.forward_mode = True`) runs with `Settings.adjoint = "forward"`
+(diffrax.ForwardMode; `make_problem` sets it), one tangent per
+fitted parameter, which compiles in far less time and memory than reverse mode through the adaptive
+solve and is what the residual Jacobian of Levenberg-Marquardt needs (`evaluate`). For such a problem
+`loss` is given a custom reverse rule, dL/dz = J^T r with J from the same forward pass, so the optax
+optimisers and `loss_and_grad` work unchanged (tests/test_calibration_fit.py,
+tests/test_calibration_jaxses.py).
 """
 
 from __future__ import annotations
@@ -43,7 +52,7 @@ from .parameters import ParameterSpec, get_parameter, make_specs, set_parameters
 from .tankdata import QUANTITIES, TankData
 
 __all__ = ["Problem", "make_problem", "residuals", "loss", "loss_and_grad", "residual_jacobian", "predict",
-           "frequency_range", "default_model", "group_vessel"]
+           "frequency_range", "default_model", "group_vessel", "forward_mode"]
 
 
 def default_model():
@@ -54,6 +63,7 @@ def default_model():
     def model(vessel, omega, amplitude, settings, eq):
         return jaxses.response(vessel, omega, amplitude, settings, eq=eq)
 
+    model.forward_mode = True  # make_problem runs it with Settings.adjoint = "forward"
     return model, jaxses.equilibrium
 
 
@@ -166,6 +176,8 @@ def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = 
     """
     if model is None:
         model, prepare = default_model()
+    if getattr(model, "forward_mode", False):  # the simulator: differentiated in forward mode (module docstring)
+        settings = dataclasses.replace(settings or jaxses.Settings(), adjoint="forward")
     if initial:
         names = {p.name if isinstance(p, ParameterSpec) else p.split("=", 1)[0].strip() for p in params}
         unknown = set(initial) - names
@@ -305,10 +317,36 @@ def residuals(z, problem: Problem):
     return _residuals_from(_predict_sorted(z, problem), problem)
 
 
+def forward_mode(problem: Problem) -> bool:
+    """Whether the problem's model is differentiated in forward mode only (its simulation settings name
+    the forward adjoint, module docstring)."""
+    return getattr(problem.settings, "adjoint", None) == "forward"
+
+
 def loss(z, problem: Problem):
-    """L(z) = 1/2 sum r(z)^2 (= chi^2 / 2, dimensionless)."""
+    """L(z) = 1/2 sum r(z)^2 (= chi^2 / 2, dimensionless); reverse-differentiable also for a forward-mode
+    model (`forward_mode`: dL/dz = J^T r from one forward-mode pass)."""
+    if forward_mode(problem):
+        return _loss_forward_mode(z, problem)
     r = residuals(z, problem)
     return 0.5 * jnp.sum(r**2)
+
+
+@eqx.filter_custom_vjp
+def _loss_forward_mode(z, problem):
+    r = residuals(z, problem)
+    return 0.5 * jnp.sum(r**2)
+
+
+@_loss_forward_mode.def_fwd
+def _loss_forward_mode_fwd(perturbed, z, problem):
+    jac, r = jax.jacfwd(lambda zz: (residuals(zz, problem),) * 2, has_aux=True)(z)
+    return 0.5 * jnp.sum(r**2), jac.T @ r
+
+
+@_loss_forward_mode.def_bwd
+def _loss_forward_mode_bwd(grad_z, g, perturbed, z, problem):
+    return g * grad_z
 
 
 @eqx.filter_jit

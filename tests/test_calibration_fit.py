@@ -324,6 +324,46 @@ def test_gradient_equals_central_differences(noisy):
     np.testing.assert_allclose(np.asarray(jac.T @ residuals(z, pr)), np.asarray(grad), rtol=1e-10)
 
 
+def forward_only_toy(v, omega, amplitude, settings):
+    """toy_response with the heave found by a while loop with a data-dependent trip count (a damped fixed-point
+    iteration): JAX can differentiate it in forward mode only, like the simulator with adjoint="forward"."""
+    r = toy_response(v, omega, amplitude)
+
+    def body(c):
+        i, h = c
+        return i + 1, h + 0.5 * (r.heave - h)
+
+    _, heave = jax.lax.while_loop(lambda c: jnp.abs(c[1] - r.heave) > 1e-14 * jnp.abs(r.heave) + 1e-300, body,
+                                  (0, 0.0 * r.heave))
+    return dataclasses.replace(r, heave=heave)
+
+
+def test_forward_mode_model_has_a_reverse_gradient(noisy):
+    """A problem whose settings name the forward adjoint: loss_and_grad (reverse mode) and the optax
+    optimisers use dL/dz = J^T r from a forward-mode pass (calibration.problem.loss), equal to the plain
+    model's reverse-mode gradient; with the plain loss, reverse mode through the while loop fails."""
+    from jaxses import Settings
+
+    params = list(TRUE) + ["gain=0.2:5"]
+    plain = make_problem(noisy, toy_vessel(), params, model=toy_response, initial=START)
+    fwd = make_problem(noisy, toy_vessel(), params, model=forward_only_toy, settings=Settings(adjoint="forward"),
+                       initial=START)
+    z = jnp.asarray(plain.z0) + 0.05
+    v0, g0 = loss_and_grad(z, plain)
+    v1, g1 = loss_and_grad(z, fwd)
+    assert abs(float(v1) - float(v0)) <= 1e-10 * float(v0)
+    np.testing.assert_allclose(np.asarray(g1), np.asarray(g0), rtol=1e-8)
+    with pytest.raises(ValueError, match="[Rr]everse-mode"):
+        jax.grad(lambda zz: 0.5 * jnp.sum(residuals(zz, fwd) ** 2))(z)
+    # L-BFGS (optax, reverse-mode gradients) takes the same path on both problems
+    opts = FitOptions(optimizer="lbfgs", max_iter=20)
+    a = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START), opts)
+    b = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=forward_only_toy, settings=Settings(adjoint="forward"),
+                         initial=START), opts)
+    for n in TRUE:
+        assert abs(b.values[n] - a.values[n]) <= 1e-6 * abs(a.values[n]), n
+
+
 def test_amplitude_only_ignores_phases(noisy):
     pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, use_phase=False)
     assert pr.n_residuals == len(noisy)
