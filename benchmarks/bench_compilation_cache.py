@@ -4,7 +4,7 @@
 Runs the same `jaxses raos` command twice, each in a fresh process sharing one fresh cache folder
 ($JAXSES_CACHE_DIR in a temporary folder), with JAX's compile log on (jax_log_compiles), and reports for each
 process: the wall time, the time JAX spent tracing, lowering and compiling every program (summed from its
-log lines "Finished tracing + transforming", "Finished jaxpr to MLIR module conversion", "Finished XLA
+log lines "Finished tracing", "Finished jaxpr to MLIR module conversion", "Finished XLA
 compilation"), the cache hits, and the ratio second/first. A dated record goes to benchmarks/results.jsonl
 (benchmarks/_record.py).
 
@@ -25,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _record import append_record, load_average  # noqa: E402
 
-PHASES = {"trace_s": r"Finished tracing \+ transforming .*? in ([0-9.e+-]+) sec",
+PHASES = {"trace_s": r"Finished tracing .*? in ([0-9.e+-]+) sec",
           "lower_s": r"Finished jaxpr to MLIR module conversion .*? in ([0-9.e+-]+) sec",
           "compile_s": r"Finished XLA compilation of .*? in ([0-9.e+-]+) sec"}
 
@@ -42,6 +42,10 @@ def one_process(cmd, env) -> dict:
         fig[key] = round(sum(float(x) for x in re.findall(pat, log)), 2)
     fig["cache_hits"] = len(re.findall(r"[Pp]ersistent compilation cache hit", log))
     fig["sweep_from_cache"] = "cache hit for 'jit__response_grid'" in log
+    # the programs that still compiled (no cache hit), longest first
+    slow = sorted(((float(t), n) for n, t in re.findall(r"Finished XLA compilation of (.*?) in ([0-9.e+-]+) sec", log)),
+                  reverse=True)
+    fig["longest_compiles"] = [f"{n} {t:.1f} s" for t, n in slow[:5]]
     return fig
 
 
@@ -55,8 +59,7 @@ def main(argv=None):
     load0 = load_average()
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if k not in ("JAX_COMPILATION_CACHE_DIR", "EQX_ON_ERROR")}
-        env.update(JAXSES_CACHE_DIR=str(Path(tmp) / "cache"), JAX_LOG_COMPILES="1",
-                   JAX_DEBUG_LOG_MODULES="jax._src.compiler")
+        env.update(JAXSES_CACHE_DIR=str(Path(tmp) / "cache"), JAX_LOG_COMPILES="1")
         runs = []
         for i in range(2):
             cmd = [sys.executable, "-m", "jaxses.cli", "raos", args.vessel, "--n-omega", str(args.n_omega),

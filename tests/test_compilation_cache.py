@@ -68,7 +68,7 @@ def test_second_process_loads_the_sweep_from_the_cache(tmp_path):
     """Two `jaxses raos` processes with the same (fresh) cache folder: the second finds the compiled sweep
     (JAX's log says 'Persistent compilation cache hit for jit__response_grid') and gives the same table."""
     env = {k: v for k, v in os.environ.items() if k not in ("JAX_COMPILATION_CACHE_DIR", "EQX_ON_ERROR")}
-    env.update(JAXSES_CACHE_DIR=str(tmp_path / "cache"), JAX_DEBUG_LOG_MODULES="jax._src.compiler")
+    env.update(JAXSES_CACHE_DIR=str(tmp_path / "cache"), JAX_LOG_COMPILES="1")
     tables = []
     for i in range(2):
         out = tmp_path / f"run{i}"
