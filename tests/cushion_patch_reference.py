@@ -639,3 +639,71 @@ def patch_steady_elevation_reference(x, length, beam, speed, rho=1025.0, g=9.81,
         out[i] = val[i] + t
     res = -out / (2.0 * math.pi**2 * rho * g * B)
     return res if np.ndim(x) else float(res[0])
+
+
+def patch_elevation_reference(x, omega, length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, n_gauss=8,
+                              refine=1.0, cutoff=1.0):
+    """Free-surface elevation per unit pressure of the oscillating patch [m/Pa], averaged over the beam
+    |y| < B/2, at longitudinal positions x [m] (scalar or array; x forward, patch centre at 0), e^{+i w t},
+    w > 0 the encounter frequency, U >= 0, any depth (module docstring):
+
+        zeta_bar(x)/p_hat = -(1/(4 pi^2 rho g B)) int Ha(a) e^{i a x} J(a) da,
+        J(a) = int Hb(b)^2 F(a, b) db,  F = G(k)/(G(k) - (w - U a - i0)^2),
+
+    J the inner integral of `patch_compliance_reference` (its a-mesh, with the panels also resolving
+    e^{i a x}); the part |a| > A by J ~ 2 pi B F(a, 0) + Delta (A/a)^2 (Delta matched on each side) with
+    scipy's QAWF. At U = 0 zeta_bar jumps by p_hat/(rho g) at x = +-L/2 and the value there is the mean of
+    the two sides (the Fourier inversion's midpoint). Consistency: its mean over |x| < L/2 times L B is
+    -C_w (`patch_compliance_reference`); w -> 0 at U > 0 joins `patch_steady_elevation_reference`
+    (tests/hydro/test_cushion_patch_panel.py)."""
+    xs = np.atleast_1d(np.asarray(x, dtype=float))
+    if not omega > 0.0:
+        raise ValueError("omega must be > 0")
+    pt = _Patch(omega, length, beam, speed, depth, g, n_gauss, refine, cutoff)
+    L, B, U = pt.L, pt.B, pt.U
+    kept, _, A = pt.a_range()
+    freq = 0.5 * L + float(np.max(np.abs(xs)))
+    per = 2.0 * math.pi / L
+    sides = {}
+    for side in (1.0, -1.0):
+        if U == 0.0 and side < 0.0:
+            sides[-1.0] = sides[1.0]
+            continue
+        sing = [0.0] + [side * c for c in kept if c * side > 0.0]
+        a, wa = pt.outer_rule(0.0, A, sing, freq)          # |a|
+        J = np.array([pt.inner(side * ai)[0] for ai in a])
+        last = a >= A - per
+        m = 2.0 * math.pi * B * pt.F0(side * a[last])
+        delta = np.sum(wa[last] * (J[last] - m) * (a[last] / A) ** 2) / np.sum(wa[last])
+        sides[side] = (a, wa, J, delta)
+    out = np.empty(xs.size, dtype=complex)
+    for i, xi in enumerate(xs):
+        val = 0.0 + 0.0j
+        for side, (a, wa, J, _) in sides.items():
+            ha = L * np.sinc(a * L / (2.0 * math.pi))
+            val += np.sum(wa * ha * J * np.exp(1j * side * a * xi))
+        # tail a > A: Ha e^{+-iax} = S(a) +- i C(a), S = (sin(a c1) + sin(a c2))/a, C = (cos(a c2) - cos(a c1))/a,
+        # c1 = L/2 + x, c2 = L/2 - x; J(+-a) ~ 2 pi B F0(+-a) + Delta_+- (A/a)^2
+        dp, dm = sides[1.0][3], sides[-1.0][3]
+
+        def jt(t, s, d):
+            return 2.0 * math.pi * B * float(pt.F0(s * t)) + d * (A / t) ** 2
+
+        jsum = lambda t: jt(t, 1.0, dp) + jt(t, -1.0, dm)  # noqa: E731
+        jdif = lambda t: jt(t, 1.0, dp) - jt(t, -1.0, dm)  # noqa: E731
+        c1, c2 = 0.5 * L + xi, 0.5 * L - xi
+        tail = 0.0 + 0.0j
+        for part, unit in ((np.real, 1.0), (np.imag, 1j)):
+            for c in (c1, c2):                                        # S(a) (J+ + J-)
+                if abs(c) > 0.0:
+                    tail += unit * math.copysign(1.0, c) * integrate.quad(
+                        lambda t: part(jsum(t)) / t, A, np.inf, weight="sin", wvar=abs(c), limlst=200)[0]
+            for c, sg in ((c2, 1.0), (c1, -1.0)):                     # i C(a) (J+ - J-)
+                f = lambda t: part(jdif(t)) / t  # noqa: E731
+                if abs(c) > 0.0:
+                    tail += 1j * unit * sg * integrate.quad(f, A, np.inf, weight="cos", wvar=abs(c), limlst=200)[0]
+                else:
+                    tail += 1j * unit * sg * integrate.quad(f, A, np.inf, limit=200)[0]
+        out[i] = val + tail
+    res = -out / (4.0 * math.pi**2 * rho * g * B)
+    return res if np.ndim(x) else complex(res[0])

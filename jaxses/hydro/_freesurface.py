@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._mesh import Mesh
+from ._mesh import Mesh, Waterplane
 from ._waterline import waterline_loops, waterplane_from_waterline
 
 
@@ -77,18 +77,91 @@ def _stretched(length: float, h0: float, hmax: float, q: float = 1.15) -> np.nda
     return np.asarray(nodes)
 
 
+def _two_scale(h0: float, h1: float, len1: float, h2: float, length: float, q: float = 1.15) -> np.ndarray:
+    """Nodes 0..length: from spacing h0 growing by q to at most h1 over the first len1, then growing
+    by q to at most h2 (`_stretched` twice) [m]."""
+    n1 = _stretched(len1, h0, h1, q)
+    if length <= n1[-1]:
+        return n1
+    return np.concatenate([n1, n1[-1] + _stretched(length - n1[-1], n1[-1] - n1[-2], h2, q)[1:]])
+
+
+def _graded(length: float, h: float, h_edge: float, q: float = 1.15) -> np.ndarray:
+    """Nodes 0..length symmetric about length/2: spacing h_edge at both ends growing by q up to
+    at most h in the middle (uniform h when h_edge = h) [m]."""
+    half = _stretched(0.5 * length, h_edge, h, q)
+    if h_edge < h:
+        return np.concatenate([half, length - half[-2::-1]])
+    n = max(1, int(math.ceil(length / h - 1e-9)))
+    return np.linspace(0.0, length, n + 1)
+
+
 def _beach_weight(d_edge, beach_len):
     w = np.clip((beach_len - d_edge) / beach_len, 0.0, 1.0)
     return w**2
 
 
-def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: float = 9.81,
+def check_patch_box(cushion, where="cushion") -> tuple[float, float, float]:
+    """The pressure patch (x_aft, x_fwd, half_beam) [m] as floats; ValueError naming the field
+    and its allowed range (finite, x_fwd > x_aft, half_beam > 0). Tested in
+    tests/hydro/test_cushion_patch_panel.py."""
+    if cushion is None or isinstance(cushion, str) or len(cushion) != 3:
+        raise ValueError(f"{where} must be (x_aft, x_fwd, half_beam) in m for a pressure patch alone;"
+                         f" got {cushion!r}")
+    xa, xf, yb = (float(c) for c in cushion)
+    if not all(math.isfinite(c) for c in (xa, xf, yb)):
+        raise ValueError(f"{where}: x_aft, x_fwd and half_beam must be finite (m); got {cushion!r}")
+    if not xf > xa:
+        raise ValueError(f"{where}: x_fwd must be > x_aft (the patch's bow and stern seal lines, m);"
+                         f" got x_aft = {xa}, x_fwd = {xf}")
+    if not yb > 0:
+        raise ValueError(f"{where}: half_beam must be > 0 m; got {yb}")
+    return xa, xf, yb
+
+
+def patch_waterplane(cushion, omega: float, *, depth: float = math.inf, g: float = 9.81,
+                     panels_per_wavelength: float = 10.0, speed: float = 0.0,
+                     patch_panels: int = 24, edge_refinement: float = 1.0) -> Waterplane:
+    """The strip description (`Waterplane` "strips") of the open water around a pressure patch
+    (x_aft, x_fwd, half_beam) [m] alone, no hull: one strip of water 0 < y < half_beam and the
+    outer strip. The patch's x nodes have the spacing h = min(lambda_x / panels_per_wavelength,
+    L / patch_panels), L the patch length, lambda_x the shortest wave along x of `free_surface_grid`
+    (2 pi / k(omega) at speed 0; at speed > 0 the shorter of that and the deep-water trailing wave
+    2 pi / k_2); uniform, or with ``edge_refinement`` > 1 graded from h / edge_refinement at both
+    seal lines by the ratio 1.15. The grid then has nodes on the seal lines x = x_aft, x_fwd and on
+    y = half_beam, so no panel straddles the patch edge (tests/hydro/test_cushion_patch_panel.py)."""
+    if not (int(patch_panels) == patch_panels and patch_panels >= 1):
+        raise ValueError(f"patch_panels must be an integer >= 1; got {patch_panels!r}")
+    if not (math.isfinite(edge_refinement) and edge_refinement >= 1):
+        raise ValueError(f"patch_edge_refinement must be finite and >= 1; got {edge_refinement!r}")
+    xa, xf, yb = check_patch_box(cushion)
+    L = xf - xa
+    k = wavenumber_np(float(omega), depth, g)
+    if speed > 0:
+        tau = speed * float(omega) / g
+        k = max(k, g * (1.0 + 2.0 * tau + math.sqrt(1.0 + 4.0 * tau)) / (2.0 * speed**2))
+    h = min(2 * math.pi / k / panels_per_wavelength, L / int(patch_panels))
+    x = xa + _graded(L, h, h / edge_refinement)
+    return Waterplane("strips", x_hull=tuple(x), curves=(tuple(np.full(x.size, yb)),), solid=(False,),
+                      y_nodes=(None,), x_ranges=(), cushion=(xa, xf, yb), length=L)
+
+
+def free_surface_grid(hull: Mesh | None, omega: float, *, depth: float = math.inf, g: float = 9.81,
                       panels_per_wavelength: float = 10.0, n_wavelengths: float = 3.0,
                       beach_wavelengths: float = 1.5, min_extent: float = 2.0,
                       growth: float = 1.15, cushion=None, first_spacing: float = 1.0,
                       speed: float = 0.0, lateral_extent: float | None = None,
-                      waterline: str = "mesh", grid: str = "auto") -> FreeSurface:
+                      waterline: str = "mesh", grid: str = "auto", patch_panels: int = 24,
+                      patch_edge_refinement: float = 1.0) -> FreeSurface:
     """Build a conforming free-surface grid for ``hull`` at frequency ``omega`` [rad/s].
+
+    ``hull`` = None: the open water around a pressure patch alone, ``cushion`` = (x_aft, x_fwd,
+    half_beam) [m] (required), described by `patch_waterplane` (``patch_panels`` the least number
+    of panels along the patch, ``patch_edge_refinement`` their grading towards the seal lines) and
+    gridded by the same strip rules as below (extent, beach,
+    stretching, speed > 0 anisotropy, with the patch length in place of the hull length and at
+    least 8 panels across the half beam at speed > 0); its first panels outside the patch have
+    the patch's x spacing.
 
     The waterline: ``waterline`` = "mesh" (default) takes it from the hull's panels
     (`waterline_loops`, `waterplane_from_waterline`; any hull mesh in z <= 0, one or several
@@ -128,13 +201,19 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         raise ValueError(f"waterline must be 'mesh' or 'parametric', got {waterline!r}")
     if grid not in ("auto", "strips"):
         raise ValueError(f"grid must be 'auto' or 'strips', got {grid!r}")
+    if hull is None:
+        check_patch_box(cushion, "cushion (with no hull)")
     if isinstance(cushion, str) and cushion != "between" or (
             cushion is not None and not isinstance(cushion, str)
             and not (len(cushion) == 3 and cushion[0] < cushion[1] and cushion[2] > 0)):
         raise ValueError("cushion must be None, (x_stern, x_bow, y_half) in m with x_stern < x_bow and"
                          f" y_half > 0, or 'between'; got {cushion!r}")
-    wp_param = hull.waterplane
-    if waterline == "parametric":
+    wp_param = None if hull is None else hull.waterplane
+    if hull is None:
+        wp = patch_waterplane(cushion, omega, depth=depth, g=g, panels_per_wavelength=panels_per_wavelength,
+                              speed=speed, patch_panels=patch_panels, edge_refinement=patch_edge_refinement)
+        cushion = wp.cushion
+    elif waterline == "parametric":
         if wp_param is None:
             raise ValueError("waterline='parametric': this hull has no parametric waterplane description"
                              " (a mesh made by Mesh.from_panels or read from a file); use waterline='mesh'")
@@ -180,8 +259,25 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         ext_y = max(n_wavelengths * lam, lat * Lh)
     hx_b = first_spacing * (xh[-1] - xh[-2])
     hx_s = first_spacing * (xh[1] - xh[0])
-    xf = xh[-1] + _stretched(ext_x, hx_b, hmax_x, growth)[1:]
-    xa = xh[0] - _stretched(ext_x, hx_s, hmax_x, growth)[1:][::-1]
+    hy0 = min(hx_b, hx_s)
+    y_tail = None
+    if hull is None and speed > 0 and tau <= 0.25:
+        # a patch alone at 0 < tau <= 1/4: two scales. The trailing waves (lambda_x) are resolved behind
+        # and beside the patch over n_wavelengths lambda_x; beyond, and ahead, the spacing grows to
+        # lambda_l / panels_per_wavelength, lambda_l = 2 pi / k_1 the longest wave on the track (the
+        # smaller deep-water root of (omega - U k)^2 = g k, ahead of the patch), out to
+        # max(n_wavelengths lambda_l, min_extent L), with the beach beach_wavelengths lambda_l wide
+        k1 = g * (1.0 + 2.0 * tau - math.sqrt(1.0 + 4.0 * tau)) / (2.0 * speed**2)
+        lam_x = lam_y = 2 * math.pi / k1
+        ext_l = max(n_wavelengths * lam_x, min_extent * Lh)
+        fine = n_wavelengths * 2 * math.pi / k2
+        xf = xh[-1] + _stretched(ext_l, hx_b, lam_x / panels_per_wavelength, growth)[1:]
+        xa = xh[0] - _two_scale(hx_s, hmax_x, fine, lam_x / panels_per_wavelength, ext_l, growth)[1:][::-1]
+        y_tail = _two_scale(hy0, hmax_x, fine, lam_x / panels_per_wavelength, ext_l, growth)
+        ext_y = ext_l
+    else:
+        xf = xh[-1] + _stretched(ext_x, hx_b, hmax_x, growth)[1:]
+        xa = xh[0] - _stretched(ext_x, hx_s, hmax_x, growth)[1:][::-1]
     X = np.concatenate([xa, xh, xf])
     ia, ib = len(xa), len(xa) + len(xh) - 1          # hull range X[ia..ib]
     inside = np.zeros(len(X), bool)
@@ -219,7 +315,6 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
     strip_solid.append(False)
     strip_nodes.append(None)
     panels, beachw, cush, rows = [], [], [], []
-    hy0 = min(hx_b, hx_s)
     c = cushion
     if isinstance(c, str):              # "between": strip 0 of water, within the next hull's length
         if strip_solid[0] or len(curves) < 2:
@@ -233,7 +328,7 @@ def free_surface_grid(hull: Mesh, omega: float, *, depth: float = math.inf, g: f
         inside_m = inside_of(m)
         width = hi - lo
         if m == len(bounds) - 2:
-            t = _stretched(Y - ymax_hull, hy0, hmax_y, growth)
+            t = _stretched(Y - ymax_hull, hy0, hmax_y, growth) if y_tail is None else y_tail
             t = t / t[-1]
         elif strip_nodes[m] is not None:
             yn = np.asarray(strip_nodes[m])

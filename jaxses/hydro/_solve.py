@@ -191,6 +191,58 @@ def _direct_force(phi, phix, area, nj, omega, speed, rho):
     return rho * jnp.sum(((1j * omega * phi - speed * phix) * area)[:, None] * nj, axis=0)
 
 
+def _free_surface_rows(Sf, Dnf, cols, coef, beach, omega, U, g, beach_strength, beach_form):
+    """The free-surface condition's rows of the panel system (docs/design.md 3.5), acting on the
+    source strengths: Sf, Dnf (nf, ns) potential and d/dz influence on the free-surface
+    collocation points, d/dx the sparse row differences (cols, coef); damping nu = beta omega w_beach.
+    "kinematic" (Newtonian cooling of zeta only; the real wavenumber is unchanged):
+        (i w - U d/dx)^2 phi + i w nu phi + g phi_z
+    "rayleigh" (Rayleigh damping in both conditions): (i w + nu - U d/dx)^2 phi + g phi_z."""
+    iw = 1j * omega
+    nu = beach_strength * omega * beach
+    DxS = apply_dx(cols, coef, Sf)
+    DxxS = apply_dx(cols, coef, DxS)
+    if beach_form == "rayleigh":
+        a = (iw + nu)[:, None]
+        return a**2 * Sf + g * Dnf - 2.0 * U * a * DxS + U**2 * DxxS
+    return (iw**2 + iw * nu[:, None]) * Sf + g * Dnf - 2.0 * U * iw * DxS + U**2 * DxxS
+
+
+def patch_core(fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf, rho=1025.0, g=9.81,
+               beach_strength=1.0, beach_form="kinematic", near=None):
+    """The cushion-pressure problem of a pressure patch alone on open water (no hull; pure function,
+    docs/design.md 3.5): constant-strength source panels on the half free-surface grid fs_v (nf, 4, 3)
+    [m] (port/starboard and, at finite depth, bottom images), the Kelvin condition with the pressure
+    term on every panel,
+
+        (i w - U d/dx)^2 phi + i w nu phi + g phi_z = -(i w - U d/dx) p_c H / rho       (z = 0),
+
+    H = ``cushion`` (nf,) the patch indicator, nu the damping zone (`_free_surface_rows`), and the
+    elevation zeta = -[(i w - U d/dx) phi + p_c H / rho] / g per unit p_c [m/Pa], d/dx in both the
+    grid differences (cols, coef), so that zeta is the elevation on which the discrete kinematic
+    condition (i w - U d/dx) zeta = phi_z acts (with the analytic x-derivative of the panel
+    potential instead, the volume of the 10 x 4 m patch at tau = 2 came out 17 % off at 12 panels
+    along the patch, 5.7 % at 40, against 4.1 % and 0.6 %; tests/hydro/test_cushion_patch_panel.py).
+    ``near``: `near_pairs` of the concrete grid (the fast assembly) or None. Returns dict(zeta (1, nf) [m/Pa],
+    cond). Checked against the Fourier-integral solution in tests/hydro/test_cushion_patch_panel.py."""
+    fsm = Mesh(fs_v)
+    nf = fs_v.shape[0]
+    col = fsm.centers
+    cn = jnp.tile(jnp.array([0.0, 0.0, 1.0]), (nf, 1))
+    S, Dn, _ = assemble(col, cn, -jnp.ones(nf), fs_v, depth, near=near)
+    A = _free_surface_rows(S, Dn, cols, coef, beach, omega, speed, g, beach_strength, beach_form)
+    iw = 1j * omega
+    rhs = -(iw * cushion - speed * apply_dx(cols, coef, cushion)) / rho
+    sig, lu = lu_solve_implicit(A, rhs[:, None].astype(A.dtype))
+    cond = condition_estimate(A, lu)
+    phi = (S @ sig)[:, 0]
+    zeta = -(iw * phi - speed * apply_dx(cols, coef, phi)) / g - cushion / (rho * g)
+    return dict(zeta=zeta[None, :], cond=cond)
+
+
+_patch_core_jit = jax.jit(patch_core, static_argnames=("depth", "rho", "g", "beach_form"))
+
+
 def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth=math.inf,
                rho=1025.0, g=9.81, dofs=_DOFS, beach_strength=1.0, headings=("head", "following"),
                force_form="tuck", beach_form="kinematic", desingularise=0.0, hull_lid=True, near=None):
@@ -213,18 +265,7 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
     S, Dn, Dx = influence(hull_v, fs_v, depth, desingularise, hull_lid, near)
     iw = 1j * omega
     U = speed
-    nu = beach_strength * omega * beach
-    Sf = S[nb:]
-    DxS = apply_dx(cols, coef, Sf)
-    DxxS = apply_dx(cols, coef, DxS)
-    if beach_form == "rayleigh":
-        # (i w + nu - U d/dx)^2 phi + g phi_z = 0: Rayleigh damping in both FS conditions
-        a = (iw + nu)[:, None]
-        rows_f = a**2 * Sf + g * Dn[nb:] - 2.0 * U * a * DxS + U**2 * DxxS
-    else:
-        # kinematic-condition damping (Newtonian cooling of zeta only):
-        # (i w - U d/dx)^2 phi + i w nu phi + g phi_z = 0; the real wavenumber is unchanged
-        rows_f = (iw**2 + iw * nu[:, None]) * Sf + g * Dn[nb:] - 2.0 * U * iw * DxS + U**2 * DxxS
+    rows_f = _free_surface_rows(S[nb:], Dn[nb:], cols, coef, beach, omega, U, g, beach_strength, beach_form)
     A = jnp.concatenate([Dn[:nb].astype(rows_f.dtype), rows_f], axis=0)
 
     ndof = len(dofs)
@@ -242,7 +283,6 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
     phi_h = S[:nb] @ sig
     phix_h = Dx[:nb] @ sig
     phi_f = S[nb:] @ sig
-    phix_f = Dx[nb:] @ sig
 
     def force(phi, phix):
         # factor 2: both halves
@@ -276,8 +316,10 @@ def hydro_core(hull_v, fs_v, beach, cushion, cols, coef, omega, speed=0.0, depth
             X.append(FK[-1] + force(phi_h[:, jcol], phix_h[:, jcol]))
     X = jnp.stack(X)
     FK = jnp.stack(FK)
-    # free-surface elevation zeta = -[(i w - U d/dx) phi + p H / rho] / g (docs/design.md 3.5)
-    zeta = -(iw * phi_f - U * phix_f) / g
+    # free-surface elevation zeta = -[(i w - U d/dx) phi + p H / rho] / g (docs/design.md 3.5), d/dx the
+    # grid differences of the free-surface condition (the zeta on which its discrete kinematic condition
+    # acts; `patch_core`)
+    zeta = -(iw * phi_f - U * apply_dx(cols, coef, phi_f)) / g
     zeta = zeta.at[:, ndof].add(-cushion / (rho * g))
     return dict(F_rad=F_rad, X=X, FK=FK, F_cush=F_cush, zeta=zeta[:, :ndof + 1].T,
                 zeta_D=zeta[:, ndof + 1:].T, cond=cond, cushion_area=af)
@@ -300,12 +342,152 @@ def _check_symmetric(mesh: Mesh):
         raise ValueError("a hull panel straddles y = 0; use an even number of panels across the beam")
 
 
-def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
+def _grid_rows(row_next):
+    """The rows of a strip free-surface grid as lists of panel indices ordered along +x (chains of
+    ``row_next[:, 0]``)."""
+    nxt = np.asarray(row_next)[:, 0]
+    has_prev = np.zeros(nxt.size, bool)
+    has_prev[nxt[nxt >= 0]] = True
+    rows = []
+    for i0 in np.nonzero(~has_prev)[0]:
+        row, i = [], int(i0)
+        while i >= 0:
+            row.append(i)
+            i = int(nxt[i])
+        rows.append(row)
+    return rows
+
+
+def seal_line_elevation(fs: FreeSurface, zeta, x_seal):
+    """Beam-averaged free-surface elevation along the lines x = x_seal [m] across the cushion
+    (m, ...) per unit mode, from the panel values zeta (nf, m) [m per unit].
+
+    On each grid row that crosses x_seal with a cushion panel (H = 1) on one side of it, zeta is
+    interpolated linearly in x between the centroids on either side; the rows are averaged with the
+    weights of their y widths there (the y >= 0 half; the whole beam by symmetry). At U = 0 the
+    linear dynamic condition makes zeta jump by p_c/(rho g) across the patch edge and this is the
+    mean of the two sides (what the Fourier integral gives there); at U > 0 zeta is continuous
+    (docs/design.md 3.2.2). NaN where no row crosses x_seal. Checked in
+    tests/hydro/test_cushion_patch_panel.py."""
+    v = np.asarray(fs.vertices)
+    xc = _centroids_np(v)[:, 0]
+    wy = v[:, :, 1].max(axis=1) - v[:, :, 1].min(axis=1)
+    H = np.asarray(fs.cushion) > 0
+    z = np.asarray(zeta)
+    out = []
+    for xs in np.atleast_1d(x_seal):
+        num = np.zeros(z.shape[1:], complex)
+        den = 0.0
+        for row in _grid_rows(fs.row_next):
+            r = np.asarray(row)
+            j = np.nonzero((xc[r[:-1]] <= xs) & (xc[r[1:]] > xs))[0]
+            if j.size == 0:
+                continue
+            a, b = r[j[0]], r[j[0] + 1]
+            if not (H[a] or H[b]):
+                continue
+            t = (xs - xc[a]) / (xc[b] - xc[a])
+            w = 0.5 * (wy[a] + wy[b])
+            num = num + w * ((1.0 - t) * z[a] + t * z[b])
+            den += w
+        out.append(num / den if den > 0 else np.full(z.shape[1:], np.nan + 0j))
+    return np.stack(out)
+
+
+def _solve_patch(om, speed, depth, rho, g, free_surface, panels_per_wavelength, n_wavelengths,
+                 beach_wavelengths, beach_strength, cushion, fs_scheme, first_spacing, beach_form,
+                 far_ratio, patch_panels, patch_edge_refinement):
+    """`solve` for a pressure patch alone (``mesh`` None): per frequency the grid (`free_surface_grid`
+    with hull None), `patch_core`, and the volume and seal-line elevations of that grid."""
+    from ._freesurface import check_patch_box
+
+    xa, xf, yb = check_patch_box(cushion, "cushion (with no hull)")
+    res = []
+    for w in om:
+        fs = free_surface
+        if fs is None:
+            fs = free_surface_grid(None, float(w), depth=depth, g=g, panels_per_wavelength=panels_per_wavelength,
+                                   n_wavelengths=n_wavelengths, beach_wavelengths=beach_wavelengths,
+                                   cushion=(xa, xf, yb), first_spacing=first_spacing, speed=float(speed),
+                                   patch_panels=patch_panels, patch_edge_refinement=patch_edge_refinement)
+        Hc = np.asarray(fs.cushion)
+        if not np.any(Hc > 0):
+            raise ValueError("the free-surface grid has no cushion panels (FreeSurface.cushion all 0);"
+                             " build it with free_surface_grid(None, omega, cushion=(x_aft, x_fwd, half_beam))")
+        # "auto": upwind at any speed > 0 (at tau <= 1/4 too, where the central differences with the
+        # damping zone gave volumes 13-195 % off on two-scale grids; docs/design.md 3.5), central at U = 0
+        scheme = fs_scheme if fs_scheme != "auto" else ("upwind" if speed > 0 else "central")
+        cols, coef = (upwind_dx(fs.vertices, fs.row_next, +1) if scheme == "upwind"
+                      else central_dx(fs.vertices, fs.row_next))
+        fv = np.asarray(fs.vertices)
+        near = near_pairs(_centroids_np(fv), fv, float(depth), far_ratio=float(far_ratio))
+        out = _patch_core_jit(fs.vertices, fs.beach, fs.cushion, cols, coef, float(w), float(speed),
+                              depth=float(depth), rho=rho, g=g, beach_strength=beach_strength,
+                              beach_form=beach_form, near=near)
+        out = jax.tree_util.tree_map(np.asarray, out)
+        res.append(_cushion_outputs(fs, out["zeta"].T, (xf, xa)) | dict(cond=float(out["cond"])))
+        c = res[-1]["cond"]
+        if c > _COND_LIMIT or not np.isfinite(c):
+            warnings.warn(f"omega = {w:.4g} rad/s: the patch's panel system is near-singular (condition"
+                          f" estimate {c:.3g}); results there are unreliable", RuntimeWarning, stacklevel=3)
+    ds = xr.Dataset(coords=dict(omega=("omega", om, {"units": "rad/s", "long_name": "encounter frequency"})))
+    ds["condition_estimate"] = (("omega",), np.array([r["cond"] for r in res]),
+                                {"units": "1", "long_name": "1-norm condition estimate of the panel system"})
+    ds = _cushion_dataset(ds, res, ["cushion"], (xf, xa))
+    ds.attrs.update(forward_speed=float(speed), water_depth=float(depth), rho=float(rho), g=float(g),
+                    cushion_patch=np.array([xa, xf, yb]),
+                    convention="x forward, y port, z up; e^{+i omega t}",
+                    solver="jaxses.hydro Rankine panel method, pressure patch alone")
+    return ds
+
+
+def _cushion_outputs(fs, zeta, x_seals):
+    """Per frequency: the cushion panels' elevations, areas and centroids, the cushion volume
+    2 sum_H zeta dA per mode (both halves) and the seal-line elevations (`seal_line_elevation`)."""
+    Hc = np.asarray(fs.cushion)
+    idx = np.nonzero(Hc > 0)[0]
+    areas = np.asarray(Mesh(fs.vertices).areas)[idx]
+    cen = _centroids_np(np.asarray(fs.vertices))[idx]
+    z = np.asarray(zeta)                                  # (nf, modes)
+    out = dict(H=Hc, idx=idx, areas=areas, cen=cen, zc=z[idx].T, V=2.0 * np.sum(z[idx] * areas[:, None], axis=0),
+               seal=seal_line_elevation(fs, z, x_seals) if x_seals is not None else None)
+    return out
+
+
+def _cushion_dataset(ds, res, modes, x_seals):
+    """Add cushion_volume, cushion_seal_elevation (when the grids give the seal lines) and, when all
+    frequencies share one cushion panel set, cushion_elevation with its panel coordinates."""
+    ds = ds.assign_coords(cushion_mode=("cushion_mode", list(modes)))
+    ds["cushion_volume"] = (("omega", "cushion_mode"), np.stack([r["V"] for r in res]),
+                            {"units": "m^3/m (heave), m^3/rad (pitch), m^3/Pa (cushion)",
+                             "long_name": "integral of the elevation over the whole cushion per unit mode"})
+    if x_seals is not None and all(r["seal"] is not None for r in res):
+        ds = ds.assign_coords(seal_line=("seal_line", ["bow", "stern"]),
+                              seal_x=("seal_line", np.asarray(x_seals, float), {"units": "m"}))
+        ds["cushion_seal_elevation"] = (
+            ("omega", "seal_line", "cushion_mode"), np.stack([r["seal"] for r in res]),
+            {"units": "m/m (heave), m/rad (pitch), m/Pa (cushion)",
+             "long_name": "beam-averaged free-surface elevation along the seal line x = seal_x per unit mode"
+                          " (U = 0: the mean of the two sides of the pressure jump)"})
+    c0 = res[-1]["cen"]
+    if all(r["cen"].shape == c0.shape and np.allclose(r["cen"], c0, rtol=0, atol=1e-9) for r in res):
+        ds = ds.assign_coords(cushion_panel=("cushion_panel", np.arange(c0.shape[0])),
+                              cushion_x=("cushion_panel", c0[:, 0], {"units": "m"}),
+                              cushion_y=("cushion_panel", c0[:, 1], {"units": "m"}),
+                              cushion_area=("cushion_panel", res[-1]["areas"], {"units": "m^2"}))
+        ds["cushion_elevation"] = (("omega", "cushion_mode", "cushion_panel"), np.stack([r["zc"] for r in res]),
+                                   {"units": "m/m (heave), m/rad (pitch), m/Pa (cushion)",
+                                    "long_name": "free-surface elevation per unit mode, y >= 0 half"})
+    return ds
+
+
+def solve(mesh: Mesh | None, omega, speed: float = 0.0, depth: float = math.inf,
           dofs: Sequence[str] = _DOFS, *, rho: float = 1025.0, g: float = 9.81,
           free_surface: FreeSurface | None = None, panels_per_wavelength: float = 10.0,
           n_wavelengths: float = 3.0, beach_wavelengths: float = 1.5, beach_strength: float = 1.0,
           cushion=None, wave_directions=("head", "following"), fs_scheme: str = "auto", first_spacing: float = 1.0, force_form: str = "tuck", beach_form: str = "kinematic",
-          desingularise: float = 0.0, hull_lid: bool = True, far_ratio: float = FAR_RATIO) -> xr.Dataset:
+          desingularise: float = 0.0, hull_lid: bool = True, far_ratio: float = FAR_RATIO,
+          patch_panels: int = 24, patch_edge_refinement: float = 1.0) -> xr.Dataset:
     """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
     problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
 
@@ -331,10 +513,33 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
     this many panel diameters of a panel, its 2x2 Gauss rule beyond (`influence_near`).
     Returns an xarray Dataset (Capytaine-like names, docs/design.md 3.5) with units
     attributes; complex values in the e^{+i omega t} convention.
+
+    ``mesh`` = None: the cushion problem of a pressure patch alone on open water, ``cushion`` =
+    (x_aft, x_fwd, half_beam) [m] required (`patch_core`; the grid of `free_surface_grid` with hull
+    None, ``patch_panels`` the least number of panels along the patch, ``patch_edge_refinement``
+    their grading towards the seal lines: `patch_waterplane`). The Dataset then has omega,
+    condition_estimate, cushion_volume over cushion_mode = ["cushion"] [m^3/Pa] (the integral of the
+    elevation over the patch per unit p_c, -A_c/(rho g) in the static limit) and
+    cushion_seal_elevation over seal_line = ["bow", "stern"] (x = x_fwd, x_aft) [m/Pa]
+    (`seal_line_elevation`), and cushion_elevation per panel when every frequency has the same
+    patch panels (a given ``free_surface``). Checked against the Fourier-integral solution of the
+    same problem in tests/hydro/test_cushion_patch_panel.py (docs/design.md 3.5).
     """
     om = np.atleast_1d(np.asarray(omega, dtype=float))
     if np.any(~np.isfinite(om)) or np.any(om <= 0):
         raise ValueError(f"omega must be finite and > 0 rad/s; got {om[~(om > 0)][:3]}")
+    if mesh is None:
+        if not (np.isfinite(speed) and speed >= 0):
+            raise ValueError(f"speed must be finite and >= 0 m/s (U > 0 ahead); got {speed}")
+        if not depth > 0:
+            raise ValueError(f"depth must be > 0 m (math.inf for deep water); got {depth}")
+        if not (far_ratio >= 0 and np.isfinite(far_ratio)):
+            raise ValueError(f"far_ratio must be finite and >= 0 (panel diameters); got {far_ratio}")
+        if desingularise != 0:
+            raise ValueError("desingularise must be 0 for a pressure patch alone (mesh=None)")
+        return _solve_patch(om, float(speed), float(depth), rho, g, free_surface, panels_per_wavelength,
+                            n_wavelengths, beach_wavelengths, beach_strength, cushion, fs_scheme, first_spacing,
+                            beach_form, far_ratio, patch_panels, patch_edge_refinement)
     hv = np.asarray(mesh.vertices)
     draft = -hv[:, :, 2].min()
     if not (depth > draft):
@@ -387,6 +592,12 @@ def solve(mesh: Mesh, omega, speed: float = 0.0, depth: float = math.inf,
                    near=near)
         out = jax.tree_util.tree_map(np.asarray, out)
         out["H"] = np.asarray(fs.cushion)
+        if np.any(out["H"] > 0) and fs.row_next.shape[0] == out["H"].shape[0]:
+            # the seal lines: the cushion panels' fore and aft x extent
+            cx = np.asarray(fs.vertices)[out["H"] > 0][:, :, 0]
+            out["x_seals"] = (float(cx.max()), float(cx.min()))
+            out["seal"] = seal_line_elevation(fs, out["zeta"].T, out["x_seals"])
+            out["seal_D"] = seal_line_elevation(fs, out["zeta_D"].T, out["x_seals"])
         res.append(out)
         fs_used = fs
         c = float(out["cond"])
@@ -452,6 +663,18 @@ def _to_dataset(om, res, dofs, headings, speed, depth, rho, g, fs):
         zd = np.stack([r["zeta_D"][:, idx] for r in res])
         ds["cushion_volume_diffraction"] = (("omega", "wave_direction"), 2.0 * np.sum(zd * areas, axis=-1),
                                             {"units": "m^3/m", "long_name": "diffracted-wave volume per unit wave amplitude"})
+        if all("seal" in r for r in res) and all(np.allclose(r["x_seals"], res[-1]["x_seals"]) for r in res):
+            ds = ds.assign_coords(seal_line=("seal_line", ["bow", "stern"]),
+                                  seal_x=("seal_line", np.asarray(res[-1]["x_seals"]), {"units": "m"}))
+            ds["cushion_seal_elevation"] = (
+                ("omega", "seal_line", "cushion_mode"), np.stack([r["seal"] for r in res]),
+                {"units": "m/m (heave), m/rad (pitch), m/Pa (cushion)",
+                 "long_name": "beam-averaged free-surface elevation along the seal line x = seal_x per unit mode"
+                              " (U = 0: the mean of the two sides of the pressure jump; seal_line_elevation)"})
+            ds["cushion_seal_elevation_diffraction"] = (
+                ("omega", "seal_line", "wave_direction"), np.stack([r["seal_D"] for r in res]),
+                {"units": "m/m", "long_name": "beam-averaged diffracted-wave elevation along the seal line per"
+                                              " unit wave amplitude"})
     ds.attrs.update(forward_speed=float(speed), water_depth=float(depth), rho=float(rho), g=float(g),
                     convention="x forward, y port, z up; e^{+i omega t}; pitch bow-down positive",
                     solver="jaxses.hydro Rankine panel method")
