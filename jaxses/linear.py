@@ -114,32 +114,73 @@ def equilibrium_forcing(vessel, eq: Equilibrium, omega, amplitude=1.0, *, headin
                         hold=eq.eta if mode == "captive" else None, bag_guess=eq.bag_solution)
 
 
-def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
+FD_STEP = 1e-6
+"""Relative step of the central differences of `linear_state(..., difference_scale=...)` [-]."""
+
+
+def _central_jacobian(fun, x, h):
+    """d fun/dx (n_out, n) at x by central differences with steps h (n,): all 2 n evaluations in one vmap."""
+    steps = jnp.diag(h)
+    out = jax.vmap(fun)(jnp.concatenate([x[None, :] + steps, x[None, :] - steps]))
+    n = x.shape[0]
+    return ((out[:n] - out[n:]) / (2.0 * h[:, None])).T
+
+
+def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", difference_scale=None):
     """State matrix J = df/dy (y_0) of the linear model [1/s and mixed units of the state vector]: the
     Jacobian of the nonlinear right-hand side at the calm equilibrium y_0, with the forcing's wave and
     forced-motion amplitudes set to zero (module docstring). With the amplitudes zero the right-hand
     side does not depend on the forcing's frequency, so a frequency sweep (one vessel, speed and mode)
     computes J once and passes it to `linear_state` / `linear_diagnostics` as `jacobian=`; only the
     forcing's mode, hold, speed and bag guess enter. `radiation` as in `linear_state` ("exact" drops the
-    state-space memory states)."""
+    state-space memory states). difference_scale: as in `linear_state`."""
     vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
-    return jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, _calm(forcing))))(y0)
+    f = lambda y: rhs(0.0, y, (vessel, layout, _calm(forcing)))  # noqa: E731
+    if difference_scale is None:
+        return jax.jacfwd(f)(y0)
+    return _central_jacobian(f, y0, FD_STEP * jnp.asarray(difference_scale))
 
 
-def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None):
+def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
+                 difference_scale=None):
     """Complex state amplitude y_hat of the first-order steady response to `forcing` (any amplitude:
     the result is linear in it). jacobian: J from `calm_jacobian` for the same vessel, mode and hold
-    (computed here if None). Returns (y0, y_hat, args) with args = (vessel, layout, forcing)."""
-    J = calm_jacobian(vessel, forcing, eq, radiation=radiation) if jacobian is None else jacobian
-    vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
-    w = forcing.omega_e
+    (computed here if None). Returns (y0, y_hat, args) with args = (vessel, layout, forcing).
+
+    difference_scale None (default): J and F_hat by forward-mode differentiation, exact. An array of the
+    state components' typical sizes (n,): J by central differences with steps FD_STEP * difference_scale
+    and F_hat by central differences in the amplitude (step FD_STEP of it), relative error about 1e-6
+    from the bag solve's tolerance. The right-hand side already holds forward-mode derivatives through
+    the stern-bag solve (the volume rates), so forward-mode J holds second derivatives through it, and its
+    compiled graph is larger than the whole simulation's; the differences need the right-hand side only.
+    The simulator's warm start uses them (jaxses.simulate.initial_state; checked by
+    tests/test_linear.py::test_difference_warm_start_equals_forward_mode)."""
+    vessel_lin, layout, y0, forcing_lin = _linearisation_point(vessel, forcing, eq, radiation)
+    w = forcing_lin.omega_e
 
     def f_of(y, eps, t):
-        fo = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), forcing,
-                         (eps * forcing.wave.amplitude, eps * forcing.motion_amplitude))
-        return rhs(t, y, (vessel, layout, fo))
+        fo = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), forcing_lin,
+                         (eps * forcing_lin.wave.amplitude, eps * forcing_lin.motion_amplitude))
+        return rhs(t, y, (vessel_lin, layout, fo))
 
-    F_hat = complex_amplitude(lambda t: jax.jacfwd(lambda e: f_of(y0, e, t))(0.0), w)
+    if difference_scale is None:
+        J = calm_jacobian(vessel, forcing, eq, radiation=radiation) if jacobian is None else jacobian
+        F_hat = complex_amplitude(lambda t: jax.jacfwd(lambda e: f_of(y0, e, t))(0.0), w)
+    else:
+        # one vmap of the right-hand side over the 2 n states y0 +- h_i e_i in calm water (J, unless given)
+        # and over amplitudes +-FD_STEP at t = 0 and pi/(2 w) (F_hat)
+        n = y0.shape[0]
+        h = FD_STEP * jnp.asarray(difference_scale)
+        m = 0 if jacobian is not None else 2 * n
+        ys = jnp.concatenate([y0 + jnp.diag(h), y0 - jnp.diag(h)])[:m]
+        ys = jnp.concatenate([ys, jnp.tile(y0, (4, 1))])
+        eps = jnp.concatenate([jnp.zeros(m), FD_STEP * jnp.array([1.0, -1.0, 1.0, -1.0])])
+        ts = jnp.concatenate([jnp.zeros(m + 2), jnp.full(2, jnp.pi / (2.0 * w))])
+        out = jax.vmap(f_of)(ys, eps, ts)
+        J = ((out[:n] - out[n:m]) / (2.0 * h[:, None])).T if jacobian is None else jacobian
+        d = (out[m::2] - out[m + 1::2]) / (2.0 * FD_STEP)
+        F_hat = d[0] - 1j * d[1]
+    vessel, forcing = vessel_lin, forcing_lin
     Amat = 1j * w * jnp.eye(layout.size) - J
     if radiation == "exact" and vessel.hulls.radiation is not None:
         gamma = -radiation_impedance(vessel.hulls.radiation, w, vessel.hulls.damping_scale)

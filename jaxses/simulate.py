@@ -150,11 +150,16 @@ def state_scale(vessel, layout):
 
 
 def initial_state(vessel, forcing, eq, layout, warm_start=True):
+    """The state a run starts from: the calm equilibrium (held motions in captive mode) plus, with
+    warm_start, the linear steady state at t = 0 (jaxses.linear.linear_state by central differences,
+    state-space radiation), scaled down so that |p_hat| <= 0.5 p."""
     y0 = state_at_rest(vessel, eq.eta, eq.p, layout)
     if forcing.mode != "free":
         y0 = y0.at[0].set(forcing.hold[0]).at[1].set(forcing.hold[1])
     if warm_start:
-        _, y_hat, _ = linear_state(vessel, forcing, eq)
+        # the linear steady state by central differences of the right-hand side (jaxses.linear.linear_state:
+        # forward mode would put second derivatives through the bag solve into the simulation's graph)
+        _, y_hat, _ = linear_state(vessel, forcing, eq, difference_scale=state_scale(vessel, layout))
         # In steep waves the linear response can exceed the physical range (|p_hat| > p): the warm start
         # is then scaled down so the run starts inside it, and the transient periods do the rest.
         ratio = jnp.max(jnp.abs(y_hat[jnp.array([I_PC, I_PS])]) / jnp.abs(eq.p))

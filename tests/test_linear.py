@@ -197,3 +197,39 @@ def test_dynamic_water_at_zero_speed_and_low_frequency_is_the_static_depression(
     effect_dynamic = complex(dynamic.p[0] - rigid.p[0])
     assert abs(effect_static) > 0.005 * abs(complex(static.p[0]))
     assert abs(effect_dynamic - effect_static) < 0.05 * abs(effect_static)
+
+
+@pytest.mark.parametrize("name, mode, omegas", [
+    ("DUTSES", "captive", (3.0, 6.0)),
+    pytest.param("HYDROSES", "free", (0.5, 1.0), marks=pytest.mark.slow),
+])
+def test_difference_warm_start_equals_forward_mode(name, mode, omegas):
+    """The simulator's warm start: linear_state with difference_scale (J and F_hat by central differences
+    of the right-hand side, jaxses.linear.FD_STEP) equals the forward-mode linear state, DUTSES captive
+    (state-space water) and HYDROSES free (hull memory, water states; slow), at two frequencies each, on
+    every state component larger than 1e-3 of the largest (in units of the state scale). Measured: DUTSES
+    6e-8, HYDROSES 6e-9 relative; the test allows 1e-4 (a warm start needs far less)."""
+    import numpy as np
+
+    from jaxses.dynamics import layout_of
+    from jaxses.linear import linear_state
+    from jaxses.simulate import state_scale
+
+    worst = 0.0
+    vessel = load_vessel(name)
+    eq = equilibrium(vessel)
+    scale = state_scale(vessel, layout_of(vessel))
+
+    @jax.jit
+    def both(w):
+        fo = make_forcing(vessel, w, 1.0, mode=mode, hold=eq.eta if mode == "captive" else None,
+                          bag_guess=eq.bag_solution)
+        return (linear_state(vessel, fo, eq)[1], linear_state(vessel, fo, eq, difference_scale=scale)[1])
+
+    for w in omegas:
+        ad, fd = map(np.asarray, both(w))
+        err = np.abs(fd - ad) / (np.abs(ad) + 1e-300)
+        big = np.abs(ad) >= 1e-3 * np.max(np.abs(ad) / np.asarray(scale)) * np.asarray(scale)
+        print(f"{name} omega {w}: max relative difference {err[big].max():.2e} over {big.sum()} states")
+        worst = max(worst, err[big].max())
+    assert worst <= 1e-4
