@@ -38,7 +38,10 @@ def test_append_record_writes_one_json_line_per_run(tmp_path):
 @pytest.mark.parametrize("script, option", [("bench_calibration.py", "--optimizers"),
                                             ("bench_simulator.py", "--baseline-conditions"),
                                             ("bench_hydro.py", "--skip-capytaine"),
-                                            ("bench_mesh_waterline.py", "--panels-per-wavelength")])
+                                            ("bench_mesh_waterline.py", "--panels-per-wavelength"),
+                                            ("bench_compilation_cache.py", "--n-omega"),
+                                            ("bench_step_cost.py", "--inner"),
+                                            ("bench_compile_parts.py", "--only")])
 def test_benchmark_parses_its_arguments(script, option):
     """--help prints the usage and exits 0 (the script imports and builds its parser; nothing is run)."""
     root = BENCH.parent
