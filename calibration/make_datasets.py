@@ -182,7 +182,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     # every parameter of the truth is set (the fitted ones, spec.params, may be a subset)
     pr = make_problem(template, vessel, list(truth), settings=settings, initial=truth, model=model,
                       prepare=prepare)
-    p = predict(pr, pr.z0)
+    p = predict(pr, pr.z0, reuse_fit_graph=False)
     template, p, dropped = _drop_failed_conditions(spec, template, p)
     q = template.quantity
     mean = np.array([QUANTITIES[x].kind == "mean" for x in q])

@@ -376,9 +376,17 @@ def residual_jacobian(z, problem: Problem):
     return evaluate(jnp.asarray(z), problem)[0]
 
 
-def predict(problem: Problem, z) -> np.ndarray:
-    """Model predictions (complex, normalised like the data) in the ORIGINAL data-row order."""
-    p = np.asarray(evaluate(jnp.asarray(z), problem)[2])
+@eqx.filter_jit
+def _predictions(z, problem: Problem):
+    return _predict_sorted(z, problem)
+
+
+def predict(problem: Problem, z, *, reuse_fit_graph: bool = True) -> np.ndarray:
+    """Model predictions (complex, normalised like the data) in the ORIGINAL data-row order.
+    reuse_fit_graph True: through `evaluate` (the function a fit compiles anyway, Jacobian included);
+    False: the predictions alone (a smaller graph, cheaper when nothing is fitted, e.g. synthesis)."""
+    z = jnp.asarray(z)
+    p = np.asarray(evaluate(z, problem)[2] if reuse_fit_graph else _predictions(z, problem))
     out = np.empty_like(p)
     out[np.asarray(problem.order)] = p
     return out
