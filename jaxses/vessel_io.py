@@ -4,10 +4,18 @@ Each physical value in a vessel file is a table `{ value = ..., unit = "...", so
 must be the SI unit the schema names (so a wrong unit is an error, not a silent factor) and the source
 says where the number comes from (the paper, or an assumption with its reason). Validation happens in
 Python before anything is compiled; every error names the field and the allowed range.
+
+The side hulls are either parametric (`[hulls] type` = wigley, plates or box, with length, beam, draft,
+x_center, count) or a hull mesh file (`[hulls] mesh = "file"`, a path relative to the vessel file, with
+the optional half, demihull_y, stations, omega_min, omega_max, n_omega and panels_per_wavelength; see
+`jaxses.vessel_mesh.HullMesh` and docs/design.md 3.5.1): the stations are then cut from the mesh and,
+with `vessel.hydro = "mesh"` (the default with a mesh), the hull coefficients are computed from it on
+first use and cached beside it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from importlib import resources
@@ -40,6 +48,10 @@ SCHEMA: dict[tuple[str, str], tuple] = {
     ("hulls", "draft"): ("m", 0.0, 1e2, True, True, None),
     ("hulls", "x_center"): ("m", -1e3, 1e3, True, False, 0.0),
     ("hulls", "damping_scale"): ("-", 0.0, 100.0, True, False, 1.0),
+    ("hulls", "demihull_y"): ("m", 0.0, 1e3, False, False, None),
+    ("hulls", "omega_min"): ("rad/s", 0.0, 100.0, False, False, None),
+    ("hulls", "omega_max"): ("rad/s", 0.0, 100.0, False, False, None),
+    ("hulls", "panels_per_wavelength"): ("-", 2.0, 50.0, True, False, 6.0),
     ("cushion", "beam"): ("m", 0.0, 1e2, False, True, None),
     ("cushion", "deck_height"): ("m", 0.0, 1e2, False, True, None),
     ("cushion", "diaphragm_compliance"): ("m^3/Pa", 0.0, 1e3, True, False, 0.0),
@@ -77,12 +89,15 @@ TOP_KEYS = {"vessel", "environment", "body", "hulls", "cushion", "fan_cushion", 
             "bow_seal", "stern_seal"}
 META_KEYS = {
     "vessel": {"name", "description", "experiment", "hydro"},
-    "hulls": {"type", "count", "stations"},
+    "hulls": {"type", "count", "stations", "mesh", "half", "n_omega"},
     "cushion": {"free_surface"},
     "fan_cushion": {"dynamic"},
     "fan_bag": {"dynamic"},
 }
 HULL_TYPES = ("wigley", "plates", "box")
+# [hulls] keys of a parametric hull only, and of a hull mesh only
+PARAMETRIC_HULL_KEYS = ("type", "count", "length", "beam", "draft", "x_center")
+MESH_HULL_KEYS = ("half", "demihull_y", "omega_min", "omega_max", "n_omega", "panels_per_wavelength")
 FREE_SURFACES = ("rigid", "static", "dynamic")
 
 
@@ -161,6 +176,52 @@ def _hull_stations(kind, count, length, beam, draft, x_center, n=41):
     return x, w, b, s, d, zb
 
 
+def _mesh_hulls(hull_meta: dict, v: dict, n_stations: int, where: str, base_dir):
+    """The `jaxses.vessel_mesh.HullMesh` of a [hulls] table naming a mesh and its stations
+    (`jaxses.vessel_mesh.mesh_stations`); VesselFileError naming the field (and the file) otherwise.
+    Tested in tests/test_vessel_mesh.py (the error tests)."""
+    from .vessel_mesh import HullMesh, default_wave_range, mesh_stations
+
+    name = hull_meta["mesh"]
+    if not isinstance(name, str) or not name.strip():
+        raise VesselFileError(f"{where}: hulls.mesh must be a file name (a path relative to the vessel file),"
+                              f" got {name!r}")
+    path = Path(name).expanduser()
+    if not path.is_absolute():
+        path = Path(base_dir or ".") / path
+    half = hull_meta.get("half")
+    if half is not None and not isinstance(half, bool):
+        raise VesselFileError(f"{where}: hulls.half must be true or false (the file holds the y >= 0 half of"
+                              f" the vessel), got {half!r}")
+    if half is not None and v["hulls.demihull_y"] is not None:
+        raise VesselFileError(f"{where}: hulls.half and hulls.demihull_y cannot both be given: demihull_y says"
+                              " the file holds one demi-hull (moved and mirrored), half that it holds the"
+                              " y >= 0 half of the vessel")
+    n_omega = hull_meta.get("n_omega", 24)
+    if isinstance(n_omega, bool) or not isinstance(n_omega, int) or not 5 <= n_omega <= 1000:
+        raise VesselFileError(f"{where}: hulls.n_omega must be an integer in [5, 1000] (frequencies of the"
+                              f" hull table; the retardation kernel needs at least 5), got {n_omega!r}")
+    spec = HullMesh(path=str(path), half=half, demihull_y=v["hulls.demihull_y"], stations=n_stations,
+                    n_omega=n_omega, panels_per_wavelength=v["hulls.panels_per_wavelength"])
+    fields = f"hulls.mesh = {name!r} ({path})"
+    if half is not None:
+        fields += f", hulls.half = {str(half).lower()}"
+    if spec.demihull_y is not None:
+        fields += f", hulls.demihull_y = {spec.demihull_y:g} m"
+    try:
+        mesh = spec.read()
+        stations = mesh_stations(spec, mesh)
+    except ValueError as e:
+        raise VesselFileError(f"{where}: {fields}: {e}") from None
+    lo, hi = default_wave_range(stations["length"], v["environment.g"])
+    lo = lo if v["hulls.omega_min"] is None else v["hulls.omega_min"]
+    hi = hi if v["hulls.omega_max"] is None else v["hulls.omega_max"]
+    if not lo < hi:
+        raise VesselFileError(f"{where}: hulls.omega_min ({lo:g} rad/s) must be below hulls.omega_max"
+                              f" ({hi:g} rad/s): the wave frequencies the hull table covers")
+    return dataclasses.replace(spec, omega_min=lo, omega_max=hi), stations
+
+
 def load_vessel(name_or_path, *, hydro_options: dict | None = None) -> Vessel:
     """Load and validate a vessel (a shipped name such as "HYDROSES"/"DUTSES", or a TOML path)."""
     path = _vessel_path(name_or_path)
@@ -186,11 +247,19 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
         bad = set(table) - allowed
         if bad:
             raise VesselFileError(f"{where}: unknown key(s) {sorted(f'{sec}.{b}' for b in bad)}; allowed in [{sec}]: {sorted(allowed)}")
+    hull_meta = data.get("hulls", {})
+    uses_mesh = "mesh" in hull_meta
+    wrong = [k for k in (PARAMETRIC_HULL_KEYS if uses_mesh else MESH_HULL_KEYS) if k in hull_meta]
+    if wrong:
+        raise VesselFileError(
+            f"{where}: hulls.{wrong[0]} " + ("cannot be given with hulls.mesh (the mesh gives the hulls' shape"
+                                             " and place); remove it" if uses_mesh else
+                                             "is a setting of a hull mesh: it needs hulls.mesh = \"file\""))
     for (sec, key), spec in SCHEMA.items():
         table = data.get(sec, {})
         if key in table:
             vals[(sec, key)] = _value(sec, key, table[key], where)
-        elif spec[4]:
+        elif spec[4] and not (uses_mesh and sec == "hulls" and key in PARAMETRIC_HULL_KEYS):
             raise VesselFileError(f"{where}: missing required field {sec}.{key} (unit {spec[0]})")
         else:
             vals[(sec, key)] = spec[5]
@@ -200,19 +269,30 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
     experiment = meta.get("experiment", "free")
     if experiment not in EXPERIMENTS:
         raise VesselFileError(f"{where}: vessel.experiment = {experiment!r}; allowed: {EXPERIMENTS}")
-    hull_meta = data.get("hulls", {})
     kind = hull_meta.get("type", "wigley")
     if kind not in HULL_TYPES:
         raise VesselFileError(f"{where}: hulls.type = {kind!r}; allowed: {HULL_TYPES}")
     count = hull_meta.get("count", 2)
-    if not isinstance(count, int) or count < 1:
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise VesselFileError(f"{where}: hulls.count must be an integer >= 1, got {count!r}")
+    n_stations = hull_meta.get("stations", 41)
+    if isinstance(n_stations, bool) or not isinstance(n_stations, int) or not 3 <= n_stations <= 10000:
+        raise VesselFileError(f"{where}: hulls.stations must be an integer in [3, 10000], got {n_stations!r}")
     free_surface = data.get("cushion", {}).get("free_surface", "rigid")
     if free_surface not in FREE_SURFACES:
         raise VesselFileError(f"{where}: cushion.free_surface = {free_surface!r}; allowed: "
                               + ", ".join(repr(f) for f in FREE_SURFACES))
 
     v = {f"{s}.{k}": x for (s, k), x in vals.items()}
+    hydro = meta.get("hydro", "mesh" if uses_mesh else "none")
+    if not isinstance(hydro, str):
+        raise VesselFileError(f"{where}: vessel.hydro must be a string: 'none', 'mesh' or a hull-table file")
+    if hydro == "mesh" and not uses_mesh:
+        raise VesselFileError(f"{where}: vessel.hydro = 'mesh' needs a hull mesh (hulls.mesh = \"file\")")
+    mesh_spec = stations = None
+    if uses_mesh:
+        mesh_spec, stations = _mesh_hulls(hull_meta, v, n_stations, where, base_dir)
+        v["hulls.length"], v["hulls.draft"] = stations["length"], stations["mesh_draft"]
     # Cross-field checks (geometry that cannot close, inconsistent signs).
     if v["stern_seal.x_front"] >= v["bow_seal.x_attach"]:
         raise VesselFileError(
@@ -235,12 +315,25 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
     env = Environment(g=a("environment.g"), rho_water=a("environment.rho_water"), rho_air=a("environment.rho_air"),
                       p_atm=a("environment.p_atm"), kappa=a("environment.kappa"), depth=v["environment.depth"])
     body = RigidBody(mass=a("body.mass"), pitch_inertia=a("body.pitch_inertia"), z_cg=a("body.z_cg"))
-    x, w, b, s, d, zb = _hull_stations(kind, count, v["hulls.length"], v["hulls.beam"], v["hulls.draft"],
-                                       v["hulls.x_center"])
+    if stations is None:
+        x, w, b, s, d, zb = _hull_stations(kind, count, v["hulls.length"], v["hulls.beam"], v["hulls.draft"],
+                                           v["hulls.x_center"], n=n_stations)
+    else:
+        x, w, b, s, d, zb = (stations[k] for k in ("x", "weights", "waterline_beam", "section_area", "draft",
+                                                    "z_buoyancy"))
 
     radiation = None
-    hydro = meta.get("hydro", "none")
-    if hydro != "none":
+    if hydro == "mesh":
+        from .radiation import radiation_model_from_dataset
+        from .vessel_mesh import mesh_hull_coefficients
+
+        try:
+            ds, _, _ = mesh_hull_coefficients(mesh_spec, v["vessel.speed"], v["environment.depth"],
+                                              v["environment.rho_water"], v["environment.g"])
+        except ValueError as e:
+            raise VesselFileError(f"{where}: hulls.mesh = {hull_meta['mesh']!r}: the panel method refused it:"
+                                  f" {e}") from None
+    elif hydro != "none":
         from .hydro_data import load_hydro_dataset
         from .radiation import radiation_model_from_dataset
 
@@ -250,8 +343,10 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
             if not hpath.exists():
                 hpath = Path(str(resources.files("jaxses") / "vessels" / hydro))
         if not hpath.exists():
-            raise VesselFileError(f"{where}: vessel.hydro = {hydro!r}: file not found (or use 'none')")
+            raise VesselFileError(f"{where}: vessel.hydro = {hydro!r}: file not found (or use 'none'"
+                                  + (" or 'mesh')" if uses_mesh else ")"))
         ds = load_hydro_dataset(hpath)
+    if hydro != "none":
         u_table = float(ds.attrs["forward_speed"])
         if u_table != 0.0 and abs(u_table - v["vessel.speed"]) > 1e-3 * max(abs(v["vessel.speed"]), 1e-9):
             # a zero-speed table is accepted at any speed (the zero-speed approximation); a forward-speed
@@ -301,6 +396,40 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
     return Vessel(speed=a("vessel.speed"), environment=env, body=body, hulls=hulls, cushion=cushion,
                   fan_cushion=fan("fan_cushion"), fan_bag=fan("fan_bag"), leakage=leakage, bow_seal=bow,
                   stern_seal=stern, name=name, experiment=experiment)
+
+
+def vessel_hull_coefficients(name_or_path):
+    """The hull coefficients of a vessel file whose hulls are a mesh (``[hulls] mesh``), computed by the
+    panel method or read from their cache exactly as `load_vessel` does (`jaxses.vessel_mesh.
+    mesh_hull_coefficients`): the whole file is validated first (without the hull table or the cushion
+    water). Returns (Dataset, cache file, whether it was read from the cache). `jaxses hydro VESSEL.toml`
+    uses it to precompute them. Tested in tests/test_vessel_mesh.py::test_cli_precomputes_a_vessel_table.
+    """
+    import copy
+
+    from .vessel_mesh import mesh_hull_coefficients
+
+    path = _vessel_path(name_or_path)
+    data = read_vessel_dict(path)
+    hull_meta = data.get("hulls", {})
+    if "mesh" not in hull_meta:
+        raise VesselFileError(f"{path}: its hulls are parametric (hulls.type); only a vessel naming a hull mesh"
+                              " (hulls.mesh) has hull coefficients to compute")
+    check = copy.deepcopy(data)
+    check.setdefault("vessel", {})["hydro"] = "none"
+    check.setdefault("cushion", {})["free_surface"] = "rigid"
+    vessel = vessel_from_dict(check, where=str(path), base_dir=path.parent)
+    v = {f"hulls.{k}": (_value("hulls", k, hull_meta[k], str(path)) if k in hull_meta
+                        else SCHEMA[("hulls", k)][5])
+         for k in ("demihull_y", "omega_min", "omega_max", "panels_per_wavelength")}
+    v["environment.g"] = float(vessel.environment.g)
+    spec, _ = _mesh_hulls(hull_meta, v, hull_meta.get("stations", 41), str(path), path.parent)
+    env = vessel.environment
+    try:
+        return mesh_hull_coefficients(spec, float(vessel.speed), env.depth, float(env.rho_water), float(env.g))
+    except ValueError as e:
+        raise VesselFileError(f"{path}: hulls.mesh = {hull_meta['mesh']!r}: the panel method refused it: {e}"
+                              ) from None
 
 
 def read_vessel_dict(name_or_path) -> dict:

@@ -152,6 +152,8 @@ def panels_from_meshio(m) -> np.ndarray:
     its last corner); points and line cells are ignored, other surface cells refused
     (tests/test_hydro_meshfile.py: file round trips)."""
     pts = np.asarray(m.points, dtype=float)
+    if pts.ndim != 2 or pts.shape[0] == 0:
+        raise ValueError("the mesh file contains no points (is it a mesh file?)")
     if pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(len(pts))])
     panels = []
@@ -168,20 +170,19 @@ def panels_from_meshio(m) -> np.ndarray:
     return np.concatenate(panels, axis=0)
 
 
-def read_hull(path: str, *, half: bool | None = None) -> Mesh:
-    """Read a hull mesh file into a solver-ready `Mesh` (`hull_mesh`): GDF by its extension
-    (.gdf; ISY = 1 mirrors about y = 0, ISX = 1 about x = 0), any other through meshio
-    (format from the extension). ``half`` as in `hull_mesh`. Tested in tests/test_hydro_meshfile.py
-    (OBJ, VTK, STL, GDF)."""
+def read_panels(path: str) -> tuple[np.ndarray, bool | None]:
+    """The panels (n, 4, 3) [m] of a mesh file as they stand in it, and whether the file says it holds
+    one half of a symmetric hull (GDF ISY = 1: True; else None, undecided). GDF by its extension (.gdf;
+    ISX = 1 mirrored about x = 0 here), any other format through meshio (from the extension). Raises
+    ValueError naming the file when it is missing or unreadable. Tested in tests/test_hydro_meshfile.py
+    and tests/test_vessel_mesh.py (the error names the file)."""
     if not os.path.exists(path):
         raise ValueError(f"mesh file {path!r} not found")
     if path.lower().endswith(".gdf"):
         v, isx, isy = read_gdf(path)
         if isx == 1:
             v = np.concatenate([v, mirrored_panels(v, 0)], axis=0)
-        if isy == 1:
-            half = True
-        return hull_mesh(v, half=half)
+        return v, (True if isy == 1 else None)
     import meshio
 
     try:
@@ -189,4 +190,33 @@ def read_hull(path: str, *, half: bool | None = None) -> Mesh:
             m = meshio.read(path)
     except Exception as e:                          # meshio raises its own types
         raise ValueError(f"{path}: meshio cannot read it ({type(e).__name__}: {e})") from None
-    return hull_mesh(panels_from_meshio(m), half=half)
+    try:
+        return panels_from_meshio(m), None
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
+
+
+def read_hull(path: str, *, half: bool | None = None, demihull_y: float | None = None) -> Mesh:
+    """Read a hull mesh file into a solver-ready `Mesh` (`read_panels`, then `hull_mesh`). ``half`` as
+    in `hull_mesh` (a GDF file's ISY = 1 sets it). ``demihull_y`` [m] > 0: the file holds one demi-hull
+    drawn about its own centre plane y = 0; it is moved to y = +demihull_y and mirrored to -demihull_y
+    (a catamaran of two mirror-image hulls; the file's +y side becomes the outboard side), which needs
+    the moved hull to lie in y >= 0. Tested in tests/test_hydro_meshfile.py (OBJ, VTK, STL, GDF) and
+    tests/test_vessel_mesh.py (demihull_y)."""
+    v, file_half = read_panels(path)
+    if demihull_y is not None:
+        if not (np.isfinite(demihull_y) and demihull_y > 0):
+            raise ValueError(f"demihull_y must be a finite distance > 0 m; got {demihull_y!r}")
+        if half is not None or file_half:
+            raise ValueError("demihull_y (one demi-hull, moved and mirrored) cannot be combined with a half"
+                             " hull (half given, or a GDF file with ISY = 1)")
+        v = v.copy()
+        v[:, :, 1] += float(demihull_y)
+        lowest = float(v[:, :, 1].min())
+        if lowest < -mesh_tolerance(v):
+            raise ValueError(f"the demi-hull moved to y = +{demihull_y:g} m reaches y = {lowest:.6g} m < 0: "
+                             f"demihull_y must exceed the hull's extent to -y ({demihull_y - lowest:.6g} m)")
+        half = True
+    elif file_half:
+        half = True
+    return hull_mesh(v, half=half)

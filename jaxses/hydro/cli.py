@@ -1,8 +1,14 @@
-"""`jaxses hydro` command: coefficients of a hull over a frequency range (issue 3 item 6).
+"""`jaxses hydro` command: coefficients of a hull over a frequency range (docs/design.md 3.5, 3.5.1).
 
     jaxses hydro MESH_OR_SHAPE [--shape hemisphere|barge|catamaran|wigley] --speed U --depth H
                  --omega-min W0 --omega-max W1 --n-omega N [--half] [--cushion X0,X1,Y|between]
                  [--desingularise ALPHA] [--cache] --out DIR
+    jaxses hydro VESSEL.toml [--out DIR]
+
+VESSEL.toml: a vessel file whose hulls are a mesh ([hulls] mesh = "file"): its hull coefficients are
+computed with the vessel's own settings (speed, depth, frequencies, grid) and cached beside the mesh,
+exactly as loading the vessel does on first use (jaxses.vessel_io.vessel_hull_coefficients), so that
+later loads only read them; the other options do not apply.
 
 MESH: any file meshio reads (STL, OBJ, VTK, PLY, Gmsh, ...) or a WAMIT/Nemoh .gdf, read by
 jaxses.hydro.read_hull (cut at z = 0, a half hull mirrored, inward normals flipped with a
@@ -20,6 +26,8 @@ import os
 import sys
 
 import numpy as np
+
+from ._io import save
 
 _SHAPES = ("hemisphere", "barge", "catamaran", "wigley")
 
@@ -63,7 +71,8 @@ def _cushion(text):
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status (0 on success, 2 on bad input)."""
     p = argparse.ArgumentParser(prog="jaxses hydro", description=__doc__.splitlines()[0])
-    p.add_argument("vessel", nargs="?", help="mesh file (meshio) or a shape name")
+    p.add_argument("vessel", nargs="?", help="mesh file (meshio), a shape name, or a vessel file (.toml) naming"
+                                             " a hull mesh")
     p.add_argument("--shape", choices=_SHAPES)
     p.add_argument("--speed", type=float, default=0.0, help="forward speed U [m/s]")
     p.add_argument("--depth", type=float, default=math.inf, help="water depth [m] (inf: deep)")
@@ -82,7 +91,6 @@ def main(argv: list[str] | None = None) -> int:
                    help="mesh files: reuse / write the coefficients beside the file (<stem>.hydro-<hash>.nc)")
     p.add_argument("--out", default="hydro_out")
     args = p.parse_args(argv)
-    from . import save, solve
 
     log = logging.getLogger("jaxses.hydro")
     if not log.handlers:
@@ -90,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
         h.setFormatter(logging.Formatter("jaxses hydro: note: %(message)s"))
         log.addHandler(h)
         log.setLevel(logging.INFO)
+    if args.vessel is not None and args.vessel.lower().endswith(".toml") and args.shape is None:
+        return _vessel_table(args)
     try:
         mesh = _build_mesh(args)
         om = np.linspace(args.omega_min, args.omega_max, args.n_omega)
@@ -102,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
                                           half=True if args.half else None, **kw)
             print(f"{'read the cached coefficients' if hit else 'cached the coefficients in'} {where}")
         else:
+            from ._solve import solve
+
             ds = solve(mesh, om, speed=args.speed, depth=args.depth, **kw)
     except ValueError as e:
         print(f"jaxses hydro: error: {e}")
@@ -110,6 +122,24 @@ def main(argv: list[str] | None = None) -> int:
     save(ds, os.path.join(args.out, "hydro.nc"))
     _plots(ds, args.out)
     print(f"wrote {args.out}/hydro.nc and plots ({len(om)} frequencies)")
+    return 0
+
+
+def _vessel_table(args) -> int:
+    """`jaxses hydro VESSEL.toml`: the vessel's hull coefficients computed (or read) and cached, then
+    written to DIR/hydro.nc with the plots (tests/test_vessel_mesh.py::test_cli_precomputes_a_vessel_table)."""
+    from .. import vessel_io
+
+    try:
+        ds, where, hit = vessel_io.vessel_hull_coefficients(args.vessel)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"jaxses hydro: error: {e}")
+        return 2
+    print(f"{'read the cached coefficients' if hit else 'cached the coefficients in'} {where}")
+    os.makedirs(args.out, exist_ok=True)
+    save(ds, os.path.join(args.out, "hydro.nc"))
+    _plots(ds, args.out)
+    print(f"wrote {args.out}/hydro.nc and plots ({ds.sizes['omega']} frequencies)")
     return 0
 
 
