@@ -31,6 +31,21 @@ where D [m^3/Pa] is the quasi-static response of the modes beyond the spectrum's
 by Parseval's theorem. At U = 0, Im C < 0: the oscillating pressure does work on the water, which radiates it
 away (at U > 0 only the total radiated power, with the patch's mean wave drag, is bound to be positive).
 
+The water's beam-averaged elevation at the seal lines x = +-L/2 (bow +, stern -) per unit pressure comes
+from the same modes with the weight Hh -> Ha Hb^2 e^{i a x}/B, Ha = 2 sin(a L/2)/a, Hb = 2 sin(b B/2)/b
+(each mode's ship-frame impulse response is -(k T/(rho omega_k)) Hh sin(omega_k t) e^{i a U t}):
+
+    e_+-(t) = -(1/(4 pi^2 rho B)) int int Ha Hb^2 (k T/omega_k) sin(W t +- a L/2) da db
+            = int_0^inf (S_c(W) sin W t +- S_s(W) cos W t) dW,
+    S_c = nu_c(W) - nu_c(-W),  S_s = nu_s(W) + nu_s(-W),
+    nu_{c,s}(W) = -1/(4 pi^2 rho B) int int Ha Hb^2 (k T/omega_k) {cos, sin}(a L/2) delta(W - omega_k - a U) da db,
+
+E_+-(w) its transform (`patch_edge_elevation`) and D_e = -(1/2 - (1/(4 pi^2 B)) int int_{k<k_max} Ha Hb^2
+cos(a L/2) da db)/(rho g) the quasi-static modes beyond k_max (the whole integral is 1/2: a Fourier integral
+at a jump). At U = 0 both edges are alike and E -> -1/(2 rho g) as w -> 0 (the mean of the static
+depression's sides: the surface jumps by -p/(rho g) at the edge); at U > 0 the elevation is continuous and
+E(0) is the steady cushion wave's (jaxses.cushion_steady).
+
 Numerics (`patch_spectrum`): mu is built by depositing the quadrature weights of a polar grid in (k, theta)
 onto a uniform grid in W (linear "cloud-in-cell" weights); the k grid is uniform in omega_k + U k, so that
 one step moves any mode's encounter frequency by at most half a bin. S is taken piecewise linear on the bins,
@@ -38,12 +53,14 @@ which makes the sine transform (h) exact (`jaxses.radiation.fourier_pl`, a Filon
 value exact per segment (`patch_compliance`). Convergence in the grid and the cut-off, and the comparison
 with an independent frequency-domain solution, are in tests/test_cushion_water.py.
 
-Time domain (`cushion_water_model`): h(t) is fitted by a sum of exponentials (matrix pencil,
-`jaxses.radiation.fit_state_space`), giving states x' = A x + B p_c with Delta V = C x + D p_c; the fit is
-checked against C(w) over the model's frequency band. Run time (JAX): `water_volume`,
-`water_state_derivative`, `water_steady_state`, `water_compliance`.
+Time domain (`cushion_water_model`): C(w) - D and the two E(w) - D_e are fitted by vector fitting, giving
+states x' = A x + B p_c with Delta V = C x + D p_c and zeta_e = C_e x + D_e p_c (the volume's states first,
+then the edges' own); the fits are checked against the spectrum over the model's frequency band. Run time
+(JAX): `water_volume`, `water_edge_elevation`, `water_state_derivative`, `water_steady_state`,
+`water_compliance`, `water_edge_transfer`.
 
-Units: m, s, rad/s, Pa, kg/m^3; compliances m^3/Pa; S in m^3/Pa per (rad/s); h in m^3/(Pa s).
+Units: m, s, rad/s, Pa, kg/m^3; compliances m^3/Pa; S in m^3/Pa per (rad/s); h in m^3/(Pa s); edge
+elevations E in m/Pa, S_c and S_s in m/Pa per (rad/s).
 """
 
 from __future__ import annotations
@@ -62,13 +79,19 @@ from ._files import atomic_file
 
 
 class PatchSpectrum(eqx.Module):
-    """The Doppler-shifted spectrum of a pressure patch (module docstring): nodes W (n,) [rad/s] from 0
-    with uniform spacing, S (n,) [m^3/Pa per rad/s] (piecewise linear between the nodes, S(0) = 0), the
-    quasi-static remainder D [m^3/Pa] beyond k_max, and the inputs it was made for (static floats)."""
+    """The Doppler-shifted spectra of a pressure patch (module docstring): nodes W (n,) [rad/s] from 0
+    with uniform spacing; the volume's S (n,) [m^3/Pa per rad/s] (piecewise linear between the nodes,
+    S(0) = 0) and its quasi-static remainder D [m^3/Pa] beyond k_max; the bow edge's elevation spectra
+    S_c (edge_cos) and S_s (edge_sin) (n,) [m/Pa per rad/s] and their remainder D_e (edge_remainder)
+    [m/Pa] (the stern edge has the same S_c and D_e and the opposite S_s); the inputs it was made for
+    (static floats)."""
 
     omega: np.ndarray
     density: np.ndarray
+    edge_cos: np.ndarray
+    edge_sin: np.ndarray
     remainder: float = eqx.field(static=True)
+    edge_remainder: float = eqx.field(static=True)
     length: float = eqx.field(static=True)
     beam: float = eqx.field(static=True)
     speed: float = eqx.field(static=True)
@@ -114,7 +137,8 @@ def patch_spectrum(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, o
     Resolution (defaults scale with the patch; tau = sqrt(L/g)): `omega_max` [rad/s], the highest encounter
     frequency to be represented (default 25/tau); `k_max` [1/m], the spectrum's cut-off (default 3 k(omega_max),
     the deep-water wavenumber of omega_max times 3); `n_theta`, angles over [0, pi] (default
-    max(2000, k_max (L + B))); `d_omega` [rad/s], the bin width (default 0.04/tau).
+    max(2000, k_max (L + B))); `d_omega` [rad/s], the bin width (default 0.02/tau: the edge spectra
+    oscillate in W, their error falls as d_omega^2 and is 0.7 % of 1/(rho g) at w tau = 6.6 with it).
     """
     length, beam, speed, rho, g = (float(v) for v in (length, beam, speed, rho, g))
     depth = float(depth)
@@ -123,7 +147,7 @@ def patch_spectrum(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, o
     omega_max = 25.0 / tau if omega_max is None else float(omega_max)
     k_max = 3.0 * omega_max**2 / g if k_max is None else float(k_max)
     n_theta = int(max(2000, math.ceil(k_max * (length + beam)))) if n_theta is None else int(n_theta)
-    d_omega = 0.04 / tau if d_omega is None else float(d_omega)
+    d_omega = 0.02 / tau if d_omega is None else float(d_omega)
 
     # k grid uniform in xi = omega_k + U k (midpoints), spacing d_omega / 2.
     kk = np.linspace(0.0, k_max, 20001)
@@ -139,52 +163,95 @@ def patch_spectrum(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, o
     theta = (np.arange(n_theta) + 0.5) * d_theta
 
     n_pos = int(math.ceil((xi[-1] + 2 * d_omega) / d_omega))
-    deposit = np.zeros(2 * n_pos + 2)
+    deposit = np.zeros((3, 2 * n_pos + 2))     # volume, bow edge cos part, bow edge sin part
     h2_sum = 0.0
+    edge_sum = 0.0
     for i0 in range(0, n_theta, 32):
         c = np.cos(theta[i0:i0 + 32])[:, None]
         s = np.sin(theta[i0:i0 + 32])[:, None]
         a, b = k[None, :] * c, k[None, :] * s
-        h2 = (length * beam * np.sinc(a * length / (2 * np.pi)) * np.sinc(b * beam / (2 * np.pi))) ** 2
+        ha = length * np.sinc(a * length / (2 * np.pi))
+        hb2 = (beam * np.sinc(b * beam / (2 * np.pi))) ** 2
+        h2 = ha**2 * hb2
+        he = ha * hb2 / beam                                    # beam-averaged edge weight Ha Hb^2 / B
         h2_sum += 2.0 * d_theta * np.sum(h2 * (k * dk)[None, :])   # theta in [0, pi], twice for b < 0
-        mass = (2.0 * d_theta * h2 * weight_k[None, :]).ravel()
+        edge_sum += 2.0 * d_theta * np.sum(he * np.cos(0.5 * a * length) * (k * dk)[None, :])
+        base = 2.0 * d_theta * weight_k[None, :]
+        masses = (base * h2, -base * he * np.cos(0.5 * a * length), -base * he * np.sin(0.5 * a * length))
         x = (wk[None, :] + speed * a).ravel() / d_omega + n_pos
         j = np.floor(x).astype(np.int64)
         f = x - j
-        deposit += np.bincount(j, mass * (1.0 - f), minlength=deposit.size)
-        deposit += np.bincount(j + 1, mass * f, minlength=deposit.size)
-    mu = deposit[:2 * n_pos + 1] / d_omega
-    density = mu[n_pos:] - mu[n_pos::-1]
+        for row, mass in enumerate(masses):
+            mass = mass.ravel()
+            deposit[row] += np.bincount(j, mass * (1.0 - f), minlength=deposit.shape[1])
+            deposit[row] += np.bincount(j + 1, mass * f, minlength=deposit.shape[1])
+    mu = deposit[:, :2 * n_pos + 1] / d_omega
+    density = mu[0, n_pos:] - mu[0, n_pos::-1]
+    edge_cos = mu[1, n_pos:] - mu[1, n_pos::-1]                # sin(W t) terms: odd in W
+    edge_sin = mu[2, n_pos:] + mu[2, n_pos::-1]                # cos(W t) terms: even in W
     nodes = np.arange(n_pos + 1) * d_omega
     remainder = (length * beam - h2_sum / (4.0 * np.pi**2)) / (rho * g)
-    return PatchSpectrum(omega=nodes, density=density, remainder=float(remainder), length=length, beam=beam,
-                         speed=speed, depth=depth, rho=rho, g=g, k_max=k_max)
+    edge_remainder = -(0.5 - edge_sum / (4.0 * np.pi**2)) / (rho * g)
+    return PatchSpectrum(omega=nodes, density=density, edge_cos=edge_cos, edge_sin=edge_sin,
+                         remainder=float(remainder), edge_remainder=float(edge_remainder), length=length,
+                         beam=beam, speed=speed, depth=depth, rho=rho, g=g, k_max=k_max)
+
+
+def _principal_values(W, S, c):
+    """PV int_0^{W_max} S(W)/(W - c) dW for each c (m,) of the piecewise-linear S on the nodes W (exact
+    per segment: for S = s0 + s1 (W - a) on [a, b], (s0 + s1 (c - a)) log|(b - c)/(a - c)| + s1 (b - a))."""
+    a, b = W[:-1], W[1:]
+    sa, sb = S[:-1], S[1:]
+    slope = (sb - sa) / (b - a)
+    out = np.empty(len(c))
+    for i, ci in enumerate(c):
+        num = sa + slope * (ci - a)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            logs = np.log(np.abs((b - ci) / (a - ci)))
+        logs = np.where(np.isfinite(logs), logs, 0.0)   # a node at the pole: its two logs cancel
+        out[i] = np.sum(num * logs + slope * (b - a))
+    return out
+
+
+def _frequencies(omega):
+    w = np.atleast_1d(np.asarray(omega, float))
+    if np.any(w < 0) or np.any(~np.isfinite(w)):
+        raise ValueError("omega must be finite and >= 0 rad/s")
+    return w
 
 
 def patch_compliance(spectrum: PatchSpectrum, omega):
     """C(w) [m^3/Pa] (complex, e^{+i w t}) at encounter frequencies omega [rad/s] >= 0 (module docstring):
-    D + PV int S(W) W/(W^2 - w^2) dW - i (pi/2) S(w), with the principal value exact for piecewise-linear S."""
+    D + PV int S(W) W/(W^2 - w^2) dW - i (pi/2) S(w), with the principal value exact for piecewise-linear S
+    (W/(W^2 - w^2) = (1/(W - w) + 1/(W + w))/2)."""
     W, S = np.asarray(spectrum.omega), np.asarray(spectrum.density)
-    w = np.atleast_1d(np.asarray(omega, float))
-    if np.any(w < 0) or np.any(~np.isfinite(w)):
-        raise ValueError("omega must be finite and >= 0 rad/s")
-    a, b = W[:-1], W[1:]
-    sa, sb = S[:-1], S[1:]
-    slope = (sb - sa) / (b - a)
-    out = np.empty(w.size, complex)
-    for i, wi in enumerate(w):
-        # W/(W^2 - w^2) = (1/2) [1/(W - w) + 1/(W + w)]; for S = s0 + s1 (W - a) on [a, b]:
-        # int S/(W - c) dW = (s0 + s1 (c - a)) log|(b - c)/(a - c)| + s1 (b - a)   (principal value).
-        total = 0.0
-        for c in (wi, -wi):
-            num = sa + slope * (c - a)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                logs = np.log(np.abs((b - c) / (a - c)))
-            logs = np.where(np.isfinite(logs), logs, 0.0)   # a node at the pole: its two logs cancel
-            total += 0.5 * np.sum(num * logs + slope * (b - a))
-        s_w = np.interp(wi, W, S, right=0.0)
-        out[i] = spectrum.remainder + total - 0.5j * np.pi * s_w
+    w = _frequencies(omega)
+    pv = 0.5 * (_principal_values(W, S, w) + _principal_values(W, S, -w))
+    out = spectrum.remainder + pv - 0.5j * np.pi * np.interp(w, W, S, right=0.0)
     return out if np.ndim(omega) else out[0]
+
+
+def patch_edge_elevation(spectrum: PatchSpectrum, omega):
+    """E(w) (2, m) [m/Pa] (complex, e^{+i w t}): the beam-averaged water elevation at the bow (row 0,
+    x = +L/2) and stern (row 1, x = -L/2) edges of the patch per unit cushion pressure, at encounter
+    frequencies omega (m,) [rad/s] >= 0 (module docstring):
+
+        E_+-(w) = D_e + PV int S_c W/(W^2 - w^2) dW - i (pi/2) S_c(w)
+                  +- [ i w PV int S_s/(W^2 - w^2) dW + (pi/2) S_s(w) ],
+
+    the transform of e(t) = int (S_c sin W t +- S_s cos W t) dW; exact for piecewise-linear S_c, S_s
+    (i w/(W^2 - w^2) = (i/2)(1/(W - w) - 1/(W + w))). At U = 0, S_s = 0 and both edges are equal; as
+    w -> 0 there E -> -1/(2 rho g), the mean of the static depression's two sides. Checked by
+    tests/test_cushion_water.py (the edge-elevation tests)."""
+    W = np.asarray(spectrum.omega)
+    Sc, Ss = np.asarray(spectrum.edge_cos), np.asarray(spectrum.edge_sin)
+    w = _frequencies(omega)
+    even = (spectrum.edge_remainder + 0.5 * (_principal_values(W, Sc, w) + _principal_values(W, Sc, -w))
+            - 0.5j * np.pi * np.interp(w, W, Sc, right=0.0))
+    odd = (0.5j * (_principal_values(W, Ss, w) - _principal_values(W, Ss, -w))
+           + 0.5 * np.pi * np.interp(w, W, Ss, right=0.0))
+    out = np.stack([even + odd, even - odd])
+    return out if np.ndim(omega) else out[:, 0]
 
 
 def patch_kernel(spectrum: PatchSpectrum, t):
@@ -202,7 +269,13 @@ class CushionWater(eqx.Module):
     ss_A (n, n) [1/s], ss_B (n,) [1], ss_C (n,) [m^3/(Pa s)]: x' = A x + B p_c, Delta V = C x + D p_c;
     instantaneous [m^3/Pa]: D; omega_table (m,) [rad/s] and compliance_table (m,) complex [m^3/Pa]: C(w)
     from the spectrum (what the "exact" linear model uses); fit_error [-]: max |C_ss(w) - C(w)| / max |C|
-    over the table. length, beam, speed, depth (static): the patch it was made for [m, m, m/s, m].
+    over the band. The states are two blocks: the first n_volume for the volume (ss_C is zero on the
+    rest), the rest for the edge elevations: edge_C (2, n) [m/(Pa s)] and edge_instantaneous (2,) [m/Pa]
+    give the beam-averaged water elevation at the bow (row 0) and stern (row 1) seal lines,
+    zeta_e = edge_C x + edge_instantaneous p_c [m] (`water_edge_elevation`); edge_table (2, m) complex
+    [m/Pa]: E(w) on omega_table; edge_fit_error [-]: max over both rows of max |E_ss(w) - E(w)| / max |E|
+    (both rows on one scale) over the band. length, beam, speed, depth (static): the patch it was made
+    for [m, m, m/s, m].
     """
 
     ss_A: jnp.ndarray
@@ -211,7 +284,12 @@ class CushionWater(eqx.Module):
     instantaneous: jnp.ndarray
     omega_table: jnp.ndarray
     compliance_table: jnp.ndarray
+    edge_C: jnp.ndarray
+    edge_instantaneous: jnp.ndarray
+    edge_table: jnp.ndarray
     fit_error: float = eqx.field(static=True)
+    edge_fit_error: float = eqx.field(static=True)
+    n_volume: int = eqx.field(static=True)
     length: float = eqx.field(static=True)
     beam: float = eqx.field(static=True)
     speed: float = eqx.field(static=True)
@@ -274,32 +352,52 @@ def state_space_compliance(A, B, C, D, omega):
     return out if np.ndim(omega) else out[0]
 
 
+def _weighted_lstsq(M, rhs, wt):
+    """Real x minimising |wt (M x - rhs)| for complex M (m, n), rhs (m,): least squares on the stacked
+    real and imaginary parts, columns scaled to unit norm (QR)."""
+    Mr = np.concatenate([(wt[:, None] * M).real, (wt[:, None] * M).imag])
+    rr = np.concatenate([(wt * rhs).real, (wt * rhs).imag])
+    norms = np.linalg.norm(Mr, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    q, r = np.linalg.qr(Mr / norms)
+    return np.linalg.solve(r, q.T @ rr) / norms
+
+
+def fit_residues(A, omega, f, weights=None):
+    """The output row c (n,) minimising |weights (c (i w - A)^{-1} B - f)| over omega (m,) [rad/s] for a
+    block-diagonal realisation A (n, n) of `vector_fit` (its B: ones on the first state of each block),
+    the poles fixed: a further output of the same states. f (m,) complex, weights (m,) >= 0 (default 1)."""
+    w = np.asarray(omega, float)
+    wt = np.ones_like(w) if weights is None else np.asarray(weights, float)
+    return _weighted_lstsq(_basis(_poles_of(np.asarray(A, float)), w), np.asarray(f, complex), wt)
+
+
 def vector_fit(omega, f, n_pairs, *, n_iter=20, weights=None, min_rel_damping=1e-3):
     """A strictly proper real rational fit f(w) ~ C (i w - A)^{-1} B by vector fitting (Gustavsen &
     Semlyen 1999): start from n_pairs lightly damped complex pole pairs spread over (0, max omega], relocate
     the poles n_iter times as the zeros of the weighting function sigma(s) = 1 + c~ (s - A)^{-1} B of the
     linearised least-squares problem sigma f = C (s - A)^{-1} B, reflecting unstable poles and keeping
     Re p <= -min_rel_damping |p|; then the residues C by least squares with the poles fixed. omega (m,)
-    [rad/s], f (m,) complex, weights (m,) >= 0 (default 1). Returns (A (n, n), B (n,), C (n,))."""
+    [rad/s], f (m,) complex, or (r, m) for r responses of one unit fitted with common poles (all rows
+    scaled by the one largest value, so each row's error counts on that common scale), weights (m,) >= 0
+    (default 1). Returns (A (n, n), B (n,), C (n,) or (r, n))."""
     w = np.asarray(omega, float)
     f = np.asarray(f, complex)
+    rows = np.atleast_2d(f)
+    rows = rows / np.max(np.abs(rows))
+    r = rows.shape[0]
     wt = np.ones_like(w) if weights is None else np.asarray(weights, float)
     top = w.max()
     poles = np.array([complex(-0.02 * b, b) for b in np.linspace(top / (2 * n_pairs), top, n_pairs)])
 
-    def lstsq(M, rhs):
-        # real least squares on the stacked real and imaginary parts, columns scaled to unit norm (QR)
-        Mr = np.concatenate([(wt[:, None] * M).real, (wt[:, None] * M).imag])
-        rr = np.concatenate([(wt * rhs).real, (wt * rhs).imag])
-        norms = np.linalg.norm(Mr, axis=0)
-        norms = np.where(norms > 0, norms, 1.0)
-        q, r = np.linalg.qr(Mr / norms)
-        return np.linalg.solve(r, q.T @ rr) / norms
-
     for _ in range(n_iter):
         G = _basis(poles, w)
-        n = G.shape[1]
-        c_sigma = lstsq(np.concatenate([G, -f[:, None] * G], axis=1), f)[n:]
+        m, n = G.shape
+        M = np.zeros((r * m, (r + 1) * n), complex)
+        for j in range(r):
+            M[j * m:(j + 1) * m, j * n:(j + 1) * n] = G
+            M[j * m:(j + 1) * m, r * n:] = -rows[j][:, None] * G
+        c_sigma = _weighted_lstsq(M, rows.ravel(), np.tile(wt, r))[r * n:]
         A, B = _blocks(poles)
         z = np.linalg.eigvals(A - np.outer(B, c_sigma))
         re = -np.maximum(np.abs(z.real), min_rel_damping * np.abs(z))
@@ -307,40 +405,61 @@ def vector_fit(omega, f, n_pairs, *, n_iter=20, weights=None, min_rel_damping=1e
         real = z[np.abs(z.imag) <= 1e-9 * np.abs(z)].real.astype(complex)
         poles = np.concatenate([real, z[z.imag > 1e-9 * np.abs(z)]])
     A, B = _blocks(poles)
-    return A, B, lstsq(_basis(poles, w), f)
+    G = _basis(poles, w)
+    C = np.stack([_weighted_lstsq(G, fj, wt) for fj in np.atleast_2d(f)])
+    return A, B, (C if f.ndim == 2 else C[0])
 
 
 def cushion_water_model(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None,
-                        n_pairs=12, spectrum: PatchSpectrum | None = None, max_fit_error=0.01) -> CushionWater:
+                        n_pairs=12, n_pairs_edge=14, spectrum: PatchSpectrum | None = None,
+                        max_fit_error=0.01, max_edge_fit_error=0.02) -> CushionWater:
     """The time-domain model of the water under a cushion L x B [m] at U [m/s] over depth h [m].
 
     C(w) - D from the spectrum on w = 0 and 400 frequencies over (0, omega_max] (default 25/tau,
     tau = sqrt(L/g)) is fitted by `n_pairs` complex pole pairs (`vector_fit`; the w = 0 row, the steady
-    state, weighted 10 times); the fit is compared with C(w) on another 200 frequencies over the band
-    and a UserWarning names the error when it exceeds `max_fit_error` (fraction of max |C|).
-    `spectrum`: a precomputed `patch_spectrum` (else made with this omega_max).
+    state, weighted 10 times); the edge elevations E(w) - D_e of both seal lines (`patch_edge_elevation`)
+    by `n_pairs_edge` further pairs common to the two (a fit on the volume's poles reproduces them to
+    8-20 % only: the edges see the single waves that the volume averages out). Each fit is compared with
+    the spectrum on another 200 frequencies over the band and a UserWarning names the error when it
+    exceeds `max_fit_error` (volume) or `max_edge_fit_error` (edges; fractions of the largest value).
+    `spectrum`: a precomputed `patch_spectrum` (else made with this omega_max). Checked by
+    tests/test_cushion_water.py (the state-space fit tests).
     """
     spec = spectrum if spectrum is not None else patch_spectrum(length, beam, speed, depth, rho, g,
                                                                 omega_max=omega_max)
     tau = math.sqrt(spec.length / spec.g)
     omega_max = 25.0 / tau if omega_max is None else float(omega_max)
-    D = spec.remainder
+    D, De = spec.remainder, spec.edge_remainder
     w_fit = np.concatenate([[0.0], np.linspace(omega_max / 400, omega_max, 400)])
-    A, B, C = vector_fit(w_fit, patch_compliance(spec, w_fit) - D, n_pairs,
-                         weights=np.where(w_fit == 0.0, 10.0, 1.0))
+    weights = np.where(w_fit == 0.0, 10.0, 1.0)
+    A, B, C = vector_fit(w_fit, patch_compliance(spec, w_fit) - D, n_pairs, weights=weights)
+    Ae, Be, Ce = vector_fit(w_fit, patch_edge_elevation(spec, w_fit) - De, n_pairs_edge, weights=weights)
     w = np.linspace(omega_max / 200, omega_max, 200) - omega_max / 400
     w[0] = omega_max / 1000
     exact = patch_compliance(spec, w)
     err = float(np.max(np.abs(state_space_compliance(A, B, C, D, w) - exact)) / np.max(np.abs(exact)))
-    if err > max_fit_error:
-        warnings.warn(f"cushion water model (L = {spec.length:g} m, B = {spec.beam:g} m, U = {spec.speed:g} m/s): "
-                      f"the state-space fit reproduces C(omega) to {100 * err:.2g} % of its largest value only "
-                      f"(limit {100 * max_fit_error:g} %); raise n_pairs", UserWarning, stacklevel=2)
+    exact_e = patch_edge_elevation(spec, w)
+    fitted_e = np.stack([state_space_compliance(Ae, Be, c, De, w) for c in Ce])
+    err_e = float(np.max(np.abs(fitted_e - exact_e)) / np.max(np.abs(exact_e)))
+    what = f"cushion water model (L = {spec.length:g} m, B = {spec.beam:g} m, U = {spec.speed:g} m/s)"
+    for name, e, limit, knob in (("C(omega)", err, max_fit_error, "n_pairs"),
+                                 ("the seal-line elevations E(omega)", err_e, max_edge_fit_error, "n_pairs_edge")):
+        if e > limit:
+            warnings.warn(f"{what}: the state-space fit reproduces {name} to {100 * e:.2g} % of its largest "
+                          f"value only (limit {100 * limit:g} %); raise {knob}", UserWarning, stacklevel=2)
+    n, ne = A.shape[0], Ae.shape[0]
+    A_all = np.zeros((n + ne, n + ne))
+    A_all[:n, :n], A_all[n:, n:] = A, Ae
     w_table = np.concatenate([w_fit, [omega_max * 1.5, omega_max * 2.0]])
-    return CushionWater(ss_A=jnp.asarray(A), ss_B=jnp.asarray(B), ss_C=jnp.asarray(C),
+    return CushionWater(ss_A=jnp.asarray(A_all), ss_B=jnp.asarray(np.concatenate([B, Be])),
+                        ss_C=jnp.asarray(np.concatenate([C, np.zeros(ne)])),
                         instantaneous=jnp.asarray(D), omega_table=jnp.asarray(w_table),
                         compliance_table=jnp.asarray(patch_compliance(spec, w_table), dtype=jnp.complex128),
-                        fit_error=err, length=spec.length, beam=spec.beam, speed=spec.speed, depth=spec.depth)
+                        edge_C=jnp.asarray(np.concatenate([np.zeros((2, n)), Ce], axis=1)),
+                        edge_instantaneous=jnp.asarray(np.array([De, De])),
+                        edge_table=jnp.asarray(patch_edge_elevation(spec, w_table), dtype=jnp.complex128),
+                        fit_error=err, edge_fit_error=err_e, n_volume=n,
+                        length=spec.length, beam=spec.beam, speed=spec.speed, depth=spec.depth)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -367,6 +486,20 @@ def water_steady_state(model: CushionWater, p_c):
     return -jnp.linalg.solve(model.ss_A, model.ss_B) * p_c
 
 
+def water_edge_elevation(model: CushionWater, x, p_c):
+    """The water's beam-averaged elevation at the bow and stern seal lines (2,) [m] due to the cushion
+    pressure, zeta_e = edge_C x + edge_instantaneous p_c, from the states x (n,) and p_c [Pa] (at rest under
+    a steady p_c: the steady cushion wave's elevation there, docs/design.md 3.2.2)."""
+    return model.edge_C @ x + model.edge_instantaneous * p_c
+
+
+def water_edge_transfer(model: CushionWater, omega_e):
+    """E(omega_e) (2,) [m/Pa] (bow, stern) by linear interpolation of the table (clamped beyond it)."""
+    re = jnp.stack([jnp.interp(omega_e, model.omega_table, jnp.real(r)) for r in model.edge_table])
+    im = jnp.stack([jnp.interp(omega_e, model.omega_table, jnp.imag(r)) for r in model.edge_table])
+    return re + 1j * im
+
+
 def water_compliance(model: CushionWater, omega_e):
     """C(omega_e) [m^3/Pa] by linear interpolation of the table (clamped beyond its last frequency)."""
     re = jnp.interp(omega_e, model.omega_table, jnp.real(model.compliance_table))
@@ -377,7 +510,7 @@ def water_compliance(model: CushionWater, omega_e):
 # ----------------------------------------------------------------------------------------------------
 # Cache (set-up time)
 
-_SPECTRUM_VERSION = 1
+_SPECTRUM_VERSION = 2
 _MEMORY_CACHE: dict = {}
 
 
@@ -411,8 +544,10 @@ def _key(inputs) -> str:
 def _read_spectrum(path: Path, inputs) -> PatchSpectrum | None:
     try:
         with np.load(path) as z:
-            return PatchSpectrum(omega=z["omega"], density=z["density"], remainder=float(z["remainder"]),
-                                 length=inputs[0], beam=inputs[1], speed=inputs[2], depth=inputs[3],
+            return PatchSpectrum(omega=z["omega"], density=z["density"], edge_cos=z["edge_cos"],
+                                 edge_sin=z["edge_sin"], remainder=float(z["remainder"]),
+                                 edge_remainder=float(z["edge_remainder"]), length=inputs[0], beam=inputs[1],
+                                 speed=inputs[2], depth=inputs[3],
                                  rho=inputs[4], g=inputs[5], k_max=float(z["k_max"]))
     except (OSError, KeyError, ValueError):
         return None                          # missing or unreadable: recompute (and overwrite the cache)
@@ -421,7 +556,8 @@ def _read_spectrum(path: Path, inputs) -> PatchSpectrum | None:
 def write_spectrum(spec: PatchSpectrum, path: Path) -> None:
     """Write a spectrum to `path` (.npz) atomically (jaxses._files.atomic_file)."""
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
-        np.savez(f, omega=spec.omega, density=spec.density, remainder=spec.remainder, k_max=spec.k_max)
+        np.savez(f, omega=spec.omega, density=spec.density, edge_cos=spec.edge_cos, edge_sin=spec.edge_sin,
+                 remainder=spec.remainder, edge_remainder=spec.edge_remainder, k_max=spec.k_max)
 
 
 def cached_cushion_water(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None) -> CushionWater:

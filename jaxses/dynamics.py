@@ -26,7 +26,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .air import orifice_flow, smooth_gap
+from .air import orifice_flow, smooth_gap, smooth_signed_sqrt
 from .seals.bow_finger import bow_seal_response
 from .seals.stern_bag import stern_bag_response
 from .vessel import EXPERIMENTS, Vessel
@@ -240,10 +240,14 @@ class Diagnostics(eqx.Module):
 
     eta (2,) [m, rad]; p (2,) [Pa]; force_z [N] and moment_y [N m]: the sum of all external forces on the
     hull (gravity, hydrostatics, waves, radiation, cushion, seals) = what a captive rig measures with the
-    opposite sign; r_cushion [N]: p_c (zeta_b - zeta_s) B_c (paper eq. 4); r_seals [N]:
-    -F_x,stern - F_x,bow - p_c A_d eta5 (paper eq. 6); gap_bow, gap_stern [m] (smoothed);
-    q_leak_bow, q_leak_stern, q_bag_to_cushion, q_fan_cushion, q_fan_bag [m^3/s]; volumes (2,) [m^3];
-    bag_converged (bool).
+    opposite sign. Resistance terms (docs/design.md 3.6; `resistance_terms`), all [N], + = drag:
+    r_cushion: p_c B_c (zeta_b - zeta_s) (paper eq. 4) with the total water elevation where the cushion
+    air meets the water; r_momentum: the momentum flux of the leaking air and of the fans' intake;
+    r_seals: -F_x,stern - F_x,bow - p_c A_d eta5 (paper eq. 6); r_cushion_water, r_gap, r_bag: the terms
+    of r_seals = r_cushion - r_cushion_water + r_gap + r_bag. zeta_seal (2,) [m]: the total water
+    elevation at the bow and stern contact points, x_seal (2,) [m] their abscissae.
+    gap_bow, gap_stern [m] (smoothed); q_leak_bow, q_leak_stern, q_bag_to_cushion, q_fan_cushion,
+    q_fan_bag [m^3/s]; volumes (2,) [m^3]; bag_converged (bool).
     """
 
     eta: jax.Array
@@ -252,6 +256,12 @@ class Diagnostics(eqx.Module):
     moment_y: jax.Array
     r_cushion: jax.Array
     r_seals: jax.Array
+    r_momentum: jax.Array
+    r_cushion_water: jax.Array
+    r_gap: jax.Array
+    r_bag: jax.Array
+    zeta_seal: jax.Array
+    x_seal: jax.Array
     gap_bow: jax.Array
     gap_stern: jax.Array
     q_leak_bow: jax.Array
@@ -433,12 +443,116 @@ def plenum_compliance(t, y, args):
     return _compliance_matrix(vessel, ev)
 
 
+def _arc_point(p0, e, length, kappa, s):
+    """Point at arc length s [m] along a circular arc from p0 (x, z) [m] of length `length` [m], chord
+    direction e (unit) and curvature kappa [1/m] (the stern bag's arcs, docs/design.md 3.4.2):
+    p0 + s sinc(kappa s/2) R(kappa (length - s)/2) e, R the counter-clockwise rotation."""
+    ang = 0.5 * kappa * (length - s)
+    c, sn = jnp.cos(ang), jnp.sin(ang)
+    f = s * jnp.sinc(0.5 * kappa * s / jnp.pi)
+    return p0[0] + f * (c * e[0] - sn * e[1]), p0[1] + f * (sn * e[0] + c * e[1])
+
+
+def _unit(v):
+    n = jnp.sqrt(v[0] ** 2 + v[1] ** 2)
+    return v[0] / n, v[1] / n
+
+
+def bag_water_point(vessel: Vessel, bag):
+    """(x, z) [m] (earth) of the stern bag's membrane point where the cushion air meets the water: the
+    forward end of the front span's flat when the front span lies on the water (contact_length_front >
+    0), else the lower of the front arc's lowest point and the aft arc's lowest point (the forward end of
+    the aft flat in contact, the leakage gap's point when clear), rebuilt from the bag response's arcs
+    (docs/design.md 3.4.2-3.4.4). Checked by tests/test_dynamics.py::test_seal_water_points."""
+    sl = bag.water_slope
+    nrm = jnp.sqrt(1.0 + sl**2)
+    e_w = (1.0 / nrm, sl / nrm)
+    j, a, c = (bag.x_J, bag.z_J), (bag.x_A, bag.z_A), (bag.x_C, bag.z_C)
+    lff = bag.contact_length_front
+    l_aft = bag.contact_length - lff
+    seal = vessel.stern_seal
+    lr = seal.length_aft - l_aft
+    ea = _unit((c[0] + l_aft * e_w[0] - j[0], c[1] + l_aft * e_w[1] - j[1]))
+    t1 = _arc_point(j, ea, lr, bag.kappa_aft, bag.s_bottom)
+    lfr = seal.length_front - lff
+    ef = _unit((j[0] + lff * e_w[0] - a[0], j[1] + lff * e_w[1] - a[1]))
+    tf = _arc_point(a, ef, lfr, bag.kappa_front, bag.s_front)
+
+    def height(pt):
+        return pt[1] - (bag.water_height + sl * (pt[0] - bag.x_ref))
+
+    front = (lff > 0) | (height(tf) < height(t1))
+    return jnp.where(front, tf[0], t1[0]), jnp.where(front, tf[1], t1[1])
+
+
+def resistance_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, ev):
+    """The air cushion's resistance terms at (t, y) [N], + = drag (docs/design.md 3.6), from a `rhs_terms`
+    result ev. A dict:
+
+    r_cushion = p_c B_c (zeta_b - zeta_s)                                               (paper eq. 4)
+        zeta_b = z_w,b(x_E) + zeta_e,b,  zeta_s = z_w,s(x_L) + zeta_e,s: the total water elevation where
+        the cushion air meets the water, x_E the bow plate's effective lower end (the finger tip, or where
+        the fingers meet the water), x_L the bag's water point (`bag_water_point`); z_w the seals' water
+        lines (the incident wave about each attachment, docs/design.md 3.4) and zeta_e the water's own
+        response to p_c at the bow and stern seal lines (dynamic water, docs/design.md 3.2.1, steady
+        cushion wave included; the rigid and static surfaces add nothing to the difference);
+    r_momentum = rho_a (v Q_leak,bow - v Q_leak,stern + U (Q_fan,c + Q_fan,s)),  v = sqrt(2/rho_a)
+        ssqrt(p_c): the forward jet under the bow seal and the aft one under the stern seal, and the
+        intake of still air by the fans (ram drag); the cushion air's momentum balance gives the force on
+        the vessel as r_cushion + r_momentum;
+    r_seals = -F_x,stern,connection - F_x,bow - p_c A_c eta5                            (paper eq. 6)
+    and the exact decomposition r_seals = r_cushion - r_cushion_water + r_gap + r_bag:
+    r_cushion_water = p_c B_c (zeta_e,b - zeta_e,s): the part of r_cushion from the water's own waves,
+        which the seals do not ride on (their water lines are the incident wave only);
+    r_gap = p_c B_c [(z_E - z_w,b(x_E)) - (z_J - z_w,s(x_L)) + (z_front - z_attach)]: the cushion pressure
+        on the faces of the model's cushion that belong to no body: below the bow plate's end (the leakage
+        gap when the fingers clear the water) and between the bag's web junction J (where the front span,
+        the only bag surface the model loads with p_c, ends) and the water at x_L (the aft lobe there has
+        ambient pressure outside in the lobe model); and a step of the wet deck between the attachments;
+    r_bag = -p_s B_c (z_A - z_C) + B_c (s/sqrt(1 + s^2)) (p_s (l + l_f) - p_c l_f): the bag pressure on
+        the hull inside the bag (A -> W -> C; not part of the connection forces) and the water's normal
+        force on the bag's flats (lengths l aft, l_f front, water slope s).
+    Also zeta_seal (2,) [m] and x_seal (2,) [m]. Checked by tests/test_dynamics.py (the decomposition at
+    states in and out of water contact, the contact points)."""
+    env = vessel.environment
+    wave = forcing.wave
+    p_c, p_s = ev["p"][0], ev["p"][1]
+    bow, bag = ev["bow"], ev["bag"]
+    B = vessel.cushion.beam
+    xb = vessel.bow_seal.x_attach
+
+    def bow_line(x):
+        return wave.elevation(xb, t) + wave.slope(xb, t) * (x - xb)
+
+    x_l, _ = bag_water_point(vessel, bag)
+    line_s = bag.water_height + bag.water_slope * (x_l - bag.x_ref)
+    if layout.n_water:
+        from .cushion_water import water_edge_elevation
+
+        ze = water_edge_elevation(vessel.cushion.water, layout.water_states(y), p_c)
+    else:
+        ze = jnp.zeros(2)
+    zeta = jnp.stack([bow_line(bow.x_end) + ze[0], line_s + ze[1]])
+    r_cushion = p_c * B * (zeta[0] - zeta[1])
+    r_cw = p_c * B * (ze[0] - ze[1])
+    step = vessel.stern_seal.z_front - vessel.bow_seal.z_attach
+    r_gap = p_c * B * ((bow.z_end - bow_line(bow.x_end)) - (bag.z_J - line_s) + step)
+    sl = bag.water_slope
+    lff = bag.contact_length_front
+    r_bag = (-p_s * B * (bag.z_A - bag.z_C)
+             + B * sl / jnp.sqrt(1.0 + sl**2) * (p_s * bag.contact_length - p_c * lff))
+    v_jet = jnp.sqrt(2.0 / env.rho_air) * smooth_signed_sqrt(p_c, vessel.leakage.pressure_smoothing)
+    r_mom = env.rho_air * (v_jet * (ev["q_bow"] - ev["q_stern"]) + vessel.speed * (ev["q_fc"] + ev["q_fs"]))
+    r_seals = -bag.Fx_connection - bow.Fx - deck_pressure_load(vessel, p_c, ev["q"][1])[2]
+    return dict(r_cushion=r_cushion, r_momentum=r_mom, r_seals=r_seals, r_cushion_water=r_cw, r_gap=r_gap,
+                r_bag=r_bag, zeta_seal=zeta, x_seal=jnp.stack([bow.x_end, x_l]))
+
+
 def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
     """The recorded quantities at (t, y) (docs/design.md 3.6 for the resistance terms)."""
     vessel, layout, forcing = args[:3]
     ev = rhs_terms(vessel, layout, forcing, t, y, bag_guess=bag_guess, bag_iterations=bag_iterations)
     q, v, p = ev["q"], ev["v"], ev["p"]
-    wave = forcing.wave
     forces = ev["forces"]
     if len(args) == 4:
         forces = forces - args[3]
@@ -449,13 +563,9 @@ def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
         forces = forces - radiation_force_state_space(rad, layout.radiation_states(y), v, vessel.hulls.damping_scale)
         if forcing.mode == "forced":
             forces = forces - rad.A_inf @ forcing.acceleration(t)
-    B = vessel.cushion.beam
-    zeta_b = wave.elevation(vessel.x_bow, t)
-    zeta_s = wave.elevation(vessel.x_stern, t)
-    r_cushion = p[0] * (zeta_b - zeta_s) * B
-    r_seals = -ev["bag"].Fx_connection - ev["bow"].Fx - deck_pressure_load(vessel, p[0], q[1])[2]
+    res = resistance_terms(vessel, layout, forcing, t, y, ev)
     vol = ev["vol"]
-    return Diagnostics(eta=q, p=p, force_z=forces[0], moment_y=forces[1], r_cushion=r_cushion,
-                       r_seals=r_seals, gap_bow=ev["gap_b"], gap_stern=ev["gap_s"], q_leak_bow=ev["q_bow"],
-                       q_leak_stern=ev["q_stern"], q_bag_to_cushion=ev["q_sc"], q_fan_cushion=ev["q_fc"],
-                       q_fan_bag=ev["q_fs"], volumes=vol, bag_converged=ev["bag"].converged)
+    return Diagnostics(eta=q, p=p, force_z=forces[0], moment_y=forces[1], **res, gap_bow=ev["gap_b"],
+                       gap_stern=ev["gap_s"], q_leak_bow=ev["q_bow"], q_leak_stern=ev["q_stern"],
+                       q_bag_to_cushion=ev["q_sc"], q_fan_cushion=ev["q_fc"], q_fan_bag=ev["q_fs"],
+                       volumes=vol, bag_converged=ev["bag"].converged)

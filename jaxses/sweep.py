@@ -2,9 +2,10 @@
 
 Definitions (docs/design.md 2): heave RAO |eta3_hat|/A, pitch RAO |eta5_hat|/(k A), cushion-pressure RAO
 |p_c_hat|/(rho_w g A); added resistance of the air cushion (paper eqs. 4-5, docs/design.md 3.6)
-R_add = mean over whole periods of p_c (zeta_b - zeta_s) B_c in waves minus its calm-water value (zero:
-the calm water surface is flat in this model), and the cross-check from the seal connection forces
-(paper eq. 6) R = -F_x,stern - F_x,bow - p_c A_d eta5 (mean in waves minus calm value). Complex
+R_add = mean over whole periods of p_c (zeta_b - zeta_s) B_c, the total water elevation where the
+cushion air meets the water, plus the momentum flux of the leaking air and the fans' intake, in waves
+minus its calm-water value, and the cross-check from the seal connection forces (paper eq. 6)
+R = -F_x,stern - F_x,bow - p_c A_d eta5 (mean in waves minus calm value; jaxses.dynamics.resistance_terms). Complex
 amplitudes follow a(t) = Re{a_hat exp(i omega_e t)} with phases relative to the incident wave crest at
 x = 0. The vessel's `experiment` decides what is free (jaxses.dynamics.wave_response_mode): "free" (heave
 and pitch), "captive" (held at the design reference; the heave force and pitch moment are the measured
@@ -40,8 +41,11 @@ class Response(eqx.Module):
     Complex first-harmonic amplitudes: heave [m], pitch [rad], cushion_pressure, bag_pressure [Pa],
     heave_force [N], pitch_moment [N m] (sum of external forces; the captive rig measures them).
     Second and third harmonics: heave_h, pitch_h, cushion_pressure_h (3,) (index 0 = first).
-    Means: added_resistance, added_resistance_seal_forces [N], sinkage [m] and trim [rad] (mean motion
-    minus the calm equilibrium), mean_cushion_pressure [Pa]. omega, omega_e [rad/s], k [rad/m],
+    Means (docs/design.md 3.6; each resistance mean minus its calm-water value): added_resistance [N]
+    (paper eq. 4 with the leakage and fan momentum: added_resistance_pressure + added_resistance_momentum),
+    added_resistance_seal_forces [N] (eq. 6), added_resistance_terms (3,) [N] (those of r_cushion_water,
+    r_gap, r_bag: eq. 6 = added_resistance_pressure - [0] + [1] + [2]); sinkage [m] and trim [rad] (mean
+    motion minus the calm equilibrium), mean_cushion_pressure [Pa]. omega, omega_e [rad/s], k [rad/m],
     amplitude [m]. steady_state_change [-]: relative change of the heave/pressure first harmonic between
     the first and last analysed period. Status: solver_ok, finite, bag_ok, min_pc [Pa], t_min_pc [s],
     n_steps (solver steps taken), left_physics, left_bag_model, t_stop, bag_status (see jaxses.simulate.Run).
@@ -62,6 +66,9 @@ class Response(eqx.Module):
     cushion_pressure_h: jax.Array
     added_resistance: jax.Array
     added_resistance_seal_forces: jax.Array
+    added_resistance_pressure: jax.Array
+    added_resistance_momentum: jax.Array
+    added_resistance_terms: jax.Array
     sinkage: jax.Array
     trim: jax.Array
     mean_cushion_pressure: jax.Array
@@ -99,8 +106,12 @@ def analyse(run: Run, forcing, eq: Equilibrium, calm, settings: Settings) -> Res
         heave=h_eta[0, 0], pitch=h_eta[1, 0], cushion_pressure=h_p[0, 0], bag_pressure=h_p[1, 0],
         heave_force=h_f[0, 0], pitch_moment=h_f[1, 0], heave_h=h_eta[0], pitch_h=h_eta[1],
         cushion_pressure_h=h_p[0],
-        added_resistance=jnp.mean(d.r_cushion) - calm.r_cushion,
+        added_resistance=jnp.mean(d.r_cushion + d.r_momentum) - calm.r_cushion - calm.r_momentum,
         added_resistance_seal_forces=jnp.mean(d.r_seals) - calm.r_seals,
+        added_resistance_pressure=jnp.mean(d.r_cushion) - calm.r_cushion,
+        added_resistance_momentum=jnp.mean(d.r_momentum) - calm.r_momentum,
+        added_resistance_terms=jnp.stack([jnp.mean(d.r_cushion_water) - calm.r_cushion_water,
+                                          jnp.mean(d.r_gap) - calm.r_gap, jnp.mean(d.r_bag) - calm.r_bag]),
         sinkage=m_eta[0] - eq.heave, trim=m_eta[1] - eq.pitch, mean_cushion_pressure=m_p[0],
         steady_state_change=jnp.max(change),
         solver_ok=run.solver_ok, finite=run.finite, bag_ok=run.bag_ok, min_pc=run.min_pc, t_min_pc=run.t_min_pc,
@@ -296,6 +307,10 @@ def to_dataset(vessel, resp: Response, by, levels, omega, heading="head", on_fai
                                            "R_add / (rho_w g A^2 B_c^2 / L_c)"),
             "added_resistance_seal_forces": var(resp.added_resistance_seal_forces, "N",
                                                 "added resistance from seal connection forces (eq. 6)"),
+            "added_resistance_pressure": var(resp.added_resistance_pressure, "N",
+                                             "added resistance, cushion pressure on the water (eq. 4)"),
+            "added_resistance_momentum": var(resp.added_resistance_momentum, "N",
+                                             "added resistance, leakage jets and fan intake momentum"),
             "sinkage": var(resp.sinkage, "m", "mean heave minus calm-water equilibrium (+ up)"),
             "trim": var(resp.trim, "rad", "mean pitch minus calm-water equilibrium (+ bow down)"),
             "mean_cushion_pressure": var(resp.mean_cushion_pressure, "Pa", "mean cushion excess pressure"),

@@ -79,9 +79,11 @@ class Cushion(eqx.Module):
     response to the cushion pressure inside the cushion (docs/design.md 3.2.1): "rigid" (incident wave
     only), "static" (quasi-static depression p_c/(rho_w g), the zero-frequency limit at U = 0) or
     "dynamic" (the linear dynamic response of the water, `water`: a
-    `jaxses.cushion_water.CushionWater` made for this cushion's length, beam, speed and depth; None
-    otherwise). diaphragm_compliance C_d [m^3/Pa]: a flexible diaphragm in the wet deck (paper 3.1, used
-    in model tests to scale the cushion stiffness) adds C_d p_c to the cushion volume; 0 for none.
+    `jaxses.cushion_water.CushionWater` made for this cushion's length, beam, speed and depth, its states
+    giving the air-volume change and the water elevation at the bow and stern seal lines that paper
+    eq. 4 uses, docs/design.md 3.2.1 and 3.6; None otherwise). diaphragm_compliance C_d [m^3/Pa]: a
+    flexible diaphragm in the wet deck (paper 3.1, used in model tests to scale the cushion stiffness) adds
+    C_d p_c to the cushion volume; 0 for none.
     """
 
     beam: jax.Array

@@ -161,3 +161,143 @@ def test_experiment_modes():
                 call()
     with pytest.raises(ValueError, match="experiment = 'towed' is unknown; allowed: free, captive, forced_heave"):
         experiment_mode("towed")
+
+
+# ----------------------------------------------------------------------------------------------------
+# The air cushion's resistance terms (docs/design.md 3.6; jaxses.dynamics.resistance_terms)
+
+
+@pytest.fixture(scope="module")
+def dutses_setup():
+    """The shipped DUTSES (captive, dynamic water), its equilibrium and a jitted diagnostics of (t, y,
+    hold, wave amplitude) at omega = 5 rad/s."""
+    from jaxses.dynamics import diagnostics
+
+    v = load_vessel("DUTSES")
+    eq = jax.jit(equilibrium)(v)
+    layout = layout_of(v)
+
+    @jax.jit
+    def diag(t, y, hold, amplitude):
+        f = make_forcing(v, 5.0, amplitude, mode="captive", hold=hold, bag_guess=eq.bag_solution)
+        return diagnostics(t, y, (v, layout, f))
+
+    return v, eq, layout, diag
+
+
+# (hold eta3 [m], eta5 [rad]), wave amplitude [m], (dp_c, dp_s) [Pa], time [s]: calm, both seals clear,
+# the bow fingers in the water, the bag's aft lobe on the water (the last two with pitch and pressures off
+# the equilibrium)
+STATES = [((0.0, 0.0), 0.0, (0.0, 0.0), 0.0), ((0.0, 0.0), 0.01, (0.0, 0.0), 0.0),
+          ((-0.006, 0.0), 0.01, (20.0, -10.0), 0.3), ((0.0, 0.004), 0.02, (-30.0, 40.0), 0.3),
+          ((-0.01, -0.002), 0.02, (0.0, 0.0), 0.77), ((-0.012, 0.003), 0.02, (10.0, 25.0), 0.5)]
+
+
+def test_resistance_decomposition_is_exact(dutses_setup):
+    """Paper eq. 6 from the seal forces equals eq. 4 plus the named terms at any state (docs/design.md
+    3.6): r_seals = r_cushion - r_cushion_water + r_gap + r_bag, the x-force balance of the uniform
+    pressures on the model's cushion and bag boundaries. Within 1e-8 of p_c B_c z_d (the residue, 4e-10 N,
+    is the bag model's 1e-10 p_ref tie-break bias on the front span's pressure jump); the states cover
+    the bow fingers clear of and in the water and the bag clear of and on the water."""
+    v, eq, layout, diag = dutses_setup
+    scale = float(eq.p_c * v.cushion.beam * v.cushion.deck_height)
+    seen = set()
+    for hold, amp, dp, t in STATES:
+        y = state_at_rest(v, jnp.asarray(hold), eq.p + jnp.asarray(dp), layout)
+        d = diag(jnp.asarray(t), y, jnp.asarray(hold), jnp.asarray(amp))
+        assert bool(d.bag_converged)
+        total = d.r_cushion - d.r_cushion_water + d.r_gap + d.r_bag
+        assert abs(float(d.r_seals - total)) < 1e-8 * scale, (hold, amp, float(d.r_seals), float(total))
+        seen.add(("bow in water" if float(d.gap_bow) < 1e-3 else "bow clear",
+                  "bag on water" if float(d.gap_stern) < 1e-9 else "bag clear"))
+    assert {s[0] for s in seen} == {"bow in water", "bow clear"}
+    assert {s[1] for s in seen} == {"bag on water", "bag clear"}
+
+
+def test_seal_water_points(dutses_setup):
+    """The points where the cushion air meets the water (jaxses.dynamics.bag_water_point, the bow plate's
+    effective end): the bag's is the lowest point of its membrane polyline (jaxses.seals.stern_bag_shape,
+    4 x 400 points) when clear of the water, and on the water line at the forward end of the aft flat in
+    contact; the total elevation there is the seal's water line plus the water's own seal-line elevation."""
+    from jaxses.cushion_water import water_edge_elevation
+    from jaxses.dynamics import bag_water_point
+    from jaxses.seals import stern_bag_shape
+
+    v, eq, layout, diag = dutses_setup
+    for hold, amp, dp, t in STATES[1:]:
+        hold_a, t_a = jnp.asarray(hold), jnp.asarray(t)
+        y = state_at_rest(v, hold_a, eq.p + jnp.asarray(dp), layout)
+        f = make_forcing(v, 5.0, amp, mode="captive", hold=hold_a, bag_guess=eq.bag_solution)
+        bow, bag = seal_states(v, hold_a, y[jnp.array([I_PC, I_PS])], t_a, f.wave, eq.bag_solution, 20)
+        x_l, z_l = (float(a) for a in bag_water_point(v, bag))
+        height = z_l - float(bag.water_height + bag.water_slope * (x_l - bag.x_ref))
+        shape = stern_bag_shape(v.stern_seal, bag, n=400)
+        mem = np.asarray(shape["membrane"])
+        h_mem = mem[:, 1] - np.asarray(bag.water_height + bag.water_slope * (mem[:, 0] - bag.x_ref))
+        if float(bag.contact_length) > 0:
+            assert abs(height) < 1e-9
+            np.testing.assert_allclose([x_l, z_l], np.asarray(shape["aft1"])[-1], atol=1e-9)
+        else:
+            assert abs(height - float(bag.clearance)) < 1e-9
+            assert abs(height - h_mem.min()) < 1e-7 and abs(x_l - mem[np.argmin(h_mem), 0]) < 2e-3
+        d = diag(t_a, y, hold_a, jnp.asarray(amp))
+        ze = water_edge_elevation(v.cushion.water, layout.water_states(y), y[I_PC])
+        np.testing.assert_allclose(np.asarray(d.x_seal), [float(bow.x_end), x_l], atol=1e-12)
+        line_b = f.wave.elevation(v.bow_seal.x_attach, t_a) + f.wave.slope(v.bow_seal.x_attach, t_a) * (
+            bow.x_end - v.bow_seal.x_attach)
+        np.testing.assert_allclose(np.asarray(d.zeta_seal), [float(line_b + ze[0]), z_l - height + float(ze[1])],
+                                   atol=1e-12)
+
+
+def test_calm_water_resistance_is_the_steady_cushion_wave(dutses_setup):
+    """At rest in calm water with dynamic water, eq. 4 is the steady cushion wave's resistance
+    p_c0^2 B_c (E_b(0) - E_s(0)) (docs/design.md 3.2.2, 3.6): the water states hold the steady wave, so
+    R_add (in waves minus calm) leaves it out except through the mean p_c. With rigid water it is 0."""
+    from jaxses.cushion_water import state_space_compliance
+
+    v, eq, layout, diag = dutses_setup
+    w = v.cushion.water
+    y = state_at_rest(v, eq.eta, eq.p, layout)
+    d = diag(jnp.asarray(0.0), y, eq.eta, jnp.asarray(0.0))
+    e0 = [state_space_compliance(w.ss_A, w.ss_B, c, float(de), 0.0) for c, de in zip(w.edge_C, w.edge_instantaneous)]
+    expect = float(eq.p_c) ** 2 * float(v.cushion.beam) * (e0[0] - e0[1]).real
+    assert expect > 0
+    assert abs(float(d.r_cushion) - expect) < 1e-9 * expect
+    assert abs(float(d.r_cushion_water) - expect) < 1e-9 * expect
+
+
+@pytest.mark.slow
+def test_resistance_terms_in_a_captive_run(dutses_setup):
+    """DUTSES captive in waves (A = 0.01 m, omega = 3 rad/s, dynamic water; docs/design.md 3.6): the
+    means of a run obey the decomposition, added_resistance_seal_forces = added_resistance_pressure -
+    terms[0] + terms[1] + terms[2] (within 1e-9 N: it holds at every sample), added_resistance =
+    pressure + momentum; and the simulated seal-line elevation difference of the water's states,
+    r_cushion_water / (p_c B_c), is the exact transfer function's response to the simulated p_c: first
+    harmonic Delta E(omega_e) p_c_hat and mean Delta E(0) mean(p_c), within 2 % of max |E| times |p_c|
+    (the states' fit error; the response of a linear system to a periodic input is exact whatever the
+    harmonics of p_c). Slow: one compiled run, several minutes on two cores."""
+    from jaxses.analysis import harmonics
+    from jaxses.cushion_water import water_edge_transfer
+    from jaxses.linear import equilibrium_forcing
+    from jaxses.simulate import Settings, simulate
+    from jaxses.sweep import analyse, calm_diagnostics
+
+    v, eq, layout, _ = dutses_setup
+    settings = Settings()
+    forcing = equilibrium_forcing(v, eq, 3.0, 0.01)
+    run = jax.jit(lambda f: simulate(v, f, eq, settings))(forcing)
+    assert bool(run.solver_ok) and not bool(run.left_physics) and not bool(run.left_bag_model)
+    r = analyse(run, forcing, eq, calm_diagnostics(v, eq), settings)
+    terms = np.asarray(r.added_resistance_terms)
+    assert abs(float(r.added_resistance_seal_forces) - (float(r.added_resistance_pressure) - terms[0] + terms[1]
+                                                         + terms[2])) < 1e-9
+    assert abs(float(r.added_resistance) - float(r.added_resistance_pressure + r.added_resistance_momentum)) < 1e-12
+    d = run.d
+    dz = d.r_cushion_water / (d.p[:, 0] * v.cushion.beam)
+    m_p, h_p = harmonics(run.t, d.p[:, 0], run.omega_e, 1)
+    m_z, h_z = harmonics(run.t, dz, run.omega_e, 1)
+    e = water_edge_transfer(v.cushion.water, run.omega_e)
+    e0 = water_edge_transfer(v.cushion.water, jnp.asarray(0.0))
+    scale = float(jnp.max(jnp.abs(v.cushion.water.edge_table)))
+    assert abs(complex(h_z[0]) - complex((e[0] - e[1]) * h_p[0])) < 0.02 * scale * abs(complex(h_p[0]))
+    assert abs(float(m_z) - float((e0[0] - e0[1]).real * m_p)) < 0.02 * scale * float(m_p)
