@@ -141,11 +141,14 @@ def state_scale(vessel, layout):
     if layout.n_water:
         # A unit of a scaled water state changes the cushion volume by what a change of p0 in p_c does
         # to the air alone, (V_c / (kappa (p_a + p0))) p0: the same error through the water states as
-        # through p_c (whose unit is p0).
+        # through p_c (whose unit is p0). The seal-line elevation states (no volume output) change the
+        # elevation at a seal line by at most the deck height z_d per unit, as heave's unit does.
         env, water = vessel.environment, vessel.cushion.water
         v_c = vessel.cushion_area * zd
         dv = v_c / (env.kappa * (env.p_atm + p0)) * p0
-        scale = jnp.concatenate([scale, dv / (jnp.abs(water.ss_C) + 1e-300)])
+        by_volume = dv / (jnp.abs(water.ss_C) + 1e-300)
+        by_edge = zd / (jnp.max(jnp.abs(water.edge_C), axis=0) + 1e-300)
+        scale = jnp.concatenate([scale, jnp.minimum(by_volume, by_edge)])
     return scale
 
 

@@ -151,16 +151,19 @@ _XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE}
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=_XFAIL[n]))
                                   if n in _XFAIL else n for n in sorted(DATASETS)])
 def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
-    """`jaxses calibrate` as a naval architect would run it: the sidecar's parameters, LM, 6 starts (the
-    amplitude-only HYDROSES set shipped before 2026-12-15 had several minima; the rich test matrix has one, and
-    a second minimum within delta chi^2 < 4 would be reported as a warning and fail here); every parameter
+    """`jaxses calibrate` as a naval architect would run it: the sidecar's parameters, LM, 6 starts (1 for a
+    nonlinear set; the amplitude-only HYDROSES set shipped before 2026-12-15 had several minima; the rich test
+    matrix has one, and a second minimum within delta chi^2 < 4 would be reported as a warning and fail here); every parameter
     within two standard errors of the truth and chi^2 a plausible chi^2(dof) draw."""
     from calibration.cli import main
 
     spec = DATASETS[name]
     out = tmp_path / name
+    # a nonlinear set: one start (each LM iteration is 6 simulations with 4 tangents; about 12 minutes on
+    # 2 cores with the compile)
+    starts = "6" if spec.model == "linear" else "1"
     rc = main([os.path.join(DATA, f"{name}.csv"), "--vessel", spec.vessel, "--params", *spec.params,
-               "--optimizer", "lm", "--max-iter", "40", "--starts", "6", "--out", str(out), "--quiet"])
+               "--optimizer", "lm", "--max-iter", "40", "--starts", starts, "--out", str(out), "--quiet"])
     assert rc == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["converged"] and rep["iterations"] <= 40

@@ -22,7 +22,7 @@ import numpy as np
 
 log = logging.getLogger("jaxses.hydro")
 
-CACHE_FORMAT = 1          # bump when the Dataset written by solve changes meaning
+CACHE_FORMAT = 2          # bump when the Dataset written by solve changes meaning
 
 
 def coefficients_key(vertices, settings: dict) -> str:
