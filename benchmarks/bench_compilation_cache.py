@@ -1,4 +1,4 @@
-"""Second-process start-up with JAX's persistent compilation cache (issue 15 target: a second
+"""Second-process start-up with JAX's persistent compilation cache (target: a second
 `jaxses raos HYDROSES --n-omega 8 --periods 30` spends <= 10 s compiling).
 
 Runs the same `jaxses raos` command twice, each in a fresh process sharing one fresh cache folder

@@ -1,4 +1,4 @@
-"""What the compile time of one nonlinear simulation is made of (issue 15, item 2).
+"""What the compile time of one nonlinear simulation is made of.
 
 Each piece that `jaxses.simulate` puts into its compiled graph is lowered and compiled on its own (JAX's
 persistent compilation cache off, so every figure is a real compile), for one vessel and condition:

@@ -1,4 +1,4 @@
-"""Where one step of the nonlinear simulation spends its time (issue 15, item 2).
+"""Where one step of the nonlinear simulation spends its time.
 
 At a state of a real run (the state `jaxses.simulate` reaches after the transient of one condition) it
 times, warm and jit-compiled, each piece of one right-hand side of `jaxses.simulate`:
