@@ -67,7 +67,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import warnings
 from pathlib import Path
 
@@ -75,7 +74,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ._files import atomic_file
+from ._files import atomic_file, user_cache_dir
 
 
 class PatchSpectrum(eqx.Module):
@@ -515,12 +514,8 @@ _MEMORY_CACHE: dict = {}
 
 
 def cache_dir() -> Path:
-    """Where computed spectra are kept: $JAXSES_CACHE_DIR, else $XDG_CACHE_HOME/jaxses, else ~/.cache/jaxses."""
-    env = os.environ.get("JAXSES_CACHE_DIR")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "jaxses"
+    """Where computed spectra are kept: jaxses' user cache folder (`jaxses._files.user_cache_dir`)."""
+    return user_cache_dir()
 
 
 SHIPPED_SPECTRA = Path(__file__).resolve().parent / "vessels" / "cushion_water"

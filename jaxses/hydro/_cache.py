@@ -16,9 +16,10 @@ import json
 import math
 import logging
 import os
-from pathlib import Path
 
 import numpy as np
+
+from .._files import user_cache_dir  # the one user cache folder of jaxses
 
 log = logging.getLogger("jaxses.hydro")
 
@@ -54,16 +55,6 @@ def cache_path(mesh_path: str, key: str) -> str:
     d, base = os.path.split(os.path.abspath(mesh_path))
     stem = os.path.splitext(base)[0]
     return os.path.join(d, f"{stem}.hydro-{key[:16]}.nc")
-
-
-def user_cache_dir() -> Path:
-    """The user's cache folder for jaxses: $JAXSES_CACHE_DIR, else $XDG_CACHE_HOME/jaxses, else
-    ~/.cache/jaxses (the folder `jaxses.cushion_water` also uses)."""
-    env = os.environ.get("JAXSES_CACHE_DIR")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "jaxses"
 
 
 def cache_paths(mesh_path: str, key: str) -> tuple[str, str]:
