@@ -418,7 +418,8 @@ def cushion_water_model(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81,
     tau = sqrt(L/g)) is fitted by `n_pairs` complex pole pairs (`vector_fit`; the w = 0 row, the steady
     state, weighted 10 times); the edge elevations E(w) - D_e of both seal lines (`patch_edge_elevation`)
     by `n_pairs_edge` further pairs common to the two (a fit on the volume's poles reproduces them to
-    8-20 % only: the edges see the single waves that the volume averages out). Each fit is compared with
+    8-20 % only: the edges see the single waves that the volume averages out); where that edge fit misses
+    `max_edge_fit_error`, it is repeated with 4 and then 8 more pairs. Each fit is compared with
     the spectrum on another 200 frequencies over the band and a UserWarning names the error when it
     exceeds `max_fit_error` (volume) or `max_edge_fit_error` (edges; fractions of the largest value).
     `spectrum`: a precomputed `patch_spectrum` (else made with this omega_max). Checked by
@@ -432,14 +433,18 @@ def cushion_water_model(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81,
     w_fit = np.concatenate([[0.0], np.linspace(omega_max / 400, omega_max, 400)])
     weights = np.where(w_fit == 0.0, 10.0, 1.0)
     A, B, C = vector_fit(w_fit, patch_compliance(spec, w_fit) - D, n_pairs, weights=weights)
-    Ae, Be, Ce = vector_fit(w_fit, patch_edge_elevation(spec, w_fit) - De, n_pairs_edge, weights=weights)
     w = np.linspace(omega_max / 200, omega_max, 200) - omega_max / 400
     w[0] = omega_max / 1000
     exact = patch_compliance(spec, w)
     err = float(np.max(np.abs(state_space_compliance(A, B, C, D, w) - exact)) / np.max(np.abs(exact)))
     exact_e = patch_edge_elevation(spec, w)
-    fitted_e = np.stack([state_space_compliance(Ae, Be, c, De, w) for c in Ce])
-    err_e = float(np.max(np.abs(fitted_e - exact_e)) / np.max(np.abs(exact_e)))
+    target_e = patch_edge_elevation(spec, w_fit) - De
+    for extra in (0, 4, 8):  # more edge pairs only where the first fit misses its limit
+        Ae, Be, Ce = vector_fit(w_fit, target_e, n_pairs_edge + extra, weights=weights)
+        fitted_e = np.stack([state_space_compliance(Ae, Be, c, De, w) for c in Ce])
+        err_e = float(np.max(np.abs(fitted_e - exact_e)) / np.max(np.abs(exact_e)))
+        if err_e <= max_edge_fit_error:
+            break
     what = f"cushion water model (L = {spec.length:g} m, B = {spec.beam:g} m, U = {spec.speed:g} m/s)"
     for name, e, limit, knob in (("C(omega)", err, max_fit_error, "n_pairs"),
                                  ("the seal-line elevations E(omega)", err_e, max_edge_fit_error, "n_pairs_edge")):

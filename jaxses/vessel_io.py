@@ -16,6 +16,7 @@ first use and cached beside it.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import tomllib
 from importlib import resources
@@ -30,6 +31,11 @@ from .seals.stern_bag import SternBagSeal
 from .vessel import EXPERIMENTS, Cushion, Environment, Hulls, RigidBody, Vessel
 
 INF = math.inf
+
+# The radiation models built in this process, by (sha1 of the hull table file, kernel options): fitting
+# one takes 15-20 s for HYDROSES, and a model is an immutable pytree, so loading the same vessel again
+# reuses it (a memo of a pure function of the file's bytes and the options).
+_RADIATION_MODELS: dict = {}
 
 # (section, key): (unit, lower, upper, lower_inclusive, required, default)
 SCHEMA: dict[tuple[str, str], tuple] = {
@@ -346,6 +352,7 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
             raise VesselFileError(f"{where}: vessel.hydro = {hydro!r}: file not found (or use 'none'"
                                   + (" or 'mesh')" if uses_mesh else ")"))
         ds = load_hydro_dataset(hpath)
+        table_key = hashlib.sha1(hpath.read_bytes()).hexdigest()
     if hydro != "none":
         u_table = float(ds.attrs["forward_speed"])
         if u_table != 0.0 and abs(u_table - v["vessel.speed"]) > 1e-3 * max(abs(v["vessel.speed"]), 1e-9):
@@ -358,7 +365,12 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
         # minutes), 40 exponentials per kernel entry (B reproduced to 0.15%, see tests/test_radiation.py).
         tau = math.sqrt(v["hulls.length"] / v["environment.g"])
         opts = {"dt": 0.0127 * tau, "t_max": 200.0 * tau, "order": 40, **(hydro_options or {})}
-        radiation = radiation_model_from_dataset(ds, **opts)
+        key = None if hydro == "mesh" else (table_key, repr(sorted(opts.items())))
+        radiation = _RADIATION_MODELS.get(key) if key else None
+        if radiation is None:
+            radiation = radiation_model_from_dataset(ds, **opts)
+            if key:
+                _RADIATION_MODELS[key] = radiation
 
     hulls = Hulls(x=jnp.asarray(x), weights=jnp.asarray(w), waterline_beam=jnp.asarray(b),
                   section_area=jnp.asarray(s), draft=jnp.asarray(d), z_buoyancy=jnp.asarray(zb),

@@ -120,6 +120,7 @@ def test_every_calibratable_parameter_has_an_exact_gradient():
     assert not bad, bad
 
 
+@pytest.mark.slow
 def test_state_matrix_is_frequency_free_and_reusable(hydroses):
     """J = df/dy at the calm equilibrium (calm_jacobian) is the same for any forcing frequency (wave
     amplitude zeroed), and passing it to linear_diagnostics gives the same amplitudes as computing it there
@@ -199,14 +200,15 @@ def test_dynamic_water_at_zero_speed_and_low_frequency_is_the_static_depression(
     assert abs(effect_dynamic - effect_static) < 0.05 * abs(effect_static)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, mode, omegas", [
     ("DUTSES", "captive", (3.0, 6.0)),
-    pytest.param("HYDROSES", "free", (0.5, 1.0), marks=pytest.mark.slow),
+    ("HYDROSES", "free", (0.5, 1.0)),
 ])
 def test_difference_warm_start_equals_forward_mode(name, mode, omegas):
     """The simulator's warm start: linear_state with difference_scale (J and F_hat by central differences
     of the right-hand side, jaxses.linear.FD_STEP) equals the forward-mode linear state, DUTSES captive
-    (state-space water) and HYDROSES free (hull memory, water states; slow), at two frequencies each, on
+    (state-space water) and HYDROSES free (hull memory, water states), at two frequencies each, on
     every state component larger than 1e-3 of the largest (in units of the state scale). Measured: DUTSES
     6e-8, HYDROSES 6e-9 relative; the test allows 1e-4 (a warm start needs far less)."""
     import numpy as np
