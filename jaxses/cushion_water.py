@@ -544,7 +544,9 @@ def _key(inputs) -> str:
 def _read_spectrum(path: Path, inputs) -> PatchSpectrum | None:
     try:
         with np.load(path) as z:
-            return PatchSpectrum(omega=z["omega"], density=z["density"], edge_cos=z["edge_cos"],
+            # the nodes W_j = j dW (`patch_spectrum`) are stored as their step and count
+            omega = z["omega"] if "omega" in z else np.arange(int(z["n_nodes"])) * float(z["d_omega"])
+            return PatchSpectrum(omega=omega, density=z["density"], edge_cos=z["edge_cos"],
                                  edge_sin=z["edge_sin"], remainder=float(z["remainder"]),
                                  edge_remainder=float(z["edge_remainder"]), length=inputs[0], beam=inputs[1],
                                  speed=inputs[2], depth=inputs[3],
@@ -556,7 +558,7 @@ def _read_spectrum(path: Path, inputs) -> PatchSpectrum | None:
 def write_spectrum(spec: PatchSpectrum, path: Path) -> None:
     """Write a spectrum to `path` (.npz) atomically (jaxses._files.atomic_file)."""
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
-        np.savez(f, omega=spec.omega, density=spec.density, edge_cos=spec.edge_cos, edge_sin=spec.edge_sin,
+        np.savez(f, d_omega=spec.omega[1], n_nodes=len(spec.omega), density=spec.density, edge_cos=spec.edge_cos, edge_sin=spec.edge_sin,
                  remainder=spec.remainder, edge_remainder=spec.edge_remainder, k_max=spec.k_max)
 
 
