@@ -118,27 +118,16 @@ FD_STEP = 1e-6
 """Relative step of the central differences of `linear_state(..., difference_scale=...)` [-]."""
 
 
-def _central_jacobian(fun, x, h):
-    """d fun/dx (n_out, n) at x by central differences with steps h (n,): all 2 n evaluations in one vmap."""
-    steps = jnp.diag(h)
-    out = jax.vmap(fun)(jnp.concatenate([x[None, :] + steps, x[None, :] - steps]))
-    n = x.shape[0]
-    return ((out[:n] - out[n:]) / (2.0 * h[:, None])).T
-
-
-def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", difference_scale=None):
+def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
     """State matrix J = df/dy (y_0) of the linear model [1/s and mixed units of the state vector]: the
     Jacobian of the nonlinear right-hand side at the calm equilibrium y_0, with the forcing's wave and
     forced-motion amplitudes set to zero (module docstring). With the amplitudes zero the right-hand
     side does not depend on the forcing's frequency, so a frequency sweep (one vessel, speed and mode)
     computes J once and passes it to `linear_state` / `linear_diagnostics` as `jacobian=`; only the
     forcing's mode, hold, speed and bag guess enter. `radiation` as in `linear_state` ("exact" drops the
-    state-space memory states). difference_scale: as in `linear_state`."""
+    state-space memory states)."""
     vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
-    f = lambda y: rhs(0.0, y, (vessel, layout, _calm(forcing)))  # noqa: E731
-    if difference_scale is None:
-        return jax.jacfwd(f)(y0)
-    return _central_jacobian(f, y0, FD_STEP * jnp.asarray(difference_scale))
+    return jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, _calm(forcing))))(y0)
 
 
 def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
