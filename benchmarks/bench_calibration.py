@@ -60,7 +60,6 @@ sys.path.insert(0, HERE)
 
 from _record import append_record, load_average  # noqa: E402
 
-
 # realistic parameter sets per vessel (see module docstring) and start offsets for the parameters that the
 # sidecar does not give a start value: factor (x -> factor * x) or ("+", dx) (x -> x + dx)
 REALISTIC = {
@@ -334,7 +333,7 @@ def main(argv=None):
         t = time.perf_counter()
         ls = scipy.optimize.least_squares(fun, np.asarray(z0), jac="2-point", method="trf", x_scale=1.0)
         walls["scipy"].append(time.perf_counter() - t)
-    for opt, label, kw in runs:
+    for _opt, label, kw in runs:
         res, w = results[label], walls[label]
         print(f"\n{label} ({', '.join(f'{k} {v:g}' for k, v in kw.items()) or 'package defaults'}): "
               f"{res.iterations} iterations ({res.iterations + 1} evaluations of residuals and Jacobian), "

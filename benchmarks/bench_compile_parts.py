@@ -29,8 +29,6 @@ from pathlib import Path
 os.environ.setdefault("JAX_ENABLE_COMPILATION_CACHE", "false")  # every figure a real compile
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _record import append_record, load_average  # noqa: E402
-
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
@@ -38,6 +36,8 @@ import jaxses  # noqa: E402
 from jaxses import dynamics  # noqa: E402
 from jaxses.linear import equilibrium_forcing  # noqa: E402
 from jaxses.simulate import initial_bag_solution, initial_state  # noqa: E402
+
+from _record import append_record, load_average  # noqa: E402
 
 PIECES = ("warm_start", "bag_continuation", "rhs", "diagnostics", "simulate_cold", "simulate")
 

@@ -50,7 +50,7 @@ CAPY_MESHES = [(8, 24), (12, 32), (16, 32), (24, 32), (24, 48), (32, 48), (32, 6
 
 
 def _load():
-    return "load average %.2f %.2f %.2f" % os.getloadavg()
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def _best(f, repeat):

@@ -64,8 +64,7 @@ from jaxses.simulate import Settings, initial_state, state_scale, valid
 from jaxses.sweep import response_grid
 from jaxses.vessel import set_parameters
 
-from _record import append_record  # noqa: E402
-from _record import load_average as load_triple  # noqa: E402
+from _record import append_record, load_average as load_triple
 
 GRAD_PARAMETERS = ["leakage.bow_coefficient", "leakage.stern_coefficient", "fan_cushion.slope"]
 
@@ -218,9 +217,9 @@ def main(argv=None):
         t_ref = t_warm
         if ng < n:
             # the ratio needs the forward time of the same runs: compile and time that sub-sweep too
-            rg = jax.block_until_ready(response_grid(vessel, Wg, Ag, settings))
+            jax.block_until_ready(response_grid(vessel, Wg, Ag, settings))
             t0 = time.perf_counter()
-            rg = jax.block_until_ready(response_grid(vessel, Wg, Ag * 1.0000001, settings))
+            jax.block_until_ready(response_grid(vessel, Wg, Ag * 1.0000001, settings))
             t_ref = time.perf_counter() - t0
             say(f"gradient on a sub-sweep of {ng} of the {n} runs (indices {sel.tolist()}): its forward sweep "
                 f"runs warm in {t_ref:.2f} s")

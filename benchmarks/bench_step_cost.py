@@ -33,8 +33,6 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _record import append_record, load_average  # noqa: E402
-
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
@@ -43,6 +41,8 @@ import jaxses  # noqa: E402
 from jaxses import dynamics  # noqa: E402
 from jaxses.linear import equilibrium_forcing  # noqa: E402
 from jaxses.seals import stern_bag  # noqa: E402
+
+from _record import append_record, load_average  # noqa: E402
 
 
 def timed(fn, *args, repeat=5):

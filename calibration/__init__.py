@@ -10,17 +10,32 @@ a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0
 """
 
 import jaxses as _jaxses  # noqa: F401  first: float64, the compilation cache and EQX_ON_ERROR (jaxses/_compilation_cache.py)
+from jaxses import load_vessel as load_vessel
 
 from .fit import FitOptions as FitOptions, FitResult as FitResult, fit as fit
-from .parameters import ParameterSpec as ParameterSpec, get_parameter as get_parameter
-from .parameters import set_parameters as set_parameters
-from .problem import Problem as Problem, frequency_range as frequency_range, loss as loss
-from .problem import loss_and_grad as loss_and_grad, make_problem as make_problem, predict as predict
-from .problem import residuals as residuals
-from .tankdata import QUANTITIES as QUANTITIES, TankData as TankData, TankDataError as TankDataError
-from .tankdata import load as load_data, load_csv as load_csv, load_netcdf as load_netcdf
-from .tankdata import save_csv as save_csv, save_netcdf as save_netcdf
-from .uncertainty import NonIdentifiableWarning as NonIdentifiableWarning, Uncertainty as Uncertainty
-from .uncertainty import gauss_newton as gauss_newton
-from jaxses import load_vessel as load_vessel
 from .models import get_model as get_model
+from .parameters import ParameterSpec as ParameterSpec, get_parameter as get_parameter, set_parameters as set_parameters
+from .problem import (
+    Problem as Problem,
+    frequency_range as frequency_range,
+    loss as loss,
+    loss_and_grad as loss_and_grad,
+    make_problem as make_problem,
+    predict as predict,
+    residuals as residuals,
+)
+from .tankdata import (
+    QUANTITIES as QUANTITIES,
+    TankData as TankData,
+    TankDataError as TankDataError,
+    load as load_data,  # noqa: F401  a public name under another name (ruff counts only `x as x`)
+    load_csv as load_csv,
+    load_netcdf as load_netcdf,
+    save_csv as save_csv,
+    save_netcdf as save_netcdf,
+)
+from .uncertainty import (
+    NonIdentifiableWarning as NonIdentifiableWarning,
+    Uncertainty as Uncertainty,
+    gauss_newton as gauss_newton,
+)

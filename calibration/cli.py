@@ -132,8 +132,9 @@ def _model(spec, data):
 def main(argv: list[str] | None = None) -> int:
     """Run `jaxses calibrate` with argv (without the program and subcommand names); returns the exit status."""
     args = build_parser().parse_args(argv)
-    from jaxses._files import write_text
     from tqdm import tqdm
+
+    from jaxses._files import write_text
 
     from .fit import CheckpointMismatch, FitOptions, fit
     from .parameters import get_parameter

@@ -58,13 +58,14 @@ import hashlib
 import json
 import os
 import time
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+
 from jaxses._files import atomic_file
 
 from .problem import Problem, evaluate, loss
@@ -96,7 +97,7 @@ class FitOptions:
     spread: float = 0.5
     seed: int = 0
     lm_tau: float = 1e-6
-    checkpoint: Optional[str] = None
+    checkpoint: str | None = None
     checkpoint_every: int = 10
     resume: bool = False
 
@@ -344,7 +345,7 @@ def start_points(problem: Problem, options: FitOptions) -> np.ndarray:
     return np.stack(pts)
 
 
-def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Optional[Callable] = None) -> FitResult:
+def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable | None = None) -> FitResult:
     """Minimise L(z) = chi^2/2 from every start; return the best.
 
     callback(info) is called after every iteration with a dict (start, iteration, loss, grad_norm, z);

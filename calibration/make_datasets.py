@@ -34,6 +34,7 @@ import sys
 import time
 
 import numpy as np
+
 from jaxses import Settings, load_vessel
 from jaxses._files import write_text
 

@@ -22,6 +22,7 @@ from typing import Any
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+
 from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
 from jaxses.equilibrium import equilibrium
 from jaxses.linear import calm_jacobian, equilibrium_forcing, linear_diagnostics

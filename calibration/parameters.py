@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxses.vessel import get_parameter as vessel_parameter
-from jaxses.vessel import set_parameters as set_vessel_parameters
+
+from jaxses.vessel import get_parameter as vessel_parameter, set_parameters as set_vessel_parameters
 from jaxses.vessel_io import SCHEMA
 
 __all__ = ["ParameterSpec", "parse_parameter", "make_specs", "get_parameter", "set_parameters",

@@ -39,13 +39,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from typing import Any, Callable, Optional
+from collections.abc import Callable
+from typing import Any
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import jaxses
 import numpy as np
+
+import jaxses
 from jaxses.waves import wavenumber
 
 from .parameters import ParameterSpec, get_parameter, make_specs, set_parameters, to_physical, to_unconstrained
@@ -133,7 +135,7 @@ class Problem(eqx.Module):
     z0: jax.Array
     specs: tuple = eqx.field(static=True)
     model: Callable = eqx.field(static=True)
-    prepare: Optional[Callable] = eqx.field(static=True, default=None)
+    prepare: Callable | None = eqx.field(static=True, default=None)
     settings: Any = None
 
     @property
@@ -163,9 +165,9 @@ class Problem(eqx.Module):
         return set_parameters(self.vessel, {s.name: x[i] for i, s in enumerate(self.specs)})
 
 
-def make_problem(data: TankData, vessel, params, *, model: Optional[Callable] = None, settings=None,
-                 prepare: Optional[Callable] = None, use_phase: bool = True,
-                 initial: Optional[dict] = None) -> Problem:
+def make_problem(data: TankData, vessel, params, *, model: Callable | None = None, settings=None,
+                 prepare: Callable | None = None, use_phase: bool = True,
+                 initial: dict | None = None) -> Problem:
     """Build the Problem.
 
     params: names or 'NAME=LO:HI' strings or ParameterSpecs (calibration.parameters). model: a function

@@ -12,6 +12,7 @@ import math
 import os
 
 import numpy as np
+
 from jaxses import vessel_io
 from jaxses._files import atomic_file, write_text
 

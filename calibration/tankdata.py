@@ -43,6 +43,7 @@ import math
 import os
 
 import numpy as np
+
 from jaxses._files import atomic_file
 from jaxses.vessel import EXPERIMENTS
 from jaxses.waves import breaking_steepness, wavenumber
@@ -193,7 +194,7 @@ class TankData:
     def true_parameters(self) -> dict:
         return dict(self.metadata.get("true_parameters", {}))
 
-    def select(self, mask) -> "TankData":
+    def select(self, mask) -> TankData:
         """The rows where mask is true (a boolean array or an index array)."""
         fields = {f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)
                   if f.name not in ("metadata", "source")}

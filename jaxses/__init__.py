@@ -7,6 +7,8 @@ eta3 - x*eta5. Complex amplitudes follow a(t) = Re{a_hat exp(+i omega_e t)}. SI 
 """
 
 from ._compilation_cache import enable_default_compilation_cache as _enable_cache  # first: sets EQX_ON_ERROR
+
+# isort: split
 import jax as _jax  # noqa: E402
 
 _jax.config.update("jax_enable_x64", True)

@@ -68,7 +68,6 @@ Numerical choices (stated here once, tested in tests/test_radiation.py):
 from __future__ import annotations
 
 import math
-
 import warnings
 
 import equinox as eqx

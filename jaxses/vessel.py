@@ -9,7 +9,6 @@ origin on the calm-water plane through the CG; SI units).
 from __future__ import annotations
 
 import math
-from typing import Optional
 
 import equinox as eqx
 import jax
@@ -59,7 +58,7 @@ class Hulls(eqx.Module):
     draft: jax.Array
     z_buoyancy: jax.Array
     damping_scale: jax.Array
-    radiation: Optional[eqx.Module] = None
+    radiation: eqx.Module | None = None
 
     @property
     def volume(self):
@@ -89,7 +88,7 @@ class Cushion(eqx.Module):
     beam: jax.Array
     deck_height: jax.Array
     diaphragm_compliance: jax.Array
-    water: Optional[eqx.Module] = None
+    water: eqx.Module | None = None
     free_surface: str = eqx.field(static=True, default="rigid")
 
     def __check_init__(self):

@@ -6,7 +6,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jaxses  # noqa: E402, F401  before any test imports equinox: as a user's process (jaxses/_compilation_cache.py)
 
-
+# isort: split
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 

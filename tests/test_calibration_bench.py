@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from calibration.problem import make_problem
+
 from test_calibration_fit import TRUE, synthetic, toy_response, toy_vessel
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))

@@ -9,6 +9,7 @@ import numpy as np
 
 from calibration.cli import main
 from calibration.tankdata import save_csv
+
 from test_calibration_fit import START, TRUE, synthetic, toy_vessel
 
 TOY = ["--vessel", "test_calibration_fit:toy_vessel", "--model", "test_calibration_fit:toy_response"]

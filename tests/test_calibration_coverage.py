@@ -11,6 +11,7 @@ from calibration.fit import FitOptions, fit
 from calibration.make_datasets import DATASETS, DatasetSpec, synthesize
 from calibration.problem import make_problem
 from calibration.uncertainty import gauss_newton
+
 from test_calibration_fit import toy_response, toy_vessel
 
 SPEC = DatasetSpec(

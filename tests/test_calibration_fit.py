@@ -9,7 +9,6 @@ essential ones with the real simulator.
 """
 
 import dataclasses
-import math
 import warnings
 
 import equinox as eqx

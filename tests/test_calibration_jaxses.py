@@ -18,14 +18,14 @@ import pytest
 
 import calibration
 from calibration.make_datasets import DATASETS, synthesize
-from calibration.parameters import get_parameter
 from calibration.models import get_model
+from calibration.parameters import get_parameter
 from calibration.problem import evaluate, frequency_range, loss_and_grad, make_problem
 
 DATA = os.path.join(os.path.dirname(calibration.__file__), "data")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _vessel(name):
     return calibration.load_vessel(name)
 

@@ -11,6 +11,7 @@ from scipy.stats import chi2 as chi2_dist
 from calibration.fit import FitOptions, fit
 from calibration.problem import make_problem
 from calibration.uncertainty import NonIdentifiableWarning, gauss_newton, profile_likelihood
+
 from test_calibration_fit import START, TRUE, synthetic, toy_response, toy_vessel
 
 

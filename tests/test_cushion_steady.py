@@ -9,9 +9,9 @@ import warnings
 import numpy as np
 import pytest
 
+from jaxses import cushion_steady as cs, cushion_water as cw
+
 import cushion_patch_reference as ref
-from jaxses import cushion_steady as cs
-from jaxses import cushion_water as cw
 
 G = 9.81
 HYDROSES = dict(length=144.0, beam=26.0, speed=23.15, rho=1025.0)                        # Fr_L = 0.62

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from cushion_patch_reference import patch_compliance_reference
 from jaxses import cushion_water as cw
+
+from cushion_patch_reference import patch_compliance_reference
 
 G = 9.81
 # (L, B, U, depth, rho): HYDROSES (144 x 26 m cushion, 45 kn, deep water), DUTSES (3.0 x 0.525 m, 3.72 m/s,
@@ -179,8 +180,9 @@ def edge_elevation_reference(omega, x, length, beam, speed, depth, rho, g=G):
 
     the a-range beyond the cut-off A closed with J ~ 2 pi B F(a, 0) + Delta (A/a)^2 (Delta matched on the
     last period) by QAWF sine and cosine transforms. U = 0: a > 0 only, Ha cos(a x), twice."""
-    import cushion_patch_reference as ref
     from scipy import integrate
+
+    import cushion_patch_reference as ref
 
     pt = ref._Patch(omega, length, beam, speed, depth, g, 8, 1.0, 1.0)
     L, B, U = pt.L, pt.B, pt.U

@@ -1,7 +1,6 @@
 """Tests of jaxses.hydro_data (the hull-coefficient interface, docs/design.md 2 and 3.5)."""
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np

@@ -7,10 +7,10 @@ import jax.numpy as jnp
 import pytest
 
 import jaxses
+from jaxses.dynamics import I_PC, I_PS, layout_of, make_forcing, seal_states
 from jaxses.equilibrium import equilibrium
 from jaxses.linear import linear_diagnostics
 from jaxses.seals import STATUS_MESSAGES
-from jaxses.dynamics import I_PC, I_PS, layout_of, make_forcing, seal_states
 from jaxses.simulate import PhysicsError, Settings, describe_failures, initial_bag_solution, initial_state
 from jaxses.sweep import response, response_grid
 from jaxses.vessel import get_parameter, set_parameters

@@ -1,13 +1,19 @@
 """Vessel files: shipped definitions load; every bad input names its field (issue 2, Bad input)."""
 
 import copy
-import math
 
 import pytest
 
 from jaxses.vessel import calibratable_parameters, get_parameter, set_parameters
-from jaxses.vessel_io import (VesselFileError, load_vessel, read_vessel_dict, save_vessel_dict, shipped_vessels,
-                              updated_vessel_dict, vessel_from_dict)
+from jaxses.vessel_io import (
+    VesselFileError,
+    load_vessel,
+    read_vessel_dict,
+    save_vessel_dict,
+    shipped_vessels,
+    updated_vessel_dict,
+    vessel_from_dict,
+)
 
 
 @pytest.fixture(scope="module")

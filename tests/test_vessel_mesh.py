@@ -16,8 +16,14 @@ import jaxses.hydro as H
 from jaxses.dynamics import make_forcing
 from jaxses.equilibrium import equilibrium
 from jaxses.linear import linear_diagnostics
-from jaxses.vessel_io import (PARAMETRIC_HULL_KEYS, VesselFileError, load_vessel, read_vessel_dict,
-                              save_vessel_dict, vessel_from_dict)
+from jaxses.vessel_io import (
+    PARAMETRIC_HULL_KEYS,
+    VesselFileError,
+    load_vessel,
+    read_vessel_dict,
+    save_vessel_dict,
+    vessel_from_dict,
+)
 from jaxses.vessel_mesh import default_wave_range, table_frequencies
 
 L, B, T, Y = 153.0, 4.5, 1.2, 15.25          # the HYDROSES side hulls (jaxses/vessels/hydroses.toml)

@@ -6,12 +6,21 @@ with `cushion.free_surface` switched; prints the values at three frequencies per
 
 (about 8 minutes on two cores, mostly compilation).
 """
-import jax, numpy as np, sys, time
+import sys
+import time
+
+import jax
+import numpy as np
+
 jax.config.update("jax_enable_x64", True)
-import matplotlib; matplotlib.use("Agg")
+import matplotlib
+
+matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+
 from jaxses.sweep import linear_raos
+from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+
 cases = {"HYDROSES": ("free", [0.34, 0.61, 0.94], np.linspace(0.2, 1.4, 25), ["heave_rao", "pitch_rao", "cushion_pressure_rao"]),
          "DUTSES": ("captive", [2.5, 4.0, 6.0], np.linspace(2.0, 7.0, 26), ["heave_force_rao", "pitch_moment_rao", "cushion_pressure_rao"])}
 fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), constrained_layout=True)

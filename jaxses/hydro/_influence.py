@@ -35,7 +35,6 @@ Units: lengths in m; I in m; grad I dimensionless; Omega in sr.
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 from jax import lax
 

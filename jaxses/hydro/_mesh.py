@@ -13,7 +13,6 @@ waterline, which `free_surface_grid` uses to build a conforming free-surface gri
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import equinox as eqx
@@ -38,7 +37,7 @@ class Mesh(eqx.Module):
     waterplane: Any = eqx.field(static=True, default=None)
 
     @classmethod
-    def from_panels(cls, vertices, *, waterplane=None, check=True, above_tol=1e-9) -> "Mesh":
+    def from_panels(cls, vertices, *, waterplane=None, check=True, above_tol=1e-9) -> Mesh:
         """Build a hull mesh from an (n, 4, 3) array of quadrilateral corners [m].
 
         A triangle repeats a corner. Raises ValueError naming the panel index and the
@@ -87,12 +86,12 @@ class Mesh(eqx.Module):
         theorem, the waterplane lid at z = 0 contributes nothing)."""
         return jnp.sum(self.centers[:, 2] * self.normals[:, 2] * self.areas)
 
-    def mirrored(self) -> "Mesh":
+    def mirrored(self) -> Mesh:
         """Mirror image about y = 0 (corner order reversed so normals stay outward)."""
         v = self.vertices * jnp.array([1.0, -1.0, 1.0])
         return Mesh(v[:, ::-1, :], self.waterplane)
 
-    def half(self) -> "Mesh":
+    def half(self) -> Mesh:
         """Panels with centroid y > 0 (for the port/starboard symmetric solve)."""
         c = np.asarray(self.centers)
         idx = np.nonzero(c[:, 1] > 0)[0]
@@ -112,7 +111,7 @@ class Mesh(eqx.Module):
         self.to_meshio().write(path)
 
     @classmethod
-    def read(cls, path: str, *, half: bool | None = None) -> "Mesh":
+    def read(cls, path: str, *, half: bool | None = None) -> Mesh:
         """Read a hull mesh file (meshio formats, GDF), cut at z = 0, mirrored if a half,
         oriented and checked: `jaxses.hydro.read_hull` (tests/test_hydro_meshfile.py)."""
         from ._meshfile import read_hull
@@ -120,7 +119,7 @@ class Mesh(eqx.Module):
         return read_hull(path, half=half)
 
     @classmethod
-    def from_meshio(cls, m, **kwargs) -> "Mesh":
+    def from_meshio(cls, m, **kwargs) -> Mesh:
         """A Mesh from a meshio.Mesh's triangle and quad cells (`panels_from_meshio`), through
         `from_panels` (``kwargs``)."""
         from ._meshfile import panels_from_meshio

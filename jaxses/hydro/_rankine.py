@@ -27,7 +27,6 @@ free-surface grid; the port/starboard images, and for finite depth h the bottom 
 from __future__ import annotations
 
 import math
-import warnings
 
 import jax
 import jax.numpy as jnp

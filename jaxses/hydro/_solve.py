@@ -16,17 +16,27 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Sequence
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from ._freesurface import FreeSurface, check_encloses, free_surface_grid, wavenumber_np
+from ._freesurface import FreeSurface, check_encloses, free_surface_grid
 from ._mesh import Mesh
-from ._rankine import (FAR_RATIO, apply_dx, assemble, assemble_points, central_dx, condition_estimate,
-                       dispersion_k, lu_solve_implicit, near_pairs, upwind_dx)
+from ._rankine import (
+    FAR_RATIO,
+    apply_dx,
+    assemble,
+    assemble_points,
+    central_dx,
+    condition_estimate,
+    dispersion_k,
+    lu_solve_implicit,
+    near_pairs,
+    upwind_dx,
+)
 
 _DOFS = ("heave", "pitch")
 _COND_LIMIT = 1e7
@@ -616,7 +626,6 @@ def _to_dataset(om, res, dofs, headings, speed, depth, rho, g, fs):
     Bd = -F.imag / w
     X = np.stack([r["X"] for r in res])              # (nw, head, dof)
     FK = np.stack([r["FK"] for r in res])
-    units_f = {"heave": "N/m", "pitch": "N m/m"}
     dirs = np.array([math.pi if h == "head" else 0.0 for h in headings])
     ds = xr.Dataset(
         coords=dict(omega=("omega", om, {"units": "rad/s", "long_name": "encounter frequency"}),

@@ -387,7 +387,7 @@ def waterplane_from_waterline(wl: Waterline, polar: bool = True, circle_tol: flo
     keep = np.concatenate([[True], np.diff(xs) > tol])
     xh = xs[keep]
     curves, solid, ynodes, ranges = [], [], [], []
-    for k, c, lo, hi, ends in chains:
+    for _k, c, lo, hi, ends in chains:
         clo = np.interp(xh, lo[:, 0], lo[:, 1])
         chi = np.interp(xh, hi[:, 0], hi[:, 1])
         i0 = int(np.argmin(np.abs(xh - lo[0, 0])))

@@ -152,7 +152,7 @@ def generate(nx: int = 90, nz: int = 4, omega=None, out: Path = OUT, rho: float 
         added_mass_infinity_capytaine=ainf.reshape(-1).tolist(),
         added_mass_infinity_capytaine_note="Capytaine omega = inf, [[A33, A35], [A53, A55]] row-major [kg, kg m, kg m^2]",
         generated_by="python -m jaxses.vessels.generate_hydroses_hydro",
-        date=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        date=datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         solve_time_s=round(elapsed, 1),
     )
     hydro_data.save_hydro_dataset(ds, out)

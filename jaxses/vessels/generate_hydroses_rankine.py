@@ -48,7 +48,13 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxses.vessels.generate_hydroses_hydro import BEAM, DRAFT, GEOMETRY, HULL_Y, LENGTH  # the same hulls as the stand-in
+from jaxses.vessels.generate_hydroses_hydro import (  # the same hulls as the stand-in
+    BEAM,
+    DRAFT,
+    GEOMETRY,
+    HULL_Y,
+    LENGTH,
+)
 
 SPEED = 23.15  # [m/s], 45 knots
 OUT = Path(__file__).with_name("hydroses_hulls_rankine.nc")
@@ -148,7 +154,7 @@ def generate(nx: int = 40, nz: int = 3, grid: dict = GRID, omega=OMEGA, out: Pat
         wave_directions="head seas only (tau = U omega_e / g > 1/4: no following-sea wave has these frequencies)",
         froude_krylov="direct integral of the incident-wave pressure",
         generated_by="python -m jaxses.vessels.generate_hydroses_rankine",
-        date=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        date=datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         solve_time_s=round(elapsed, 1),
     )
     hydro_data.save_hydro_dataset(ds, out)
@@ -171,7 +177,7 @@ def refresh_froude_krylov(path: Path = OUT, nx: int = 40, nz: int = 3) -> None:
     ds["Froude_Krylov_force"] = (("omega", "wave_direction", "influenced_dof"), fk.astype(np.complex128))
     ds["excitation_force"] = ds["Froude_Krylov_force"] + ds["diffraction_force"]
     ds.attrs["froude_krylov"] = ("direct integral of the incident-wave pressure (refresh_froude_krylov, "
-                                 + datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds") + ")")
+                                 + datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds") + ")")
     hydro_data.save_hydro_dataset(ds, path)
 
 

@@ -10,8 +10,9 @@ import math
 import numpy as np
 import pytest
 
-import cushion_patch_reference as ref
 import jaxses.hydro as H
+
+import cushion_patch_reference as ref
 
 RHO, G = 1025.0, 9.81
 L, B = 10.0, 4.0                                  # the test patch [m]
