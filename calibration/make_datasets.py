@@ -40,7 +40,8 @@ from jaxses._files import write_text
 
 from .parameters import get_parameter
 
-__all__ = ["DATASETS", "DatasetSpec", "draw", "synthesize", "make_all", "main"]
+__all__ = ["DATASETS", "DatasetSpec", "draw", "synthesize", "template_rows", "drop_failed_conditions", "make_all",
+           "main"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,7 +123,7 @@ DATASETS = {
 }
 
 
-def _template_rows(spec: DatasetSpec, speed: float):
+def template_rows(spec: DatasetSpec, speed: float):
     rows = []
     for lev in spec.levels:
         for w in spec.omega:
@@ -154,7 +155,7 @@ def draw(p, sigma, mean, has_phase, seed, noise: bool = True):
     return value, phase
 
 
-def _drop_failed_conditions(spec: DatasetSpec, template, p):
+def drop_failed_conditions(spec: DatasetSpec, template, p):
     """Rows whose model output is not finite (a nonlinear run that stopped: p_c < 0, the wet deck, the bag
     model) are dropped by condition (omega, level): every row of such a condition goes, and the condition is
     named in the returned list (for the sidecar) and printed. A matrix with no condition left is refused."""
@@ -188,7 +189,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     vessel = load_vessel(spec.vessel)
     truth = true_values(spec, vessel) if values is None else dict(values)
     start = {n: float(get_parameter(vessel, n)) for n in spec.params}
-    template = TankData.from_rows(_template_rows(spec, float(vessel.speed)))
+    template = TankData.from_rows(template_rows(spec, float(vessel.speed)))
     # settings only matter for the nonlinear model (None otherwise, so the fit's compiled function is reused)
     settings = Settings(**spec.settings) if spec.model == "nonlinear" else None
     from .models import get_model
@@ -198,7 +199,7 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     pr = make_problem(template, vessel, list(truth), settings=settings, initial=truth, model=model,
                       prepare=prepare)
     p = predict(pr, pr.z0, reuse_fit_graph=False)
-    template, p, dropped = _drop_failed_conditions(spec, template, p)
+    template, p, dropped = drop_failed_conditions(spec, template, p)
     q = template.quantity
     mean = np.array([QUANTITIES[x].kind == "mean" for x in q])
     size = np.where(mean, np.abs(p.real), np.abs(p))

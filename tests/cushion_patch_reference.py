@@ -118,7 +118,7 @@ def _h_tail(x, length):
     return 2.0 / x - 2.0 * math.cos(x * length) / x + 2.0 * length * (0.5 * math.pi - si)
 
 
-class _Water:
+class Water:
     """Dispersion of water of depth h (math.inf = deep): G(k) = g k tanh(k h) [1/s^2] and helpers."""
 
     def __init__(self, depth, g):
@@ -240,7 +240,7 @@ def _group_speed_point(U, water):
     return optimize.brentq(f, lo, hi, xtol=1e-15, rtol=1e-14, maxiter=500)
 
 
-class _Patch:
+class Patch:
     """The pieces of the Cartesian evaluation shared by the compliance and the steady elevation."""
 
     def __init__(self, omega, length, beam, speed, depth, g, n_gauss, refine, cutoff):
@@ -248,7 +248,7 @@ class _Patch:
         self.L = float(length)
         self.B = float(beam)
         self.U = float(speed)
-        self.water = _Water(depth, g)
+        self.water = Water(depth, g)
         self.n = int(n_gauss)
         self.refine = float(refine)
         self.cutoff = float(cutoff)
@@ -393,12 +393,12 @@ class _Patch:
         return kept, dropped, A
 
 
-def _patch_compliance(omega, length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, n_gauss=8,
-                      refine=1.0, cutoff=1.0):
+def patch_compliance_diagnostics(omega, length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *,
+                                 n_gauss=8, refine=1.0, cutoff=1.0):
     """The compliance C_w [m^3/Pa] and diagnostics: a dict with C, P_total and P_pressure (mean powers per
     |p_hat|^2 [W/Pa^2]: total, and through the volume change -(w/2) Im C), tail (the part of C from
     |a| > A), A, the singular points, the number of outer nodes."""
-    pt = _Patch(omega, length, beam, speed, depth, g, n_gauss, refine, cutoff)
+    pt = Patch(omega, length, beam, speed, depth, g, n_gauss, refine, cutoff)
     L, B, U, w = pt.L, pt.B, pt.U, pt.w
     kept, dropped, A = pt.a_range()
     sides = [1.0] if U == 0.0 else [-1.0, 1.0]
@@ -472,8 +472,8 @@ def patch_compliance_reference(omega, length, beam, speed, depth=math.inf, rho=1
         raise ValueError("omega must be > 0")
     if speed < 0.0 or length <= 0.0 or beam <= 0.0:
         raise ValueError("need speed >= 0, length > 0, beam > 0")
-    return _patch_compliance(omega, length, beam, speed, depth, rho, g, n_gauss=n_gauss, refine=refine,
-                             cutoff=cutoff)["C"]
+    return patch_compliance_diagnostics(omega, length, beam, speed, depth, rho, g, n_gauss=n_gauss, refine=refine,
+                                        cutoff=cutoff)["C"]
 
 
 def patch_radiated_power_reference(omega, length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *,
@@ -484,8 +484,8 @@ def patch_radiated_power_reference(omega, length, beam, speed, depth=math.inf, r
     the mean added drag of the oscillation); P_pressure = -(w/2) Im C_w is the work through the volume
     change alone. Equal at U = 0. Same quadrature as `patch_compliance_reference` (the part |a| > A is not
     included in P_total)."""
-    d = _patch_compliance(omega, length, beam, speed, depth, rho, g, n_gauss=n_gauss, refine=refine,
-                          cutoff=cutoff)
+    d = patch_compliance_diagnostics(omega, length, beam, speed, depth, rho, g, n_gauss=n_gauss, refine=refine,
+                                     cutoff=cutoff)
     return d["P_total"], d["P_pressure"]
 
 
@@ -501,7 +501,7 @@ def strip_compliance_2d_reference(omega, length, speed, depth=math.inf, rho=1025
     the roots beyond 600/L are left out (their neighbourhood |a| > a_x/2 dropped, relative error
     ~ 2/(pi L a_x))."""
     w, L, U = float(omega), float(length), float(speed)
-    water = _Water(depth, g)
+    water = Water(depth, g)
     roots = _singular_points(w, U, water)
     a_lim = 600.0 / L
     kept = [c for c in roots if abs(c) <= a_lim]
@@ -605,7 +605,7 @@ def patch_steady_elevation_reference(x, length, beam, speed, rho=1025.0, g=9.81,
     the part a > A by J0 ~ 2 pi B g/(g - U^2 a) + Delta (A/a)^2 with scipy's QAWF. Consistency:
     R = p0^2 B (zeta_bar(L/2) - zeta_bar(-L/2))/p0 is Havelock's resistance."""
     xs = np.atleast_1d(np.asarray(x, dtype=float))
-    pt = _Patch(0.0, length, beam, speed, math.inf, g, n_gauss, refine, cutoff)
+    pt = Patch(0.0, length, beam, speed, math.inf, g, n_gauss, refine, cutoff)
     L, B = pt.L, pt.B
     kept, _, A = pt.a_range()
     sing = [0.0] + [c for c in kept if c > 0.0]
@@ -659,7 +659,7 @@ def patch_elevation_reference(x, omega, length, beam, speed, depth=math.inf, rho
     xs = np.atleast_1d(np.asarray(x, dtype=float))
     if not omega > 0.0:
         raise ValueError("omega must be > 0")
-    pt = _Patch(omega, length, beam, speed, depth, g, n_gauss, refine, cutoff)
+    pt = Patch(omega, length, beam, speed, depth, g, n_gauss, refine, cutoff)
     L, B, U = pt.L, pt.B, pt.U
     kept, _, A = pt.a_range()
     freq = 0.5 * L + float(np.max(np.abs(xs)))

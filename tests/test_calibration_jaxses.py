@@ -249,20 +249,20 @@ def test_free_sets_are_made_about_a_stable_equilibrium(name):
 def test_failed_conditions_are_dropped_by_name():
     """A condition whose model output is not finite (a stopped nonlinear run) loses all its rows, is named in
     the sidecar list with its reason, and leaves the noise scale of the other rows finite; a matrix where
-    nothing is finite is refused (calibration.make_datasets._drop_failed_conditions)."""
+    nothing is finite is refused (calibration.make_datasets.drop_failed_conditions)."""
     import dataclasses
 
-    from calibration.make_datasets import _drop_failed_conditions, _template_rows
+    from calibration.make_datasets import drop_failed_conditions, template_rows
     from calibration.tankdata import TankData
 
     spec = dataclasses.replace(DATASETS["dutses_captive"], omega=(2.0, 3.0), levels=(0.01, 0.02), model="nonlinear")
-    template = TankData.from_rows(_template_rows(spec, 3.72))
+    template = TankData.from_rows(template_rows(spec, 3.72))
     p = np.ones(len(template), complex)
     stopped = (template.omega == 2.0) & (template.amplitude == 0.02)
     p[np.nonzero(stopped)[0][1]] = np.nan  # one quantity of the run is enough to drop the condition
-    kept, pk, dropped = _drop_failed_conditions(spec, template, p)
+    kept, pk, dropped = drop_failed_conditions(spec, template, p)
     assert len(kept) == len(template) - stopped.sum() and np.all(np.isfinite(pk))
     assert [(d["omega"], d["amplitude"]) for d in dropped] == [(2.0, 0.02)]
     assert "no finite result" in dropped[0]["reason"]
     with pytest.raises(RuntimeError, match="no finite result at any condition"):
-        _drop_failed_conditions(spec, template, np.full(len(template), np.nan + 0j))
+        drop_failed_conditions(spec, template, np.full(len(template), np.nan + 0j))

@@ -32,7 +32,7 @@ def _imag_polar(w, L, B, U, depth=math.inf, rho=1025.0, g=G):
     D(k) = G(k) - (w - U k cos)^2, at the roots k_j: at U = 0 k0 (any depth); at U > 0 (deep water) the
     positive roots q = sqrt(k) of U c q^2 + sqrt(g) q - w = 0 (sigma > 0) and U c q^2 - sqrt(g) q - w = 0
     (sigma < 0), c = cos(theta)."""
-    water = ref._Water(depth, g)
+    water = ref.Water(depth, g)
     assert U == 0.0 or water.deep
     sg = math.sqrt(g)
     k_cap = 4000.0 / min(L, B)
@@ -142,7 +142,7 @@ def test_energy_sign():
     times the mean added drag) is > 0 and -(w/2) Im C_w is its part through the volume change."""
     for p in (HYDROSES, DUTSES):
         for w in (0.6, 3.0) if p is HYDROSES else (5.0, 18.0):
-            d = ref._patch_compliance(w, **dict(p, speed=0.0))
+            d = ref.patch_compliance_diagnostics(w, **dict(p, speed=0.0))
             c, pt, pp = d["C"], d["P_total"], d["P_pressure"]
             print(f"\nU=0 w={w}: Im C/st = {c.imag / _static(p):.6f}, P_total = {pt:.4e}, "
                   f"-(w/2)Im C = {-0.5 * w * c.imag:.4e}")
@@ -150,7 +150,7 @@ def test_energy_sign():
             assert abs(pt - (-0.5 * w * c.imag)) < 1e-6 * pt
             assert abs(pp - pt) < 1e-6 * pt
     for w in (0.6, 3.0):
-        d = ref._patch_compliance(w, **HYDROSES)
+        d = ref.patch_compliance_diagnostics(w, **HYDROSES)
         pt, pp = d["P_total"], d["P_pressure"]
         print(f"\nHYDROSES U=23.15 w={w}: P_total = {pt:.4e} W/Pa^2, -(w/2) Im C = {pp:.4e} "
               f"(= {-0.5 * w * d['C'].imag:.4e})")

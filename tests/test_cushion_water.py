@@ -176,7 +176,7 @@ def edge_elevation_reference(omega, x, length, beam, speed, depth, rho, g=G):
     compliance with the outer weight Ha(a) e^{i a x} in place of Ha(a)^2:
 
         zeta_bar(x)/p_hat = -(1/(4 pi^2 rho g B)) int Ha(a) e^{i a x} J(a) da,
-        J(a) = int Hb(b)^2 G/(G - (w - U a - i0)^2) db   (ref._Patch.inner),
+        J(a) = int Hb(b)^2 G/(G - (w - U a - i0)^2) db   (ref.Patch.inner),
 
     the a-range beyond the cut-off A closed with J ~ 2 pi B F(a, 0) + Delta (A/a)^2 (Delta matched on the
     last period) by QAWF sine and cosine transforms. U = 0: a > 0 only, Ha cos(a x), twice."""
@@ -184,7 +184,7 @@ def edge_elevation_reference(omega, x, length, beam, speed, depth, rho, g=G):
 
     import cushion_patch_reference as ref
 
-    pt = ref._Patch(omega, length, beam, speed, depth, g, 8, 1.0, 1.0)
+    pt = ref.Patch(omega, length, beam, speed, depth, g, 8, 1.0, 1.0)
     L, B, U = pt.L, pt.B, pt.U
     kept, dropped, A = pt.a_range()
     assert not dropped

@@ -39,7 +39,7 @@ from ._rankine import (
 )
 
 _DOFS = ("heave", "pitch")
-_COND_LIMIT = 1e7
+COND_LIMIT = 1e7
 
 
 def _gen_normals(c, n, dofs):
@@ -437,7 +437,7 @@ def _solve_patch(om, speed, depth, rho, g, free_surface, panels_per_wavelength, 
         out = jax.tree_util.tree_map(np.asarray, out)
         res.append(_cushion_outputs(fs, out["zeta"].T, (xf, xa)) | dict(cond=float(out["cond"])))
         c = res[-1]["cond"]
-        if c > _COND_LIMIT or not np.isfinite(c):
+        if c > COND_LIMIT or not np.isfinite(c):
             warnings.warn(f"omega = {w:.4g} rad/s: the patch's panel system is near-singular (condition"
                           f" estimate {c:.3g}); results there are unreliable", RuntimeWarning, stacklevel=3)
     ds = xr.Dataset(coords=dict(omega=("omega", om, {"units": "rad/s", "long_name": "encounter frequency"})))
@@ -611,7 +611,7 @@ def solve(mesh: Mesh | None, omega, speed: float = 0.0, depth: float = math.inf,
         res.append(out)
         fs_used = fs
         c = float(out["cond"])
-        if c > _COND_LIMIT or not np.isfinite(c):
+        if c > COND_LIMIT or not np.isfinite(c):
             warnings.warn(
                 f"omega = {w:.4g} rad/s: the panel system is near-singular (condition estimate"
                 f" {c:.3g}); this is probably an irregular frequency of the hull, results there"

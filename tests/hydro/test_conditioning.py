@@ -21,7 +21,7 @@ def test_condition_estimate_bounds():
 
 
 def test_near_singular_warns(monkeypatch):
-    monkeypatch.setattr(_solve, "_COND_LIMIT", 1.0)
+    monkeypatch.setattr(_solve, "COND_LIMIT", 1.0)
     m = H.barge(2.0, 1.0, 0.5, nx=4, ny=2, nz=1)
     fs = H.free_surface_grid(m, 4.0, panels_per_wavelength=4, n_wavelengths=1.0, beach_wavelengths=0.5,
                              min_extent=0.5)
