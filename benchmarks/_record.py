@@ -5,7 +5,7 @@ and CPU count), "jax" (version), "load_start" and "load_end" (the 1, 5 and 15 mi
 run began and ended: timings are only comparable between quiet runs), "args" (the command-line arguments)
 and the benchmark's own figures as further keys (times in seconds unless the key says otherwise), the format
 benchmarks/bench_cushion_water.py writes. benchmarks/README.md describes each benchmark's figures.
-Checked by tests/test_benchmarks.py.
+`best_time` is the timing loop the scripts share. Checked by tests/test_benchmarks.py.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import datetime
 import json
 import os
 import platform
+import time
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results.jsonl"
@@ -22,6 +23,16 @@ RESULTS = Path(__file__).resolve().parent / "results.jsonl"
 def load_average() -> list[float]:
     """The 1, 5 and 15 minute load averages, rounded to 0.01."""
     return [round(x, 2) for x in os.getloadavg()]
+
+
+def best_time(f, repeat):
+    """(best wall time [s], last result) of `repeat` calls of f()."""
+    ts, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = f()
+        ts.append(time.perf_counter() - t0)
+    return min(ts), out
 
 
 def append_record(benchmark: str, args, figures: dict, load_start, path=None) -> dict:

@@ -41,7 +41,7 @@ from jaxses.hydro._rankine import FAR_RATIO, lu_solve_implicit  # noqa: E402
 from jaxses.hydro._solve import influence, influence_near  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _record import append_record, load_average  # noqa: E402
+from _record import append_record, best_time, load_average  # noqa: E402
 
 RHO, G = 1025.0, 9.81
 HULME = {0.5: (0.5861, 0.3391), 1.0: (0.4284, 0.2484), 2.0: (0.3884, 0.1031)}
@@ -51,16 +51,6 @@ CAPY_MESHES = [(8, 24), (12, 32), (16, 32), (24, 32), (24, 48), (32, 48), (32, 6
 
 def _load():
     return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
-
-
-def _best(f, repeat):
-    """(best wall time [s], result) of `repeat` calls of f()."""
-    ts, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = f()
-        ts.append(time.perf_counter() - t0)
-    return min(ts), out
 
 
 def _problem(n_target):
@@ -86,23 +76,23 @@ def bench_sizes(sizes, repeat=2, dense=True):
     rows = []
     for n in sizes:
         half, fs = _problem(n)
-        tn, near = _best(lambda: influence_near(half.vertices, fs.vertices), repeat)
+        tn, near = best_time(lambda: influence_near(half.vertices, fs.vertices), repeat)
         npairs = sum(int(x[2].sum()) for x in near)
         nimg = half.n_panels * 4 + fs.n_panels * 2          # source images per collocation point
         t0 = time.perf_counter()
         jax.block_until_ready(asm(half.vertices, fs.vertices, near))
         tc = time.perf_counter() - t0
-        ta, (S, Dn, _) = _best(lambda: jax.block_until_ready(asm(half.vertices, fs.vertices, near)), repeat)
+        ta, (S, Dn, _) = best_time(lambda: jax.block_until_ready(asm(half.vertices, fs.vertices, near)), repeat)
         ta0 = float("nan")
         if dense:
             jax.block_until_ready(asm0(half.vertices, fs.vertices))
-            ta0, _ = _best(lambda: jax.block_until_ready(asm0(half.vertices, fs.vertices)), 1)
+            ta0, _ = best_time(lambda: jax.block_until_ready(asm0(half.vertices, fs.vertices)), 1)
         A = (Dn + 1j * 1e-3 * S).astype(complex)
         B = jnp.ones((A.shape[0], 4), complex)
         jax.block_until_ready(sol(A, B))
-        ts, _ = _best(lambda: jax.block_until_ready(sol(A, B)), repeat)
+        ts, _ = best_time(lambda: jax.block_until_ready(sol(A, B)), repeat)
         An, Bn = np.asarray(A), np.asarray(B)
-        tl, _ = _best(lambda: np.linalg.solve(An, Bn), repeat)
+        tl, _ = best_time(lambda: np.linalg.solve(An, Bn), repeat)
         N = A.shape[0]
         tot = tn + ta
         print(f"{N:>6} {tn:>9.3f} {ta:>9.3f} {ta0:>10.3f} {ts:>7.3f} {tl:>10.3f} {ts / tl:>9.2f}"
@@ -161,7 +151,7 @@ def bench_hulme(K, skip_capytaine, repeat=2, tol=0.01):
         t0 = time.perf_counter()
         _jaxses_once(m, w)
         t1 = time.perf_counter() - t0
-        t, ab = _best(lambda: _jaxses_once(m, w), repeat)
+        t, ab = best_time(lambda: _jaxses_once(m, w), repeat)
         ea, eb = _hulme_err(ab, K)
         ok = abs(ea) < tol and abs(eb) < tol
         N = m.half().n_panels + H.free_surface_grid(m, w).n_panels

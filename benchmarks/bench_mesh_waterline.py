@@ -25,17 +25,7 @@ import jax
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _record import append_record, load_average  # noqa: E402
-
-
-def best(f, repeat):
-    """The best wall time [s] of ``repeat`` calls of f() and the last result."""
-    t, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = f()
-        t.append(time.perf_counter() - t0)
-    return min(t), out
+from _record import append_record, best_time, load_average  # noqa: E402
 
 
 def main(argv=None):
@@ -56,9 +46,9 @@ def main(argv=None):
     v = np.asarray(hull.vertices)
     kw = dict(panels_per_wavelength=args.panels_per_wavelength, n_wavelengths=1.5, beach_wavelengths=1.0,
               speed=args.speed, cushion="between")
-    t_wl, _ = best(lambda: H.waterplane_from_waterline(H.waterline_loops(v), polar=args.speed == 0),
-                   args.repeat)
-    t_grid, fs = best(lambda: H.free_surface_grid(hull, args.omega, **kw), args.repeat)
+    t_wl, _ = best_time(lambda: H.waterplane_from_waterline(H.waterline_loops(v), polar=args.speed == 0),
+                        args.repeat)
+    t_grid, fs = best_time(lambda: H.free_surface_grid(hull, args.omega, **kw), args.repeat)
 
     def one_solve():
         return H.solve(hull, [args.omega], speed=args.speed, free_surface=fs)
@@ -66,7 +56,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     one_solve()
     t_cold = time.perf_counter() - t0
-    t_warm, _ = best(one_solve, max(1, args.repeat - 1))
+    t_warm, _ = best_time(one_solve, max(1, args.repeat - 1))
     ratio = t_grid / t_warm
     fig = {"hull_panels": int(hull.n_panels), "hull_panels_half": int(hull.half().n_panels),
            "free_surface_panels": int(fs.n_panels), "t_waterline_s": round(t_wl, 4),

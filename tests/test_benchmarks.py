@@ -35,6 +35,12 @@ def test_append_record_writes_one_json_line_per_run(tmp_path):
         _record.append_record("demo", {}, {"bad": object()}, load, path=tmp_path / "other.jsonl")
 
 
+def test_best_time_is_the_fastest_of_repeat_calls_and_returns_the_last_result():
+    calls = []
+    t, out = _record.best_time(lambda: calls.append(len(calls)) or len(calls), 3)
+    assert calls == [0, 1, 2] and out == 3 and 0.0 <= t < 1.0
+
+
 @pytest.mark.parametrize("script, option", [("bench_calibration.py", "--optimizers"),
                                             ("bench_simulator.py", "--baseline-conditions"),
                                             ("bench_hydro.py", "--skip-capytaine"),
