@@ -20,8 +20,6 @@ position x gives -x F.
 
 from __future__ import annotations
 
-from typing import Optional
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -87,13 +85,18 @@ class Forcing(eqx.Module):
     mode (static): "free" (heave, pitch free), "captive" (held at `hold` = (eta3, eta5)), "forced".
     bag_guess: the stern-bag solution at the calm equilibrium (Equilibrium.bag_solution) to warm-start
     the bag solve at every right-hand-side evaluation, or None (full continuation solve each time).
+    seal_water_offset (2, 2) [m; m/s]: an imposed extra water elevation (row 0) and its rate (row 1) at
+    the bow (column 0) and stern (column 1) seal lines, added to the dynamic water's own (zeros; only
+    read with cushion.free_surface = "dynamic"). The exact linear model differentiates with respect to
+    it to couple the water's exact seal-line response (jaxses.linear).
     """
 
     wave: RegularWave
     hold: jax.Array
     motion_amplitude: jax.Array
     omega_forced: jax.Array
-    bag_guess: Optional[jax.Array] = None
+    bag_guess: jax.Array | None = None
+    seal_water_offset: jax.Array | None = None
     mode: str = eqx.field(static=True, default="free")
 
     @property
@@ -176,26 +179,61 @@ def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading
                    motion_amplitude=jnp.zeros((2, 2)) if motion_amplitude is None
                    else _real_pair(motion_amplitude),
                    omega_forced=jnp.asarray(1.0 if omega_forced is None else omega_forced, float),
-                   bag_guess=bag_guess, mode=mode)
+                   bag_guess=bag_guess, seal_water_offset=jnp.zeros((2, 2)), mode=mode)
 
 
 # ----------------------------------------------------------------------------------------------------
 # Seals and volumes
 
 
-def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None):
+def seal_water_own(vessel: Vessel, p_c, water_memory):
+    """The water's own elevation at the bow and stern seal lines (2,) [m] due to the cushion pressure p_c
+    [Pa] (docs/design.md 3.2.1), on which the seals ride: with dynamic water zeta_e = water_memory +
+    edge_instantaneous p_c, from its memory part water_memory = edge_C x_water (+ any imposed offset) [m];
+    with the static surface -p_c/(2 rho_w g) at both (the mean of the static depression's two sides at an
+    edge, the dynamic water's limit at U = 0, omega -> 0); zeros with rigid water."""
+    if vessel.cushion.free_surface == "static":
+        env = vessel.environment
+        return jnp.full(2, -0.5 * p_c / (env.rho_water * env.g))
+    if water_memory is None:
+        return jnp.zeros(2)
+    return water_memory + vessel.cushion.water.edge_instantaneous * p_c
+
+
+def water_line_memory(vessel: Vessel, layout: StateLayout, forcing: Forcing, y):
+    """(m, m') [m, m/s] (2,) each: the memory part of the dynamic water's own elevation at the bow and
+    stern seal lines, m = edge_C x_water + forcing.seal_water_offset[0], and its rate
+    m' = edge_C (A_w x_water + B_w p_c) + seal_water_offset[1] (docs/design.md 3.2.1); (None, None)
+    without dynamic water. The seals ride on incident wave + m + edge_instantaneous p_c."""
+    if not layout.n_water:
+        return None, None
+    from .cushion_water import water_state_derivative
+
+    water = vessel.cushion.water
+    x_w = layout.water_states(y)
+    off = jnp.zeros((2, 2)) if forcing.seal_water_offset is None else forcing.seal_water_offset
+    rate = water.edge_C @ water_state_derivative(water, x_w, y[I_PC])
+    return water.edge_C @ x_w + off[0], rate + off[1]
+
+
+def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None,
+                water_memory=None):
     """Bow finger seal and stern bag responses at displacement q = (eta3, eta5), pressures p = (p_c, p_s).
     bag_guess (N_UNKNOWNS = 9,): scaled bag unknowns of a nearby state to warm-start the bag Newton solve with
-    bag_iterations iterations (jaxses.seals.stern_bag.stern_bag_response)."""
+    bag_iterations iterations (jaxses.seals.stern_bag.stern_bag_response). The seals' water lines are the
+    incident wave's height and slope at the attachments (docs/design.md 3.4) plus, with dynamic water, the
+    water's own seal-line elevation `seal_water_own(vessel, p_c, water_memory)` (its height only; water_memory
+    from `water_line_memory`; the static surface's depression needs none)."""
     xb, xs = vessel.bow_seal.x_attach, vessel.stern_seal.x_front
-    bow = bow_seal_response(vessel.bow_seal, q[0], q[1], p[0], wave.elevation(xb, t), wave.slope(xb, t),
-                            vessel.cushion.beam, vessel.leakage.gap_smoothing)
-    bag = stern_bag_response(vessel.stern_seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t),
+    own = seal_water_own(vessel, p[0], water_memory)
+    bow = bow_seal_response(vessel.bow_seal, q[0], q[1], p[0], wave.elevation(xb, t) + own[0],
+                            wave.slope(xb, t), vessel.cushion.beam, vessel.leakage.gap_smoothing)
+    bag = stern_bag_response(vessel.stern_seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t) + own[1],
                              wave.slope(xs, t), vessel.cushion.beam, guess=bag_guess, iterations=bag_iterations)
     return bow, bag
 
 
-def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_guess=None):
+def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_guess=None, water_memory=None):
     """(V_c, V_s) [m^3] (docs/design.md 3.2).
 
     V_c = B_c int_{x_s}^{x_b} (z_d + eta3 - x eta5 - zeta_in) dx - B_c (A_bow + A_bag) + C_d p_c
@@ -204,9 +242,9 @@ def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_g
     cushion prism, C_d the diaphragm compliance, and the last term only for the quasi-static free-surface
     model. With dynamic water the instantaneous part D p_c of its response is included here (the memory
     part C_w x_water, which depends on the state, is added by `rhs_terms`). `seals` = (bow, bag) responses
-    if already solved at (q, p, t).
+    if already solved at (q, p, t) (else solved here, on the water lines of `seal_states` with water_memory).
     """
-    bow, bag = seal_states(vessel, q, p, t, wave, bag_guess) if seals is None else seals
+    bow, bag = seal_states(vessel, q, p, t, wave, bag_guess, water_memory=water_memory) if seals is None else seals
     B, xs, xb = vessel.cushion.beam, vessel.x_stern, vessel.x_bow
     L = xb - xs
     xc = 0.5 * (xs + xb)
@@ -220,17 +258,22 @@ def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_g
     return jnp.stack([v_c, bag.volume])
 
 
-def volumes_and_derivatives(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None):
+def volumes_and_derivatives(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None,
+                            water_memory=None, water_memory_rate=None):
     """Volumes (2,), their Jacobian d(V_c, V_s)/d(eta3, eta5, p_c, p_s, t) (2, 5), the seal responses and
     the Jacobian of the bag's scaled unknowns d u_bag/d(eta3, eta5, p_c, p_s, t) (9, 5), from ONE seal
-    solve (forward mode through the implicit seal solutions)."""
+    solve (forward mode through the implicit seal solutions). With dynamic water (water_memory and its
+    rate water_memory_rate from `water_line_memory`) both Jacobians get a sixth column: the derivative
+    along the seal lines' moving water memory, dV/dm m' (the water part of dV/dt at fixed q, p, t)."""
+    moving = water_memory is not None
 
     def fn(z):
-        seals = seal_states(vessel, z[:2], z[2:4], z[4], wave, bag_guess, bag_iterations)
+        mem = water_memory + z[5] * water_memory_rate if moving else None
+        seals = seal_states(vessel, z[:2], z[2:4], z[4], wave, bag_guess, bag_iterations, mem)
         vol = plenum_volumes(vessel, z[:2], z[2:4], z[4], wave, seals)
         return jnp.concatenate([vol, seals[1].solution]), seals
 
-    z = jnp.concatenate([q, p, jnp.atleast_1d(t)])
+    z = jnp.concatenate([q, p, jnp.atleast_1d(t)] + ([jnp.zeros(1)] if moving else []))
     jac, seals = jax.jacfwd(fn, has_aux=True)(z)
     return plenum_volumes(vessel, q, p, t, wave, seals), jac[:2], seals, jac[2:]
 
@@ -243,8 +286,9 @@ class Diagnostics(eqx.Module):
     opposite sign. Resistance terms (docs/design.md 3.6; `resistance_terms`), all [N], + = drag:
     r_cushion: p_c B_c (zeta_b - zeta_s) (paper eq. 4) with the total water elevation where the cushion
     air meets the water; r_momentum: the momentum flux of the leaking air and of the fans' intake;
-    r_seals: -F_x,stern - F_x,bow - p_c A_d eta5 (paper eq. 6); r_cushion_water, r_gap, r_bag: the terms
-    of r_seals = r_cushion - r_cushion_water + r_gap + r_bag. zeta_seal (2,) [m]: the total water
+    r_seals: -F_x,stern - F_x,bow - p_c A_d eta5 (paper eq. 6); r_gap, r_bag: the terms of
+    r_seals = r_cushion + r_gap + r_bag; r_cushion_water: the part of r_cushion from the water's own
+    seal-line elevations (dynamic water). zeta_seal (2,) [m]: the total water
     elevation at the bow and stern contact points, x_seal (2,) [m] their abscissae.
     gap_bow, gap_stern [m] (smoothed); q_leak_bow, q_leak_stern, q_bag_to_cushion, q_fan_cushion,
     q_fan_bag [m^3/s]; volumes (2,) [m^3]; bag_converged (bool).
@@ -279,7 +323,8 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     equilibrium (one seal solve). A dict: q, v (2,) displacement and velocity [m, rad; m/s, rad/s]; p (2,)
     plenum pressures [Pa]; bow, bag the seal responses; vol (2,) plenum volumes [m^3] (with the water's
     memory part), dvol their derivatives and dsol the bag solution's (only with_volume_derivatives, else
-    None); flows [m^3/s] q_fc, q_fs (fans), q_bow, q_stern (leakage), q_sc (bag to cushion); gap_b, gap_s
+    None; `volumes_and_derivatives`); seal_water (2,) [m] the dynamic water's own elevation at the bow and
+    stern seal lines, on which the seals ride (zeros for rigid or static water); flows [m^3/s] q_fc, q_fs (fans), q_bow, q_stern (leakage), q_sc (bag to cushion); gap_b, gap_s
     smoothed seal gaps [m]; forces (2,) = (F_z [N], M_y [N m]) on the vessel (docs/design.md 3.1-3.4).
     bag_guess overrides forcing.bag_guess (a guess carried along the trajectory, see rhs_with_bag_guess)."""
     env, lk = vessel.environment, vessel.leakage
@@ -288,10 +333,12 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     p = y[jnp.array([I_PC, I_PS])]
     guess = forcing.bag_guess if bag_guess is None else bag_guess
     dsol = None
+    mem, mem_rate = water_line_memory(vessel, layout, forcing, y)
     if with_volume_derivatives:
-        vol, dvol, (bow, bag), dsol = volumes_and_derivatives(vessel, q, p, t, wave, guess, bag_iterations)
+        vol, dvol, (bow, bag), dsol = volumes_and_derivatives(vessel, q, p, t, wave, guess, bag_iterations,
+                                                              mem, mem_rate)
     else:
-        bow, bag = seal_states(vessel, q, p, t, wave, guess, bag_iterations)
+        bow, bag = seal_states(vessel, q, p, t, wave, guess, bag_iterations, mem)
         vol = plenum_volumes(vessel, q, p, t, wave, (bow, bag))
         dvol = None
     if layout.n_water:
@@ -324,8 +371,9 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     fz = -weight + f_hs + f_exc + f_cush + bow.Fz + bag.Fz
     my = m_grav + m_hs + m_exc + m_cush + bow.My + bag.My
     forces = jnp.stack([fz, my])
-    return dict(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol, q_fc=q_fc, q_fs=q_fs, q_bow=q_bow, q_stern=q_stern,
-                q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
+    return dict(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol,
+                seal_water=seal_water_own(vessel, p[0], mem), q_fc=q_fc, q_fs=q_fs, q_bow=q_bow,
+                q_stern=q_stern, q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
 
 
 def deck_pressure_load(vessel: Vessel, p_c, pitch):
@@ -405,7 +453,7 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
 
     # Plenums (docs/design.md 3.2): solve the 2x2 system for (p_c', p_s').
     dvol = ev["dvol"]
-    dvol_motion = dvol[:, :2] @ v + dvol[:, 4]
+    dvol_motion = dvol[:, :2] @ v + jnp.sum(dvol[:, 4:], axis=1)   # t, and the seal lines' water memory
     if layout.n_water:
         from .cushion_water import water_memory_rate
 
@@ -424,7 +472,8 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
         from .cushion_water import water_state_derivative
 
         parts.append(water_state_derivative(vessel.cushion.water, layout.water_states(y), p[0]))
-    du = ev["dsol"] @ jnp.concatenate([v, dp, jnp.ones(1)])
+    dsol = ev["dsol"]
+    du = dsol @ jnp.concatenate([v, dp, jnp.ones(dsol.shape[1] - 4)])
     return jnp.concatenate(parts), du, ev["bag"].solution
 
 
@@ -492,19 +541,21 @@ def resistance_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y
     r_cushion = p_c B_c (zeta_b - zeta_s)                                               (paper eq. 4)
         zeta_b = z_w,b(x_E) + zeta_e,b,  zeta_s = z_w,s(x_L) + zeta_e,s: the total water elevation where
         the cushion air meets the water, x_E the bow plate's effective lower end (the finger tip, or where
-        the fingers meet the water), x_L the bag's water point (`bag_water_point`); z_w the seals' water
-        lines (the incident wave about each attachment, docs/design.md 3.4) and zeta_e the water's own
-        response to p_c at the bow and stern seal lines (dynamic water, docs/design.md 3.2.1, steady
-        cushion wave included; the rigid and static surfaces add nothing to the difference);
+        the fingers meet the water), x_L the bag's water point (`bag_water_point`); z_w + zeta_e the seals'
+        water lines: z_w the incident wave about each attachment (docs/design.md 3.4) and zeta_e the
+        water's own response to p_c at the bow and stern seal lines (`seal_water_own`: dynamic water,
+        docs/design.md 3.2.1, steady cushion wave included; the same -p_c/(2 rho_w g) at both for the
+        static surface, zero for the rigid one);
     r_momentum = rho_a (v Q_leak,bow - v Q_leak,stern + U (Q_fan,c + Q_fan,s)),  v = sqrt(2/rho_a)
         ssqrt(p_c): the forward jet under the bow seal and the aft one under the stern seal, and the
         intake of still air by the fans (ram drag); the cushion air's momentum balance gives the force on
         the vessel as r_cushion + r_momentum;
     r_seals = -F_x,stern,connection - F_x,bow - p_c A_c eta5                            (paper eq. 6)
-    and the exact decomposition r_seals = r_cushion - r_cushion_water + r_gap + r_bag:
-    r_cushion_water = p_c B_c (zeta_e,b - zeta_e,s): the part of r_cushion from the water's own waves,
-        which the seals do not ride on (their water lines are the incident wave only);
-    r_gap = p_c B_c [(z_E - z_w,b(x_E)) - (z_J - z_w,s(x_L)) + (z_front - z_attach)]: the cushion pressure
+    and the exact decomposition r_seals = r_cushion + r_gap + r_bag (the seals ride on the water lines
+    that eq. 4 uses, so nothing else enters):
+    r_cushion_water = p_c B_c (zeta_e,b - zeta_e,s): the part of r_cushion from the water's own waves
+        (a part of r_cushion, not a further term);
+    r_gap = p_c B_c [(z_E - zeta_b(x_E)) - (z_J - zeta_s(x_L)) + (z_front - z_attach)]: the cushion pressure
         on the faces of the model's cushion that belong to no body: below the bow plate's end (the leakage
         gap when the fingers clear the water) and between the bag's web junction J (where the front span,
         the only bag surface the model loads with p_c, ends) and the water at x_L (the aft lobe there has
@@ -521,18 +572,15 @@ def resistance_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y
     B = vessel.cushion.beam
     xb = vessel.bow_seal.x_attach
 
+    ze = ev["seal_water"]
+
     def bow_line(x):
-        return wave.elevation(xb, t) + wave.slope(xb, t) * (x - xb)
+        # the bow seal's water line (`seal_states`): incident wave about the attachment + the water's own
+        return wave.elevation(xb, t) + ze[0] + wave.slope(xb, t) * (x - xb)
 
     x_l, _ = bag_water_point(vessel, bag)
-    line_s = bag.water_height + bag.water_slope * (x_l - bag.x_ref)
-    if layout.n_water:
-        from .cushion_water import water_edge_elevation
-
-        ze = water_edge_elevation(vessel.cushion.water, layout.water_states(y), p_c)
-    else:
-        ze = jnp.zeros(2)
-    zeta = jnp.stack([bow_line(bow.x_end) + ze[0], line_s + ze[1]])
+    line_s = bag.water_height + bag.water_slope * (x_l - bag.x_ref)   # the bag's (incident + own) line
+    zeta = jnp.stack([bow_line(bow.x_end), line_s])
     r_cushion = p_c * B * (zeta[0] - zeta[1])
     r_cw = p_c * B * (ze[0] - ze[1])
     step = vessel.stern_seal.z_front - vessel.bow_seal.z_attach

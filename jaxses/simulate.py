@@ -53,11 +53,20 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .dynamics import I_PC, I_PS, Diagnostics, diagnostics, layout_of, rhs, rhs_with_bag_guess, seal_states
+from .dynamics import (
+    I_PC,
+    I_PS,
+    Diagnostics,
+    diagnostics,
+    layout_of,
+    rhs,
+    rhs_with_bag_guess,
+    seal_states,
+    water_line_memory,
+)
 from .equilibrium import Equilibrium, equilibrium, state_at_rest
 from .linear import linear_state
 from .seals import STATUS_MESSAGES
-
 
 SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
 ADJOINTS = ("recursive", "forward")
@@ -175,8 +184,9 @@ def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
     """(u, converged): the stern-bag solution (scaled unknowns) at the initial state y0, t = 0.
 
     Continuation from the calm-water equilibrium, whose bag solution `eq.bag_solution` is known: in
-    `stages` equal steps s = 1/stages ... 1 the displacement, the pressures and the wave amplitude go
-    linearly from their equilibrium values (calm water) to those of y0, and each step runs `iterations`
+    `stages` equal steps s = 1/stages ... 1 the displacement, the pressures, the wave amplitude and the
+    dynamic water's seal-line memory (`jaxses.dynamics.water_line_memory`) go linearly from their
+    equilibrium values (calm water) to those of y0, and each step runs `iterations`
     warm-started Newton iterations (jaxses.seals.stern_bag.stern_bag_response(guess=, iterations=)) from
     the previous step's solution. One traced bag solve in a lax.fori_loop: far cheaper to compile than the
     from-scratch solve (geometric guess + continuation in water height + final Newton), with the same
@@ -189,12 +199,17 @@ def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
     p1 = y0[jnp.array([I_PC, I_PS])]
     q_eq, p_eq, u_eq = nodiff((eq.eta, eq.p, eq.bag_solution))
     wave = forcing.wave
+    layout = layout_of(vessel)
+    m1, _ = water_line_memory(vessel, layout, forcing, y0)
+    m_eq, _ = water_line_memory(vessel, layout, forcing, state_at_rest(vessel, q_eq, p_eq, layout))
 
     def stage(i, carry):
         u, _ = carry
         s = i / stages
         wave_s = eqx.tree_at(lambda w: w.amplitude, wave, s * wave.amplitude)
-        bag = seal_states(vessel, q_eq + s * (q1 - q_eq), p_eq + s * (p1 - p_eq), 0.0, wave_s, u, iterations)[1]
+        m_s = None if m1 is None else m_eq + s * (m1 - m_eq)
+        bag = seal_states(vessel, q_eq + s * (q1 - q_eq), p_eq + s * (p1 - p_eq), 0.0, wave_s, u, iterations,
+                          m_s)[1]
         return bag.solution, bag.converged
 
     return jax.lax.fori_loop(1, stages + 1, stage, (u_eq, jnp.asarray(False)))
@@ -255,7 +270,8 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     def bag_at(t, z):
         y = z[:n] * scale
         q, _ = forcing.motion(t, y)
-        return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its)[1]
+        mem, _ = water_line_memory(vessel, layout, forcing, y)
+        return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its, mem)[1]
 
     def at_end(s, z, args):
         # the final time [s] (the event time when a terminating event fires) and the bag's status there (as

@@ -44,7 +44,7 @@ class Response(eqx.Module):
     Means (docs/design.md 3.6; each resistance mean minus its calm-water value): added_resistance [N]
     (paper eq. 4 with the leakage and fan momentum: added_resistance_pressure + added_resistance_momentum),
     added_resistance_seal_forces [N] (eq. 6), added_resistance_terms (3,) [N] (those of r_cushion_water,
-    r_gap, r_bag: eq. 6 = added_resistance_pressure - [0] + [1] + [2]); sinkage [m] and trim [rad] (mean
+    r_gap, r_bag: eq. 6 = added_resistance_pressure + [1] + [2]; [0] is part of the pressure term); sinkage [m] and trim [rad] (mean
     motion minus the calm equilibrium), mean_cushion_pressure [Pa]. omega, omega_e [rad/s], k [rad/m],
     amplitude [m]. steady_state_change [-]: relative change of the heave/pressure first harmonic between
     the first and last analysed period. Status: solver_ok, finite, bag_ok, min_pc [Pa], t_min_pc [s],

@@ -8,8 +8,21 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxses.dynamics import (I_PC, I_PS, I_V3, I_V5, deck_pressure_load, layout_of, make_forcing, mass_matrix, rhs,
-                             rhs_with_bag_guess, seal_states)
+from jaxses.air import smooth_gap
+from jaxses.dynamics import (
+    I_PC,
+    I_PS,
+    I_V3,
+    I_V5,
+    deck_pressure_load,
+    layout_of,
+    make_forcing,
+    mass_matrix,
+    rhs,
+    rhs_with_bag_guess,
+    seal_states,
+    water_line_memory,
+)
 from jaxses.equilibrium import equilibrium, state_at_rest
 from jaxses.vessel_io import load_vessel
 
@@ -33,8 +46,11 @@ def test_bag_rate_is_the_derivative_of_the_bag_solution(hydroses_setup):
     t0 = 0.7
 
     def bag_solution(t, y):
+        # the bag on the water lines of the model: incident wave + the dynamic water's own seal-line
+        # elevation, whose memory moves with the water states along the trajectory
         q, _ = f.motion(t, y)
-        return seal_states(v, q, y[jnp.array([I_PC, I_PS])], t, f.wave, eq.bag_solution, 20)[1].solution
+        mem, _ = water_line_memory(v, layout, f, y)
+        return seal_states(v, q, y[jnp.array([I_PC, I_PS])], t, f.wave, eq.bag_solution, 20, mem)[1].solution
 
     u0 = jax.jit(bag_solution)(t0, y0)
     dy, du, _ = jax.jit(lambda t, y, u: rhs_with_bag_guess(t, y, args, u, 3))(t0, y0, u0)
@@ -195,7 +211,7 @@ STATES = [((0.0, 0.0), 0.0, (0.0, 0.0), 0.0), ((0.0, 0.0), 0.01, (0.0, 0.0), 0.0
 
 def test_resistance_decomposition_is_exact(dutses_setup):
     """Paper eq. 6 from the seal forces equals eq. 4 plus the named terms at any state (docs/design.md
-    3.6): r_seals = r_cushion - r_cushion_water + r_gap + r_bag, the x-force balance of the uniform
+    3.6): r_seals = r_cushion + r_gap + r_bag (the seals ride on eq. 4's water lines), the x-force balance of the uniform
     pressures on the model's cushion and bag boundaries. Within 1e-8 of p_c B_c z_d (the residue, 4e-10 N,
     is the bag model's 1e-10 p_ref tie-break bias on the front span's pressure jump); the states cover
     the bow fingers clear of and in the water and the bag clear of and on the water."""
@@ -206,7 +222,7 @@ def test_resistance_decomposition_is_exact(dutses_setup):
         y = state_at_rest(v, jnp.asarray(hold), eq.p + jnp.asarray(dp), layout)
         d = diag(jnp.asarray(t), y, jnp.asarray(hold), jnp.asarray(amp))
         assert bool(d.bag_converged)
-        total = d.r_cushion - d.r_cushion_water + d.r_gap + d.r_bag
+        total = d.r_cushion + d.r_gap + d.r_bag
         assert abs(float(d.r_seals - total)) < 1e-8 * scale, (hold, amp, float(d.r_seals), float(total))
         seen.add(("bow in water" if float(d.gap_bow) < 1e-3 else "bow clear",
                   "bag on water" if float(d.gap_stern) < 1e-9 else "bag clear"))
@@ -218,7 +234,8 @@ def test_seal_water_points(dutses_setup):
     """The points where the cushion air meets the water (jaxses.dynamics.bag_water_point, the bow plate's
     effective end): the bag's is the lowest point of its membrane polyline (jaxses.seals.stern_bag_shape,
     4 x 400 points) when clear of the water, and on the water line at the forward end of the aft flat in
-    contact; the total elevation there is the seal's water line plus the water's own seal-line elevation."""
+    contact; the total elevation there is the seal's water line: the incident wave plus the water's own
+    seal-line elevation (dynamic water), which the seals ride on."""
     from jaxses.cushion_water import water_edge_elevation
     from jaxses.dynamics import bag_water_point
     from jaxses.seals import stern_bag_shape
@@ -228,7 +245,11 @@ def test_seal_water_points(dutses_setup):
         hold_a, t_a = jnp.asarray(hold), jnp.asarray(t)
         y = state_at_rest(v, hold_a, eq.p + jnp.asarray(dp), layout)
         f = make_forcing(v, 5.0, amp, mode="captive", hold=hold_a, bag_guess=eq.bag_solution)
-        bow, bag = seal_states(v, hold_a, y[jnp.array([I_PC, I_PS])], t_a, f.wave, eq.bag_solution, 20)
+        mem, _ = water_line_memory(v, layout, f, y)
+        bow, bag = seal_states(v, hold_a, y[jnp.array([I_PC, I_PS])], t_a, f.wave, eq.bag_solution, 20, mem)
+        ze = water_edge_elevation(v.cushion.water, layout.water_states(y), y[I_PC])
+        line_s = float(f.wave.elevation(v.stern_seal.x_front, t_a) + ze[1])
+        assert abs(float(bag.water_height) - line_s) < 1e-12   # the bag rides on incident + own water
         x_l, z_l = (float(a) for a in bag_water_point(v, bag))
         height = z_l - float(bag.water_height + bag.water_slope * (x_l - bag.x_ref))
         shape = stern_bag_shape(v.stern_seal, bag, n=400)
@@ -241,12 +262,13 @@ def test_seal_water_points(dutses_setup):
             assert abs(height - float(bag.clearance)) < 1e-9
             assert abs(height - h_mem.min()) < 1e-7 and abs(x_l - mem[np.argmin(h_mem), 0]) < 2e-3
         d = diag(t_a, y, hold_a, jnp.asarray(amp))
-        ze = water_edge_elevation(v.cushion.water, layout.water_states(y), y[I_PC])
         np.testing.assert_allclose(np.asarray(d.x_seal), [float(bow.x_end), x_l], atol=1e-12)
         line_b = f.wave.elevation(v.bow_seal.x_attach, t_a) + f.wave.slope(v.bow_seal.x_attach, t_a) * (
             bow.x_end - v.bow_seal.x_attach)
-        np.testing.assert_allclose(np.asarray(d.zeta_seal), [float(line_b + ze[0]), z_l - height + float(ze[1])],
-                                   atol=1e-12)
+        np.testing.assert_allclose(np.asarray(d.zeta_seal), [float(line_b + ze[0]), z_l - height], atol=1e-12)
+        np.testing.assert_allclose([float(d.gap_bow), float(d.gap_stern)],
+                                   [float(smooth_gap(bow.clearance, v.leakage.gap_smoothing)),
+                                    float(smooth_gap(bag.clearance, v.leakage.gap_smoothing))], atol=1e-15)
 
 
 def test_calm_water_resistance_is_the_steady_cushion_wave(dutses_setup):
@@ -269,8 +291,8 @@ def test_calm_water_resistance_is_the_steady_cushion_wave(dutses_setup):
 @pytest.mark.slow
 def test_resistance_terms_in_a_captive_run(dutses_setup):
     """DUTSES captive in waves (A = 0.01 m, omega = 3 rad/s, dynamic water; docs/design.md 3.6): the
-    means of a run obey the decomposition, added_resistance_seal_forces = added_resistance_pressure -
-    terms[0] + terms[1] + terms[2] (within 1e-9 N: it holds at every sample), added_resistance =
+    means of a run obey the decomposition, added_resistance_seal_forces = added_resistance_pressure +
+    terms[1] + terms[2] (within 1e-9 N: it holds at every sample), added_resistance =
     pressure + momentum; and the simulated seal-line elevation difference of the water's states,
     r_cushion_water / (p_c B_c), is the exact transfer function's response to the simulated p_c: first
     harmonic Delta E(omega_e) p_c_hat and mean Delta E(0) mean(p_c), within 2 % of max |E| times |p_c|
@@ -289,7 +311,7 @@ def test_resistance_terms_in_a_captive_run(dutses_setup):
     assert bool(run.solver_ok) and not bool(run.left_physics) and not bool(run.left_bag_model)
     r = analyse(run, forcing, eq, calm_diagnostics(v, eq), settings)
     terms = np.asarray(r.added_resistance_terms)
-    assert abs(float(r.added_resistance_seal_forces) - (float(r.added_resistance_pressure) - terms[0] + terms[1]
+    assert abs(float(r.added_resistance_seal_forces) - (float(r.added_resistance_pressure) + terms[1]
                                                          + terms[2])) < 1e-9
     assert abs(float(r.added_resistance) - float(r.added_resistance_pressure + r.added_resistance_momentum)) < 1e-12
     d = run.d

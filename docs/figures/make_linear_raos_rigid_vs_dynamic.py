@@ -1,10 +1,13 @@
 """The README picture: linear RAOs with rigid against dynamic water under the cushion (docs/design.md 3.2.1),
 HYDROSES free at 45 kn and DUTSES captive at 3.72 m/s, from `jaxses.linear_raos` on the shipped vessel files
-with `cushion.free_surface` switched; prints the values at three frequencies per vessel.
+with `cushion.free_surface` switched; prints the values at three frequencies per vessel. Each variant has its
+seals designed (jaxses.vessels.design) for the same calm gaps above its own water: the shipped lengths are
+designed above the steady cushion wave of the dynamic water, on which the seals ride, and with rigid water
+the same lengths would put the bag deep in the water.
 
     python docs/figures/make_linear_raos_rigid_vs_dynamic.py docs/figures/linear_raos_rigid_vs_dynamic.png
 
-(about 8 minutes on two cores, mostly compilation).
+(about 15 minutes on two cores, mostly compilation).
 """
 import sys
 import time
@@ -19,7 +22,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from jaxses.sweep import linear_raos
+from jaxses.vessel import set_parameters
 from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+from jaxses.vessels.design import design
+
+# where the rigid-water designs start: seal lengths with the bag and the fingers clear of calm water
+RIGID_START = {"HYDROSES": {"bow_seal.length": 3.14, "stern_seal.length_aft": 9.0},
+               "DUTSES": {"bow_seal.length": 0.1027, "stern_seal.length_aft": 0.30}}
 
 cases = {"HYDROSES": ("free", [0.34, 0.61, 0.94], np.linspace(0.2, 1.4, 25), ["heave_rao", "pitch_rao", "cushion_pressure_rao"]),
          "DUTSES": ("captive", [2.5, 4.0, 6.0], np.linspace(2.0, 7.0, 26), ["heave_force_rao", "pitch_moment_rao", "cushion_pressure_rao"])}
@@ -30,6 +39,11 @@ for row, (name, (exp, om3, band, qs)) in enumerate(cases.items()):
         t0 = time.perf_counter()
         d = read_vessel_dict(name); d["cushion"]["free_surface"] = fs; d["vessel"]["experiment"] = exp
         v = vessel_from_dict(d, where=f"{name} {fs}")
+        if fs == "rigid":
+            values, eq = design(name, vessel=v, start=RIGID_START[name])
+            assert bool(eq.converged), name
+            print(name, "rigid-water design:", values, flush=True)
+            v = set_parameters(v, values)
         om = np.unique(np.concatenate([om3, band]))
         out[fs] = linear_raos(v, om)
         print(name, fs, f"{time.perf_counter() - t0:.0f} s", flush=True)

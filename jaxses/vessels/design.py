@@ -6,15 +6,19 @@ calm-water equilibrium reproduces the paper's figures (docs/design.md 3.8).
 
 Targets: HYDROSES p_c = 11.11 kPa (Table 2; lift/weight 0.85 then follows from the mass), p_s = 1.02 p_c
 (the DUTSES ratio 306/300, assumption), bow and stern calm-water gaps 0.10 m (assumption);
-DUTSES (captive) p_c = 300 Pa, p_s = 306 Pa (Table 1). Unknowns: fan flows at the nominal pressure
-(fan_cushion.flow0, fan_bag.flow0) and, for HYDROSES, bow_seal.length and stern_seal.length_aft.
-Method: Newton on the targets with the Jacobian from jax.jacfwd through the implicitly
-differentiated equilibrium solve.
+DUTSES (captive) p_c = 300 Pa, p_s = 306 Pa (Table 1), gaps 3.5 mm under the finger tips and 0.7 mm
+under the bag (assumption). Unknowns: fan flows at the nominal pressure (fan_cushion.flow0,
+fan_bag.flow0), bow_seal.length and stern_seal.length_aft.
+Method: damped Newton on the targets with the Jacobian from jax.jacfwd through the implicitly
+differentiated equilibrium solve. The gaps are those of the solved equilibrium, so with dynamic water
+under the cushion (docs/design.md 3.2.1) they are measured from the steady cushion wave at the seal lines,
+on which the seals ride.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import re
 from pathlib import Path
 
@@ -31,19 +35,29 @@ DESIGNS = {
     "HYDROSES": {
         "unknowns": ["fan_cushion.flow0", "fan_bag.flow0", "bow_seal.length", "stern_seal.length_aft"],
         "targets": {"p_c": 11110.0, "p_s": 1.02 * 11110.0, "gap_bow": 0.10, "gap_stern": 0.10},
+        # where Newton starts (else the vessel file's values): both seals clear of the water, so that each
+        # gap depends on its seal's length (a seal in the water has gap 0 and a singular Jacobian)
+        "start": {"bow_seal.length": 3.0, "stern_seal.length_aft": 13.0},
     },
     "DUTSES": {
-        "unknowns": ["fan_cushion.flow0", "fan_bag.flow0"],
-        "targets": {"p_c": 300.0, "p_s": 306.0},
+        "unknowns": ["fan_cushion.flow0", "fan_bag.flow0", "bow_seal.length", "stern_seal.length_aft"],
+        "targets": {"p_c": 300.0, "p_s": 306.0, "gap_bow": 3.5e-3, "gap_stern": 0.7e-3},
     },
 }
 
 
-def design(name, iterations=12):
-    vessel = load_vessel(name)
+def design(name, iterations=40, vessel=None, start=None):
+    """(values, equilibrium): the unknowns of DESIGNS[name] that meet its targets, and the equilibrium there.
+    vessel: a variant of the shipped vessel to design instead (e.g. another cushion.free_surface; default
+    the shipped file); start: where Newton starts, {name: value} (default DESIGNS' start for the shipped
+    file, else the variant's own values)."""
     spec = DESIGNS[name]
+    if vessel is None:
+        vessel = load_vessel(name)
+        start = spec.get("start", {}) if start is None else start
+    start = {} if start is None else start
     names, targets = spec["unknowns"], spec["targets"]
-    x = jnp.array([float(get_parameter(vessel, n)) for n in names])
+    x = jnp.array([float(start.get(n, get_parameter(vessel, n))) for n in names])
     tvals = jnp.array(list(targets.values()))
 
     @jax.jit
@@ -52,11 +66,20 @@ def design(name, iterations=12):
         return jnp.array([getattr(eq, k) for k in targets]) / tvals - 1.0
 
     jac = jax.jit(jax.jacfwd(residual))
+    r = residual(x)
     for _ in range(iterations):
-        r = residual(x)
-        if float(jnp.max(jnp.abs(r))) < 1e-12:
+        size = float(jnp.max(jnp.abs(r)))
+        if size < 1e-12:
             break
-        x = x - jnp.linalg.solve(jac(x), r)
+        step = jnp.linalg.solve(jac(x), r)
+        # damped: halve the step until the residual is finite and smaller (a seal far from its design
+        # water level, e.g. the steady cushion wave's trough at the stern, needs several such steps)
+        for _ in range(30):
+            r_new = residual(x - step)
+            if bool(jnp.all(jnp.isfinite(r_new))) and float(jnp.max(jnp.abs(r_new))) < size:
+                break
+            step = 0.5 * step
+        x, r = x - step, r_new
     eq = equilibrium(set_parameters(vessel, dict(zip(names, x))))
     return dict(zip(names, map(float, x))), eq
 
@@ -92,6 +115,9 @@ def main(argv=None):
               f"trim {float(eq.pitch):.4g} rad, gaps bow/stern {float(eq.gap_bow):.4g}/{float(eq.gap_stern):.4g} m, "
               f"lift/weight {float(eq.lift_to_weight):.4f}, converged {bool(eq.converged)}")
         if args.write:
+            if not (bool(eq.converged) and all(map(math.isfinite, values.values()))):
+                print(f"  not written: the design of {name} did not converge")
+                return 1
             write(name, values)
     return 0
 
