@@ -22,13 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from jaxses.sweep import linear_raos
-from jaxses.vessel import set_parameters
-from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
-from jaxses.vessels.design import design
-
-# where the rigid-water designs start: seal lengths with the bag and the fingers clear of calm water
-RIGID_START = {"HYDROSES": {"bow_seal.length": 3.14, "stern_seal.length_aft": 9.0},
-               "DUTSES": {"bow_seal.length": 0.1027, "stern_seal.length_aft": 0.30}}
+from jaxses.vessels.design import designed_variant
 
 cases = {"HYDROSES": ("free", [0.34, 0.61, 0.94], np.linspace(0.2, 1.4, 25), ["heave_rao", "pitch_rao", "cushion_pressure_rao"]),
          "DUTSES": ("captive", [2.5, 4.0, 6.0], np.linspace(2.0, 7.0, 26), ["heave_force_rao", "pitch_moment_rao", "cushion_pressure_rao"])}
@@ -37,13 +31,8 @@ for row, (name, (exp, om3, band, qs)) in enumerate(cases.items()):
     out = {}
     for fs in ("rigid", "dynamic"):
         t0 = time.perf_counter()
-        d = read_vessel_dict(name); d["cushion"]["free_surface"] = fs; d["vessel"]["experiment"] = exp
-        v = vessel_from_dict(d, where=f"{name} {fs}")
-        if fs == "rigid":
-            values, eq = design(name, vessel=v, start=RIGID_START[name])
-            assert bool(eq.converged), name
-            print(name, "rigid-water design:", values, flush=True)
-            v = set_parameters(v, values)
+        v = designed_variant(name, fs)   # the seals designed for the same calm gaps above this water
+        assert v.experiment == exp
         om = np.unique(np.concatenate([om3, band]))
         out[fs] = linear_raos(v, om)
         print(name, fs, f"{time.perf_counter() - t0:.0f} s", flush=True)

@@ -8,12 +8,16 @@ All 2-D in the longitudinal x-z plane, multiplied by the cushion beam. Conventio
 (x forward, z up, heave up +, pitch bow down +, excess pressures, forces on the vessel).
 """
 
-from .bow_finger import BowFingerSeal as BowFingerSeal
-from .bow_finger import BowSealResponse as BowSealResponse
-from .bow_finger import body_to_earth as body_to_earth
-from .bow_finger import bow_seal_response as bow_seal_response
-from .stern_bag import STATUS_MESSAGES as STATUS_MESSAGES
-from .stern_bag import SternBagResponse as SternBagResponse
-from .stern_bag import SternBagSeal as SternBagSeal
-from .stern_bag import stern_bag_response as stern_bag_response
-from .stern_bag import stern_bag_shape as stern_bag_shape
+from .bow_finger import (
+    BowFingerSeal as BowFingerSeal,
+    BowSealResponse as BowSealResponse,
+    body_to_earth as body_to_earth,
+    bow_seal_response as bow_seal_response,
+)
+from .stern_bag import (
+    STATUS_MESSAGES as STATUS_MESSAGES,
+    SternBagResponse as SternBagResponse,
+    SternBagSeal as SternBagSeal,
+    stern_bag_response as stern_bag_response,
+    stern_bag_shape as stern_bag_shape,
+)

@@ -38,10 +38,13 @@ DESIGNS = {
         # where Newton starts (else the vessel file's values): both seals clear of the water, so that each
         # gap depends on its seal's length (a seal in the water has gap 0 and a singular Jacobian)
         "start": {"bow_seal.length": 3.0, "stern_seal.length_aft": 13.0},
+        # the same for a variant with rigid water (no steady cushion wave): shorter bag
+        "start_rigid": {"bow_seal.length": 3.14, "stern_seal.length_aft": 9.0},
     },
     "DUTSES": {
         "unknowns": ["fan_cushion.flow0", "fan_bag.flow0", "bow_seal.length", "stern_seal.length_aft"],
         "targets": {"p_c": 300.0, "p_s": 306.0, "gap_bow": 3.5e-3, "gap_stern": 0.7e-3},
+        "start_rigid": {"bow_seal.length": 0.1027, "stern_seal.length_aft": 0.30},
     },
 }
 
@@ -82,6 +85,29 @@ def design(name, iterations=40, vessel=None, start=None):
         x, r = x - step, r_new
     eq = equilibrium(set_parameters(vessel, dict(zip(names, x))))
     return dict(zip(names, map(float, x))), eq
+
+
+def designed_variant(name, free_surface):
+    """The shipped vessel `name` with cushion.free_surface set to "rigid", "static" or "dynamic" and its
+    fan flows and seal lengths designed for the same targets (DESIGNS) above that water: how to compare
+    water models at the same calm gaps, pressures and flows (the shipped seal lengths are designed above the
+    dynamic water's steady cushion wave; with rigid water they would put the bag in the water). A
+    RuntimeError if the design does not converge. Checked by tests/test_vessels_design.py."""
+    from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+
+    d = read_vessel_dict(name)
+    if d["cushion"].get("free_surface") == free_surface:
+        return load_vessel(name)       # the shipped file is its own design (tests/test_vessels_design.py)
+    d["cushion"]["free_surface"] = free_surface
+    vessel = vessel_from_dict(d, where=f"{name} ({free_surface} water)")
+    if free_surface == "dynamic":
+        start = DESIGNS[name].get("start", {})
+    else:
+        start = DESIGNS[name].get("start_rigid", {})
+    values, eq = design(name, vessel=vessel, start=start)
+    if not bool(eq.converged):
+        raise RuntimeError(f"the design of {name} with {free_surface} water did not converge")
+    return set_parameters(vessel, values)
 
 
 def write(name, values):
