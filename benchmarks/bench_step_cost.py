@@ -3,7 +3,7 @@
 At a state of a real run (the state `jaxses.simulate` reaches after the transient of one condition) it
 times, warm and jit-compiled, each piece of one right-hand side of `jaxses.simulate`:
 
-    residual        one evaluation of the stern bag's 9 residuals (jaxses.seals.stern_bag._residual)
+    residual        one evaluation of the stern bag's 9 residuals (jaxses.seals.stern_bag.bag_residual)
     newton_step     one damped Newton iteration (Jacobian by forward mode, solve, 5 trial step lengths)
     bag_warm        the warm-started bag solve as the simulator calls it (stern_bag_response with the
                     carried guess: a residual check, 0-2 Newton iterations)
@@ -113,13 +113,13 @@ def main(argv=None):
     xs = vessel.stern_seal.x_front
     guess = dynamics.seal_states(vessel, q, p, t_s, wave, eq.bag_solution, 16)[1].solution
     args3 = (vessel, layout, forcing)
-    prm = stern_bag._params(seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t_s), wave.slope(xs, t_s))
-    fun = lambda u: stern_bag._residual(u, prm)  # noqa: E731
+    prm = stern_bag.solve_parameters(seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t_s), wave.slope(xs, t_s))
+    fun = lambda u: stern_bag.bag_residual(u, prm)  # noqa: E731
     u_s = guess
 
     pieces = {
         "residual": lambda e: fun(u_s * (1 + e)),
-        "newton_step": lambda e: stern_bag._newton_step(fun, u_s * (1 + e), fun(u_s * (1 + e)))[0],
+        "newton_step": lambda e: stern_bag.newton_step(fun, u_s * (1 + e), fun(u_s * (1 + e)))[0],
         "bag_warm": lambda e: dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16)[1].solution,
         "seals": lambda e: jax.tree_util.tree_leaves(dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16)),
         "volumes_jac": lambda e: dynamics.volumes_and_derivatives(vessel, q, p * (1 + e), t_s, wave, guess, 16)[:2],

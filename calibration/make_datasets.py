@@ -93,7 +93,7 @@ DATASETS = {
                         "0.01 and 0.04 m (the paper's range), omega 2-7 rad/s."),
         DatasetSpec(
             name="dutses_captive_nonlinear", vessel="DUTSES", experiment="captive",
-            omega=(2.0, 3.0, 4.0, 5.0, 6.0, 7.0), levels=(0.01,), by="amplitude",
+            omega=(2.0, 3.0, 4.0, 5.0, 6.0, 7.0), levels=(0.01, 0.02, 0.04), by="amplitude",
             quantities=("heave_force", "pitch_moment", "cushion_pressure", "bag_pressure", "added_resistance"),
             factors={"leakage.bow_coefficient": 1.25, "leakage.stern_coefficient": 0.8, "fan_cushion.slope": 1.2,
                      "bow_seal.length": 1.02},
@@ -103,8 +103,10 @@ DATASETS = {
             settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=5, model="nonlinear",
             description="DUTSES captive wave-force tests at 3.72 m/s made by the NONLINEAR time-domain model: "
                         "heave force, pitch moment, cushion and bag pressure amplitudes and phases and the mean "
-                        "added resistance (paper eq. 4) at the paper's smallest amplitude 0.01 m, omega 2-7 "
-                        "rad/s; the truth includes a seal-geometry parameter (the bow finger's length)."),
+                        "added resistance (paper eq. 4) at the paper's amplitudes 0.01, 0.02 and 0.04 m, omega "
+                        "2-7 rad/s (the runs that stop, at 0.04 m where the cushion pressure falls below "
+                        "ambient, are dropped and named in the sidecar); the truth includes a seal-geometry "
+                        "parameter (the bow finger's length)."),
         DatasetSpec(
             name="hydroses_free", vessel="HYDROSES", experiment="free",
             omega=(0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4),

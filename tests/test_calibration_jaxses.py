@@ -46,9 +46,14 @@ def test_shipped_dataset_loads_and_documents_its_truth(name):
     rng = frequency_range(vessel)
     csv = calibration.load_csv(os.path.join(DATA, f"{name}.csv"), vessel_name=vessel.name, omega_range=rng)
     nc = calibration.load_netcdf(os.path.join(DATA, f"{name}.nc"), vessel_name=vessel.name, omega_range=rng)
-    assert len(csv) == len(nc) == len(spec.omega) * len(spec.levels) * len(spec.quantities)
-    np.testing.assert_allclose(csv.value, nc.value, rtol=1e-9)
     md = csv.metadata
+    # a condition whose run stopped is dropped with all its rows and named in the sidecar
+    dropped = {(d["omega"], d[spec.by]) for d in md.get("dropped_conditions", [])}
+    level = csv.amplitude if spec.by == "amplitude" else csv.steepness
+    assert not dropped & {(float(w), float(a)) for w, a in zip(csv.omega, level)}
+    n_conditions = len(spec.omega) * len(spec.levels) - len(dropped)
+    assert len(csv) == len(nc) == n_conditions * len(spec.quantities)
+    np.testing.assert_allclose(csv.value, nc.value, rtol=1e-9)
     assert md["synthetic"] is True and "SYNTHETIC" in md["description"]
     assert set(md["true_parameters"]) == set(spec.factors)
     assert set(md["fit_parameters"]) == set(spec.params) == set(md["start_parameters"])
@@ -138,10 +143,9 @@ def test_twin_noise_free_recovers_parameters_jaxses():
 
 _CAPTIVE_SEED_NOTE = (
     "the documented noise draw (seed 1, an unusually small one: its raw noise is at the 2.6th percentile of "
-    "chi2(96)) puts leakage.bow_coefficient at -2.51 se and leakage.stern_coefficient at -2.63 se (chi2/dof "
-    "0.67); python -m calibration.coverage dutses_captive showed, on this matrix with rigid water, that the "
-    "weights and standard errors are right (200 draws: deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so "
-    "this is the draw")
+    "chi2(96)) puts leakage.bow_coefficient at -2.10 se (chi2/dof 0.72); python -m calibration.coverage "
+    "dutses_captive showed, on this matrix with rigid water, that the weights and standard errors are right "
+    "(200 draws: deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so this is the draw")
 
 
 _XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE}

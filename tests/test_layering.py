@@ -17,10 +17,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("jaxses", "calibration")           # what an absolute import is resolved against
 SCANNED = ("jaxses", "calibration", "benchmarks", "tests")
 
-# (file, name) pairs allowed to cross a module border for now: the stern-bag internals timed by
-# bench_step_cost (jaxses/seals/stern_bag.py is to give them public names).
-PENDING: set = {("benchmarks/bench_step_cost.py", "_params"), ("benchmarks/bench_step_cost.py", "_residual"),
-                ("benchmarks/bench_step_cost.py", "_newton_step")}
+# (file, name) pairs allowed to cross a module border for now (none).
+PENDING: set = set()
 
 
 def _private(name: str) -> bool:

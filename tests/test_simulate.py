@@ -58,10 +58,16 @@ def test_small_amplitude_matches_linear_model(run_one, linear_one, omega):
 
 
 def test_captive_added_resistance_is_second_order(run_one):
-    r1 = run_one(4.0, 2e-4)
-    r2 = run_one(4.0, 4e-4)
+    """The mean added resistance of DUTSES captive (omega = 4 rad/s) is quadratic in the wave amplitude while
+    the motion of the water relative to the seals stays well inside their calm gaps: doubling A = 1e-4 m
+    multiplies it by 4 within 0.5 % (measured 3.9955; 3.9997 from 2.5e-5 to 5e-5 m, where R_add/A^2 =
+    -1.357e5 N/m^2). From 2e-4 to 4e-4 m it is 5.30: the bag's 0.6 mm calm clearance then closes over
+    part of the period (the seals ride on the incident wave plus the cushion's own waves)."""
+    r1 = run_one(4.0, 1e-4)
+    r2 = run_one(4.0, 2e-4)
     ratio = float(r2.added_resistance) / float(r1.added_resistance)
-    assert ratio == pytest.approx(4.0, rel=0.05)
+    assert float(r1.added_resistance) != 0.0
+    assert ratio == pytest.approx(4.0, rel=5e-3)
 
 
 def test_large_waves_leave_physics_in_words(run_one, dutses):

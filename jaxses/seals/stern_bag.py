@@ -443,7 +443,7 @@ def _geometry(u, prm: _Params):
                 lr=lr, cp=cp, ca=ca, ea=ea, phi=phi, s1=s1, t1=t1, t2=t2, dw=dw, uw=uw, e_w=e_w)
 
 
-def _residual(u, prm: _Params, straddle=True):
+def bag_residual(u, prm: _Params, straddle=True):
     """Scaled residual of the bag equations (docs/design.md 3.4; paper 2.5; Moulijn 1997), 9 components:
 
     1. |T_f1 - A| - (L_f - l_f) sinc(kappa_f (L_f - l_f) / 2)  front chord, T_f1 = J + l_f e_w
@@ -550,7 +550,7 @@ def _initial_guess(prm: _Params):
                       tf / ts, ta / ts, tw / ts, l0 / prm.ls, jnp.zeros_like(l0)])
 
 
-def _newton_step(fun, u, r):
+def newton_step(fun, u, r):
     """One damped Newton step from u (residual r = fun(u)): trust region per unknown, tensions kept
     >= 0, best of the trial step lengths _STEPS (a tiny fallback step if none decreases max|r|).
     Returns (u_new, fun(u_new))."""
@@ -575,12 +575,12 @@ def _newton_step(fun, u, r):
 
 
 def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL, tol=None):
-    """Damped Newton (``_newton_step``; no unrolled gradients). ``tol`` None: exactly ``iters``
+    """Damped Newton (``newton_step``; no unrolled gradients). ``tol`` None: exactly ``iters``
     iterations (fori_loop). ``tol`` given: at most ``iters`` iterations, stopping as soon as
     max|fun(u)| <= tol (lax.while_loop; used for warm starts, where the guess is usually within one
     Newton iteration of the solution: the cost then follows the iterations actually needed)."""
     if tol is None:
-        return jax.lax.fori_loop(0, iters, lambda _, u: _newton_step(fun, u, fun(u))[0], u0)
+        return jax.lax.fori_loop(0, iters, lambda _, u: newton_step(fun, u, fun(u))[0], u0)
 
     def more(carry):
         i, _, r = carry
@@ -588,7 +588,7 @@ def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL, tol=None):
 
     def body(carry):
         i, u, r = carry
-        return (i + 1, *_newton_step(fun, u, r))
+        return (i + 1, *newton_step(fun, u, r))
 
     return jax.lax.while_loop(more, body, (jnp.asarray(0), u0, fun(u0)))[1]
 
@@ -597,7 +597,7 @@ def _tangent_solve(g, y):
     return jnp.linalg.solve(jax.jacfwd(g)(y), y)
 
 
-def _params(seal, heave, pitch, p_c, p_s, water_height, water_slope):
+def solve_parameters(seal, heave, pitch, p_c, p_s, water_height, water_slope):
     f64 = lambda v: jnp.asarray(v, dtype=jnp.float64)  # noqa: E731
     heave, pitch, p_c, p_s, h, slope = map(f64, (heave, pitch, p_c, p_s, water_height, water_slope))
     a = body_to_earth(seal.x_front, seal.z_front, heave, pitch)
@@ -623,11 +623,11 @@ def _continuation_guess(prm: _Params):
     hlow = jnp.minimum(_height(g["t1"], prm), _height(g["j"], prm))
     drop = jnp.maximum(0.1 * prm.ls - hlow, 0.0)
     prm0 = prm._replace(h=prm.h - drop)
-    u = _newton_solve(lambda v: _residual(v, prm0, False), _initial_guess(prm0), _N_NEWTON)
+    u = _newton_solve(lambda v: bag_residual(v, prm0, False), _initial_guess(prm0), _N_NEWTON)
 
     def stage(i, u):
         prm_i = prm._replace(h=prm.h - drop * (1.0 - i / _N_STAGES))
-        return _newton_solve(lambda v: _residual(v, prm_i, False), u, _N_STAGE_ITERS)
+        return _newton_solve(lambda v: bag_residual(v, prm_i, False), u, _N_STAGE_ITERS)
 
     return jax.lax.fori_loop(1, _N_STAGES + 1, stage, u)
 
@@ -644,7 +644,7 @@ def _solve(prm: _Params, guess=None, iterations=None):
         u0 = jax.lax.stop_gradient(jnp.asarray(guess, dtype=jnp.float64))
         n = _N_NEWTON_WARM if iterations is None else int(iterations)
         solve = lambda f, u: _newton_solve(f, u, n, _WARM_TOL)  # noqa: E731
-    return jax.lax.custom_root(lambda u: _residual(u, prm), u0, solve, _tangent_solve)
+    return jax.lax.custom_root(lambda u: bag_residual(u, prm), u0, solve, _tangent_solve)
 
 
 def _polygon_area(pts):
@@ -701,9 +701,9 @@ def stern_bag_response(
 @functools.partial(jax.jit, static_argnames=("iterations",))
 def _response_jit(seal, heave, pitch, p_c, p_s, water_height, water_slope, beam, guess=None, iterations=None):
     """Jitted body of :func:`stern_bag_response` (all inputs float64 arrays)."""
-    prm = _params(seal, heave, pitch, p_c, p_s, water_height, water_slope)
+    prm = solve_parameters(seal, heave, pitch, p_c, p_s, water_height, water_slope)
     u = _solve(prm, guess, iterations)
-    res = jnp.max(jnp.abs(_residual(u, prm)))
+    res = jnp.max(jnp.abs(bag_residual(u, prm)))
     g = _geometry(u, prm)
     a, c, w, j = prm.a, prm.c, prm.w, g["j"]
     kf, ka, tf, ta, tw, l, lff = g["kf"], g["ka"], g["tf"], g["ta"], g["tw"], g["l"], g["lff"]
