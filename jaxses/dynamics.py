@@ -85,10 +85,6 @@ class Forcing(eqx.Module):
     mode (static): "free" (heave, pitch free), "captive" (held at `hold` = (eta3, eta5)), "forced".
     bag_guess: the stern-bag solution at the calm equilibrium (Equilibrium.bag_solution) to warm-start
     the bag solve at every right-hand-side evaluation, or None (full continuation solve each time).
-    seal_water_offset (2, 2) [m; m/s]: an imposed extra water elevation (row 0) and its rate (row 1) at
-    the bow (column 0) and stern (column 1) seal lines, added to the dynamic water's own (zeros; only
-    read with cushion.free_surface = "dynamic"). The exact linear model differentiates with respect to
-    it to couple the water's exact seal-line response (jaxses.linear).
     """
 
     wave: RegularWave
@@ -96,7 +92,6 @@ class Forcing(eqx.Module):
     motion_amplitude: jax.Array
     omega_forced: jax.Array
     bag_guess: jax.Array | None = None
-    seal_water_offset: jax.Array | None = None
     mode: str = eqx.field(static=True, default="free")
 
     @property
@@ -179,7 +174,7 @@ def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading
                    motion_amplitude=jnp.zeros((2, 2)) if motion_amplitude is None
                    else _real_pair(motion_amplitude),
                    omega_forced=jnp.asarray(1.0 if omega_forced is None else omega_forced, float),
-                   bag_guess=bag_guess, seal_water_offset=jnp.zeros((2, 2)), mode=mode)
+                   bag_guess=bag_guess, mode=mode)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -189,7 +184,7 @@ def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading
 def seal_water_own(vessel: Vessel, p_c, water_memory):
     """The water's own elevation at the bow and stern seal lines (2,) [m] due to the cushion pressure p_c
     [Pa] (docs/design.md 3.2.1), on which the seals ride: with dynamic water zeta_e = water_memory +
-    edge_instantaneous p_c, from its memory part water_memory = edge_C x_water (+ any imposed offset) [m];
+    edge_instantaneous p_c, from its memory part water_memory = edge_C x_water [m];
     with the static surface -p_c/(2 rho_w g) at both (the mean of the static depression's two sides at an
     edge, the dynamic water's limit at U = 0, omega -> 0); zeros with rigid water."""
     if vessel.cushion.free_surface == "static":
@@ -202,18 +197,16 @@ def seal_water_own(vessel: Vessel, p_c, water_memory):
 
 def water_line_memory(vessel: Vessel, layout: StateLayout, forcing: Forcing, y):
     """(m, m') [m, m/s] (2,) each: the memory part of the dynamic water's own elevation at the bow and
-    stern seal lines, m = edge_C x_water + forcing.seal_water_offset[0], and its rate
-    m' = edge_C (A_w x_water + B_w p_c) + seal_water_offset[1] (docs/design.md 3.2.1); (None, None)
-    without dynamic water. The seals ride on incident wave + m + edge_instantaneous p_c."""
+    stern seal lines, m = edge_C x_water, and its rate m' = edge_C (A_w x_water + B_w p_c)
+    (docs/design.md 3.2.1); (None, None) without dynamic water. The seals ride on incident wave + m +
+    edge_instantaneous p_c. (`forcing` is not read: the signature is that of the other state readers.)"""
     if not layout.n_water:
         return None, None
     from .cushion_water import water_state_derivative
 
     water = vessel.cushion.water
     x_w = layout.water_states(y)
-    off = jnp.zeros((2, 2)) if forcing.seal_water_offset is None else forcing.seal_water_offset
-    rate = water.edge_C @ water_state_derivative(water, x_w, y[I_PC])
-    return water.edge_C @ x_w + off[0], rate + off[1]
+    return water.edge_C @ x_w, water.edge_C @ water_state_derivative(water, x_w, y[I_PC])
 
 
 def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None,

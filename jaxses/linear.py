@@ -16,10 +16,10 @@ Two radiation treatments:
   dynamic water under the cushion (docs/design.md 3.2.1) its state-space states by the exact compliance:
   the states are frozen at their steady values (they keep the steady memory volume (C(0) - D) p_c0 in the
   air volume V_c) and the cushion volume rate i w (C(w) - D) p_c_hat enters the plenum equations through
-  M^{-1}, M the plenum compliance matrix at the equilibrium (jaxses.dynamics.plenum_compliance); the
-  seals' water lines get the memory part of the exact seal-line elevation, m_hat = (E(w) - D_e) p_c_hat
-  (bow, stern), through the forcing's seal_water_offset: y' gains (G_0 + i w G_1) m_hat p_c_hat-column,
-  G_0 and G_1 the derivatives of the right-hand side with respect to the offset and its rate.
+  M^{-1}, M the plenum compliance matrix at the equilibrium (jaxses.dynamics.plenum_compliance). The
+  states of the water's seal-line elevations, on which the seals ride, stay dynamic in both treatments
+  (their fit reproduces E(w) within 1.6 % of max |E|, docs/design.md 3.2.1): only the volume's states are
+  replaced by the exact compliance.
 """
 
 from __future__ import annotations
@@ -70,16 +70,19 @@ def strip_state_space(vessel):
 
 
 def _freeze_water_states(vessel):
-    """The vessel with the water's state-space states frozen (x' = 0): they keep holding the steady memory
-    volume C x_0 = (C(0) - D) p_c0 of the equilibrium, part of the air volume V_c and so of the plenum
-    stiffness, while the exact linear model supplies their dynamic part itself (the instantaneous D p_c
-    stays). Checked by tests/test_linear.py::test_state_space_radiation_matches_exact_frequency_domain
-    (HYDROSES free, whose air compliance the steady depression changes by a third)."""
+    """The vessel with the water's volume states frozen (x' = 0 for the first n_volume states): they keep
+    holding the steady memory volume C x_0 = (C(0) - D) p_c0 of the equilibrium, part of the air volume
+    V_c and so of the plenum stiffness, while the exact linear model supplies their dynamic part itself
+    (the instantaneous D p_c stays). The seal-line elevation states (the rest; the two blocks do not
+    couple) stay dynamic: the seals ride on them. Checked by
+    tests/test_linear.py::test_state_space_radiation_matches_exact_frequency_domain (HYDROSES free, whose
+    air compliance the steady depression changes by a third)."""
     water = vessel.cushion.water
     if water is None:
         return vessel
+    n = water.n_volume
     return eqx.tree_at(lambda v: (v.cushion.water.ss_A, v.cushion.water.ss_B), vessel,
-                       (jnp.zeros_like(water.ss_A), jnp.zeros_like(water.ss_B)))
+                       (water.ss_A.at[:n].set(0.0), water.ss_B.at[:n].set(0.0)))
 
 
 def _water_memory_compliance(vessel, omega_e):
@@ -90,31 +93,6 @@ def _water_memory_compliance(vessel, omega_e):
     if water is None:
         return jnp.zeros((), complex)
     return water_compliance(water, omega_e) - water.instantaneous
-
-
-def _seal_water_memory(vessel, omega_e):
-    """E(omega_e) - D_e (2,) [m/Pa]: the memory part of the exact seal-line elevation (bow, stern) of the
-    dynamic water per unit p_c (0 without dynamic water)."""
-    from .cushion_water import water_edge_transfer
-
-    water = vessel.cushion.water
-    if water is None:
-        return jnp.zeros(2, complex)
-    return water_edge_transfer(water, omega_e) - water.edge_instantaneous
-
-
-def _seal_water_column(vessel, layout, forcing, y0, omega_e):
-    """(G_0 + i w G_1) (E(w) - D_e) (n,) complex: the change of y' per unit p_c_hat through the seals'
-    water lines in the exact linear model, G_k = d y'/d seal_water_offset[k] (n, 2) at the calm
-    equilibrium y0 (forward mode; jaxses.dynamics.Forcing.seal_water_offset)."""
-    calm = _calm(forcing)
-
-    def f_off(off):
-        return rhs(0.0, y0, (vessel, layout, eqx.tree_at(lambda f: f.seal_water_offset, calm, off)))
-
-    G = jax.jacfwd(f_off)(jnp.zeros((2, 2)))               # (n, 2, 2): [state, elevation/rate, bow/stern]
-    m = _seal_water_memory(vessel, omega_e)
-    return (G[:, 0, :] + 1j * omega_e * G[:, 1, :]) @ m
 
 
 def _check_radiation(radiation):
@@ -221,8 +199,6 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", j
         M = plenum_compliance(0.0, y0, (vessel, layout, _calm(forcing)))
         col = jnp.linalg.solve(M, jnp.array([1.0, 0.0])) * (1j * w * _water_memory_compliance(vessel, w))
         Amat = Amat.at[jnp.array([I_PC, I_PS]), I_PC].add(col)
-        # the seals ride on the water's own seal-line elevation: its exact memory part per unit p_c
-        Amat = Amat.at[:, I_PC].add(-_seal_water_column(vessel, layout, forcing, y0, w))
     y_hat = jnp.linalg.solve(Amat, F_hat)
     return y0, y_hat, (vessel, layout, forcing)
 
@@ -235,16 +211,11 @@ def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_spa
     v_lin, layout, fo = args
     w = fo.omega_e
 
-    # exact water: the seal lines' memory elevation m_hat p_c_hat and its rate (zero otherwise)
-    m_hat = (_seal_water_memory(v_lin, w) if radiation == "exact" else jnp.zeros(2, complex)) * y_hat[I_PC]
-    off_hat = jnp.stack([m_hat, 1j * w * m_hat])
-
     def diag_at(t):
         def g(eps):
-            rot = jnp.exp(1j * w * t)
-            y = y0 + eps * jnp.real(y_hat * rot)
-            f2 = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude, f.seal_water_offset), fo,
-                             (eps * fo.wave.amplitude, eps * fo.motion_amplitude, eps * jnp.real(off_hat * rot)))
+            y = y0 + eps * jnp.real(y_hat * jnp.exp(1j * w * t))
+            f2 = eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), fo,
+                             (eps * fo.wave.amplitude, eps * fo.motion_amplitude))
             return diagnostics(t, y, (v_lin, layout, f2))
 
         return jax.jvp(g, (0.0,), (1.0,))[1]
