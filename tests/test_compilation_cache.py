@@ -19,15 +19,22 @@ PRINT_CACHE = ("import jaxses, jax, equinox._errors as e; "
 
 def _run_python(code, **env):
     full = {k: v for k, v in os.environ.items()
-            if k not in ("JAX_COMPILATION_CACHE_DIR", "JAX_ENABLE_COMPILATION_CACHE", "EQX_ON_ERROR")}
+            if k not in ("JAX_COMPILATION_CACHE_DIR", "JAX_ENABLE_COMPILATION_CACHE", "EQX_ON_ERROR",
+                         "JAXSES_COMPILATION_CACHE")}
     full.update(env)
     out = subprocess.run([sys.executable, "-c", code], env=full, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     return out.stdout.split()
 
 
-def test_default_folder_is_the_user_cache(tmp_path):
+def test_cache_is_opt_in(tmp_path):
+    """Off unless asked for (jaxses/_compilation_cache.py says why); EQX_ON_ERROR is set either way."""
     folder, size, on_error = _run_python(PRINT_CACHE, JAXSES_CACHE_DIR=str(tmp_path))
+    assert folder == "None" and on_error == "nan"
+
+
+def test_default_folder_is_the_user_cache(tmp_path):
+    folder, size, on_error = _run_python(PRINT_CACHE, JAXSES_CACHE_DIR=str(tmp_path), JAXSES_COMPILATION_CACHE="1")
     assert folder == str(tmp_path / "jax")
     assert int(size) == 4 * 1024**3
     assert on_error == "nan"
@@ -35,7 +42,7 @@ def test_default_folder_is_the_user_cache(tmp_path):
 
 def test_user_choices_are_kept(tmp_path):
     other = tmp_path / "mine"
-    folder, size, on_error = _run_python(PRINT_CACHE, JAXSES_CACHE_DIR=str(tmp_path),
+    folder, size, on_error = _run_python(PRINT_CACHE, JAXSES_CACHE_DIR=str(tmp_path), JAXSES_COMPILATION_CACHE="1",
                                          JAX_COMPILATION_CACHE_DIR=str(other), EQX_ON_ERROR="raise")
     assert folder == str(other)
     assert int(size) == -1  # jaxses leaves a folder the user chose as JAX configures it
@@ -68,7 +75,7 @@ def test_second_process_loads_the_sweep_from_the_cache(tmp_path):
     """Two `jaxses raos` processes with the same (fresh) cache folder: the second finds the compiled sweep
     (JAX's log says 'Persistent compilation cache hit for jit__response_grid') and gives the same table."""
     env = {k: v for k, v in os.environ.items() if k not in ("JAX_COMPILATION_CACHE_DIR", "EQX_ON_ERROR")}
-    env.update(JAXSES_CACHE_DIR=str(tmp_path / "cache"), JAX_LOG_COMPILES="1")
+    env.update(JAXSES_CACHE_DIR=str(tmp_path / "cache"), JAXSES_COMPILATION_CACHE="1", JAX_LOG_COMPILES="1")
     tables = []
     for i in range(2):
         out = tmp_path / f"run{i}"
