@@ -59,7 +59,7 @@ def main(argv=None):
     load0 = load_average()
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if k not in ("JAX_COMPILATION_CACHE_DIR", "EQX_ON_ERROR")}
-        env.update(JAXSES_CACHE_DIR=str(Path(tmp) / "cache"), JAX_LOG_COMPILES="1")
+        env.update(JAXSES_CACHE_DIR=str(Path(tmp) / "cache"), JAXSES_COMPILATION_CACHE="1", JAX_LOG_COMPILES="1")
         runs = []
         for i in range(2):
             cmd = [sys.executable, "-m", "jaxses.cli", "raos", args.vessel, "--n-omega", str(args.n_omega),
