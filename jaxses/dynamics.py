@@ -317,7 +317,7 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     plenum pressures [Pa]; bow, bag the seal responses; vol (2,) plenum volumes [m^3] (with the water's
     memory part), dvol their derivatives and dsol the bag solution's (only with_volume_derivatives, else
     None; `volumes_and_derivatives`); seal_water (2,) [m] the dynamic water's own elevation at the bow and
-    stern seal lines, on which the seals ride (zeros for rigid or static water); flows [m^3/s] q_fc, q_fs (fans), q_bow, q_stern (leakage), q_sc (bag to cushion); gap_b, gap_s
+    stern seal lines, on which the seals ride (`seal_water_own`: zeros for rigid water); flows [m^3/s] q_fc, q_fs (fans), q_bow, q_stern (leakage), q_sc (bag to cushion); gap_b, gap_s
     smoothed seal gaps [m]; forces (2,) = (F_z [N], M_y [N m]) on the vessel (docs/design.md 3.1-3.4).
     bag_guess overrides forcing.bag_guess (a guess carried along the trajectory, see rhs_with_bag_guess)."""
     env, lk = vessel.environment, vessel.leakage
