@@ -480,11 +480,6 @@ def water_state_derivative(model: CushionWater, x, p_c):
     return model.ss_A @ x + model.ss_B * p_c
 
 
-def water_memory_rate(model: CushionWater, x, p_c):
-    """d(C x)/dt = C (A x + B p_c) [m^3/s]: the rate of the memory part of Delta V."""
-    return model.ss_C @ water_state_derivative(model, x, p_c)
-
-
 def water_steady_state(model: CushionWater, p_c):
     """The states at rest under a constant p_c [Pa]: x = -A^{-1} B p_c."""
     return -jnp.linalg.solve(model.ss_A, model.ss_B) * p_c

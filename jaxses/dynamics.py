@@ -195,18 +195,14 @@ def seal_water_own(vessel: Vessel, p_c, water_memory):
     return water_memory + vessel.cushion.water.edge_instantaneous * p_c
 
 
-def water_line_memory(vessel: Vessel, layout: StateLayout, forcing: Forcing, y):
-    """(m, m') [m, m/s] (2,) each: the memory part of the dynamic water's own elevation at the bow and
-    stern seal lines, m = edge_C x_water, and its rate m' = edge_C (A_w x_water + B_w p_c)
-    (docs/design.md 3.2.1); (None, None) without dynamic water. The seals ride on incident wave + m +
-    edge_instantaneous p_c. (`forcing` is not read: the signature is that of the other state readers.)"""
+def water_line_memory(vessel: Vessel, layout: StateLayout, y):
+    """m (2,) [m]: the memory part of the dynamic water's own elevation at the bow and stern seal lines,
+    m = edge_C x_water (docs/design.md 3.2.1), from the state y; None without dynamic water. The seals ride
+    on incident wave + m + edge_instantaneous p_c (`seal_water_own`); its rate along a trajectory is
+    edge_C x_water' (`rhs_terms`)."""
     if not layout.n_water:
-        return None, None
-    from .cushion_water import water_state_derivative
-
-    water = vessel.cushion.water
-    x_w = layout.water_states(y)
-    return water.edge_C @ x_w, water.edge_C @ water_state_derivative(water, x_w, y[I_PC])
+        return None
+    return vessel.cushion.water.edge_C @ layout.water_states(y)
 
 
 def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None,
@@ -317,7 +313,8 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     plenum pressures [Pa]; bow, bag the seal responses; vol (2,) plenum volumes [m^3] (with the water's
     memory part), dvol their derivatives and dsol the bag solution's (only with_volume_derivatives, else
     None; `volumes_and_derivatives`); seal_water (2,) [m] the dynamic water's own elevation at the bow and
-    stern seal lines, on which the seals ride (`seal_water_own`: zeros for rigid water); flows [m^3/s] q_fc, q_fs (fans), q_bow, q_stern (leakage), q_sc (bag to cushion); gap_b, gap_s
+    stern seal lines, on which the seals ride (`seal_water_own`: zeros for rigid water); dx_water the water
+    states' rate x_water' (None without dynamic water); flows [m^3/s] q_fc, q_fs (fans), q_bow, q_stern (leakage), q_sc (bag to cushion); gap_b, gap_s
     smoothed seal gaps [m]; forces (2,) = (F_z [N], M_y [N m]) on the vessel (docs/design.md 3.1-3.4).
     bag_guess overrides forcing.bag_guess (a guess carried along the trajectory, see rhs_with_bag_guess)."""
     env, lk = vessel.environment, vessel.leakage
@@ -326,7 +323,14 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     p = y[jnp.array([I_PC, I_PS])]
     guess = forcing.bag_guess if bag_guess is None else bag_guess
     dsol = None
-    mem, mem_rate = water_line_memory(vessel, layout, forcing, y)
+    mem = water_line_memory(vessel, layout, y)
+    dx_water, mem_rate = None, None
+    if layout.n_water:
+        from .cushion_water import water_state_derivative
+
+        # x_water' (docs/design.md 3.2.1): the water states' rate, its seal-line part and (rhs) its volume part
+        dx_water = water_state_derivative(vessel.cushion.water, layout.water_states(y), p[0])
+        mem_rate = vessel.cushion.water.edge_C @ dx_water
     if with_volume_derivatives:
         vol, dvol, (bow, bag), dsol = volumes_and_derivatives(vessel, q, p, t, wave, guess, bag_iterations,
                                                               mem, mem_rate)
@@ -365,7 +369,7 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     my = m_grav + m_hs + m_exc + m_cush + bow.My + bag.My
     forces = jnp.stack([fz, my])
     return dict(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol,
-                seal_water=seal_water_own(vessel, p[0], mem), q_fc=q_fc, q_fs=q_fs, q_bow=q_bow,
+                seal_water=seal_water_own(vessel, p[0], mem), dx_water=dx_water, q_fc=q_fc, q_fs=q_fs, q_bow=q_bow,
                 q_stern=q_stern, q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
 
 
@@ -448,9 +452,8 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     dvol = ev["dvol"]
     dvol_motion = dvol[:, :2] @ v + jnp.sum(dvol[:, 4:], axis=1)   # t, and the seal lines' water memory
     if layout.n_water:
-        from .cushion_water import water_memory_rate
-
-        dvol_motion = dvol_motion.at[0].add(water_memory_rate(vessel.cushion.water, layout.water_states(y), p[0]))
+        # the rate C_w x_water' of the water's memory volume (docs/design.md 3.2.1)
+        dvol_motion = dvol_motion.at[0].add(vessel.cushion.water.ss_C @ ev["dx_water"])
     net_flow = jnp.stack([ev["q_fc"] + ev["q_sc"] - ev["q_bow"] - ev["q_stern"], ev["q_fs"] - ev["q_sc"]])
     dp = jnp.linalg.solve(_compliance_matrix(vessel, ev), net_flow - dvol_motion)
 
@@ -462,9 +465,7 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     if dy_rad is not None:
         parts.append(dy_rad)
     if layout.n_water:
-        from .cushion_water import water_state_derivative
-
-        parts.append(water_state_derivative(vessel.cushion.water, layout.water_states(y), p[0]))
+        parts.append(ev["dx_water"])
     dsol = ev["dsol"]
     du = dsol @ jnp.concatenate([v, dp, jnp.ones(dsol.shape[1] - 4)])
     return jnp.concatenate(parts), du, ev["bag"].solution

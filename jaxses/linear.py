@@ -13,8 +13,8 @@ Two radiation treatments:
 * `radiation="exact"`: the memory is replaced by its exact frequency-domain value
   -Z(w) v_hat, Z = s [i w (A(w) - A_inf) + B(w) - B_inf - C_inf/(i w)] + C_inf/(i w) (Ogilvie,
   docs/design.md 3.1; jaxses.radiation.radiation_impedance), s = hulls.damping_scale; and with
-  dynamic water under the cushion (docs/design.md 3.2.1) its state-space states by the exact compliance:
-  the states are frozen at their steady values (they keep the steady memory volume (C(0) - D) p_c0 in the
+  dynamic water under the cushion (docs/design.md 3.2.1) its volume states by the exact compliance:
+  those states are frozen at their steady values (they keep the steady memory volume (C(0) - D) p_c0 in the
   air volume V_c) and the cushion volume rate i w (C(w) - D) p_c_hat enters the plenum equations through
   M^{-1}, M the plenum compliance matrix at the equilibrium (jaxses.dynamics.plenum_compliance). The
   states of the water's seal-line elevations, on which the seals ride, stay dynamic in both treatments

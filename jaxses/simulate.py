@@ -200,8 +200,8 @@ def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
     q_eq, p_eq, u_eq = nodiff((eq.eta, eq.p, eq.bag_solution))
     wave = forcing.wave
     layout = layout_of(vessel)
-    m1, _ = water_line_memory(vessel, layout, forcing, y0)
-    m_eq, _ = water_line_memory(vessel, layout, forcing, state_at_rest(vessel, q_eq, p_eq, layout))
+    m1 = water_line_memory(vessel, layout, y0)
+    m_eq = water_line_memory(vessel, layout, state_at_rest(vessel, q_eq, p_eq, layout))
 
     def stage(i, carry):
         u, _ = carry
@@ -270,7 +270,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     def bag_at(t, z):
         y = z[:n] * scale
         q, _ = forcing.motion(t, y)
-        mem, _ = water_line_memory(vessel, layout, forcing, y)
+        mem = water_line_memory(vessel, layout, y)
         return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its, mem)[1]
 
     def at_end(s, z, args):

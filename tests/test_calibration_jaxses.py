@@ -143,7 +143,8 @@ def test_twin_noise_free_recovers_parameters_jaxses():
 
 _CAPTIVE_SEED_NOTE = (
     "the documented noise draw (seed 1, an unusually small one: its raw noise is at the 2.6th percentile of "
-    "chi2(96)) puts leakage.bow_coefficient at -2.10 se (chi2/dof 0.72); python -m calibration.coverage "
+    "chi2(96)) puts leakage.bow_coefficient at -2.10 se (chi2/dof 0.72, on the set one remake earlier, whose "
+    "rows differ from the shipped ones by at most 0.30 sigma); python -m calibration.coverage "
     "dutses_captive showed, on this matrix with rigid water, that the weights and standard errors are right "
     "(200 draws: deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so this is the draw")
 

@@ -49,7 +49,7 @@ def test_bag_rate_is_the_derivative_of_the_bag_solution(hydroses_setup):
         # the bag on the water lines of the model: incident wave + the dynamic water's own seal-line
         # elevation, whose memory moves with the water states along the trajectory
         q, _ = f.motion(t, y)
-        mem, _ = water_line_memory(v, layout, f, y)
+        mem = water_line_memory(v, layout, y)
         return seal_states(v, q, y[jnp.array([I_PC, I_PS])], t, f.wave, eq.bag_solution, 20, mem)[1].solution
 
     u0 = jax.jit(bag_solution)(t0, y0)
@@ -245,7 +245,7 @@ def test_seal_water_points(dutses_setup):
         hold_a, t_a = jnp.asarray(hold), jnp.asarray(t)
         y = state_at_rest(v, hold_a, eq.p + jnp.asarray(dp), layout)
         f = make_forcing(v, 5.0, amp, mode="captive", hold=hold_a, bag_guess=eq.bag_solution)
-        mem, _ = water_line_memory(v, layout, f, y)
+        mem = water_line_memory(v, layout, y)
         bow, bag = seal_states(v, hold_a, y[jnp.array([I_PC, I_PS])], t_a, f.wave, eq.bag_solution, 20, mem)
         ze = water_edge_elevation(v.cushion.water, layout.water_states(y), y[I_PC])
         line_s = float(f.wave.elevation(v.stern_seal.x_front, t_a) + ze[1])

@@ -78,11 +78,14 @@ def design(name, iterations=40, vessel=None, start=None):
         # damped: halve the step until the residual is finite and smaller (a seal far from its design
         # water level, e.g. the steady cushion wave's trough at the stern, needs several such steps)
         for _ in range(30):
-            r_new = residual(x - step)
+            x_new = x - step
+            r_new = residual(x_new)
             if bool(jnp.all(jnp.isfinite(r_new))) and float(jnp.max(jnp.abs(r_new))) < size:
                 break
             step = 0.5 * step
-        x, r = x - step, r_new
+        else:
+            break   # no step along the Newton direction lowers the residual: the returned eq says so
+        x, r = x_new, r_new
     eq = equilibrium(set_parameters(vessel, dict(zip(names, x))))
     return dict(zip(names, map(float, x))), eq
 
@@ -100,10 +103,7 @@ def designed_variant(name, free_surface):
         return load_vessel(name)       # the shipped file is its own design (tests/test_vessels_design.py)
     d["cushion"]["free_surface"] = free_surface
     vessel = vessel_from_dict(d, where=f"{name} ({free_surface} water)")
-    if free_surface == "dynamic":
-        start = DESIGNS[name].get("start", {})
-    else:
-        start = DESIGNS[name].get("start_rigid", {})
+    start = DESIGNS[name].get("start" if free_surface == "dynamic" else "start_rigid", {})
     values, eq = design(name, vessel=vessel, start=start)
     if not bool(eq.converged):
         raise RuntimeError(f"the design of {name} with {free_surface} water did not converge")
