@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import inspect
 import io
 import json
 import os
@@ -23,7 +24,19 @@ import sys
 import time
 import warnings
 
-__all__ = ["main", "build_parser"]
+from .fit import FitOptions
+from .uncertainty import profile_likelihood
+
+__all__ = ["main", "build_parser", "CLI_FIT_OPTIONS", "CLI_PROFILE_POINTS"]
+
+# The command line's defaults are the library's: an option named like a FitOptions field takes its default
+# from CLI_FIT_OPTIONS (FitOptions() but for the overrides below), --profile-level from profile_likelihood's
+# keyword. Where `jaxses calibrate` deliberately differs, it is here, and the option's help says why
+# (tests/test_calibration_cli.py::test_defaults_come_from_fit_options checks both).
+CLI_FIT_OPTIONS = FitOptions(checkpoint_every=5)
+CLI_PROFILE_POINTS = 11
+_PROFILE_DEFAULTS = {k: v.default for k, v in inspect.signature(profile_likelihood).parameters.items()
+                     if v.default is not inspect.Parameter.empty}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -48,31 +61,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--initial", nargs="*", default=[], metavar="NAME=VALUE",
                    help="start values (default: the data file's start_parameters metadata if any, else the "
                         "vessel file's values)")
-    p.add_argument("--optimizer", choices=("lm", "lbfgs", "adam"), default="lm",
+    p.add_argument("--optimizer", choices=("lm", "lbfgs", "adam"), default=CLI_FIT_OPTIONS.optimizer,
                    help="Levenberg-Marquardt on the residuals with the exact forward-mode Jacobian (default: "
                         "least squares with few parameters; its Jacobian is the same compiled function as the "
                         "uncertainty's), optax L-BFGS, or optax Adam (both reverse-mode gradients)")
-    p.add_argument("--max-iter", type=int, default=100, help="iterations per start (default 100)")
-    p.add_argument("--starts", type=int, default=1, help="number of starts (default 1; extra starts are "
-                                                         "random perturbations of the initial values)")
-    p.add_argument("--spread", type=float, default=0.5,
-                   help="std of the random start perturbation in transformed units (default 0.5)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the start perturbations (default 0)")
-    p.add_argument("--learning-rate", type=float, default=0.05, help="Adam step size (default 0.05)")
-    p.add_argument("--gtol", type=float, default=1e-6, help="stop when max |dL/dz| <= GTOL (default 1e-6)")
-    p.add_argument("--ftol", type=float, default=1e-12,
-                   help="stop when |dL| <= FTOL*max(L,1) for 3 iterations, or (lm) when the Gauss-Newton "
-                        "model predicts a decrease <= FTOL*max(L,1) (default 1e-12)")
-    p.add_argument("--xtol", type=float, default=1e-10,
-                   help="(lm) stop when the next step |dz| <= XTOL*(|z| + XTOL) (default 1e-10; 0: off)")
+    p.add_argument("--max-iter", type=int, default=CLI_FIT_OPTIONS.max_iter,
+                   help="iterations per start (default %(default)s)")
+    p.add_argument("--starts", type=int, default=CLI_FIT_OPTIONS.starts,
+                   help="number of starts (default %(default)s; extra starts are random perturbations of the "
+                        "initial values)")
+    p.add_argument("--spread", type=float, default=CLI_FIT_OPTIONS.spread,
+                   help="std of the random start perturbation in transformed units (default %(default)s)")
+    p.add_argument("--seed", type=int, default=CLI_FIT_OPTIONS.seed,
+                   help="seed of the start perturbations (default %(default)s)")
+    p.add_argument("--learning-rate", type=float, default=CLI_FIT_OPTIONS.learning_rate,
+                   help="Adam step size (default %(default)s)")
+    p.add_argument("--gtol", type=float, default=CLI_FIT_OPTIONS.gtol,
+                   help="stop when max |dL/dz| <= GTOL (default %(default)s)")
+    p.add_argument("--ftol", type=float, default=CLI_FIT_OPTIONS.ftol,
+                   help=f"stop when |dL| <= FTOL*max(L,1) for {CLI_FIT_OPTIONS.patience} iterations, or (lm) "
+                        "when the Gauss-Newton model predicts a decrease <= FTOL*max(L,1) (default %(default)s)")
+    p.add_argument("--xtol", type=float, default=CLI_FIT_OPTIONS.xtol,
+                   help="(lm) stop when the next step |dz| <= XTOL*(|z| + XTOL) (default %(default)s; 0: off)")
     p.add_argument("--profile", nargs="+", default=[], metavar="NAME",
                    help="after the fit, the profile-likelihood interval of each named fitted parameter (the "
                         "others refitted on a grid, calibration.uncertainty.profile_likelihood), written into "
                         "the report; one LM refit per grid point, and one more compile of the model per profile "
                         "(minutes for the jaxses models)")
-    p.add_argument("--profile-points", type=int, default=11,
-                   help="grid points per profile (odd, >= 3; default 11)")
-    p.add_argument("--profile-level", type=float, default=0.95, help="profile interval level (default 0.95)")
+    p.add_argument("--profile-points", type=int, default=CLI_PROFILE_POINTS,
+                   help="grid points per profile (odd, >= 3; default %(default)s, fewer than "
+                        f"profile_likelihood's {_PROFILE_DEFAULTS['n']}: each point is an LM refit of the "
+                        "others, a fit in itself with the jaxses models)")
+    p.add_argument("--profile-level", type=float, default=_PROFILE_DEFAULTS["level"],
+                   help="profile interval level (default %(default)s)")
     p.add_argument("--amplitude-only", action="store_true", help="ignore measured phases (fit amplitudes only)")
     p.add_argument("--scale-by-chi2", action="store_true",
                    help="scale the covariance by the reduced chi^2 (default: trust the stated uncertainties)")
@@ -82,7 +103,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-transient", type=int, default=None, help="encounter periods discarded per simulation")
     p.add_argument("--checkpoint", default=None,
                    help="checkpoint file (default OUT/checkpoint.npz); written every --checkpoint-every iterations")
-    p.add_argument("--checkpoint-every", type=int, default=5, help="iterations between checkpoints (default 5)")
+    p.add_argument("--checkpoint-every", type=int, default=CLI_FIT_OPTIONS.checkpoint_every,
+                   help="iterations between checkpoints (default %(default)s; FitOptions.checkpoint_every is "
+                        f"{FitOptions().checkpoint_every}: Ctrl-C writes a checkpoint anyway, but a run that is "
+                        "killed or crashes loses the iterations since the last one, each a forward-mode "
+                        "Jacobian of every condition with the jaxses models)")
     p.add_argument("--no-checkpoint", action="store_true", help="do not write checkpoints")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint of an interrupted run")
     p.add_argument("--out", default="calibration_out", help="output folder (default ./calibration_out)")
@@ -136,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from jaxses._files import write_text
 
-    from .fit import CheckpointMismatch, FitOptions, fit
+    from .fit import CheckpointMismatch, fit
     from .parameters import get_parameter
     from .problem import frequency_range, make_problem
     from .report import plot_fit, report_dict, save_fitted_vessel, write_report

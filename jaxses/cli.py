@@ -17,6 +17,17 @@ from pathlib import Path
 
 import numpy as np
 
+from .simulate import Settings
+
+# The simulation settings of `jaxses raos`: the library's Settings() except where the command line
+# deliberately differs (each such option's help says why). The option defaults are read from RAO_SETTINGS,
+# and SETTINGS_OPTIONS names the Settings field behind each option (tests/test_command_line.py::
+# test_defaults_come_from_settings checks both against Settings()).
+RAO_SETTINGS_OVERRIDES = dict(n_transient=10)
+RAO_SETTINGS = Settings(**RAO_SETTINGS_OVERRIDES)
+SETTINGS_OPTIONS = {"periods": "n_periods", "transient_periods": "n_transient",
+                    "samples_per_period": "samples_per_period"}
+
 DEFAULT_GRIDS = {
     # omega range [rad/s] and levels as in the paper's figures
     "HYDROSES": dict(omega=(0.2, 1.4), steepness=[0.01, 0.05, 0.10, 0.15]),
@@ -67,7 +78,6 @@ def _load(args):
 
 def cmd_raos(args, linear=False):
     from . import io
-    from .simulate import Settings
     from .sweep import linear_raos, raos
 
     vessel = _load(args)
@@ -78,8 +88,7 @@ def cmd_raos(args, linear=False):
         ds = linear_raos(vessel, omega, heading=args.heading)
         stem = f"{vessel.name.lower()}_linear"
     else:
-        settings = Settings(n_transient=args.transient_periods, n_periods=args.periods,
-                            samples_per_period=args.samples_per_period)
+        settings = Settings(**{field: getattr(args, dest) for dest, field in SETTINGS_OPTIONS.items()})
         ds = raos(vessel, omega, **level, settings=settings, heading=args.heading, progress=not args.quiet,
                   on_failure=args.on_failure)
         stem = vessel.name.lower()
@@ -161,11 +170,17 @@ def build_parser():
         p.add_argument("--out", help="output folder (default raos_<vessel>)")
         p.add_argument("--quiet", action="store_true", help="no progress bar and no table on the terminal")
         if name == "raos":
-            p.add_argument("--periods", type=int, default=30, help="encounter periods analysed (default 30)")
-            p.add_argument("--transient-periods", type=int, default=10,
-                           help="encounter periods discarded before the analysis (default 10; the run starts "
-                                "from the linear steady state, so this covers the nonlinear transient)")
-            p.add_argument("--samples-per-period", type=int, default=32, help="output samples per period (default 32)")
+            p.add_argument("--periods", type=int, default=RAO_SETTINGS.n_periods,
+                           help="encounter periods analysed (default %(default)s, Settings.n_periods)")
+            p.add_argument("--transient-periods", type=int, default=RAO_SETTINGS.n_transient,
+                           help="encounter periods discarded before the analysis (default %(default)s; the "
+                                f"library's Settings.n_transient is {Settings().n_transient}: the run starts "
+                                "from the linear steady state, scaled down where its cushion or bag pressure "
+                                "amplitude would exceed half the mean pressure, as in steep waves "
+                                "(docs/design.md 3.9); a RAO table over the paper's steepness levels has such "
+                                "runs, and the longer transient covers their nonlinear settling)")
+            p.add_argument("--samples-per-period", type=int, default=RAO_SETTINGS.samples_per_period,
+                           help="output samples per period (default %(default)s, Settings.samples_per_period)")
             p.add_argument("--on-failure", choices=["raise", "mask"], default="mask",
                            help="a condition that leaves physics (e.g. kA = 0.15 in very long waves, where A is "
                                 "tens of metres): write NaN with the reason in the 'status' variable and print "

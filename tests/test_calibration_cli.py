@@ -105,3 +105,34 @@ def test_phase_unwrapping_for_plots():
     # data on another branch is moved onto the model curve's branch
     data = wrapped + 0.01
     np.testing.assert_allclose(nearest_branch(data, ph), ph + 0.01, atol=1e-12)
+
+
+def test_defaults_come_from_fit_options():
+    """Every `jaxses calibrate` option named like a FitOptions field defaults to FitOptions()'s value, except
+    the overrides held in calibration.cli.CLI_FIT_OPTIONS, which must differ from FitOptions() (else stale)
+    and whose help must name the library's value; --profile-level is profile_likelihood's level and
+    --profile-points the named CLI_PROFILE_POINTS, fewer than profile_likelihood's n. Parses argv only."""
+    import dataclasses
+    import inspect
+
+    from calibration.cli import CLI_FIT_OPTIONS, CLI_PROFILE_POINTS, build_parser
+    from calibration.fit import FitOptions
+    from calibration.uncertainty import profile_likelihood
+
+    parser = build_parser()
+    args = vars(parser.parse_args(["data.csv", "--vessel", "DUTSES", "--params", "leakage.bow_coefficient"]))
+    library, fields = FitOptions(), [f.name for f in dataclasses.fields(FitOptions)]
+    mirrored = [f for f in fields if f in args]
+    assert {"optimizer", "max_iter", "gtol", "ftol", "xtol", "learning_rate", "starts", "spread", "seed",
+            "checkpoint_every"} <= set(mirrored)
+    for f in mirrored:
+        assert args[f] == getattr(CLI_FIT_OPTIONS, f), (f, args[f], getattr(CLI_FIT_OPTIONS, f))
+    overrides = [f for f in fields if getattr(CLI_FIT_OPTIONS, f) != getattr(library, f)]
+    assert overrides == ["checkpoint_every"]  # a new override needs its reason in the help, checked here
+    help_ = {a.dest: a.help for a in parser._actions}
+    for f in overrides:
+        assert f"FitOptions.{f} is {getattr(library, f)}" in help_[f]
+    keywords = inspect.signature(profile_likelihood).parameters
+    assert args["profile_level"] == keywords["level"].default
+    assert args["profile_points"] == CLI_PROFILE_POINTS < keywords["n"].default
+    assert f"profile_likelihood's {keywords['n'].default}" in help_["profile_points"]

@@ -1,4 +1,5 @@
-"""The command line: help, a small DUTSES run writing netCDF/CSV/PNG, and clear errors."""
+"""The command line: help, a small DUTSES run writing netCDF/CSV/PNG, clear errors, and option defaults
+read from Settings()."""
 
 import subprocess
 import sys
@@ -56,3 +57,31 @@ def test_console_script_installed():
     # the steady cushion wave of the mean pressure (docs/design.md 3.2.2): DUTSES's stern seal sits in its trough
     lines = {ln.split("=")[0].strip(): ln.split("=")[1].split()[0] for ln in out.stdout.splitlines() if "=" in ln}
     assert float(lines["wave_resistance"]) > 0.0 and float(lines["zeta_stern_seal"]) < 0.0
+
+
+def test_defaults_come_from_settings():
+    """Every `jaxses raos` option behind a Settings field defaults to Settings()'s value, except the
+    overrides named in jaxses.cli.RAO_SETTINGS_OVERRIDES, which must differ from it (else the override is
+    stale) and whose help must name the library's value. Parses argv only; runs nothing."""
+    import dataclasses
+
+    from jaxses import Settings
+    from jaxses.cli import RAO_SETTINGS_OVERRIDES, SETTINGS_OPTIONS, build_parser
+
+    args = build_parser().parse_args(["raos", "DUTSES"])
+    library = Settings()
+    fields = {f.name for f in dataclasses.fields(Settings)}
+    assert set(SETTINGS_OPTIONS.values()) <= fields
+    assert set(RAO_SETTINGS_OVERRIDES) <= set(SETTINGS_OPTIONS.values())
+    for dest, field in SETTINGS_OPTIONS.items():
+        want = RAO_SETTINGS_OVERRIDES.get(field, getattr(library, field))
+        assert getattr(args, dest) == want, (dest, getattr(args, dest), want)
+    for field, value in RAO_SETTINGS_OVERRIDES.items():
+        assert value != getattr(library, field), f"{field}: the override equals Settings()'s value"
+    # an option spelled like a Settings field but missing from SETTINGS_OPTIONS would bypass the check
+    assert not (set(vars(args)) & fields) - set(SETTINGS_OPTIONS)
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices["raos"]
+    help_ = {a.dest: a.help for a in sub._actions}
+    dest_of = {field: dest for dest, field in SETTINGS_OPTIONS.items()}
+    for field in RAO_SETTINGS_OVERRIDES:
+        assert f"Settings.{field} is {getattr(library, field)}" in help_[dest_of[field]]
