@@ -17,6 +17,7 @@ Complex amplitudes follow a(t) = Re{a exp(+i omega_e t)}, phases referenced to t
 
 from __future__ import annotations
 
+import types
 from typing import Any
 
 import equinox as eqx
@@ -26,22 +27,20 @@ import jax.numpy as jnp
 from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
 from jaxses.equilibrium import equilibrium
 from jaxses.linear import calm_jacobian, equilibrium_forcing, linear_diagnostics
+from jaxses.sweep import FIRST_HARMONICS
 
 __all__ = ["MODELS", "get_model", "LinearResponse", "LinearPoint", "linear_model", "linear_prepare"]
 
 
-class LinearResponse(eqx.Module):
-    """First-harmonic complex amplitudes of the linear model for wave amplitude A: heave [m], pitch [rad],
-    cushion_pressure, bag_pressure [Pa], heave_force [N], pitch_moment [N m]; omega_e [rad/s], k [rad/m]."""
-
-    heave: jax.Array
-    pitch: jax.Array
-    cushion_pressure: jax.Array
-    bag_pressure: jax.Array
-    heave_force: jax.Array
-    pitch_moment: jax.Array
-    omega_e: jax.Array
-    k: jax.Array
+# One jax.Array field per name of jaxses.sweep.FIRST_HARMONICS (the names jaxses.Response carries them under,
+# so a tank-data quantity reads the same attribute from either model), then omega_e and k; built from that
+# list so that it has one home.
+LinearResponse = types.new_class("LinearResponse", (eqx.Module,), exec_body=lambda ns: ns.update(
+    __module__=__name__,
+    __annotations__=dict.fromkeys((*FIRST_HARMONICS, "omega_e", "k"), jax.Array),
+    __doc__="""First-harmonic complex amplitudes of the linear model for wave amplitude A, one field per name of
+    jaxses.sweep.FIRST_HARMONICS: heave [m], pitch [rad], cushion_pressure, bag_pressure [Pa], heave_force [N],
+    pitch_moment [N m]; then omega_e [rad/s], k [rad/m]."""))
 
 
 class LinearPoint(eqx.Module):

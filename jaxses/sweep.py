@@ -34,12 +34,20 @@ from .linear import equilibrium_forcing
 from .simulate import PhysicsError, Run, Settings, describe_failures, simulate
 from .waves import HEADINGS, check_wave_inputs
 
+# The first-harmonic complex amplitudes of a wave response, by the names a Response carries them under:
+# heave [m], pitch [rad], cushion_pressure, bag_pressure [Pa], heave_force [N], pitch_moment [N m]. The one
+# list of them: calibration's linear model (calibration.models.LinearResponse) has its fields from it, and
+# tests/test_calibration_jaxses.py::test_response_fields_have_one_home checks that every harmonic tank-data
+# quantity (calibration.tankdata.QUANTITIES) is one of them and that each is a Response field.
+FIRST_HARMONICS = ("heave", "pitch", "cushion_pressure", "bag_pressure", "heave_force", "pitch_moment")
+
 
 class Response(eqx.Module):
     """Steady periodic response to one regular wave (see module docstring for conventions).
 
-    Complex first-harmonic amplitudes: heave [m], pitch [rad], cushion_pressure, bag_pressure [Pa],
-    heave_force [N], pitch_moment [N m] (sum of external forces; the captive rig measures them).
+    Complex first-harmonic amplitudes (FIRST_HARMONICS): heave [m], pitch [rad], cushion_pressure,
+    bag_pressure [Pa], heave_force [N], pitch_moment [N m] (sum of external forces; the captive rig measures
+    them).
     Second and third harmonics: heave_h, pitch_h, cushion_pressure_h (3,) (index 0 = first).
     Means (docs/design.md 3.6; each resistance mean minus its calm-water value): added_resistance [N]
     (paper eq. 4 with the leakage and fan momentum: added_resistance_pressure + added_resistance_momentum),

@@ -271,3 +271,23 @@ def test_failed_conditions_are_dropped_by_name():
     assert "no finite result" in dropped[0]["reason"]
     with pytest.raises(RuntimeError, match="no finite result at any condition"):
         drop_failed_conditions(spec, template, np.full(len(template), np.nan + 0j))
+
+
+def test_response_fields_have_one_home():
+    """The first-harmonic names live in jaxses.sweep.FIRST_HARMONICS: each is a field of jaxses.Response,
+    calibration's LinearResponse has exactly them (then omega_e, k), and the harmonic tank-data quantities
+    read exactly them, so the linear and the nonlinear model answer the same rows; the mean quantities read
+    other Response fields. No simulation."""
+    import dataclasses
+
+    from calibration.models import LinearResponse
+    from calibration.tankdata import QUANTITIES
+    from jaxses import Response
+    from jaxses.sweep import FIRST_HARMONICS
+
+    response = [f.name for f in dataclasses.fields(Response)]
+    assert set(FIRST_HARMONICS) <= set(response)
+    assert [f.name for f in dataclasses.fields(LinearResponse)] == [*FIRST_HARMONICS, "omega_e", "k"]
+    assert {q.attribute for q in QUANTITIES.values() if q.kind == "harmonic"} == set(FIRST_HARMONICS)
+    means = {q.attribute for q in QUANTITIES.values() if q.kind == "mean"}
+    assert means <= set(response) and not means & set(FIRST_HARMONICS)
