@@ -394,10 +394,35 @@ def eqx_replace(m, **kw):
 
 
 def test_model_is_a_pytree_under_jit(small_model):
+    """A RadiationModel goes through jax.jit as a pytree whose arrays are traced leaves: one trace serves a
+    model with other kernel and A_inf values, and the result scales with them. Through that compiled call
+    the memory force of a harmonic velocity history v(t) = cos(omega t) e_j, at t = 0, is
+    int_0^tmax K(s) cos(omega s) ds e_j = (B(omega) - B_inf) e_j (Ogilvie 1964, jaxses.radiation's module
+    docstring): the table's damping column j at its inner nodes 0.4-1.8 rad/s, to 1e-3 of the column's
+    max |B| (measured at most 3.8e-4, at the 1 rad/s peak; the trapezoid rule at dt = 0.1 s and the kernel
+    of the 10-point table)."""
     m = small_model
-    f = jax.jit(lambda mm, h: radiation.memory_force_direct(mm.kernel, h, mm.kernel_dt) + mm.A_inf @ h[0])
+    traces = []
+
+    def force(mm, h):
+        traces.append(None)  # runs only while tracing
+        return radiation.memory_force_direct(mm.kernel, h, mm.kernel_dt) + mm.A_inf @ h[0]
+
+    f = jax.jit(force)
+    t = np.arange(m.n_kernel) * float(m.kernel_dt)
+    w = np.asarray(m.omega_table)
+    B = np.asarray(m.damping_table) - np.asarray(m.B_inf)
+    assert np.all(np.asarray(m.B_inf) == 0.0)  # zero forward speed
+    for i in range(1, w.size - 1):
+        for j in range(2):
+            h = np.zeros((m.n_kernel, 2))
+            h[:, j] = np.cos(w[i] * t)
+            memory = np.asarray(f(m, jnp.asarray(h))) - np.asarray(m.A_inf)[:, j]
+            np.testing.assert_allclose(memory, B[i, :, j], rtol=0, atol=1e-3 * np.max(np.abs(B[:, :, j])))
     h = jnp.ones((m.n_kernel, 2))
-    np.testing.assert_allclose(f(m, h), radiation.memory_force_direct(m.kernel, h, m.kernel_dt) + m.A_inf @ h[0])
+    doubled = eqx_replace(m, kernel=2.0 * m.kernel, A_inf=2.0 * m.A_inf)
+    np.testing.assert_allclose(f(doubled, h), 2.0 * f(m, h), rtol=1e-14)
+    assert len(traces) == 1
 
 
 def test_model_warns_when_kernel_too_short():

@@ -112,6 +112,9 @@ def test_gradients_vs_finite_differences(output, wet):
 
 
 def test_jit_and_vmap_equal_loop():
+    """The jitted, vmapped response gives each member's eager response (a check of the batching); a
+    BowFingerSeal with batched fields goes through eqx.filter_vmap and gives the closed-form clearance
+    z_attach - length of a vertical finger (angle 0) at rest in calm water (0.01, 0, -0.01 m)."""
     seal = BowFingerSeal(x_attach=1.8, z_attach=0.05, length=0.05, angle=0.2)
     heaves = jnp.linspace(-0.03, 0.03, 7)
     slopes = jnp.linspace(-0.1, 0.1, 7)

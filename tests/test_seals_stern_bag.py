@@ -505,6 +505,11 @@ def test_gradients_vs_central_differences(name):
 
 
 def test_jit_and_vmap_equal_loop():
+    """A check of the batching, not of the physics (that is in the tests above): the jitted, vmapped bag
+    solve (a fori_loop continuation and a custom_root Newton solve per member) gives each member's eager
+    solve to 1e-10, and a SternBagSeal whose fields are batched arrays goes through eqx.filter_vmap (its
+    fields are traced leaves; its __check_init__ skips the per-member closure checks of batched arrays)
+    with each member's own volume."""
     seal = _model()
     heaves = jnp.linspace(-0.02, 0.01, 5)
     pcs = jnp.linspace(250.0, 340.0, 5)
