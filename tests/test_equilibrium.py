@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import pytest
 
 from jaxses.equilibrium import equilibrium, residuals
-from jaxses.vessel import set_parameters
+from jaxses.vessel import get_parameter, set_parameters
 from jaxses.vessel_io import load_vessel
 
 solve = jax.jit(equilibrium)
@@ -46,25 +46,26 @@ def test_hydroses_free_equilibrium_balances_weight_and_trim(hydroses):
     assert float(eq.gap_bow) > 0 and float(eq.gap_stern) > 0
 
 
-@pytest.mark.parametrize("name,param", [
-    ("DUTSES", "leakage.bow_coefficient"),
-    ("DUTSES", "fan_cushion.slope"),
-    ("DUTSES", "stern_seal.length_aft"),
-    ("DUTSES", "leakage.bag_orifice_area"),
-])
-def test_equilibrium_gradient_matches_finite_difference(dutses, name, param):
+_GRADIENT_PARAMETERS = ("leakage.bow_coefficient", "fan_cushion.slope", "stern_seal.length_aft",
+                        "leakage.bag_orifice_area")
+
+
+def test_equilibrium_gradient_matches_finite_difference(dutses):
+    """jax.grad of the DUTSES calm-water p_c (implicit differentiation of the equilibrium solve) with respect
+    to four calibratable parameters at once, one reverse pass, against central differences of the same solve
+    for each parameter (rel 1e-5)."""
+    x0 = {n: jnp.asarray(float(get_parameter(dutses, n))) for n in _GRADIENT_PARAMETERS}
+
     def p_c(x):
-        return solve(set_parameters(dutses, {param: x})).p_c
+        return solve(set_parameters(dutses, x)).p_c
 
-    from jaxses.vessel import get_parameter
-
-    x0 = float(get_parameter(dutses, param))
-    g = float(jax.grad(p_c)(x0))
-    # Central differences with a small step: the gap smoothing (eps = 0.5 mm) curves p_c on the scale of
-    # the 0.7 mm bag clearance, so a larger step has a truncation error above 1e-5 (seen at h = 1e-4 x0).
-    h = 1e-6 * abs(x0)
-    fd = (float(p_c(x0 + h)) - float(p_c(x0 - h))) / (2 * h)
-    assert g == pytest.approx(fd, rel=1e-5), (g, fd)
+    g = jax.grad(p_c)(x0)
+    for name in _GRADIENT_PARAMETERS:
+        # Central differences with a small step: the gap smoothing (eps = 0.5 mm) curves p_c on the scale of
+        # the 0.7 mm bag clearance, so a larger step has a truncation error above 1e-5 (seen at h = 1e-4 x0).
+        h = 1e-6 * abs(float(x0[name]))
+        fd = (float(p_c({**x0, name: x0[name] + h})) - float(p_c({**x0, name: x0[name] - h}))) / (2 * h)
+        assert float(g[name]) == pytest.approx(fd, rel=1e-5), (name, float(g[name]), fd)
 
 
 def test_leakage_smoothing_converges(dutses):

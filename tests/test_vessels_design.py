@@ -22,6 +22,7 @@ def test_shipped_files_meet_their_design_targets(name):
         assert abs(float(getattr(eq, key)) / target - 1.0) < 1e-6, (name, key, float(getattr(eq, key)), target)
 
 
+@pytest.mark.slow  # the design's Newton solve compiles its Jacobian (about 2-3 minutes on 2 cores)
 def test_rigid_water_variant_is_designed_for_the_same_gaps():
     """DUTSES with rigid water: designed_variant meets the same targets, with the bag 0.1 m shorter and the
     fingers longer than the shipped design above the dynamic water's steady wave (its trough at the stern
