@@ -136,7 +136,7 @@ def schema_bounds(name: str):
     """(lower, upper) of a jaxses vessel-file field (jaxses.vessel_io.SCHEMA), or None if unknown."""
     sec, _, key = ("vessel.speed" if name == "speed" else name).partition(".")
     entry = SCHEMA.get((sec, key))
-    return None if entry is None else (float(entry[1]), float(entry[2]))
+    return None if entry is None else (float(entry.lower), float(entry.upper))
 
 
 def make_specs(vessel, params: Sequence) -> tuple[ParameterSpec, ...]:

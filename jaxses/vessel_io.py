@@ -37,58 +37,82 @@ INF = math.inf
 # reuses it (a memo of a pure function of the file's bytes and the options).
 _RADIATION_MODELS: dict = {}
 
-# (section, key): (unit, lower, upper, lower_inclusive, required, default)
-SCHEMA: dict[tuple[str, str], tuple] = {
-    ("vessel", "speed"): ("m/s", 0.0, 100.0, True, True, None),
-    ("environment", "g"): ("m/s^2", 9.7, 9.9, True, False, 9.81),
-    ("environment", "rho_water"): ("kg/m^3", 990.0, 1050.0, True, False, 1025.0),
-    ("environment", "rho_air"): ("kg/m^3", 0.9, 1.4, True, False, 1.225),
-    ("environment", "p_atm"): ("Pa", 8.0e4, 1.1e5, True, False, 101325.0),
-    ("environment", "kappa"): ("-", 1.0, 1.67, False, False, 1.4),
-    ("environment", "depth"): ("m", 0.0, INF, False, False, INF),
-    ("body", "mass"): ("kg", 0.0, INF, False, True, None),
-    ("body", "pitch_inertia"): ("kg m^2", 0.0, INF, False, True, None),
-    ("body", "z_cg"): ("m", -1e3, 1e3, True, True, None),
-    ("hulls", "length"): ("m", 0.0, 1e3, False, True, None),
-    ("hulls", "beam"): ("m", 0.0, 1e2, False, True, None),
-    ("hulls", "draft"): ("m", 0.0, 1e2, True, True, None),
-    ("hulls", "x_center"): ("m", -1e3, 1e3, True, False, 0.0),
-    ("hulls", "damping_scale"): ("-", 0.0, 100.0, True, False, 1.0),
-    ("hulls", "demihull_y"): ("m", 0.0, 1e3, False, False, None),
-    ("hulls", "omega_min"): ("rad/s", 0.0, 100.0, False, False, None),
-    ("hulls", "omega_max"): ("rad/s", 0.0, 100.0, False, False, None),
-    ("hulls", "panels_per_wavelength"): ("-", 2.0, 50.0, True, False, 6.0),
-    ("cushion", "beam"): ("m", 0.0, 1e2, False, True, None),
-    ("cushion", "deck_height"): ("m", 0.0, 1e2, False, True, None),
-    ("cushion", "diaphragm_compliance"): ("m^3/Pa", 0.0, 1e3, True, False, 0.0),
-    ("cushion", "water_omega_max"): ("rad/s", 0.0, 1e4, False, False, None),
-    ("fan_cushion", "flow0"): ("m^3/s", 0.0, INF, False, True, None),
-    ("fan_cushion", "pressure0"): ("Pa", 0.0, INF, False, True, None),
-    ("fan_cushion", "slope"): ("m^3/(s Pa)", -INF, 0.0, False, True, None),
-    ("fan_cushion", "lag"): ("s", 0.0, 1e3, False, False, 1.0),
-    ("fan_bag", "flow0"): ("m^3/s", 0.0, INF, False, True, None),
-    ("fan_bag", "pressure0"): ("Pa", 0.0, INF, False, True, None),
-    ("fan_bag", "slope"): ("m^3/(s Pa)", -INF, 0.0, False, True, None),
-    ("fan_bag", "lag"): ("s", 0.0, 1e3, False, False, 1.0),
-    ("leakage", "bow_coefficient"): ("-", 0.0, 2.0, False, True, None),
-    ("leakage", "stern_coefficient"): ("-", 0.0, 2.0, False, True, None),
-    ("leakage", "bag_orifice_coefficient"): ("-", 0.0, 2.0, False, True, None),
-    ("leakage", "bag_orifice_area"): ("m^2", 0.0, INF, False, True, None),
-    ("leakage", "gap_smoothing"): ("m", 0.0, 1.0, False, False, None),
-    ("leakage", "pressure_smoothing"): ("Pa", 0.0, 1e4, False, False, None),
-    ("bow_seal", "x_attach"): ("m", -1e3, 1e3, True, True, None),
-    ("bow_seal", "z_attach"): ("m", -1e2, 1e2, True, True, None),
-    ("bow_seal", "length"): ("m", 0.0, 1e2, False, True, None),
-    ("bow_seal", "angle"): ("rad", -1.5707963, 1.5707963, False, True, None),
-    ("stern_seal", "x_front"): ("m", -1e3, 1e3, True, True, None),
-    ("stern_seal", "z_front"): ("m", -1e2, 1e2, True, True, None),
-    ("stern_seal", "x_aft"): ("m", -1e3, 1e3, True, True, None),
-    ("stern_seal", "z_aft"): ("m", -1e2, 1e2, True, True, None),
-    ("stern_seal", "x_web"): ("m", -1e3, 1e3, True, True, None),
-    ("stern_seal", "z_web"): ("m", -1e2, 1e2, True, True, None),
-    ("stern_seal", "length_front"): ("m", 0.0, 1e2, False, True, None),
-    ("stern_seal", "length_aft"): ("m", 0.0, 1e2, False, True, None),
-    ("stern_seal", "length_web"): ("m", 0.0, 1e2, False, True, None),
+
+@dataclasses.dataclass(frozen=True)
+class FieldSpec:
+    """What a vessel file may give for one physical field: its SI unit and allowed range, and whether it
+    must be given or what it is when absent.
+
+    A value v is allowed when lower < v (lower <= v with lower_inclusive) and v <= upper, and v is finite
+    unless upper is inf (then "inf" or "infinity" is also accepted as the value). A field that is not
+    required and absent takes `default`; a default of None leaves the value to the code that uses it (the
+    leakage smoothings scale with the deck height and fan pressure, a hull mesh's wave range with its
+    length, cushion.water_omega_max is the cushion-water model's own, no hulls.demihull_y means the mesh is
+    not one demi-hull). A record, not a tuple, so that readers take its parts by name. Every SCHEMA entry is
+    checked to be one, with lower <= upper and its default inside the range, in
+    tests/test_vessel_io.py::test_schema_entries_are_field_specs.
+    """
+
+    unit: str
+    lower: float
+    upper: float
+    lower_inclusive: bool = dataclasses.field(kw_only=True)
+    required: bool = dataclasses.field(default=False, kw_only=True)
+    default: float | None = dataclasses.field(default=None, kw_only=True)
+
+
+# (section, key): the FieldSpec of the field `key` in the vessel file's table [section]
+SCHEMA: dict[tuple[str, str], FieldSpec] = {
+    ("vessel", "speed"): FieldSpec("m/s", 0.0, 100.0, lower_inclusive=True, required=True),
+    ("environment", "g"): FieldSpec("m/s^2", 9.7, 9.9, lower_inclusive=True, default=9.81),
+    ("environment", "rho_water"): FieldSpec("kg/m^3", 990.0, 1050.0, lower_inclusive=True, default=1025.0),
+    ("environment", "rho_air"): FieldSpec("kg/m^3", 0.9, 1.4, lower_inclusive=True, default=1.225),
+    ("environment", "p_atm"): FieldSpec("Pa", 8.0e4, 1.1e5, lower_inclusive=True, default=101325.0),
+    ("environment", "kappa"): FieldSpec("-", 1.0, 1.67, lower_inclusive=False, default=1.4),
+    ("environment", "depth"): FieldSpec("m", 0.0, INF, lower_inclusive=False, default=INF),
+    ("body", "mass"): FieldSpec("kg", 0.0, INF, lower_inclusive=False, required=True),
+    ("body", "pitch_inertia"): FieldSpec("kg m^2", 0.0, INF, lower_inclusive=False, required=True),
+    ("body", "z_cg"): FieldSpec("m", -1e3, 1e3, lower_inclusive=True, required=True),
+    ("hulls", "length"): FieldSpec("m", 0.0, 1e3, lower_inclusive=False, required=True),
+    ("hulls", "beam"): FieldSpec("m", 0.0, 1e2, lower_inclusive=False, required=True),
+    ("hulls", "draft"): FieldSpec("m", 0.0, 1e2, lower_inclusive=True, required=True),
+    ("hulls", "x_center"): FieldSpec("m", -1e3, 1e3, lower_inclusive=True, default=0.0),
+    ("hulls", "damping_scale"): FieldSpec("-", 0.0, 100.0, lower_inclusive=True, default=1.0),
+    ("hulls", "demihull_y"): FieldSpec("m", 0.0, 1e3, lower_inclusive=False),
+    ("hulls", "omega_min"): FieldSpec("rad/s", 0.0, 100.0, lower_inclusive=False),
+    ("hulls", "omega_max"): FieldSpec("rad/s", 0.0, 100.0, lower_inclusive=False),
+    ("hulls", "panels_per_wavelength"): FieldSpec("-", 2.0, 50.0, lower_inclusive=True, default=6.0),
+    ("cushion", "beam"): FieldSpec("m", 0.0, 1e2, lower_inclusive=False, required=True),
+    ("cushion", "deck_height"): FieldSpec("m", 0.0, 1e2, lower_inclusive=False, required=True),
+    ("cushion", "diaphragm_compliance"): FieldSpec("m^3/Pa", 0.0, 1e3, lower_inclusive=True, default=0.0),
+    ("cushion", "water_omega_max"): FieldSpec("rad/s", 0.0, 1e4, lower_inclusive=False),
+    ("fan_cushion", "flow0"): FieldSpec("m^3/s", 0.0, INF, lower_inclusive=False, required=True),
+    ("fan_cushion", "pressure0"): FieldSpec("Pa", 0.0, INF, lower_inclusive=False, required=True),
+    ("fan_cushion", "slope"): FieldSpec("m^3/(s Pa)", -INF, 0.0, lower_inclusive=False, required=True),
+    ("fan_cushion", "lag"): FieldSpec("s", 0.0, 1e3, lower_inclusive=False, default=1.0),
+    ("fan_bag", "flow0"): FieldSpec("m^3/s", 0.0, INF, lower_inclusive=False, required=True),
+    ("fan_bag", "pressure0"): FieldSpec("Pa", 0.0, INF, lower_inclusive=False, required=True),
+    ("fan_bag", "slope"): FieldSpec("m^3/(s Pa)", -INF, 0.0, lower_inclusive=False, required=True),
+    ("fan_bag", "lag"): FieldSpec("s", 0.0, 1e3, lower_inclusive=False, default=1.0),
+    ("leakage", "bow_coefficient"): FieldSpec("-", 0.0, 2.0, lower_inclusive=False, required=True),
+    ("leakage", "stern_coefficient"): FieldSpec("-", 0.0, 2.0, lower_inclusive=False, required=True),
+    ("leakage", "bag_orifice_coefficient"): FieldSpec("-", 0.0, 2.0, lower_inclusive=False, required=True),
+    ("leakage", "bag_orifice_area"): FieldSpec("m^2", 0.0, INF, lower_inclusive=False, required=True),
+    ("leakage", "gap_smoothing"): FieldSpec("m", 0.0, 1.0, lower_inclusive=False),
+    ("leakage", "pressure_smoothing"): FieldSpec("Pa", 0.0, 1e4, lower_inclusive=False),
+    ("bow_seal", "x_attach"): FieldSpec("m", -1e3, 1e3, lower_inclusive=True, required=True),
+    ("bow_seal", "z_attach"): FieldSpec("m", -1e2, 1e2, lower_inclusive=True, required=True),
+    ("bow_seal", "length"): FieldSpec("m", 0.0, 1e2, lower_inclusive=False, required=True),
+    ("bow_seal", "angle"): FieldSpec("rad", -1.5707963, 1.5707963, lower_inclusive=False, required=True),
+    ("stern_seal", "x_front"): FieldSpec("m", -1e3, 1e3, lower_inclusive=True, required=True),
+    ("stern_seal", "z_front"): FieldSpec("m", -1e2, 1e2, lower_inclusive=True, required=True),
+    ("stern_seal", "x_aft"): FieldSpec("m", -1e3, 1e3, lower_inclusive=True, required=True),
+    ("stern_seal", "z_aft"): FieldSpec("m", -1e2, 1e2, lower_inclusive=True, required=True),
+    ("stern_seal", "x_web"): FieldSpec("m", -1e3, 1e3, lower_inclusive=True, required=True),
+    ("stern_seal", "z_web"): FieldSpec("m", -1e2, 1e2, lower_inclusive=True, required=True),
+    ("stern_seal", "length_front"): FieldSpec("m", 0.0, 1e2, lower_inclusive=False, required=True),
+    ("stern_seal", "length_aft"): FieldSpec("m", 0.0, 1e2, lower_inclusive=False, required=True),
+    ("stern_seal", "length_web"): FieldSpec("m", 0.0, 1e2, lower_inclusive=False, required=True),
 }
 
 TOP_KEYS = {"vessel", "environment", "body", "hulls", "cushion", "fan_cushion", "fan_bag", "leakage",
@@ -133,7 +157,8 @@ def _vessel_path(name_or_path) -> Path:
 
 
 def _value(section, key, entry, where):
-    unit, lo, hi, lo_incl, _, _ = SCHEMA[(section, key)]
+    spec = SCHEMA[(section, key)]
+    unit, lo, hi, lo_incl = spec.unit, spec.lower, spec.upper, spec.lower_inclusive
     field = f"{section}.{key}"
     if isinstance(entry, dict):
         extra = set(entry) - {"value", "unit", "source"}
@@ -265,10 +290,10 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
         table = data.get(sec, {})
         if key in table:
             vals[(sec, key)] = _value(sec, key, table[key], where)
-        elif spec[4] and not (uses_mesh and sec == "hulls" and key in PARAMETRIC_HULL_KEYS):
-            raise VesselFileError(f"{where}: missing required field {sec}.{key} (unit {spec[0]})")
+        elif spec.required and not (uses_mesh and sec == "hulls" and key in PARAMETRIC_HULL_KEYS):
+            raise VesselFileError(f"{where}: missing required field {sec}.{key} (unit {spec.unit})")
         else:
-            vals[(sec, key)] = spec[5]
+            vals[(sec, key)] = spec.default
 
     meta = data.get("vessel", {})
     name = str(meta.get("name", "vessel"))
@@ -432,7 +457,7 @@ def vessel_hull_coefficients(name_or_path):
     check.setdefault("cushion", {})["free_surface"] = "rigid"
     vessel = vessel_from_dict(check, where=str(path), base_dir=path.parent)
     v = {f"hulls.{k}": (_value("hulls", k, hull_meta[k], str(path)) if k in hull_meta
-                        else SCHEMA[("hulls", k)][5])
+                        else SCHEMA[("hulls", k)].default)
          for k in ("demihull_y", "omega_min", "omega_max", "panels_per_wavelength")}
     v["environment.g"] = float(vessel.environment.g)
     spec, _ = _mesh_hulls(hull_meta, v, hull_meta.get("stations", 41), str(path), path.parent)
@@ -495,6 +520,6 @@ def updated_vessel_dict(data: dict, values: dict, source: str) -> dict:
         sec, key = name.split(".", 1)
         if (sec, key) not in SCHEMA:
             raise KeyError(f"{name!r} is not a vessel-file field")
-        unit = SCHEMA[(sec, key)][0]
+        unit = SCHEMA[(sec, key)].unit
         out.setdefault(sec, {})[key] = {"value": float(value), "unit": unit, "source": source}
     return out

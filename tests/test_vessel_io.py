@@ -1,11 +1,15 @@
 """Vessel files: shipped definitions load; every bad input names its field (issue 2, Bad input)."""
 
 import copy
+import dataclasses
+import math
 
 import pytest
 
 from jaxses.vessel import calibratable_parameters, get_parameter, set_parameters
 from jaxses.vessel_io import (
+    SCHEMA,
+    FieldSpec,
     VesselFileError,
     load_vessel,
     read_vessel_dict,
@@ -50,6 +54,33 @@ def test_missing_and_unknown_keys(dutses):
     d = copy.deepcopy(dutses)
     d["engine"] = {}
     _bad(d, "unknown section")
+
+
+def test_schema_entries_are_field_specs():
+    """Every SCHEMA entry is a FieldSpec (a frozen record read by name: not a tuple, so a positional read
+    fails) with a unit string, a float range lower <= upper, boolean flags, no default when required, and a
+    default inside its own range (the rule of FieldSpec's docstring, as jaxses.vessel_io._value applies it)."""
+    assert SCHEMA
+    for (sec, key), spec in SCHEMA.items():
+        name = f"{sec}.{key}"
+        assert type(spec) is FieldSpec, name
+        assert not isinstance(spec, tuple), name
+        assert isinstance(spec.unit, str) and spec.unit, name
+        assert all(type(x) is float for x in (spec.lower, spec.upper)), name
+        assert spec.lower <= spec.upper, name
+        assert type(spec.lower_inclusive) is bool and type(spec.required) is bool, name
+        d = spec.default
+        if spec.required:
+            assert d is None, name
+        elif d is not None:
+            assert type(d) is float, name
+            above = d >= spec.lower if spec.lower_inclusive else d > spec.lower
+            assert above and d <= spec.upper and (math.isfinite(d) or spec.upper == math.inf), name
+    spec = SCHEMA[("body", "mass")]
+    with pytest.raises(TypeError):
+        spec[0]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.unit = "g"
 
 
 @pytest.mark.parametrize("field,value,match", [
