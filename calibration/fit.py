@@ -198,6 +198,31 @@ def _lbfgs_step(z, state, problem, max_step):
     return z_new, state, value, grad
 
 
+class _LMState(eqx.Module):
+    """The Levenberg-Marquardt state between iterations (`_lm_update`). At the current point: z, residuals r
+    [2n], Jacobian jac [2n, p] and loss f = 1/2 sum r^2. Damping: lam (mu) and nu, and pred, the loss decrease
+    the Gauss-Newton model predicted for the step to the trial point. init: False before the first
+    evaluation (the first trial point is accepted). For the stopping tests of `fit`: accepted (the last trial
+    point became the current one), decrement (1/2 g^T (J^T J)^-1 g, the decrease the model still predicts)
+    and step (||dz||_2 of the next trial step). All array leaves.
+
+    The fields are in sorted-name order, the order of the state's leaves in a checkpoint file
+    (`_save_checkpoint` stores them by position): reordering them needs a new CHECKPOINT_VERSION.
+    tests/test_calibration_fit.py::test_resume_equals_uninterrupted resumes from such a file."""
+
+    accepted: jax.Array
+    decrement: jax.Array
+    f: jax.Array
+    init: jax.Array
+    jac: jax.Array
+    lam: jax.Array
+    nu: jax.Array
+    pred: jax.Array
+    r: jax.Array
+    step: jax.Array
+    z: jax.Array
+
+
 def _lm_step(z, state, problem, max_step):
     """One Levenberg-Marquardt iteration with ONE forward-mode evaluation (`problem.evaluate`: residuals AND
     their Jacobian at the trial point z, the same compiled function the uncertainty and the plots use, so an
@@ -221,20 +246,19 @@ def _lm_update(z, jac, r, state, max_step):
 
     h is shortened to max|h| <= max_step (the gain ratio uses the shortened step's prediction)."""
     f = 0.5 * jnp.sum(r**2)
-    first = ~state["init"]
-    improved = jnp.isfinite(f) & (f < state["f"])
+    first = ~state.init
+    improved = jnp.isfinite(f) & (f < state.f)
     accept = first | improved
     pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731
-    cur = {"z": pick(z, state["z"]), "r": pick(r, state["r"]), "jac": pick(jac, state["jac"]),
-           "f": pick(f, state["f"])}
+    cur_z, cur_r, cur_jac, cur_f = pick(z, state.z), pick(r, state.r), pick(jac, state.jac), pick(f, state.f)
     rho = jnp.where(first | ~jnp.isfinite(f), -jnp.inf,
-                    (state["f"] - f) / jnp.maximum(state["pred"], 1e-300))
+                    (state.f - f) / jnp.maximum(state.pred, 1e-300))
     nielsen = jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0.0, 1.0) - 1.0) ** 3)
-    lam = jnp.where(first, state["lam"], jnp.where(accept, state["lam"] * nielsen, state["lam"] * state["nu"]))
+    lam = jnp.where(first, state.lam, jnp.where(accept, state.lam * nielsen, state.lam * state.nu))
     lam = jnp.clip(lam, 1e-15, 1e15)
-    nu = jnp.where(accept, 2.0, state["nu"] * 2.0)
-    grad = cur["jac"].T @ cur["r"]
-    h = cur["jac"].T @ cur["jac"]
+    nu = jnp.where(accept, 2.0, state.nu * 2.0)
+    grad = cur_jac.T @ cur_r
+    h = cur_jac.T @ cur_jac
     d = jnp.diag(h)
     floor = 1e-12 * jnp.max(d) + 1e-300
     dz = -jnp.linalg.solve(h + lam * jnp.diag(d + floor), grad)
@@ -244,23 +268,23 @@ def _lm_update(z, jac, r, state, max_step):
     gn = jnp.linalg.solve(h + jnp.diag(jnp.full_like(d, floor)), grad)
     # the step proposed from the current point (the next trial is cur + dz)
     step = jnp.linalg.norm(dz)
-    new_state = dict(cur, lam=lam, nu=nu, pred=pred, init=jnp.asarray(True), accepted=accept,
-                     decrement=0.5 * jnp.dot(grad, gn), step=step)
-    return cur["z"] + dz, new_state, cur["f"], grad
+    new_state = _LMState(accepted=accept, decrement=0.5 * jnp.dot(grad, gn), f=cur_f, init=jnp.asarray(True),
+                         jac=cur_jac, lam=lam, nu=nu, pred=pred, r=cur_r, step=step, z=cur_z)
+    return cur_z + dz, new_state, cur_f, grad
 
 
 def _current(options, z, state):
     """The point at which _step reported value and gradient (LM: its current point; others: z)."""
-    return state["z"] if options.optimizer == "lm" else z
+    return state.z if options.optimizer == "lm" else z
 
 
 def _init_state(options, z, problem):
     if options.optimizer == "lm":
         m = 2 * problem.n_rows
-        return {"lam": jnp.asarray(float(options.lm_tau)), "nu": jnp.asarray(2.0), "pred": jnp.asarray(0.0),
-                "init": jnp.asarray(False), "z": jnp.zeros_like(z), "r": jnp.zeros(m),
-                "jac": jnp.zeros((m, z.shape[0])), "f": jnp.asarray(jnp.inf), "accepted": jnp.asarray(True),
-                "decrement": jnp.asarray(jnp.inf), "step": jnp.asarray(0.0)}
+        return _LMState(accepted=jnp.asarray(True), decrement=jnp.asarray(jnp.inf), f=jnp.asarray(jnp.inf),
+                        init=jnp.asarray(False), jac=jnp.zeros((m, z.shape[0])),
+                        lam=jnp.asarray(float(options.lm_tau)), nu=jnp.asarray(2.0), pred=jnp.asarray(0.0),
+                        r=jnp.zeros(m), step=jnp.asarray(0.0), z=jnp.zeros_like(z))
     return _make_optax(options).init(z)
 
 
@@ -401,11 +425,11 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                     break
                 prev = counters["prev"]
                 lm = options.optimizer == "lm"
-                rejected = lm and not bool(state_new["accepted"])
+                rejected = lm and not bool(state_new.accepted)
                 if lm:
                     # the current point's Gauss-Newton decrement: no step from here can lower the loss by more
                     # than ftol * max(L, 1) according to the model -- converged without another evaluation
-                    dec = float(state_new["decrement"])
+                    dec = float(state_new.decrement)
                     if dec <= options.ftol * max(value, 1.0):
                         reason = (f"the Gauss-Newton model predicts a further loss decrease of only {dec:.3g} "
                                   f"<= ftol*max(L, 1) (gradient norm {gnorm:.3g}"
@@ -415,7 +439,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                 if lm and options.xtol > 0:
                     # the next trial step is negligible (MNT Algorithm 3.16): after rejections the damping has
                     # shrunk it below what the model's evaluation noise can resolve
-                    step, zn = float(state_new["step"]), float(jnp.linalg.norm(z_rep))
+                    step, zn = float(state_new.step), float(jnp.linalg.norm(z_rep))
                     if step <= options.xtol * (zn + options.xtol):
                         reason = (f"the next Levenberg-Marquardt step {step:.3g} <= xtol*(|z| + xtol), xtol "
                                   f"{options.xtol:g} (gradient norm {gnorm:.3g}"
