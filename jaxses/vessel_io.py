@@ -338,8 +338,9 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
         )
     for f in ("gap_smoothing", "pressure_smoothing"):
         if v[f"leakage.{f}"] is None:
-            # defaults scale with the vessel: 1% of the wet-deck height, 0.5% of the fan pressure
-            v[f"leakage.{f}"] = (0.01 * v["cushion.deck_height"] if f == "gap_smoothing"
+            # defaults scale with the vessel: 0.125 % of the wet-deck height (the converged DUTSES width,
+            # docs/design.md 3.3.1), 0.5 % of the fan pressure
+            v[f"leakage.{f}"] = (1.25e-3 * v["cushion.deck_height"] if f == "gap_smoothing"
                                  else 0.005 * v["fan_cushion.pressure0"])
 
     a = lambda name: jnp.asarray(v[name], dtype=float)  # noqa: E731

@@ -229,3 +229,45 @@ def test_small_amplitude_matches_linear_model_with_dynamic_water():
                               (r.heave_force, lin.force_z)]:
         print(complex(nonlinear), complex(linear))
         assert abs(nonlinear - linear) < 0.01 * abs(linear), (nonlinear, linear)
+
+
+# (vessel, [(omega [rad/s], wave amplitude [m])], compared first harmonics): conditions where the seals are in
+# the water over 40-75 % of each period (the smoothing matters only there)
+_SMOOTHING_CASES = {
+    "HYDROSES": ([(0.94, 0.05 * 9.81 / 0.94**2), (0.80, 0.10 * 9.81 / 0.80**2)],
+                 ("heave", "pitch", "cushion_pressure", "bag_pressure")),
+    "DUTSES": ([(2.0, 0.01), (5.0, 0.01)], ("heave_force", "pitch_moment", "cushion_pressure", "bag_pressure")),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(_SMOOTHING_CASES))
+def test_gap_smoothing_is_converged_in_waves(name):
+    """The shipped leakage.gap_smoothing eps (docs/design.md 3.3.1) against eps/4, full nonlinear model in
+    waves where the seals touch the water: first harmonics within 0.5 %, mean cushion pressure and both
+    added resistances (eq. 4 and eq. 6) within 1 %. Measured in the study behind the shipped values: HYDROSES
+    (eps = 5 mm) heave 0.08 %, p_c 0.08 %, eq. 4 0.23 %; DUTSES (eps = 0.125 mm) p_c 0.03 %, eq. 4 0.6 %.
+    The widths shipped before (20 mm, 0.5 mm) fail it: HYDROSES heave 0.9 %, eq. 4 1.8 %; DUTSES p_c 0.6 %,
+    eq. 4 1.8 %. Slow: one vmapped simulation graph per vessel (about 3-5 minutes on 2 cores)."""
+    vessel = load_vessel(name)
+    conditions, quantities = _SMOOTHING_CASES[name]
+    eps0 = float(get_parameter(vessel, "leakage.gap_smoothing"))
+    eps = jnp.asarray([eps0, eps0 / 4] * len(conditions))
+    omega = jnp.asarray([w for w, _ in conditions for _ in range(2)])
+    amplitude = jnp.asarray([a for _, a in conditions for _ in range(2)])
+
+    def one(e, w, a):
+        return response(set_parameters(vessel, {"leakage.gap_smoothing": e}), w, a, Settings())
+
+    r = jax.jit(jax.vmap(one))(eps, omega, amplitude)
+    assert bool(jnp.all(r.solver_ok & r.finite & r.bag_ok & ~r.left_physics & ~r.left_bag_model))
+    for q in quantities:
+        a = jnp.abs(getattr(r, q))
+        rel = jnp.abs(a[0::2] / a[1::2] - 1)
+        print(name, q, "relative change eps -> eps/4:", rel)
+        assert bool(jnp.all(rel < 5e-3)), (q, rel)
+    for q in ("mean_cushion_pressure", "added_resistance", "added_resistance_seal_forces"):
+        m = getattr(r, q)
+        rel = jnp.abs(m[0::2] / m[1::2] - 1)
+        print(name, q, "relative change eps -> eps/4:", rel)
+        assert bool(jnp.all(rel < 1e-2)), (q, rel)
