@@ -6,8 +6,11 @@
 Runs the same jit-compiled sweep (jaxses.sweep.response_grid: one steepness x n_omega frequencies,
 the full nonlinear model) with cushion.free_surface = "rigid" and "dynamic" in one process, interleaved
 `--repeat` times, and prints each one's compile time, its best warm time, the steps taken, the number of
-valid runs and the ratio dynamic / rigid of the warm times (the target: at most 1.3). The time to build
-the water model (its spectrum and fit, cached per machine afterwards) is printed separately. One JSON
+valid runs and the ratio dynamic / rigid of the warm times (the target: at most 1.3). The dynamic vessel is
+the shipped file; the rigid one is `jaxses.vessels.design.designed_variant(name, "rigid")`, the same design
+targets (pressures, calm seal gaps) met with rigid water (docs/design.md 3.8): the shipped seal lengths with
+rigid water would put the bag in the water. The time to build each vessel (the water model's fit, the rigid
+variant's design solve) is printed separately. One JSON
 record per run is appended to benchmarks/results.jsonl (benchmarks/_record.py).
 """
 
@@ -23,16 +26,19 @@ import numpy as np
 
 from jaxses.simulate import Settings, valid
 from jaxses.sweep import response_grid
-from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
+from jaxses.vessel_io import load_vessel, read_vessel_dict
+from jaxses.vessels.design import designed_variant
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _record import append_record, load_average  # noqa: E402
 
 
 def vessel_with(name, free_surface):
-    d = read_vessel_dict(name)
-    d["cushion"]["free_surface"] = free_surface
-    return vessel_from_dict(d, where=f"{name} ({free_surface} water)")
+    """The shipped vessel (its own water model) or its variant designed for the same targets with another
+    water model."""
+    if read_vessel_dict(name)["cushion"].get("free_surface") == free_surface:
+        return load_vessel(name)
+    return designed_variant(name, free_surface)
 
 
 def main(argv=None):
