@@ -12,7 +12,7 @@ a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0
 import jaxses as _jaxses  # noqa: F401  first: float64, the compilation cache and EQX_ON_ERROR (jaxses/_compilation_cache.py)
 from jaxses import load_vessel as load_vessel
 
-from .fit import FitOptions as FitOptions, FitResult as FitResult, fit as fit
+from .fit import FitOptions as FitOptions, FitResult as FitResult, NonFiniteLoss as NonFiniteLoss, fit as fit
 from .models import get_model as get_model
 from .parameters import ParameterSpec as ParameterSpec, get_parameter as get_parameter, set_parameters as set_parameters
 from .problem import (
@@ -21,6 +21,7 @@ from .problem import (
     loss as loss,
     loss_and_grad as loss_and_grad,
     make_problem as make_problem,
+    nonfinite_conditions as nonfinite_conditions,
     predict as predict,
     residuals as residuals,
 )

@@ -24,7 +24,7 @@ import sys
 import time
 import warnings
 
-from .fit import FitOptions
+from .fit import FitOptions, NonFiniteLoss
 from .uncertainty import profile_likelihood
 
 __all__ = ["main", "build_parser", "CLI_FIT_OPTIONS", "CLI_PROFILE_POINTS"]
@@ -114,6 +114,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
+
+
+def describe_nonfinite(problem, data, error) -> str:
+    """The error of a fit that stopped on a non-finite loss, with the test conditions whose predictions are
+    not finite at the point where the first start stopped, and, for the nonlinear model, why each of their
+    simulations stopped in words (jaxses.raos with the vessel at that point: one more compile). Checked by
+    tests/test_calibration_cli.py::test_cli_names_the_conditions_of_a_nonfinite_loss."""
+    import jax.numpy as jnp
+
+    import jaxses
+
+    from .problem import nonfinite_conditions
+
+    z = error.starts[0].z
+    conds = nonfinite_conditions(problem, data, z)
+    if not conds:
+        return f"{error}; every prediction is finite there (the gradient is not)"
+    values = ", ".join(f"{n} = {v:.6g}" for n, v in problem.physical(z).items())
+    lines = [f"{error}.", f"At {values}, the model gives no finite prediction for these test conditions:"]
+    vessel = problem.vessel_at(jnp.asarray(z))
+    for c in conds:
+        by = "amplitude" if "amplitude" in c else "steepness"
+        where = f"  {c['experiment']}, omega = {c['omega']:g} rad/s, {by} = {c[by]:g} ({c['rows']} rows)"
+        if problem.settings is not None and c["experiment"] == vessel.experiment:
+            ds = jaxses.raos(vessel, [c["omega"]], settings=problem.settings, on_failure="mask", **{by: [c[by]]})
+            where += ": " + str(ds["status"].values.ravel()[0])
+        lines.append(where)
+    lines.append("Start the fit where these conditions run (--initial NAME=VALUE), or leave their rows out.")
+    return "\n".join(lines)
 
 
 def _settings(data, args):
@@ -233,6 +262,10 @@ def main(argv: list[str] | None = None) -> int:
         if bar is not None:
             bar.close()
         return fail(str(e))
+    except NonFiniteLoss as e:
+        if bar is not None:
+            bar.close()
+        return fail(describe_nonfinite(problem, data, e))
     if bar is not None:
         bar.close()
 

@@ -70,11 +70,22 @@ from jaxses._files import atomic_file
 
 from .problem import Problem, evaluate, loss
 
-__all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch"]
+__all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch", "NonFiniteLoss"]
 
 OPTIMIZERS = ("lbfgs", "adam", "lm")
 LM_MAX_REJECTIONS = 12
 CHECKPOINT_VERSION = 3
+
+
+class NonFiniteLoss(RuntimeError):
+    """Every start of a fit ended at a point where the loss or its gradient is not finite (a model output
+    that is NaN: e.g. a nonlinear run that stopped outside the model's range). `starts`: the StartResults,
+    each with the point z where it stopped (`calibration.problem.nonfinite_conditions` names the data
+    conditions whose predictions are not finite there)."""
+
+    def __init__(self, message, starts):
+        super().__init__(message)
+        self.starts = starts
 
 
 class CheckpointMismatch(ValueError):
@@ -482,7 +493,8 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
         raise
     ok = [s for s in finished if np.isfinite(s.loss)]
     if not ok:
-        raise RuntimeError("every start ended with a non-finite loss: " + "; ".join(s.reason for s in finished))
+        raise NonFiniteLoss("every start ended with a non-finite loss: " + "; ".join(s.reason for s in finished),
+                            finished)
     best = min(ok, key=lambda s: s.loss)
     return FitResult(names=problem.names, values=problem.physical(best.z), z=best.z, loss=best.loss, best=best,
                      starts=finished, wall_time=time.perf_counter() - t0, options=options)

@@ -54,7 +54,7 @@ from .parameters import ParameterSpec, get_parameter, make_specs, set_parameters
 from .tankdata import QUANTITIES, TankData
 
 __all__ = ["Problem", "make_problem", "residuals", "loss", "loss_and_grad", "residual_jacobian", "predict",
-           "frequency_range", "default_model", "group_vessel", "forward_mode"]
+           "frequency_range", "default_model", "group_vessel", "forward_mode", "nonfinite_conditions"]
 
 
 def default_model():
@@ -381,6 +381,21 @@ def residual_jacobian(z, problem: Problem):
 @eqx.filter_jit
 def _predictions(z, problem: Problem):
     return _predict_sorted(z, problem)
+
+
+def nonfinite_conditions(problem: Problem, data, z) -> list[dict]:
+    """The test conditions of `data` (the TankData the problem was made from) whose model predictions are not
+    finite at the unconstrained point z: one dict per (experiment, omega, amplitude or steepness) with
+    `rows`, the number of its data rows. Evaluated through the fit's compiled function (`predict`). Checked by
+    tests/test_calibration_cli.py::test_cli_names_the_conditions_of_a_nonfinite_loss."""
+    bad = ~np.isfinite(predict(problem, z))
+    found = {}
+    for i in np.flatnonzero(bad):
+        level = ("amplitude", float(data.amplitude[i])) if np.isfinite(data.amplitude[i]) else \
+            ("steepness", float(data.steepness[i]))
+        key = (str(data.experiment[i]), float(data.omega[i])) + level
+        found[key] = found.get(key, 0) + 1
+    return [{"experiment": e, "omega": w, by: a, "rows": n} for (e, w, by, a), n in sorted(found.items())]
 
 
 def predict(problem: Problem, z, *, reuse_fit_graph: bool = True) -> np.ndarray:

@@ -70,6 +70,38 @@ def test_cli_bad_data_names_line_and_column(tmp_path, capsys):
     assert rc == 1
 
 
+def toy_response_that_stops(v, omega, amplitude, settings=None):
+    """The analytic stand-in, with no result (NaN) above 8.5 rad/s while body.mass < 95 kg: a model run that
+    leaves its range at the start values (mass 90) but not at the truth (100)."""
+    import jax.numpy as jnp
+
+    from test_calibration_fit import toy_response
+
+    r = toy_response(v, omega, amplitude, settings)
+    stop = (omega > 8.5) & (v.body.mass < 95.0)
+    return type(r)(*(jnp.where(stop, jnp.nan, x) for x in (r.heave, r.cushion_pressure, r.heave_force,
+                                                           r.added_resistance, r.k, r.omega_e)))
+
+
+def test_cli_names_the_conditions_of_a_nonfinite_loss(tmp_path, capsys):
+    """A fit whose start gives no finite prediction for some test conditions fails with an error that names
+    each of them (experiment, omega, amplitude, rows) and the parameter values there, never a silent NaN."""
+    data = tmp_path / "toy.csv"
+    save_csv(synthetic(toy_vessel()), data)
+    rc = main([str(data), "--vessel", "test_calibration_fit:toy_vessel", "--model",
+               "test_calibration_cli:toy_response_that_stops", "--params", *TRUE, "--initial",
+               *[f"{k}={v}" for k, v in START.items()], "--out", str(tmp_path / "o"), "--quiet"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "non-finite loss" in err and "body.mass = 90" in err
+    named = [ln for ln in err.splitlines() if "omega = " in ln]
+    # omega = 9 rad/s is the only frequency of the set above 8.5; both amplitudes, both experiments
+    assert len(named) == 4 and all("omega = 9 rad/s" in ln for ln in named), named
+    assert any("free, omega = 9 rad/s, amplitude = 0.01 (3 rows)" in ln for ln in named), named
+    assert any("captive, omega = 9 rad/s, amplitude = 0.02 (1 rows)" in ln for ln in named), named
+    assert not (tmp_path / "o" / "report.json").exists()
+
+
 def test_cli_profile_writes_the_interval(tmp_path):
     """--profile NAME: the profile-likelihood interval of that parameter in report.txt and report.json; it
     brackets the fitted value and is close to +-1.96 Gauss-Newton standard errors (the toy is nearly linear
