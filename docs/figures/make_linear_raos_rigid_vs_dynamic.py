@@ -7,7 +7,8 @@ the same lengths would put the bag deep in the water.
 
     python docs/figures/make_linear_raos_rigid_vs_dynamic.py docs/figures/linear_raos_rigid_vs_dynamic.png
 
-(about 12 minutes on two shared cores, mostly compilation: 714 s for the four vessels and the two designs).
+(about 12-16 minutes on two shared cores, mostly compilation: 714 s and 943 s for the four vessels and the two
+designs, the second run beside another job).
 """
 import sys
 import time
