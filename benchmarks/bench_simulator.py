@@ -25,8 +25,8 @@ only comparable on a quiet machine):
   `--grad-mode reverse`: jax.grad through diffrax.RecursiveCheckpointAdjoint (`--checkpoints`); its compile
   is impractical on a small machine (benchmarks/README.md). The gradient is compiled ahead of time
   (jit(...).lower(x).compile()), so its run time contains no compilation.
-XLA's multithreaded Eigen CPU kernels are off, as importing jaxses leaves them (jaxses._xla_flags;
---eigen-threads switches them on): with them the gradient's run deadlocked in the XLA CPU runtime.
+XLA's multithreaded Eigen CPU kernels are switched off (XLA_FLAGS=--xla_cpu_multi_thread_eigen=false;
+--eigen-threads keeps them): with them the gradient's run deadlocked in the XLA CPU runtime.
 Targets: warm sweep <= 20 s, >= 30x faster than the SciPy baseline, gradient <= 5x forward, peak memory
 <= 4 GB. Each run (not the --baseline-only child) appends one JSON record to benchmarks/results.jsonl
 (benchmarks/_record.py); benchmarks/README.md has the latest figures and their history.
@@ -40,10 +40,10 @@ import os
 import subprocess
 import sys
 
-if "--eigen-threads" in sys.argv:
-    # importing jaxses switches XLA's multithreaded Eigen kernels off (jaxses._xla_flags: the forward-mode
-    # gradient's run deadlocked with them); --eigen-threads asks for them, so name the flag before the import
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=true").strip()
+if "--eigen-threads" not in sys.argv:
+    # the forward-mode gradient's run deadlocked in the XLA CPU runtime with the multithreaded Eigen
+    # kernels (see the docstring); single-threaded Eigen avoids it. Set before jax is imported.
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false").strip()
 if "--cpu-devices" in sys.argv:
     # expose CPU cores as separate JAX devices: jaxses.sweep.response_grid then deals the runs out over them
     n_dev = sys.argv[sys.argv.index("--cpu-devices") + 1]

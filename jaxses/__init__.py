@@ -6,12 +6,7 @@ Heave eta3 is up-positive, pitch eta5 bow-down-positive; a hull point at x moves
 eta3 - x*eta5. Complex amplitudes follow a(t) = Re{a_hat exp(+i omega_e t)}. SI units throughout.
 """
 
-from ._xla_flags import set_default_xla_flags as _set_xla_flags
-
-_set_xla_flags()  # before JAX creates its CPU backend (jaxses._xla_flags)
-
-# isort: split
-from ._compilation_cache import enable_default_compilation_cache as _enable_cache  # noqa: E402  (sets EQX_ON_ERROR)
+from ._compilation_cache import enable_default_compilation_cache as _enable_cache  # first: sets EQX_ON_ERROR
 
 # isort: split
 import jax as _jax  # noqa: E402
