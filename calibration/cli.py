@@ -138,8 +138,12 @@ def describe_nonfinite(problem, data, error) -> str:
         by = "amplitude" if "amplitude" in c else "steepness"
         where = f"  {c['experiment']}, omega = {c['omega']:g} rad/s, {by} = {c[by]:g} ({c['rows']} rows)"
         if problem.settings is not None and c["experiment"] == vessel.experiment:
-            ds = jaxses.raos(vessel, [c["omega"]], settings=problem.settings, on_failure="mask", **{by: [c[by]]})
-            where += ": " + str(ds["status"].values.ravel()[0])
+            try:
+                ds = jaxses.raos(vessel, [c["omega"]], settings=problem.settings, on_failure="mask",
+                                 **{by: [c[by]]})
+                where += ": " + str(ds["status"].values.ravel()[0])
+            except (ValueError, RuntimeError) as e:  # the description must not hide the fit's own error
+                where += f" (its simulation could not be rerun to say why: {e})"
         lines.append(where)
     lines.append("Start the fit where these conditions run (--initial NAME=VALUE), or leave their rows out.")
     return "\n".join(lines)

@@ -92,12 +92,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="hydro_out")
     args = p.parse_args(argv)
 
+    # the library's notes (logger jaxses.hydro, e.g. a half mesh mirrored) go to this call's standard output,
+    # through a handler that lives for this call only (a handler kept from an earlier call would write to the
+    # stdout of that call, e.g. another test's captured stream)
     log = logging.getLogger("jaxses.hydro")
-    if not log.handlers:
-        h = logging.StreamHandler(sys.stdout)
-        h.setFormatter(logging.Formatter("jaxses hydro: note: %(message)s"))
-        log.addHandler(h)
-        log.setLevel(logging.INFO)
+    handler = logging.StreamHandler(sys.stdout)
+    handler.setFormatter(logging.Formatter("jaxses hydro: note: %(message)s"))
+    level = log.level
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    try:
+        return _run(args)
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
+
+
+def _run(args) -> int:
     if args.vessel is not None and args.vessel.lower().endswith(".toml") and args.shape is None:
         return _vessel_table(args)
     try:
