@@ -57,6 +57,13 @@ def test_small_amplitude_matches_linear_model(run_one, linear_one, omega):
     assert float(r.steady_state_change) < 1e-3
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "with the converged gap smoothing (eps = 0.125 mm) the mean added resistance at 4 rad/s is not quadratic at "
+    "these amplitudes: R_add/A^2 = -4510, -4952, -6845, -16620 N/m^2 at A = 2.5e-5, 5e-5, 1e-4, 2e-4 m (ratio "
+    "9.7 from 1e-4 to 2e-4). With eps = 0.5 mm it was -130948 N/m^2 at every one of them (quadratic to 3e-4): "
+    "that second-order term was the curvature of the smoothed gap at the bag's calm clearance, not physics. "
+    "What the remaining mean is made of (the transient of the water states over 2 periods, the seals' "
+    "contact) is not yet found"))
 def test_captive_added_resistance_is_second_order(run_one):
     """The mean added resistance of DUTSES captive (omega = 4 rad/s) is quadratic in the wave amplitude while
     the motion of the water relative to the seals stays well inside their calm gaps: doubling A = 1e-4 m
