@@ -26,19 +26,10 @@ import numpy as np
 
 from jaxses.simulate import Settings, valid
 from jaxses.sweep import response_grid
-from jaxses.vessel_io import load_vessel, read_vessel_dict
 from jaxses.vessels.design import designed_variant
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _record import append_record, load_average  # noqa: E402
-
-
-def vessel_with(name, free_surface):
-    """The shipped vessel (its own water model) or its variant designed for the same targets with another
-    water model."""
-    if read_vessel_dict(name)["cushion"].get("free_surface") == free_surface:
-        return load_vessel(name)
-    return designed_variant(name, free_surface)
 
 
 def main(argv=None):
@@ -62,7 +53,7 @@ def main(argv=None):
     vessels, build = {}, {}
     for fs in ("rigid", "dynamic"):
         t0 = time.perf_counter()
-        vessels[fs] = vessel_with(args.vessel, fs)
+        vessels[fs] = designed_variant(args.vessel, fs)  # the shipped file for its own water
         build[fs] = time.perf_counter() - t0
     depth = vessels["rigid"].environment.depth
     amplitude = args.steepness / np.asarray(wavenumber(omega, depth))

@@ -254,8 +254,8 @@ def test_gap_smoothing_is_converged_in_waves(name):
     waves where the seals touch the water: first harmonics within 0.5 %, mean cushion pressure and both
     added resistances (eq. 4 and eq. 6) within 1 %. Measured in the study behind the shipped values: HYDROSES
     (eps = 5 mm) heave 0.08 %, p_c 0.08 %, eq. 4 0.23 %; DUTSES (eps = 0.125 mm) p_c 0.03 %, eq. 4 0.6 %.
-    The widths shipped before (20 mm, 0.5 mm) fail it: HYDROSES heave 0.9 %, eq. 4 1.8 %; DUTSES p_c 0.6 %,
-    eq. 4 1.8 %. Slow: one vmapped simulation graph per vessel (about 3-5 minutes on 2 cores)."""
+    The widths shipped before (20 mm, 0.5 mm) would fail it by the study's figures (their eps/4 runs: HYDROSES
+    heave 0.9 %, eq. 4 1.8 %; DUTSES p_c 0.6 %, eq. 4 1.8 %); the test itself was not run with them. Slow: one vmapped simulation graph per vessel (about 3-5 minutes on 2 cores)."""
     vessel = load_vessel(name)
     conditions, quantities = _SMOOTHING_CASES[name]
     eps0 = float(get_parameter(vessel, "leakage.gap_smoothing"))
