@@ -1,7 +1,8 @@
 """`jaxses calibrate`: fit vessel parameters to tank data from the command line.
 
     jaxses calibrate DATA --vessel VESSEL --params NAME[=LO:HI] ... [--optimizer lm|lbfgs|adam]
-                     [--max-iter N] [--starts N] [--checkpoint PATH] [--resume] [--out DIR]
+                     [--max-iter N] [--starts N [--screen-per-start M]] [--checkpoint PATH] [--resume]
+                     [--out DIR]
                      [--profile NAME ... [--profile-points N] [--profile-level P]]
 
 Writes into --out: <vessel>_fitted.toml (the vessel file with the fitted values), report.txt (parameter
@@ -68,10 +69,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-iter", type=int, default=CLI_FIT_OPTIONS.max_iter,
                    help="iterations per start (default %(default)s)")
     p.add_argument("--starts", type=int, default=CLI_FIT_OPTIONS.starts,
-                   help="number of starts (default %(default)s; extra starts are random perturbations of the "
-                        "initial values)")
+                   help="number of starts (default %(default)s; start 1 is the initial values, the others "
+                        "the lowest-loss points of a screening, see --screen-per-start)")
     p.add_argument("--spread", type=float, default=CLI_FIT_OPTIONS.spread,
-                   help="std of the random start perturbation in transformed units (default %(default)s)")
+                   help="scale of the extra starts in transformed units: the screening box is the initial "
+                        "values +- 3 SPREAD (with --screen-per-start 0: the std of random perturbations) "
+                        "(default %(default)s)")
+    p.add_argument("--screen-per-start", type=int, default=CLI_FIT_OPTIONS.screen_per_start,
+                   help="candidate points whose loss is evaluated per extra start before fitting (a "
+                        "quasi-random Halton screening of the box; the best become the extra starts); 0: "
+                        "random perturbations of the initial values instead (default %(default)s)")
     p.add_argument("--seed", type=int, default=CLI_FIT_OPTIONS.seed,
                    help="seed of the start perturbations (default %(default)s)")
     p.add_argument("--learning-rate", type=float, default=CLI_FIT_OPTIONS.learning_rate,
@@ -236,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         options = FitOptions(optimizer=args.optimizer, max_iter=args.max_iter, gtol=args.gtol, ftol=args.ftol,
                              xtol=args.xtol,
                              learning_rate=args.learning_rate, starts=args.starts, spread=args.spread,
-                             seed=args.seed, checkpoint=ck, checkpoint_every=args.checkpoint_every,
+                             screen_per_start=args.screen_per_start, seed=args.seed, checkpoint=ck, checkpoint_every=args.checkpoint_every,
                              resume=args.resume)
     except (TankDataError, KeyError, ValueError, FileNotFoundError, ImportError, AttributeError) as e:
         return fail(str(e).strip("'\""))
@@ -245,6 +252,9 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quiet:
         print(f"fitting {', '.join(problem.names)} to {len(data)} rows of {args.data} ({model_name} model, "
               f"{args.optimizer}, {args.starts} start(s))", file=sys.stderr)
+        if options.starts > 1 and options.screen_per_start > 0:
+            print(f"screening {options.screen_per_start * (options.starts - 1)} candidate starts (one model "
+                  "evaluation each)", file=sys.stderr)
     bar = None if args.quiet else tqdm(total=args.max_iter * args.starts, unit="it", desc="calibrate",
                                        file=sys.stderr)
 

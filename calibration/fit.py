@@ -40,8 +40,15 @@ test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates); otherwise st
 defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
 max|J^T r|; ftol on the predicted rather than the last actual decrease).
 
-Starts: start 0 is the initial vector z0; start j > 0 is z0 + spread * N(0, I) drawn from
-numpy.random.default_rng(seed) (reproducible). The best start (lowest final loss) is the result.
+Starts: start 0 is the initial vector z0. With `screen_per_start` = m > 0 (default 8) the other
+starts - 1 are screened: the loss is evaluated, through the optimiser's own compiled function (LM: `evaluate`;
+L-BFGS and Adam: `loss_and_grad`), at m (starts - 1) points of a scrambled Halton sequence
+(scipy.stats.qmc.Halton, seeded by `seed`) filling the box z0 +- 3 spread in every coordinate, and the
+starts - 1 points of lowest loss become starts 1, 2, ... (non-finite losses rank last). With m = 0, start
+j > 0 is z0 + spread * N(0, I) drawn from numpy.random.default_rng(seed). Either way the starts are
+reproducible. Screening finds basins that random draws about z0 miss: a narrow valley behind a ridge, as
+a regime change of the model makes (the DUTSES stern bag lifting off the water as the bow leakage changes:
+calibration/data/README.md). The best start (lowest final loss) is the result.
 
 Checkpoints (`checkpoint=path`): every `checkpoint_every` iterations, at the end of every start and on
 KeyboardInterrupt, the whole fit state (current start, iterate, optimiser state leaves, stopping counters,
@@ -65,10 +72,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from scipy.stats import qmc
 
 from jaxses._files import atomic_file
 
-from .problem import Problem, evaluate, loss
+from .problem import Problem, evaluate, loss, loss_and_grad
 
 __all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch", "NonFiniteLoss"]
 
@@ -106,6 +114,7 @@ class FitOptions:
     max_step: float = 0.5
     starts: int = 1
     spread: float = 0.5
+    screen_per_start: int = 8
     seed: int = 0
     lm_tau: float = 1e-6
     checkpoint: str | None = None
@@ -122,6 +131,8 @@ class FitOptions:
             raise ValueError(f"max_step must be > 0, got {self.max_step}")
         if not (self.lm_tau > 0):
             raise ValueError(f"lm_tau must be > 0, got {self.lm_tau}")
+        if int(self.screen_per_start) < 0:
+            raise ValueError(f"screen_per_start must be >= 0, got {self.screen_per_start}")
         for name in ("gtol", "ftol", "xtol", "learning_rate", "spread"):
             if not (getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -152,7 +163,8 @@ class StartResult:
 
 @dataclasses.dataclass
 class FitResult:
-    """The best start's parameters (values: {name: x}), its StartResult, all starts, wall time [s]."""
+    """The best start's parameters (values: {name: x}), its StartResult, all starts, wall time [s], and
+    the losses of the screened start candidates (`start_points`; empty without screening)."""
 
     names: list
     values: dict
@@ -162,6 +174,7 @@ class FitResult:
     starts: list
     wall_time: float
     options: FitOptions
+    screen_losses: list = dataclasses.field(default_factory=list)
 
     @property
     def converged(self):
@@ -370,14 +383,42 @@ def _load_checkpoint(path, fingerprint, state_template):
 # ----------------------------------------------------------------------------------------------------
 
 
-def start_points(problem: Problem, options: FitOptions) -> np.ndarray:
-    """[starts, p] unconstrained start vectors (module docstring)."""
+def _screening_loss(options: FitOptions, problem: Problem) -> Callable:
+    """z -> L(z) (float) through the compiled function the optimiser itself uses (no further compile for
+    LM)."""
+    if options.optimizer == "lm":
+        return lambda z: 0.5 * float(jnp.sum(evaluate(jnp.asarray(z), problem)[1] ** 2))
+    return lambda z: float(loss_and_grad(jnp.asarray(z), problem)[0])
+
+
+def screened_points(problem: Problem, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+    """The screening candidates and their losses (module docstring, Starts): [m (starts - 1), p] points of a
+    scrambled Halton sequence in the box z0 +- 3 spread, and L at each (inf where not finite).
+    Checked by tests/test_calibration_fit.py::test_screened_starts_are_the_lowest_candidates."""
     z0 = np.asarray(problem.z0, dtype=float)
+    n = int(options.screen_per_start) * (options.starts - 1)
+    if n == 0:
+        return np.zeros((0, z0.size)), np.zeros(0)
+    u = qmc.Halton(d=z0.size, scramble=True, seed=options.seed).random(n)
+    pts = z0 + 3.0 * options.spread * (2.0 * u - 1.0)
+    f = _screening_loss(options, problem)
+    losses = np.array([f(z) for z in pts])
+    return pts, np.where(np.isfinite(losses), losses, np.inf)
+
+
+def start_points(problem: Problem, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+    """([starts, p] unconstrained start vectors, the screened candidates' losses) (module docstring,
+    Starts)."""
+    z0 = np.asarray(problem.z0, dtype=float)
+    if options.screen_per_start > 0 and options.starts > 1:
+        pts, losses = screened_points(problem, options)
+        best = np.argsort(losses, kind="stable")[: options.starts - 1]
+        return np.concatenate([z0[None], pts[best]]), losses
     rng = np.random.default_rng(options.seed)
     pts = [z0]
     for _ in range(options.starts - 1):
         pts.append(z0 + options.spread * rng.standard_normal(z0.shape))
-    return np.stack(pts)
+    return np.stack(pts), np.zeros(0)
 
 
 def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable | None = None) -> FitResult:
@@ -387,7 +428,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
     it may raise to stop the fit (KeyboardInterrupt writes a checkpoint first, if enabled).
     """
     t0 = time.perf_counter()
-    zs = start_points(problem, options)
+    zs, screen_losses = start_points(problem, options)
     ck = options.checkpoint
     fp = _problem_fingerprint(problem, options) if ck else ""
     finished: list[StartResult] = []
@@ -497,4 +538,5 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                             finished)
     best = min(ok, key=lambda s: s.loss)
     return FitResult(names=problem.names, values=problem.physical(best.z), z=best.z, loss=best.loss, best=best,
-                     starts=finished, wall_time=time.perf_counter() - t0, options=options)
+                     starts=finished, wall_time=time.perf_counter() - t0, options=options,
+                     screen_losses=[float(v) for v in screen_losses])

@@ -75,9 +75,21 @@ def report_dict(problem: Problem, data: TankData, result: FitResult, unc: Uncert
         "stop_reason": result.best.reason, "wall_time_s": result.wall_time,
         "starts": [{"loss": s.loss, "iterations": s.iterations, "converged": s.converged, "reason": s.reason}
                    for s in result.starts],
+        "screen_losses": [None if not np.isfinite(v) else float(v) for v in result.screen_losses],
         "loss_history": result.best.loss_history,
         "profiles": [_profile_dict(pf) for pf in profiles],
     }
+
+
+def _screening_text(result: FitResult) -> str:
+    """' (starts 2-N: the lowest-loss of M screened points, loss a-b of min c)' or ''."""
+    losses = np.asarray(result.screen_losses, dtype=float)
+    if losses.size == 0:
+        return ""
+    k = len(result.starts) - 1
+    picked = np.sort(losses)[:k]
+    return (f" (starts 2-{k + 1}: the lowest-loss {k} of {losses.size} screened points, loss "
+            f"{picked[0]:.6g} to {picked[-1]:.6g})")
 
 
 def write_report(path, problem: Problem, data: TankData, result: FitResult, unc: Uncertainty, initial: dict,
@@ -88,7 +100,8 @@ def write_report(path, problem: Problem, data: TankData, result: FitResult, unc:
     lines = [header] if header else []
     lines += [f"data: {data.source} ({len(data)} rows, {problem.n_residuals} residual components)",
               f"optimizer: {result.options.optimizer}, {result.iterations} iterations, "
-              f"{len(result.starts)} start(s), {result.wall_time:.1f} s; stop: {result.best.reason}",
+              f"{len(result.starts)} start(s){_screening_text(result)}, {result.wall_time:.1f} s; "
+              f"stop: {result.best.reason}",
               f"chi^2 = {unc.chi2:.6g}, dof = {unc.dof}, reduced chi^2 = "
               f"{unc.chi2 / unc.dof if unc.dof > 0 else float('nan'):.4g}; "
               f"condition number (equilibrated J) = {unc.condition:.3g}", "",

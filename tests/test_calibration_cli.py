@@ -156,7 +156,7 @@ def test_defaults_come_from_fit_options():
     library, fields = FitOptions(), [f.name for f in dataclasses.fields(FitOptions)]
     mirrored = [f for f in fields if f in args]
     assert {"optimizer", "max_iter", "gtol", "ftol", "xtol", "learning_rate", "starts", "spread", "seed",
-            "checkpoint_every"} <= set(mirrored)
+            "screen_per_start", "checkpoint_every"} <= set(mirrored)
     for f in mirrored:
         assert args[f] == getattr(CLI_FIT_OPTIONS, f), (f, args[f], getattr(CLI_FIT_OPTIONS, f))
     overrides = [f for f in fields if getattr(CLI_FIT_OPTIONS, f) != getattr(library, f)]

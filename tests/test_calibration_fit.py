@@ -194,15 +194,45 @@ def test_adam_gets_close(clean):
         assert abs(res.values[n] - t) / t < 1e-3, (n, res.values[n])
 
 
-def test_multistart_escapes_a_local_minimum(clean):
+LOCAL_MINIMUM_START = {"body.damping": 60.0, "body.mass": 80.0, "leak": 0.3}
+
+
+@pytest.mark.parametrize("screen_per_start", [8, 0], ids=["screened", "random"])
+def test_multistart_escapes_a_local_minimum(clean, screen_per_start):
     # from mass 80, damping 60 the first start falls into a local minimum of the resonance fit
-    init = {"body.damping": 60.0, "body.mass": 80.0, "leak": 0.3}
-    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=init)
+    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=LOCAL_MINIMUM_START)
     one = fit(pr, FitOptions(optimizer="lm", max_iter=100, starts=1))
-    many = fit(pr, FitOptions(optimizer="lm", max_iter=100, starts=4, seed=0))
+    many = fit(pr, FitOptions(optimizer="lm", max_iter=100, starts=4, seed=0, screen_per_start=screen_per_start))
     assert one.loss > 1.0
     assert many.loss < 1e-12 and len(many.starts) == 4
     assert abs(many.values["body.mass"] - 100.0) < 1e-6
+    assert len(many.screen_losses) == 3 * screen_per_start
+
+
+@pytest.mark.parametrize("optimizer", ["lm", "lbfgs"])
+def test_screened_starts_are_the_lowest_candidates(clean, optimizer):
+    """Screened starts (calibration.fit, Starts): start 0 is z0; the others are the lowest-loss of the
+    m (starts - 1) Halton candidates, which fill the box z0 +- 3 spread; their losses are L(z) evaluated
+    afresh; the same seed gives the same candidates, another seed others."""
+    from calibration.fit import screened_points, start_points
+
+    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=LOCAL_MINIMUM_START)
+    opt = FitOptions(optimizer=optimizer, starts=4, screen_per_start=8, spread=0.5, seed=3)
+    zs, losses = start_points(pr, opt)
+    pts, losses_again = screened_points(pr, opt)
+    z0 = np.asarray(pr.z0)
+    assert zs.shape == (4, z0.size) and pts.shape == (24, z0.size)
+    np.testing.assert_array_equal(zs[0], z0)
+    np.testing.assert_array_equal(losses, losses_again)
+    direct = np.array([float(loss(jnp.asarray(z), pr)) for z in pts])
+    np.testing.assert_allclose(losses, direct, rtol=1e-12)
+    chosen = [int(np.flatnonzero(np.all(pts == z, axis=1))[0]) for z in zs[1:]]
+    assert sorted(losses[chosen]) == sorted(np.sort(losses)[:3])
+    offset = pts - z0
+    assert np.all(np.abs(offset) <= 1.5)
+    assert np.all(offset.min(axis=0) < -1.0) and np.all(offset.max(axis=0) > 1.0)  # the box is filled
+    other, _ = screened_points(pr, dataclasses.replace(opt, seed=4))
+    assert not np.allclose(other, pts)
 
 
 def test_twin_noisy_within_two_standard_errors(noisy):

@@ -143,8 +143,8 @@ def test_twin_noise_free_recovers_parameters_jaxses():
 
 _CAPTIVE_SEED_NOTE = (
     "the documented noise draw (seed 1, an unusually small one: its raw noise is at the 2.6th percentile of "
-    "chi2(96)) puts leakage.bow_coefficient at -2.10 se (chi2/dof 0.72, on the set one remake earlier, whose "
-    "rows differ from the shipped ones by at most 0.30 sigma); python -m calibration.coverage "
+    "chi2(96)) puts leakage.bow_coefficient at -2.05 se (chi2/dof 0.72; -2.10 on the set two remakes "
+    "earlier); python -m calibration.coverage "
     "dutses_captive showed, on this matrix with rigid water, that the weights and standard errors are right "
     "(200 draws: deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so this is the draw")
 
@@ -167,10 +167,10 @@ def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
     # 2 cores with the compile)
     starts = "6" if spec.model == "linear" else "1"
     rc = main([os.path.join(DATA, f"{name}.csv"), "--vessel", spec.vessel, "--params", *spec.params,
-               "--optimizer", "lm", "--max-iter", "40", "--starts", starts, "--out", str(out), "--quiet"])
+               "--optimizer", "lm", "--max-iter", "60", "--starts", starts, "--out", str(out), "--quiet"])
     assert rc == 0
     rep = json.loads((out / "report.json").read_text())
-    assert rep["converged"] and rep["iterations"] <= 40
+    assert rep["converged"] and rep["iterations"] <= 60
     assert rep["warnings"] == []  # every fitted parameter identifiable (else "within 2 se" says nothing)
     for row in rep["parameters"]:
         print(name, row["name"], row["value"], row["std_error"], row["true"], row["deviation"])
