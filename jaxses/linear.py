@@ -203,11 +203,15 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", j
     return y0, y_hat, (vessel, layout, forcing)
 
 
-def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None):
+def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
+                       difference_scale=None):
     """Complex first-harmonic amplitudes of every `Diagnostics` quantity in the linear model, plus
-    the radiation correction of the forces for the exact frequency-domain treatment (jacobian: as in
-    `linear_state`)."""
-    y0, y_hat, args = linear_state(vessel, forcing, eq, radiation=radiation, jacobian=jacobian)
+    the radiation correction of the forces for the exact frequency-domain treatment (jacobian and
+    difference_scale: as in `linear_state`; with difference_scale the state amplitude comes from central
+    differences of the right-hand side, a far smaller graph, equal to the forward-mode one within 1e-7
+    relative, tests/test_linear.py::test_difference_warm_start_equals_forward_mode)."""
+    y0, y_hat, args = linear_state(vessel, forcing, eq, radiation=radiation, jacobian=jacobian,
+                                   difference_scale=difference_scale)
     v_lin, layout, fo = args
     w = fo.omega_e
 

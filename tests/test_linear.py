@@ -5,9 +5,10 @@ import jax
 import jax.numpy as jnp
 import pytest
 
-from jaxses.dynamics import make_forcing
+from jaxses.dynamics import layout_of, make_forcing
 from jaxses.equilibrium import equilibrium
 from jaxses.linear import calm_jacobian, linear_diagnostics
+from jaxses.simulate import state_scale
 from jaxses.vessel import calibratable_parameters, get_parameter, set_parameters
 from jaxses.vessel_io import load_vessel
 
@@ -19,13 +20,20 @@ def hydroses():
 
 @pytest.fixture(scope="module")
 def hydroses_linear(hydroses):
+    """omega -> (exact, state-space, k): the linear model with the exact frequency-domain radiation and water
+    memory (forward-mode Jacobian, as the calibration uses it) and with their state-space realisations (the
+    state amplitude by central differences of the right-hand side, equal to the forward-mode one within
+    1e-7 relative, test_difference_warm_start_equals_forward_mode, slow: a second forward-mode Jacobian would
+    cost this file about 70 s of compilation)."""
     eq = jax.jit(equilibrium)(hydroses)
+    scale = state_scale(hydroses, layout_of(hydroses))
 
     @jax.jit
     def f(w, radiation_exact):
         fo = make_forcing(hydroses, w, 1.0, bag_guess=eq.bag_solution)
         return (linear_diagnostics(hydroses, fo, eq, radiation="exact")[1],
-                linear_diagnostics(hydroses, fo, eq, radiation="state_space")[1], fo.wave.k)
+                linear_diagnostics(hydroses, fo, eq, radiation="state_space", difference_scale=scale)[1],
+                fo.wave.k)
 
     return f
 
@@ -42,8 +50,8 @@ def test_long_waves_heave_and_pitch_raos_tend_to_one(hydroses_linear):
     """In waves much longer than the ship the SES follows the surface: RAOs -> 1 (docs/design.md 5.5).
 
     The shipped forward-speed table starts at omega_e = 0.2 rad/s (omega = 0.148 rad/s, lambda = 2.8 km vs
-    L = 153 m; below it tau = U omega_e / g approaches the 1/4 singularity). Measured there: 0.988 (heave),
-    1.066 (pitch); at omega = 0.2 rad/s 0.961, 1.101. The tighter check at omega = 0.1 rad/s with the
+    L = 153 m; below it tau = U omega_e / g approaches the 1/4 singularity). Measured there: 0.991 (heave),
+    1.079 (pitch). The tighter check at omega = 0.1 rad/s with the
     zero-speed table is `test_long_waves_zero_speed_table` (slow)."""
     w0 = 0.148
     exact, _, k = hydroses_linear(w0, True)

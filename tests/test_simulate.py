@@ -11,7 +11,7 @@ from jaxses.dynamics import I_PC, I_PS, layout_of, make_forcing, seal_states
 from jaxses.equilibrium import equilibrium
 from jaxses.linear import linear_diagnostics
 from jaxses.seals import STATUS_MESSAGES
-from jaxses.simulate import PhysicsError, Settings, describe_failures, initial_bag_solution, initial_state
+from jaxses.simulate import PhysicsError, Settings, describe_failures, initial_bag_solution, initial_state, state_scale
 from jaxses.sweep import response, response_grid
 from jaxses.vessel import get_parameter, set_parameters
 from jaxses.vessel_io import load_vessel
@@ -36,9 +36,15 @@ def run_one(dutses, dutses_eq):
 
 @pytest.fixture(scope="module")
 def linear_one(dutses, dutses_eq):
+    """The linear model's first harmonics, its state amplitude by central differences of the right-hand
+    side (the simulator's warm start; equal to the forward-mode linear model within 1e-7 relative,
+    tests/test_linear.py::test_difference_warm_start_equals_forward_mode, slow): the forward-mode Jacobian's
+    graph would cost this file about 90 s of compilation for a check at 1 %."""
+    scale = state_scale(dutses, layout_of(dutses))
+
     def f(w, a):
         fo = make_forcing(dutses, w, a, mode="captive", hold=dutses_eq.eta, bag_guess=dutses_eq.bag_solution)
-        return linear_diagnostics(dutses, fo, dutses_eq, radiation="state_space")[1]
+        return linear_diagnostics(dutses, fo, dutses_eq, radiation="state_space", difference_scale=scale)[1]
 
     return jax.jit(f)
 
