@@ -48,7 +48,10 @@ starts - 1 points of lowest loss become starts 1, 2, ... (non-finite losses rank
 j > 0 is z0 + spread * N(0, I) drawn from numpy.random.default_rng(seed). Either way the starts are
 reproducible. Screening finds basins that random draws about z0 miss: a narrow valley behind a ridge, as
 a regime change of the model makes (the DUTSES stern bag lifting off the water as the bow leakage changes:
-calibration/data/README.md). The best start (lowest final loss) is the result.
+calibration/data/README.md). The best start (lowest final loss) is the result; where it did not converge
+and a converged start ends within SAME_MINIMUM_RTOL = 1e-6 of its loss (relative, at least 1e-6 absolute: a
+chi^2 difference of 2e-6 L, far below what moves a parameter by a visible fraction of its standard error),
+the converged one is taken instead -- the same minimum, reached (`best_start`).
 
 Checkpoints (`checkpoint=path`): every `checkpoint_every` iterations, at the end of every start and on
 KeyboardInterrupt, the whole fit state (current start, iterate, optimiser state leaves, stopping counters,
@@ -81,6 +84,7 @@ from .problem import Problem, evaluate, loss, loss_and_grad
 __all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch", "NonFiniteLoss"]
 
 OPTIMIZERS = ("lbfgs", "adam", "lm")
+SAME_MINIMUM_RTOL = 1e-6
 LM_MAX_REJECTIONS = 12
 CHECKPOINT_VERSION = 3
 
@@ -421,6 +425,17 @@ def start_points(problem: Problem, options: FitOptions) -> tuple[np.ndarray, np.
     return np.stack(pts), np.zeros(0)
 
 
+def best_start(starts: list) -> StartResult:
+    """The result of a multi-start fit among StartResults with finite losses: the lowest final loss, or, where
+    that start did not converge, the lowest converged start within SAME_MINIMUM_RTOL * max(L, 1) of it (module
+    docstring, Starts). Checked by tests/test_calibration_fit.py::test_best_start_prefers_a_converged_start_at_the_same_minimum."""
+    best = min(starts, key=lambda s: s.loss)
+    if best.converged:
+        return best
+    same = [s for s in starts if s.converged and s.loss - best.loss <= SAME_MINIMUM_RTOL * max(best.loss, 1.0)]
+    return min(same, key=lambda s: s.loss) if same else best
+
+
 def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable | None = None) -> FitResult:
     """Minimise L(z) = chi^2/2 from every start; return the best.
 
@@ -536,7 +551,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
     if not ok:
         raise NonFiniteLoss("every start ended with a non-finite loss: " + "; ".join(s.reason for s in finished),
                             finished)
-    best = min(ok, key=lambda s: s.loss)
+    best = best_start(ok)
     return FitResult(names=problem.names, values=problem.physical(best.z), z=best.z, loss=best.loss, best=best,
                      starts=finished, wall_time=time.perf_counter() - t0, options=options,
                      screen_losses=[float(v) for v in screen_losses])

@@ -10,7 +10,13 @@
 Both solve the calm-water equilibrium once per (experiment, speed) group: prepare = jaxses.equilibrium
 for "nonlinear"; for "linear", `linear_prepare` also computes the state matrix J there (it does not depend
 on the frequency), and `linear_model.linear_in_amplitude` tells `calibration.problem` to run it once per
-frequency at A = 1.
+frequency at A = 1. The linear model takes J and the forcing vector F_hat by central differences of the
+right-hand side (jaxses.linear, difference_scale: steps of 1e-6 of the state scale), not by forward mode:
+a fit differentiates the model once more (forward mode in the parameters), and through forward-mode J that
+is third derivatives through the stern-bag solve (the compile times: benchmarks/bench_linear_jacobian.py).
+The differenced model equals the forward-mode one within 1e-6
+(tests/test_calibration_jaxses.py::test_linear_model_by_differences_equals_forward_mode, slow), and its
+parameter gradients are exact derivatives of what it computes.
 Complex amplitudes follow a(t) = Re{a exp(+i omega_e t)}, phases referenced to the incident crest at x = 0
 (docs/design.md 2); the linear amplitudes are scaled by the wave amplitude A [m].
 """
@@ -26,7 +32,8 @@ import jax.numpy as jnp
 
 from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
 from jaxses.equilibrium import equilibrium
-from jaxses.linear import calm_jacobian, equilibrium_forcing, linear_diagnostics
+from jaxses.linear import calm_jacobian, equilibrium_forcing, linear_diagnostics, linearised_layout
+from jaxses.simulate import state_scale
 from jaxses.sweep import FIRST_HARMONICS
 
 __all__ = ["MODELS", "get_model", "LinearResponse", "LinearPoint", "linear_model", "linear_prepare"]
@@ -44,18 +51,24 @@ LinearResponse = types.new_class("LinearResponse", (eqx.Module,), exec_body=lamb
 
 
 class LinearPoint(eqx.Module):
-    """The linearisation point of one (experiment, speed) group: the calm-water equilibrium `eq` and the
-    state matrix `jacobian` = df/dy there (jaxses.linear.calm_jacobian, radiation "exact")."""
+    """The linearisation point of one (experiment, speed) group: the calm-water equilibrium `eq`, the
+    state matrix `jacobian` = df/dy there (jaxses.linear.calm_jacobian, radiation "exact") and the state
+    sizes `difference_scale` its central differences (and those of the forcing vector) step by."""
 
     eq: Any
     jacobian: jax.Array
+    difference_scale: jax.Array
 
 
 def linear_prepare(vessel) -> LinearPoint:
-    """Once per group: the calm-water equilibrium and the linear model's state matrix (frequency-free)."""
+    """Once per group: the calm-water equilibrium and the linear model's state matrix (frequency-free), by
+    central differences of the right-hand side (steps 1e-6 of jaxses.simulate.state_scale; module
+    docstring)."""
     eq = equilibrium(vessel)
-    return LinearPoint(eq=eq, jacobian=calm_jacobian(vessel, equilibrium_forcing(vessel, eq, 1.0, 0.0), eq,
-                                                     radiation="exact"))
+    forcing = equilibrium_forcing(vessel, eq, 1.0, 0.0)
+    scale = state_scale(*linearised_layout(vessel, forcing, eq, radiation="exact"))
+    return LinearPoint(eq=eq, jacobian=calm_jacobian(vessel, forcing, eq, radiation="exact", difference_scale=scale),
+                       difference_scale=scale)
 
 
 def linear_model(vessel, omega, amplitude, settings, point) -> LinearResponse:
@@ -69,7 +82,8 @@ def linear_model(vessel, omega, amplitude, settings, point) -> LinearResponse:
     """
     eq = point.eq
     forcing = equilibrium_forcing(vessel, eq, omega, amplitude)
-    y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation="exact", jacobian=point.jacobian)
+    y_hat, d_hat = linear_diagnostics(vessel, forcing, eq, radiation="exact", jacobian=point.jacobian,
+                                      difference_scale=point.difference_scale)
     if forcing.mode == "captive":
         forces = jnp.stack([d_hat.force_z, d_hat.moment_y])
     else:

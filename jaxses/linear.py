@@ -135,16 +135,34 @@ FD_STEP = 1e-6
 """Relative step of the central differences of `linear_state(..., difference_scale=...)` [-]."""
 
 
-def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
+def linearised_layout(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
+    """(vessel, layout) as the linear model linearises them for `radiation` ("exact": without the hull
+    radiation's state-space states, the water's volume states frozen): the state vector a
+    `difference_scale` of `calm_jacobian` / `linear_state` has to match, e.g.
+    jaxses.simulate.state_scale(*linearised_layout(...))."""
+    vessel, layout, _, _ = _linearisation_point(vessel, forcing, eq, radiation)
+    return vessel, layout
+
+
+def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", difference_scale=None):
     """State matrix J = df/dy (y_0) of the linear model [1/s and mixed units of the state vector]: the
     Jacobian of the nonlinear right-hand side at the calm equilibrium y_0, with the forcing's wave and
     forced-motion amplitudes set to zero (module docstring). With the amplitudes zero the right-hand
     side does not depend on the forcing's frequency, so a frequency sweep (one vessel, speed and mode)
     computes J once and passes it to `linear_state` / `linear_diagnostics` as `jacobian=`; only the
     forcing's mode, hold, speed and bag guess enter. `radiation` as in `linear_state` ("exact" drops the
-    state-space memory states)."""
+    state-space memory states). difference_scale None: forward mode (exact); an array of the linearised
+    state's typical sizes (`linearised_layout`): central differences with steps FD_STEP * difference_scale
+    in one vmap of the right-hand side, as `linear_state` takes them (a far smaller graph: no second
+    derivatives through the bag solve)."""
     vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
-    return jax.jacfwd(lambda y: rhs(0.0, y, (vessel, layout, _calm(forcing))))(y0)
+    f = lambda y: rhs(0.0, y, (vessel, layout, _calm(forcing)))  # noqa: E731
+    if difference_scale is None:
+        return jax.jacfwd(f)(y0)
+    n = y0.shape[0]
+    h = FD_STEP * jnp.asarray(difference_scale)
+    out = jax.vmap(f)(jnp.concatenate([y0 + jnp.diag(h), y0 - jnp.diag(h)]))
+    return ((out[:n] - out[n:]) / (2.0 * h[:, None])).T
 
 
 def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,

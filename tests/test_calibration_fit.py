@@ -209,6 +209,22 @@ def test_multistart_escapes_a_local_minimum(clean, screen_per_start):
     assert len(many.screen_losses) == 3 * screen_per_start
 
 
+def test_best_start_prefers_a_converged_start_at_the_same_minimum():
+    """calibration.fit.best_start: the lowest loss, unless it did not converge and a converged start lies within
+    1e-6 (relative) of it; a converged start further up, or any start when the lowest converged, is not taken."""
+    from calibration.fit import StartResult, best_start
+
+    def start(loss, converged):
+        return StartResult(z_initial=np.zeros(1), z=np.zeros(1), loss=loss, grad_norm=0.0, iterations=1,
+                           converged=converged, reason="", loss_history=[], grad_history=[])
+
+    lowest, same, other = start(33.58006316, False), start(33.58006319, True), start(35.0, True)
+    assert best_start([other, lowest, same]) is same
+    assert best_start([other, lowest]) is lowest                       # 1.4 higher: another minimum
+    assert best_start([start(33.58006316, True), same]).loss == 33.58006316
+    assert best_start([lowest, start(33.58006316 + 1e-4, True)]) is lowest  # 3e-6 relative: too far
+
+
 @pytest.mark.parametrize("optimizer", ["lm", "lbfgs"])
 def test_screened_starts_are_the_lowest_candidates(clean, optimizer):
     """Screened starts (calibration.fit, Starts): start 0 is z0; the others are the lowest-loss of the

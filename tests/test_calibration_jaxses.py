@@ -251,6 +251,42 @@ def test_free_sets_are_made_about_a_stable_equilibrium(name):
     assert np.max(ev.real) < 0.0, ev[np.argsort(-ev.real)][:4]
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name, omegas", [("DUTSES", (2.0, 4.0, 6.0)), ("HYDROSES", (0.3, 0.6, 1.0))])
+def test_linear_model_by_differences_equals_forward_mode(name, omegas):
+    """calibration.models.linear_model (J and F_hat by central differences of the right-hand side) equals
+    the forward-mode linear model (jaxses.linear.linear_diagnostics, radiation "exact", the state matrix by
+    jax.jacfwd) within 1e-6 of each quantity's amplitude: free (HYDROSES) heave, pitch, cushion and bag
+    pressure; captive (DUTSES, the motions held) the pressures, heave force and pitch moment. Measured:
+    DUTSES 1.2e-8 to 3.4e-8 (2-6 rad/s), HYDROSES 3e-11 to 2.9e-9 (0.3-1 rad/s)."""
+    import jax
+
+    from calibration.models import linear_model, linear_prepare
+    from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
+    from jaxses.linear import equilibrium_forcing, linear_diagnostics
+
+    vessel = _vessel(name)
+    point = jax.jit(linear_prepare)(vessel)
+    eq = point.eq
+
+    @jax.jit
+    def both(w):
+        fo = equilibrium_forcing(vessel, eq, w, 1.0)
+        y, d = linear_diagnostics(vessel, fo, eq, radiation="exact")
+        exact = jnp.stack([y[I_ETA3], y[I_ETA5], y[I_PC], y[I_PS], d.force_z, d.moment_y])
+        r = linear_model(vessel, w, 1.0, None, point)
+        diff = jnp.stack([r.heave, r.pitch, r.cushion_pressure, r.bag_pressure, r.heave_force, r.pitch_moment])
+        return exact, diff
+
+    captive = vessel.experiment == "captive"
+    for w in omegas:
+        exact, diff = (np.asarray(a) for a in both(w))
+        keep = slice(2, 6) if captive else slice(0, 4)   # captive: the motions are held; free: no forces
+        rel = np.abs(diff[keep] - exact[keep]) / np.abs(exact[keep])
+        print(name, w, "relative differences", rel)
+        assert np.all(rel < 1e-6), (name, w, rel)
+
+
 def test_failed_conditions_are_dropped_by_name():
     """A condition whose model output is not finite (a stopped nonlinear run) loses all its rows, is named in
     the sidecar list with its reason, and leaves the noise scale of the other rows finite; a matrix where
