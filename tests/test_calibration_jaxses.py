@@ -97,7 +97,11 @@ def test_loss_gradient_equals_central_differences_jaxses():
     jac, r, _ = evaluate(z, pr)
     errs = []
     for i in range(len(z)):
-        h = 1e-5
+        # h = 1e-3 in z: the linear model's central differences in the state (calibration.models) leave an
+        # evaluation noise of about 3e-10 of L, which dominates the reference below h ~ 3e-4. Measured
+        # (relative errors, the three parameters): h 1e-5: 1.3e-5, 1.4e-5, 3.7e-5; 1e-4: 1.5e-6, 2.2e-7,
+        # 4.7e-5; 3e-4: 5.3e-8, 3.6e-7, 1.1e-5; 1e-3: 5.0e-6, 3.6e-7, 2.1e-6 (the first's truncation error)
+        h = 1e-3
         e = jnp.zeros_like(z).at[i].set(h)
         fd = (f(z + e) - f(z - e)) / (2 * h)
         errs.append(abs(float(grad[i]) - fd) / max(abs(fd), 1e-8 * float(value)))
