@@ -82,7 +82,8 @@ def report_dict(problem: Problem, data: TankData, result: FitResult, unc: Uncert
 
 
 def _screening_text(result: FitResult) -> str:
-    """' (starts 2-N: the lowest-loss of M screened points, loss a-b of min c)' or ''."""
+    """The report's words for the screened starts (calibration.fit, Starts): ' (starts 2-N: the lowest-loss
+    N-1 of M screened points, loss a to b)', or '' for a fit without screening."""
     losses = np.asarray(result.screen_losses, dtype=float)
     if losses.size == 0:
         return ""
