@@ -30,32 +30,18 @@ from _record import append_record, best_time, load_average  # noqa: E402
 
 
 def forward_mode_pair():
-    """(model, prepare) of the linear model with J and F_hat by forward mode (the baseline)."""
-    import jax.numpy as jnp
-
-    from calibration.models import LinearPoint, LinearResponse
-    from jaxses.dynamics import I_ETA3, I_ETA5, I_PC, I_PS
+    """(model, prepare) of the linear model with J and F_hat by forward mode (the baseline): the package's
+    `linear_model` on a linearisation point without a difference scale."""
+    from calibration.models import LinearPoint, linear_model
     from jaxses.equilibrium import equilibrium
-    from jaxses.linear import calm_jacobian, equilibrium_forcing, linear_diagnostics
+    from jaxses.linear import calm_jacobian, equilibrium_forcing
 
     def prepare(vessel):
         eq = equilibrium(vessel)
-        forcing = equilibrium_forcing(vessel, eq, 1.0, 0.0)
-        n = calm_jacobian(vessel, forcing, eq, radiation="exact")
-        return LinearPoint(eq=eq, jacobian=n, difference_scale=jnp.ones(n.shape[0]))
+        jac = calm_jacobian(vessel, equilibrium_forcing(vessel, eq, 1.0, 0.0), eq, radiation="exact")
+        return LinearPoint(eq=eq, jacobian=jac, difference_scale=None)
 
-    def model(vessel, omega, amplitude, settings, point):
-        forcing = equilibrium_forcing(vessel, point.eq, omega, amplitude)
-        y, d = linear_diagnostics(vessel, forcing, point.eq, radiation="exact", jacobian=point.jacobian)
-        captive = forcing.mode == "captive"
-        nan = jnp.full((), jnp.nan + 0j)
-        return LinearResponse(heave=y[I_ETA3], pitch=y[I_ETA5], cushion_pressure=y[I_PC], bag_pressure=y[I_PS],
-                              heave_force=d.force_z if captive else nan,
-                              pitch_moment=d.moment_y if captive else nan,
-                              omega_e=forcing.omega_e, k=forcing.wave.k)
-
-    model.linear_in_amplitude = True
-    return model, prepare
+    return linear_model, prepare
 
 
 def main(argv=None):

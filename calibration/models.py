@@ -53,7 +53,8 @@ LinearResponse = types.new_class("LinearResponse", (eqx.Module,), exec_body=lamb
 class LinearPoint(eqx.Module):
     """The linearisation point of one (experiment, speed) group: the calm-water equilibrium `eq`, the
     state matrix `jacobian` = df/dy there (jaxses.linear.calm_jacobian, radiation "exact") and the state
-    sizes `difference_scale` its central differences (and those of the forcing vector) step by."""
+    sizes `difference_scale` its central differences (and those of the forcing vector) step by (None: the
+    forcing vector by forward mode, as benchmarks/bench_linear_jacobian.py's baseline uses it)."""
 
     eq: Any
     jacobian: jax.Array

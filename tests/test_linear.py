@@ -23,8 +23,8 @@ def hydroses_linear(hydroses):
     """omega -> (exact, state-space, k): the linear model with the exact frequency-domain radiation and water
     memory (forward-mode Jacobian, as the calibration uses it) and with their state-space realisations (the
     state amplitude by central differences of the right-hand side, equal to the forward-mode one within
-    1e-7 relative, test_difference_warm_start_equals_forward_mode, slow: a second forward-mode Jacobian would
-    cost this file about 70 s of compilation)."""
+    1e-7 relative, test_difference_warm_start_equals_forward_mode, slow: it spares this graph a second
+    forward-mode Jacobian)."""
     eq = jax.jit(equilibrium)(hydroses)
     scale = state_scale(hydroses, layout_of(hydroses))
 

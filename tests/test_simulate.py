@@ -38,8 +38,8 @@ def run_one(dutses, dutses_eq):
 def linear_one(dutses, dutses_eq):
     """The linear model's first harmonics, its state amplitude by central differences of the right-hand
     side (the simulator's warm start; equal to the forward-mode linear model within 1e-7 relative,
-    tests/test_linear.py::test_difference_warm_start_equals_forward_mode, slow): the forward-mode Jacobian's
-    graph would cost this file about 90 s of compilation for a check at 1 %."""
+    tests/test_linear.py::test_difference_warm_start_equals_forward_mode, slow): a forward-mode Jacobian's
+    graph, the file's largest compile before, is not needed for a check at 1 %."""
     scale = state_scale(dutses, layout_of(dutses))
 
     def f(w, a):
