@@ -25,8 +25,8 @@ import jax
 import jax.numpy as jnp
 
 from .air import orifice_flow, smooth_gap, smooth_signed_sqrt
-from .seals.bow_finger import bow_seal_response
-from .seals.stern_bag import stern_bag_response
+from .seals.bow_finger import BowSealResponse, bow_seal_response
+from .seals.stern_bag import SternBagResponse, stern_bag_response
 from .vessel import EXPERIMENTS, Vessel
 from .waves import RegularWave
 
@@ -306,17 +306,47 @@ class Diagnostics(eqx.Module):
     bag_converged: jax.Array
 
 
+class RhsTerms(eqx.Module):
+    """The terms of the right-hand side at (t, y) (`rhs_terms`), shared by `rhs`, the diagnostics and the
+    calm-water equilibrium (docs/design.md 3.1-3.4).
+
+    q, v (2,): displacement and velocity [m, rad; m/s, rad/s]; p (2,): plenum pressures (p_c, p_s) [Pa];
+    bow, bag: the seal responses; vol (2,): plenum volumes (V_c, V_s) [m^3] (with the water's memory part);
+    dvol (2, 5): their derivatives d(V_c, V_s)/d(eta3, eta5, p_c, p_s, t) [m^2, m^3/rad, m^3/Pa, m^3/s],
+    with dynamic water a sixth column dV/dm m' [m^3/s] (the seal lines' moving water memory), and dsol
+    (9, 5 or 6) the same of the bag's scaled unknowns (only with volume derivatives, else None;
+    `volumes_and_derivatives`); seal_water (2,) [m]: the dynamic water's own
+    elevation at the bow and stern seal lines, on which the seals ride (`seal_water_own`: zeros for rigid
+    water); dx_water: the water states' rate x_water' (None without dynamic water); flows [m^3/s]: q_fc,
+    q_fs (cushion and bag fans), q_bow, q_stern (leakage under the seals), q_sc (bag to cushion); gap_b,
+    gap_s [m]: the smoothed bow and stern seal gaps; forces (2,) = (F_z [N], M_y [N m]) on the vessel
+    (gravity, hydrostatics, waves, cushion, seals; no radiation)."""
+
+    q: jax.Array
+    v: jax.Array
+    p: jax.Array
+    bow: BowSealResponse
+    bag: SternBagResponse
+    vol: jax.Array
+    dvol: jax.Array | None
+    dsol: jax.Array | None
+    seal_water: jax.Array
+    dx_water: jax.Array | None
+    q_fc: jax.Array
+    q_fs: jax.Array
+    q_bow: jax.Array
+    q_stern: jax.Array
+    q_sc: jax.Array
+    gap_b: jax.Array
+    gap_s: jax.Array
+    forces: jax.Array
+
+
 def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_volume_derivatives=False,
-              bag_guess=None, bag_iterations=None):
-    """The terms of the right-hand side at (t, y), shared by `rhs`, the diagnostics and the calm-water
-    equilibrium (one seal solve). A dict: q, v (2,) displacement and velocity [m, rad; m/s, rad/s]; p (2,)
-    plenum pressures [Pa]; bow, bag the seal responses; vol (2,) plenum volumes [m^3] (with the water's
-    memory part), dvol their derivatives and dsol the bag solution's (only with_volume_derivatives, else
-    None; `volumes_and_derivatives`); seal_water (2,) [m] the dynamic water's own elevation at the bow and
-    stern seal lines, on which the seals ride (`seal_water_own`: zeros for rigid water); dx_water the water
-    states' rate x_water' (None without dynamic water); flows [m^3/s] q_fc, q_fs (fans), q_bow, q_stern (leakage), q_sc (bag to cushion); gap_b, gap_s
-    smoothed seal gaps [m]; forces (2,) = (F_z [N], M_y [N m]) on the vessel (docs/design.md 3.1-3.4).
-    bag_guess overrides forcing.bag_guess (a guess carried along the trajectory, see rhs_with_bag_guess)."""
+              bag_guess=None, bag_iterations=None) -> RhsTerms:
+    """The terms of the right-hand side at (t, y) (`RhsTerms`: one seal solve). dvol and dsol are computed
+    only with_volume_derivatives (else None). bag_guess overrides forcing.bag_guess (a guess carried along
+    the trajectory, see rhs_with_bag_guess)."""
     env, lk = vessel.environment, vessel.leakage
     wave = forcing.wave
     q, v = forcing.motion(t, y)
@@ -368,9 +398,9 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     fz = -weight + f_hs + f_exc + f_cush + bow.Fz + bag.Fz
     my = m_grav + m_hs + m_exc + m_cush + bow.My + bag.My
     forces = jnp.stack([fz, my])
-    return dict(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol,
-                seal_water=seal_water_own(vessel, p[0], mem), dx_water=dx_water, q_fc=q_fc, q_fs=q_fs, q_bow=q_bow,
-                q_stern=q_stern, q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
+    return RhsTerms(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol,
+                    seal_water=seal_water_own(vessel, p[0], mem), dx_water=dx_water, q_fc=q_fc, q_fs=q_fs,
+                    q_bow=q_bow, q_stern=q_stern, q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
 
 
 def deck_pressure_load(vessel: Vessel, p_c, pitch):
@@ -428,11 +458,11 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     vessel, layout, forcing = args[:3]
     ev = rhs_terms(vessel, layout, forcing, t, y, with_volume_derivatives=True, bag_guess=bag_guess,
                    bag_iterations=bag_iterations)
-    v, p = ev["v"], ev["p"]
+    v, p = ev.v, ev.p
 
     # Rigid body (Cummins, docs/design.md 3.1).
     rad = vessel.hulls.radiation
-    forces = ev["forces"]
+    forces = ev.forces
     dy_rad = None
     if rad is not None:
         from .radiation import memory_state_derivative, radiation_force_state_space
@@ -449,12 +479,12 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
         dq, dv = jnp.zeros(2), jnp.zeros(2)
 
     # Plenums (docs/design.md 3.2): solve the 2x2 system for (p_c', p_s').
-    dvol = ev["dvol"]
+    dvol = ev.dvol
     dvol_motion = dvol[:, :2] @ v + jnp.sum(dvol[:, 4:], axis=1)   # t, and the seal lines' water memory
     if layout.n_water:
         # the rate C_w x_water' of the water's memory volume (docs/design.md 3.2.1)
-        dvol_motion = dvol_motion.at[0].add(vessel.cushion.water.ss_C @ ev["dx_water"])
-    net_flow = jnp.stack([ev["q_fc"] + ev["q_sc"] - ev["q_bow"] - ev["q_stern"], ev["q_fs"] - ev["q_sc"]])
+        dvol_motion = dvol_motion.at[0].add(vessel.cushion.water.ss_C @ ev.dx_water)
+    net_flow = jnp.stack([ev.q_fc + ev.q_sc - ev.q_bow - ev.q_stern, ev.q_fs - ev.q_sc])
     dp = jnp.linalg.solve(_compliance_matrix(vessel, ev), net_flow - dvol_motion)
 
     parts = [dq, dv, dp]
@@ -465,17 +495,17 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
     if dy_rad is not None:
         parts.append(dy_rad)
     if layout.n_water:
-        parts.append(ev["dx_water"])
-    dsol = ev["dsol"]
+        parts.append(ev.dx_water)
+    dsol = ev.dsol
     du = dsol @ jnp.concatenate([v, dp, jnp.ones(dsol.shape[1] - 4)])
-    return jnp.concatenate(parts), du, ev["bag"].solution
+    return jnp.concatenate(parts), du, ev.bag.solution
 
 
 def _compliance_matrix(vessel: Vessel, ev):
     """The plenums' compliance M = diag(V / (kappa (p + p_a))) + dV/dp (2, 2) [m^3/Pa] at a `rhs_terms`
     result with volume derivatives: M (p_c', p_s') = net inflow - dV/dt at fixed pressures (docs/design.md 3.2)."""
     env = vessel.environment
-    return jnp.diag(ev["vol"] / (env.kappa * (ev["p"] + env.p_atm))) + ev["dvol"][:, 2:4]
+    return jnp.diag(ev.vol / (env.kappa * (ev.p + env.p_atm))) + ev.dvol[:, 2:4]
 
 
 def plenum_compliance(t, y, args):
@@ -561,12 +591,12 @@ def resistance_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y
     states in and out of water contact, the contact points)."""
     env = vessel.environment
     wave = forcing.wave
-    p_c, p_s = ev["p"][0], ev["p"][1]
-    bow, bag = ev["bow"], ev["bag"]
+    p_c, p_s = ev.p[0], ev.p[1]
+    bow, bag = ev.bow, ev.bag
     B = vessel.cushion.beam
     xb = vessel.bow_seal.x_attach
 
-    ze = ev["seal_water"]
+    ze = ev.seal_water
 
     def bow_line(x):
         # the bow seal's water line (`seal_states`): incident wave about the attachment + the water's own
@@ -584,8 +614,8 @@ def resistance_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y
     r_bag = (-p_s * B * (bag.z_A - bag.z_C)
              + B * sl / jnp.sqrt(1.0 + sl**2) * (p_s * bag.contact_length - p_c * lff))
     v_jet = jnp.sqrt(2.0 / env.rho_air) * smooth_signed_sqrt(p_c, vessel.leakage.pressure_smoothing)
-    r_mom = env.rho_air * (v_jet * (ev["q_bow"] - ev["q_stern"]) + vessel.speed * (ev["q_fc"] + ev["q_fs"]))
-    r_seals = -bag.Fx_connection - bow.Fx - deck_pressure_load(vessel, p_c, ev["q"][1])[2]
+    r_mom = env.rho_air * (v_jet * (ev.q_bow - ev.q_stern) + vessel.speed * (ev.q_fc + ev.q_fs))
+    r_seals = -bag.Fx_connection - bow.Fx - deck_pressure_load(vessel, p_c, ev.q[1])[2]
     return dict(r_cushion=r_cushion, r_momentum=r_mom, r_seals=r_seals, r_cushion_water=r_cw, r_gap=r_gap,
                 r_bag=r_bag, zeta_seal=zeta, x_seal=jnp.stack([bow.x_end, x_l]))
 
@@ -594,8 +624,8 @@ def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
     """The recorded quantities at (t, y) (docs/design.md 3.6 for the resistance terms)."""
     vessel, layout, forcing = args[:3]
     ev = rhs_terms(vessel, layout, forcing, t, y, bag_guess=bag_guess, bag_iterations=bag_iterations)
-    q, v, p = ev["q"], ev["v"], ev["p"]
-    forces = ev["forces"]
+    q, v, p = ev.q, ev.v, ev.p
+    forces = ev.forces
     if len(args) == 4:
         forces = forces - args[3]
     rad = vessel.hulls.radiation
@@ -606,8 +636,8 @@ def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
         if forcing.mode == "forced":
             forces = forces - rad.A_inf @ forcing.acceleration(t)
     res = resistance_terms(vessel, layout, forcing, t, y, ev)
-    vol = ev["vol"]
-    return Diagnostics(eta=q, p=p, force_z=forces[0], moment_y=forces[1], **res, gap_bow=ev["gap_b"],
-                       gap_stern=ev["gap_s"], q_leak_bow=ev["q_bow"], q_leak_stern=ev["q_stern"],
-                       q_bag_to_cushion=ev["q_sc"], q_fan_cushion=ev["q_fc"], q_fan_bag=ev["q_fs"],
-                       volumes=vol, bag_converged=ev["bag"].converged)
+    vol = ev.vol
+    return Diagnostics(eta=q, p=p, force_z=forces[0], moment_y=forces[1], **res, gap_bow=ev.gap_b,
+                       gap_stern=ev.gap_s, q_leak_bow=ev.q_bow, q_leak_stern=ev.q_stern,
+                       q_bag_to_cushion=ev.q_sc, q_fan_cushion=ev.q_fc, q_fan_bag=ev.q_fs,
+                       volumes=vol, bag_converged=ev.bag.converged)

@@ -80,15 +80,16 @@ def state_at_rest(vessel, eta, p, layout):
 
 
 def residuals(vessel: Vessel, eta, p):
-    """Scaled residuals (F_z/W, M_y/(W L), flow balances / Q0) at rest in calm water."""
+    """(r, terms): the scaled residuals r = (F_z/W, M_y/(W L), flow balances / Q0) at rest in calm water, and
+    the right-hand side's terms there (jaxses.dynamics.RhsTerms)."""
     layout = layout_of(vessel)
     forcing = make_forcing(vessel, amplitude=0.0, mode="captive", hold=eta)
     y = state_at_rest(vessel, eta, p, layout)
     ev = rhs_terms(vessel, layout, forcing, jnp.asarray(0.0), y)
     L, _, _, q0, W = _scales(vessel)
-    f = ev["forces"]
-    r_c = ev["q_fc"] + ev["q_sc"] - ev["q_bow"] - ev["q_stern"]
-    r_s = ev["q_fs"] - ev["q_sc"]
+    f = ev.forces
+    r_c = ev.q_fc + ev.q_sc - ev.q_bow - ev.q_stern
+    r_s = ev.q_fs - ev.q_sc
     return jnp.stack([f[0] / W, f[1] / (W * L), r_c / q0, r_s / q0]), ev
 
 
@@ -118,11 +119,11 @@ def equilibrium(vessel: Vessel, *, captive=None, rtol=1e-12, atol=1e-12, max_ste
     r = r[2:] if captive else r
     res = jnp.max(jnp.abs(r))
     converged = (sol.result == optx.RESULTS.successful) & (res < 1e-8) & jnp.all(jnp.isfinite(u))
-    return Equilibrium(heave=eta[0], pitch=eta[1], p_c=p[0], p_s=p[1], q_fan_cushion=ev["q_fc"],
-                       q_fan_bag=ev["q_fs"], q_leak_bow=ev["q_bow"], q_leak_stern=ev["q_stern"],
-                       q_bag_to_cushion=ev["q_sc"], gap_bow=ev["gap_b"], gap_stern=ev["gap_s"],
+    return Equilibrium(heave=eta[0], pitch=eta[1], p_c=p[0], p_s=p[1], q_fan_cushion=ev.q_fc,
+                       q_fan_bag=ev.q_fs, q_leak_bow=ev.q_bow, q_leak_stern=ev.q_stern,
+                       q_bag_to_cushion=ev.q_sc, gap_bow=ev.gap_b, gap_stern=ev.gap_s,
                        lift_to_weight=p[0] * vessel.cushion_area / vessel.weight,
-                       bag_solution=jax.lax.stop_gradient(ev["bag"].solution), residual=res,
+                       bag_solution=jax.lax.stop_gradient(ev.bag.solution), residual=res,
                        converged=converged)
 
 
