@@ -121,21 +121,35 @@ def cmd_equilibrium(args):
 
 
 def _print_steady_cushion_wave(vessel, p_c):
-    """The steady wave of the mean cushion pressure p_c [Pa] (jaxses.cushion_steady, docs/design.md 3.2.2):
-    the elevation at the bow and stern seal lines and the wave resistance, for the cushion as a pressure
-    patch on deep water (a deep-water estimate where the vessel's water is shallower). Not part of the
-    model's equilibrium: the seal gaps above are measured from calm water (docs/design.md 6)."""
+    """The steady cushion wave of the mean cushion pressure p_c [Pa]: the water's elevation at the bow and
+    stern seal lines [m] and the wave resistance R = p_c B_c (zeta_bow - zeta_stern) [N] (docs/design.md
+    3.2.2). With dynamic water it is the model's own, part of the equilibrium above (the water states at rest
+    under p_c, `jaxses.cushion_water.water_steady_state`, at the vessel's depth; the seal gaps are measured
+    from it); with rigid or static water it is not in the model, and the pressure patch on deep water
+    (`jaxses.cushion_steady`) gives it as an estimate. Checked by tests/test_command_line.py."""
     import math
 
-    from .cushion_steady import steady_elevation, steady_wave_resistance
-
     L, B, U = float(vessel.cushion_length), float(vessel.cushion.beam), float(vessel.speed)
-    env = vessel.environment
-    rho, g = float(env.rho_water), float(env.g)
-    note = "" if math.isinf(float(env.depth)) else f" (deep-water estimate; the water is {float(env.depth):g} m deep)"
-    z_bow, z_stern = (p_c * float(z) for z in steady_elevation([0.5 * L, -0.5 * L], L, B, U, rho=rho, g=g))
-    r_w = steady_wave_resistance(p_c, L, B, U, rho=rho, g=g)
-    print(f"steady cushion wave{note}, not in the equilibrium above:")
+    water = vessel.cushion.water
+    if water is not None:
+        from .cushion_water import water_edge_elevation, water_steady_state
+
+        z_bow, z_stern = (float(z) for z in water_edge_elevation(water, water_steady_state(water, p_c), p_c))
+        r_w = p_c * B * (z_bow - z_stern)
+        depth = float(vessel.environment.depth)
+        where = "deep water" if math.isinf(depth) else f"{depth:g} m deep water"
+        head = f"steady cushion wave (dynamic water, {where}), in the equilibrium above:"
+    else:
+        from .cushion_steady import steady_elevation, steady_wave_resistance
+
+        env = vessel.environment
+        rho, g = float(env.rho_water), float(env.g)
+        note = "" if math.isinf(float(env.depth)) else f"; the water is {float(env.depth):g} m deep"
+        z_bow, z_stern = (p_c * float(z) for z in steady_elevation([0.5 * L, -0.5 * L], L, B, U, rho=rho, g=g))
+        r_w = steady_wave_resistance(p_c, L, B, U, rho=rho, g=g)
+        head = (f"steady cushion wave (deep-water estimate{note}), not in the equilibrium above "
+                f"(cushion.free_surface = {vessel.cushion.free_surface!r}):")
+    print(head)
     print(f"{'zeta_bow_seal':>18} = {z_bow:.6g} m")
     print(f"{'zeta_stern_seal':>18} = {z_stern:.6g} m")
     print(f"{'wave_resistance':>18} = {r_w:.6g} N")

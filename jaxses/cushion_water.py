@@ -558,27 +558,33 @@ def write_spectrum(spec: PatchSpectrum, path: Path) -> None:
 
 
 def cached_cushion_water(length, beam, speed, depth=math.inf, rho=1025.0, g=9.81, *, omega_max=None) -> CushionWater:
-    """`cushion_water_model` with its spectrum computed once per machine: kept in memory and looked up
-    first among the spectra shipped for the shipped vessels (`SHIPPED_SPECTRA`/<key>.npz, made by
-    `python -m jaxses.vessels.generate_cushion_water`), then in `cache_dir()`/cushion_water/<key>.npz, the
-    key `spectrum_key` of the inputs; a new spectrum is written there atomically (a half-written file never
-    stands under the key). Checked by tests/test_cushion_water.py (the cache tests)."""
+    """`cushion_water_model` computed once per machine, at two levels. The fitted model is kept in memory
+    and on disk (`jaxses._fitted_models.cached_fit`: the fits shipped for the shipped vessels, then the user
+    cache, under a hash of the inputs and of `cushion_water_model`'s defaults). The spectrum it is fitted to
+    is looked up first among the spectra shipped for the shipped vessels (`SHIPPED_SPECTRA`/<key>.npz, made
+    by `python -m jaxses.vessels.generate_cushion_water`), then in `cache_dir()`/cushion_water/<key>.npz,
+    the key `spectrum_key` of the inputs; a new spectrum is written there atomically (a half-written file
+    never stands under the key). Checked by tests/test_cushion_water.py (the cache tests) and
+    tests/test_fitted_models.py."""
+    from ._fitted_models import cached_fit, defaults_text
+
     inputs = _spectrum_inputs(length, beam, speed, depth, rho, g, omega_max)
-    if inputs in _MEMORY_CACHE:
-        return _MEMORY_CACHE[inputs]
     check_patch(*inputs[:6])
-    key = _key(inputs)
-    path = cache_dir() / "cushion_water" / f"{key}.npz"
-    spec = None
-    for candidate in (SHIPPED_SPECTRA / f"{key}.npz", path):
-        if spec is None and candidate.is_file():
-            spec = _read_spectrum(candidate, inputs)
-    if spec is None:
-        spec = patch_spectrum(*inputs[:6], omega_max=omega_max)
-        try:
-            write_spectrum(spec, path)
-        except OSError:
-            pass                             # a read-only cache folder: compute each time
-    model = cushion_water_model(*inputs[:6], omega_max=omega_max, spectrum=spec)
-    _MEMORY_CACHE[inputs] = model
-    return model
+
+    def fit():
+        key = _key(inputs)
+        path = cache_dir() / "cushion_water" / f"{key}.npz"
+        spec = None
+        for candidate in (SHIPPED_SPECTRA / f"{key}.npz", path):
+            if spec is None and candidate.is_file():
+                spec = _read_spectrum(candidate, inputs)
+        if spec is None:
+            spec = patch_spectrum(*inputs[:6], omega_max=omega_max)
+            try:
+                write_spectrum(spec, path)
+            except OSError:
+                pass                             # a read-only cache folder: compute each time
+        return cushion_water_model(*inputs[:6], omega_max=omega_max, spectrum=spec)
+
+    text = f"{inputs!r}|{defaults_text(cushion_water_model)}"
+    return cached_fit("cushion_water", text, CushionWater, fit, _MEMORY_CACHE)

@@ -84,6 +84,8 @@ __all__ = [
     "evaluate_state_space_kernel",
     "RadiationModel",
     "radiation_model_from_dataset",
+    "cached_radiation_model",
+    "table_digest",
     "memory_force_direct",
     "push_velocity",
     "memory_force_state_space",
@@ -768,3 +770,32 @@ def check_frequency_range(model: RadiationModel, omega_e) -> None:
         raise ValueError(
             f"encounter frequency outside the hydrodynamic table [{lo:.4g}, {hi:.4g}] rad/s "
             f"(got min {np.min(w):.4g}, max {np.max(w):.4g}); extend the table or restrict the sweep")
+
+
+# The radiation models of this process, by their input text (`cached_radiation_model`).
+_RADIATION_MODELS: dict = {}
+
+
+def table_digest(ds) -> str:
+    """sha1 of a hull table's content: its frequencies, forward speed and every data variable's name,
+    dims and values (attributes such as its date left out)."""
+    import hashlib
+
+    h = hashlib.sha1(repr(float(ds.attrs.get("forward_speed", 0.0))).encode())
+    h.update(np.ascontiguousarray(ds["omega"].values, dtype=float).tobytes())
+    for name in sorted(ds.data_vars):
+        h.update(f"{name}{ds[name].dims}".encode())
+        h.update(np.ascontiguousarray(ds[name].values).tobytes())
+    return h.hexdigest()
+
+
+def cached_radiation_model(ds, options: dict) -> RadiationModel:
+    """`radiation_model_from_dataset(ds, **options)` fitted once per machine (`jaxses._fitted_models`:
+    kept in memory, then looked up among the fits shipped for the shipped vessels and in the user cache),
+    under the table's content (`table_digest`), the options and `radiation_model_from_dataset`'s defaults.
+    Checked by tests/test_fitted_models.py."""
+    from ._fitted_models import cached_fit, defaults_text
+
+    text = f"{table_digest(ds)}|{sorted(options.items())!r}|{defaults_text(radiation_model_from_dataset)}"
+    return cached_fit("radiation", text, RadiationModel, lambda: radiation_model_from_dataset(ds, **options),
+                      _RADIATION_MODELS)

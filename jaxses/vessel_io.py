@@ -16,7 +16,6 @@ first use and cached beside it.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 import tomllib
 from importlib import resources
@@ -31,12 +30,6 @@ from .seals.stern_bag import SternBagSeal
 from .vessel import EXPERIMENTS, Cushion, Environment, Hulls, RigidBody, Vessel
 
 INF = math.inf
-
-# The radiation models built in this process, by (sha1 of the hull table file, kernel options): fitting
-# one takes 15-20 s for HYDROSES, and a model is an immutable pytree, so loading the same vessel again
-# reuses it (a memo of a pure function of the file's bytes and the options).
-_RADIATION_MODELS: dict = {}
-
 
 @dataclasses.dataclass(frozen=True)
 class FieldSpec:
@@ -356,7 +349,6 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
 
     radiation = None
     if hydro == "mesh":
-        from .radiation import radiation_model_from_dataset
         from .vessel_mesh import mesh_hull_coefficients
 
         try:
@@ -367,7 +359,6 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
                                   f" {e}") from None
     elif hydro != "none":
         from .hydro_data import load_hydro_dataset
-        from .radiation import radiation_model_from_dataset
 
         hpath = Path(hydro)
         if not hpath.is_absolute():
@@ -378,7 +369,6 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
             raise VesselFileError(f"{where}: vessel.hydro = {hydro!r}: file not found (or use 'none'"
                                   + (" or 'mesh')" if uses_mesh else ")"))
         ds = load_hydro_dataset(hpath)
-        table_key = hashlib.sha1(hpath.read_bytes()).hexdigest()
     if hydro != "none":
         u_table = float(ds.attrs["forward_speed"])
         if u_table != 0.0 and abs(u_table - v["vessel.speed"]) > 1e-3 * max(abs(v["vessel.speed"]), 1e-9):
@@ -391,12 +381,9 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
         # minutes), 40 exponentials per kernel entry (B reproduced to 0.15%, see tests/test_radiation.py).
         tau = math.sqrt(v["hulls.length"] / v["environment.g"])
         opts = {"dt": 0.0127 * tau, "t_max": 200.0 * tau, "order": 40, **(hydro_options or {})}
-        key = None if hydro == "mesh" else (table_key, repr(sorted(opts.items())))
-        radiation = _RADIATION_MODELS.get(key) if key else None
-        if radiation is None:
-            radiation = radiation_model_from_dataset(ds, **opts)
-            if key:
-                _RADIATION_MODELS[key] = radiation
+        from .radiation import cached_radiation_model
+
+        radiation = cached_radiation_model(ds, opts)
 
     hulls = Hulls(x=jnp.asarray(x), weights=jnp.asarray(w), waterline_beam=jnp.asarray(b),
                   section_area=jnp.asarray(s), draft=jnp.asarray(d), z_buoyancy=jnp.asarray(zb),

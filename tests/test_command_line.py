@@ -1,8 +1,10 @@
 """The command line: help, a small DUTSES run writing netCDF/CSV/PNG, clear errors, and option defaults
 read from Settings()."""
 
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import xarray as xr
@@ -50,13 +52,28 @@ def test_bad_input_is_a_clear_error(capsys):
 
 
 def test_console_script_installed():
-    out = subprocess.run([sys.executable, "-m", "jaxses.cli", "equilibrium", "DUTSES"], capture_output=True,
-                         text=True, timeout=600)
+    """The installed `jaxses` entry point runs (its help, in a process of its own)."""
+    script = shutil.which("jaxses") or str(Path(sys.executable).parent / "jaxses")
+    out = subprocess.run([script, "--help"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    assert "p_c" in out.stdout
-    # the steady cushion wave of the mean pressure (docs/design.md 3.2.2): DUTSES's stern seal sits in its trough
-    lines = {ln.split("=")[0].strip(): ln.split("=")[1].split()[0] for ln in out.stdout.splitlines() if "=" in ln}
-    assert float(lines["wave_resistance"]) > 0.0 and float(lines["zeta_stern_seal"]) < 0.0
+    assert "equilibrium" in out.stdout
+
+
+def test_equilibrium_prints_the_steady_cushion_wave_it_holds(capsys):
+    """`jaxses equilibrium DUTSES` (dynamic water): the balance, and the steady cushion wave that the
+    equilibrium holds at the 2.3 m tank depth (docs/design.md 3.2.2): DUTSES's stern seal in its trough,
+    a positive wave resistance, equal to p_c B_c (zeta_bow - zeta_stern) of the printed values."""
+    assert main(["equilibrium", "DUTSES"]) == 0
+    out = capsys.readouterr().out
+    assert "steady cushion wave (dynamic water, 2.3 m deep water), in the equilibrium above" in out
+    lines = {ln.split("=")[0].strip(): float(ln.split("=")[1].split()[0]) for ln in out.splitlines() if "=" in ln}
+    assert lines["residual"] < 1e-10 and lines["converged"] == 1
+    assert lines["wave_resistance"] > 0.0 and lines["zeta_stern_seal"] < 0.0
+    from jaxses import load_vessel
+
+    beam = float(load_vessel("DUTSES").cushion.beam)
+    r = lines["p_c"] * beam * (lines["zeta_bow_seal"] - lines["zeta_stern_seal"])
+    assert lines["wave_resistance"] == pytest.approx(r, rel=1e-4)
 
 
 def test_defaults_come_from_settings():

@@ -143,14 +143,16 @@ def test_grid_convergence(spectra):
 
 
 def test_cache_writes_once_and_reloads(tmp_path, monkeypatch):
-    """cached_cushion_water keeps the spectrum under the cache folder (no temporary file left behind) and
-    a new process (an empty memory cache) reads it back: the same model."""
+    """cached_cushion_water keeps the spectrum and the fitted model under the cache folder (no temporary
+    file left behind) and a new process (an empty memory cache) reads them back: the same model."""
     monkeypatch.setenv("JAXSES_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(cw, "_MEMORY_CACHE", {})
     args = (3.0, 0.525, 3.72, 2.3, 1000.0, G)
     m1 = cw.cached_cushion_water(*args, omega_max=10.0)
     files = list((tmp_path / "cushion_water").iterdir())
     assert len(files) == 1 and files[0].suffix == ".npz"
+    fits = list((tmp_path / "fitted").iterdir())
+    assert len(fits) == 1 and fits[0].name.startswith("cushion_water-") and fits[0].suffix == ".npz"
     monkeypatch.setattr(cw, "_MEMORY_CACHE", {})
     m2 = cw.cached_cushion_water(*args, omega_max=10.0)
     np.testing.assert_array_equal(np.asarray(m1.compliance_table), np.asarray(m2.compliance_table))
