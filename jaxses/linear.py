@@ -115,7 +115,7 @@ def _linearisation_point(vessel, forcing, eq: Equilibrium, radiation):
     return vessel, layout, y0, eqx.tree_at(lambda f: f.hold, forcing, hold)
 
 
-def _calm(forcing):
+def calm_forcing(forcing):
     """The forcing with its wave and forced-motion amplitudes set to zero (calm water at the hold)."""
     return eqx.tree_at(lambda f: (f.wave.amplitude, f.motion_amplitude), forcing,
                        (jnp.zeros_like(forcing.wave.amplitude), jnp.zeros_like(forcing.motion_amplitude)))
@@ -156,7 +156,7 @@ def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
     in one vmap of the right-hand side, as `linear_state` takes them (a far smaller graph: no second
     derivatives through the bag solve)."""
     vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
-    f = lambda y: rhs(0.0, y, (vessel, layout, _calm(forcing)))  # noqa: E731
+    f = lambda y: rhs(0.0, y, (vessel, layout, calm_forcing(forcing)))  # noqa: E731
     if difference_scale is None:
         return jax.jacfwd(f)(y0)
     n = y0.shape[0]
@@ -165,20 +165,15 @@ def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
     return ((out[:n] - out[n:]) / (2.0 * h[:, None])).T
 
 
-def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
-                 difference_scale=None):
-    """Complex state amplitude y_hat of the first-order steady response to `forcing` (any amplitude:
-    the result is linear in it). jacobian: J from `calm_jacobian` for the same vessel, mode and hold
-    (computed here if None). Returns (y0, y_hat, args) with args = (vessel, layout, forcing).
-
-    difference_scale None (default): J and F_hat by forward-mode differentiation, exact. An array of the
-    state components' typical sizes (n,): J by central differences with steps FD_STEP * difference_scale
-    and F_hat by central differences in the amplitude (step FD_STEP of it), relative error about 1e-6
-    from the bag solve's tolerance. The right-hand side already holds forward-mode derivatives through
-    the stern-bag solve (the volume rates), so forward-mode J holds second derivatives through it, and its
-    compiled graph is larger than the whole simulation's; the differences need the right-hand side only.
-    The simulator's warm start uses them (jaxses.simulate.initial_state; checked by
-    tests/test_linear.py::test_difference_warm_start_equals_forward_mode)."""
+def linear_system(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
+                  difference_scale=None):
+    """The linear model as the complex system K y_hat = F_hat of the first-order steady response to
+    `forcing` (module docstring): K = i omega_e I - J plus, for radiation "exact", the hull radiation
+    impedance in the velocity rows and the water's memory compliance i omega_e (C(omega_e) - D) in the
+    plenum rows through M^{-1} (docs/design.md 3.10). Returns (K, F_hat, y0, args) with args = (vessel,
+    layout, forcing) as linearised (`linear_state` solves it; a study can add terms to K and F_hat: the
+    plenum rows' M is `jaxses.dynamics.plenum_compliance(0, y0, (vessel, layout, calm_forcing(forcing)))`, the velocity rows'
+    mass `jaxses.dynamics.mass_matrix`). jacobian and difference_scale as in `linear_state`."""
     vessel_lin, layout, y0, forcing_lin = _linearisation_point(vessel, forcing, eq, radiation)
     w = forcing_lin.omega_e
 
@@ -205,20 +200,39 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", j
         d = (out[m::2] - out[m + 1::2]) / (2.0 * FD_STEP)
         F_hat = d[0] - 1j * d[1]
     vessel, forcing = vessel_lin, forcing_lin
-    Amat = 1j * w * jnp.eye(layout.size) - J
+    K = 1j * w * jnp.eye(layout.size) - J
     if radiation == "exact" and vessel.hulls.radiation is not None:
         gamma = -radiation_impedance(vessel.hulls.radiation, w, vessel.hulls.damping_scale)
         if forcing.mode == "free":
             rows = jnp.array([I_V3, I_V5])
             block = jnp.linalg.solve(mass_matrix(vessel), gamma)
-            Amat = Amat.at[rows[:, None], rows[None, :]].add(-block)
+            K = K.at[rows[:, None], rows[None, :]].add(-block)
     if radiation == "exact" and vessel.cushion.water is not None:
         # M (p_c', p_s') = ... - (i w (C(w) - D) p_c_hat, 0): the exact water memory (docs/design.md 3.2.1)
-        M = plenum_compliance(0.0, y0, (vessel, layout, _calm(forcing)))
+        M = plenum_compliance(0.0, y0, (vessel, layout, calm_forcing(forcing)))
         col = jnp.linalg.solve(M, jnp.array([1.0, 0.0])) * (1j * w * _water_memory_compliance(vessel, w))
-        Amat = Amat.at[jnp.array([I_PC, I_PS]), I_PC].add(col)
-    y_hat = jnp.linalg.solve(Amat, F_hat)
-    return y0, y_hat, (vessel, layout, forcing)
+        K = K.at[jnp.array([I_PC, I_PS]), I_PC].add(col)
+    return K, F_hat, y0, (vessel, layout, forcing)
+
+
+def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
+                 difference_scale=None):
+    """Complex state amplitude y_hat of the first-order steady response to `forcing` (any amplitude:
+    the result is linear in it), the solution of `linear_system`. jacobian: J from `calm_jacobian` for the
+    same vessel, mode and hold (computed here if None). Returns (y0, y_hat, args) with args = (vessel,
+    layout, forcing).
+
+    difference_scale None (default): J and F_hat by forward-mode differentiation, exact. An array of the
+    state components' typical sizes (n,): J by central differences with steps FD_STEP * difference_scale
+    and F_hat by central differences in the amplitude (step FD_STEP of it), relative error about 1e-6
+    from the bag solve's tolerance. The right-hand side already holds forward-mode derivatives through
+    the stern-bag solve (the volume rates), so forward-mode J holds second derivatives through it, and its
+    compiled graph is larger than the whole simulation's; the differences need the right-hand side only.
+    The simulator's warm start uses them (jaxses.simulate.initial_state; checked by
+    tests/test_linear.py::test_difference_warm_start_equals_forward_mode)."""
+    K, F_hat, y0, args = linear_system(vessel, forcing, eq, radiation=radiation, jacobian=jacobian,
+                                       difference_scale=difference_scale)
+    return y0, jnp.linalg.solve(K, F_hat), args
 
 
 def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,

@@ -212,3 +212,24 @@ def test_froude_krylov_at_speed_is_the_zero_speed_force_of_the_same_wave():
     np.testing.assert_allclose(ds.Froude_Krylov_force.values[0], fk_u, rtol=1e-10)
     np.testing.assert_allclose(ds.excitation_force.values[0], ds.Froude_Krylov_force.values[0]
                                + ds.diffraction_force.values[0], rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_cushion_reciprocity_at_forward_speed():
+    """The forward-speed counterpart of `test_cushion_reciprocity` (Timman & Newman 1962 for the cushion
+    mode, with the Tuck force form): for a fore-aft symmetric hull and cushion, F_3c(U) = -V_3(-U) = -V_3(U)
+    and F_5c(U) = -V_5(-U) = +V_5(U) (pitch is odd under the reflection). HYDROSES side hulls (the shipped
+    table's grid, 40 stations), the cushion box |x| < 72 m, |y| < 13 m, U = 23.15 m/s, omega_e = 0.613 and
+    1.49 rad/s. Measured: heave 4.3 %, 4.3 %, pitch 4.6 %, 4.0 % (60 stations: 4.0 %, 4.2 %, 4.5 %, 3.3 %;
+    at 3.03 rad/s heave 3.0 %, pitch 10.6 %): the discrete upwind free surface is not reversible in U. A
+    sign or mode mix-up in the cushion force or volume gives 100-200 %."""
+    from jaxses.vessels.generate_hydroses_rankine import GRID, SPEED, hydroses_hulls
+
+    mesh = hydroses_hulls(40, 3)
+    for w in (0.613, 1.49):
+        fs = H.free_surface_grid(mesh, w, speed=SPEED, cushion=(-72.0, 72.0, 13.0), **GRID)
+        ds = H.solve(mesh, [w], speed=SPEED, free_surface=fs, wave_directions=("head",))
+        F, V = ds.cushion_force.values[0], ds.cushion_volume.values[0]
+        heave, pitch = abs(F[0] + V[0]) / abs(V[0]), abs(F[1] - V[1]) / abs(V[1])
+        print(f"omega_e = {w}: F_3c {F[0]:.1f}, -V_3 {-V[0]:.1f} ({heave:.2%}); F_5c {F[1]:.0f}, V_5 {V[1]:.0f} ({pitch:.2%})")
+        assert heave < 0.05 and pitch < 0.05, (w, heave, pitch)
