@@ -440,22 +440,23 @@ def mass_matrix(vessel: Vessel):
     return m if rad is None else m + rad.A_inf
 
 
-def rhs(t, y, args):
-    """dy/dt of the full nonlinear model (diffrax signature: args = (vessel, layout, forcing) or
-    (vessel, layout, forcing, memory_force) where memory_force (2,) [N, N m] is the directly evaluated
-    convolution scaled by hulls.damping_scale plus the forward-speed restoring C_inf (eta - eta_0), used by
-    the fixed-step direct-convolution integrator instead of state-space states)."""
-    return rhs_with_bag_guess(t, y, args)[0]
+def rhs(t, y, args, memory_force=None):
+    """dy/dt of the full nonlinear model (diffrax signature, args = (vessel, layout, forcing)).
+    memory_force (2,) [N, N m], subtracted from the forces: the directly evaluated radiation convolution
+    scaled by hulls.damping_scale plus the forward-speed restoring C_inf (eta - eta_0), given by the
+    fixed-step direct-convolution integrator (jaxses.simulate.simulate_direct, whose vessel has no
+    state-space radiation states); None (default) for none."""
+    return rhs_with_bag_guess(t, y, args, memory_force=memory_force)[0]
 
 
-def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
+def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, memory_force=None):
     """(dy/dt, du/dt, u): the right-hand side with the stern-bag solve warm-started from `bag_guess`
     (default forcing.bag_guess), and the rate of the bag's scaled unknowns along the trajectory,
     du/dt = du/dq q' + du/dp p' + du/dt|_q,p (implicit function theorem through the bag solve). A time
     integration that carries u as extra states (jaxses.simulate) keeps the guess within one step of
     the solution, so a few Newton iterations suffice and the solve follows the contact branch.
-    u (9,) is the bag solution found at (t, y)."""
-    vessel, layout, forcing = args[:3]
+    u (9,) is the bag solution found at (t, y). memory_force as in `rhs`."""
+    vessel, layout, forcing = args
     ev = rhs_terms(vessel, layout, forcing, t, y, with_volume_derivatives=True, bag_guess=bag_guess,
                    bag_iterations=bag_iterations)
     v, p = ev.v, ev.p
@@ -470,8 +471,8 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None):
         x_r = layout.radiation_states(y)
         forces = forces - radiation_force_state_space(rad, x_r, v, vessel.hulls.damping_scale)
         dy_rad = memory_state_derivative(rad, x_r, v) if layout.n_rad else None
-    if len(args) == 4:
-        forces = forces - args[3]
+    if memory_force is not None:
+        forces = forces - memory_force
     if forcing.mode == "free":
         accel = jnp.linalg.solve(mass_matrix(vessel), forces)
         dq, dv = v, accel
@@ -511,7 +512,7 @@ def _compliance_matrix(vessel: Vessel, ev):
 def plenum_compliance(t, y, args):
     """The compliance matrix M (2, 2) [m^3/Pa] of the plenum equations at (t, y) (`_compliance_matrix`);
     the linear model's exact water term enters through M^{-1} (jaxses.linear)."""
-    vessel, layout, forcing = args[:3]
+    vessel, layout, forcing = args
     ev = rhs_terms(vessel, layout, forcing, t, y, with_volume_derivatives=True)
     return _compliance_matrix(vessel, ev)
 
@@ -620,14 +621,15 @@ def resistance_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y
                 r_bag=r_bag, zeta_seal=zeta, x_seal=jnp.stack([bow.x_end, x_l]))
 
 
-def diagnostics(t, y, args, bag_guess=None, bag_iterations=None) -> Diagnostics:
-    """The recorded quantities at (t, y) (docs/design.md 3.6 for the resistance terms)."""
-    vessel, layout, forcing = args[:3]
+def diagnostics(t, y, args, bag_guess=None, bag_iterations=None, memory_force=None) -> Diagnostics:
+    """The recorded quantities at (t, y), args = (vessel, layout, forcing) (docs/design.md 3.6 for the
+    resistance terms); memory_force as in `rhs`."""
+    vessel, layout, forcing = args
     ev = rhs_terms(vessel, layout, forcing, t, y, bag_guess=bag_guess, bag_iterations=bag_iterations)
     q, v, p = ev.q, ev.v, ev.p
     forces = ev.forces
-    if len(args) == 4:
-        forces = forces - args[3]
+    if memory_force is not None:
+        forces = forces - memory_force
     rad = vessel.hulls.radiation
     if rad is not None:
         from .radiation import radiation_force_state_space

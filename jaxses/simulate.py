@@ -371,7 +371,9 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
     y0 = jnp.concatenate([y_full[:full_layout.i_rad], full_layout.water_states(y_full)])
     scale = state_scale(stripped, layout)
     solver = diffrax.Kvaerno3()
-    term = diffrax.ODETerm(lambda t, z, a: rhs(t, z * scale, a) / scale)
+    model = (stripped, layout, forcing)
+    # the term's args are the step's memory force (held over the step)
+    term = diffrax.ODETerm(lambda t, z, f_mem: rhs(t, z * scale, model, memory_force=f_mem) / scale)
     n_steps = (settings.n_transient + settings.n_periods) * steps_per_period
     # Warm start of the history: the linear steady velocity for t <= 0.
     _, y_hat, _ = linear_state(vessel, forcing, eq)
@@ -395,9 +397,8 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
         # integrators refer to: the equilibrium when free, else the hold
         f_mem = (vessel.hulls.damping_scale * memory_force_direct(K, hist, dt)
                  + rad.C_inf @ (forcing.motion(t0, z * scale)[0] - eta_0))
-        a = (stripped, layout, forcing, f_mem)
-        state = solver.init(term, t0, t0 + dt, z, a)
-        z1, _, _, _, res = solver.step(term, t0, t0 + dt, z, a, state, made_jump=False)
+        state = solver.init(term, t0, t0 + dt, z, f_mem)
+        z1, _, _, _, res = solver.step(term, t0, t0 + dt, z, f_mem, state, made_jump=False)
         hist = push_velocity(hist, velocity(t0 + dt, z1 * scale))
         return (z1, hist), (z1, f_mem)
 
@@ -411,7 +412,7 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
     fm_out = fms[jnp.minimum(idx + 1, n_steps - 1)]
 
     def diag(t, z, fm):
-        return diagnostics(t, z * scale, (stripped, layout, forcing, fm))
+        return diagnostics(t, z * scale, model, memory_force=fm)
 
     d = jax.vmap(diag)(ts, zs_out, fm_out)
     return _make_run(ts, d, jnp.asarray(w), jnp.asarray(True), jnp.asarray(n_steps))
