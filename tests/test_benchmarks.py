@@ -48,7 +48,8 @@ def test_best_time_is_the_fastest_of_repeat_calls_and_returns_the_last_result():
                                             ("bench_compilation_cache.py", "--n-omega"),
                                             ("bench_step_cost.py", "--inner"),
                                             ("bench_compile_parts.py", "--only"),
-                                            ("bench_linear_jacobian.py", "--repeat")])
+                                            ("bench_linear_jacobian.py", "--repeat"),
+                                            ("bench_vessel_load.py", "--vessel")])
 def test_benchmark_parses_its_arguments(script, option):
     """--help prints the usage and exits 0 (the script imports and builds its parser; nothing is run)."""
     root = BENCH.parent
