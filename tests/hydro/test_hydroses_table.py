@@ -61,7 +61,10 @@ def test_radiation_model_reproduces_the_table(table, model):
     """K(t) from B(w) with B_inf = B(w_max), A_inf and the forward-speed restoring C_inf fitted: A and B are
     reproduced within the model's 5 % self-checks (no warning; A as w^2 A against the largest radiation
     impedance), and C55_inf is the destabilising Munk-type
-    moment of slender-body theory, of the order of -U^2 A33(w -> 0) (Salvesen, Tuck & Faltinsen 1970)."""
+    moment of slender-body theory, of the order of -U^2 A33(w -> 0) (Salvesen, Tuck & Faltinsen 1970).
+    Measured C55 / (-U^2 A33(w_min)) = 1.36. The bound is a factor of 2 because the reference is an
+    order-of-magnitude estimate (strip theory's C55 also holds the pitch-heave cross terms and the table's
+    lowest frequency is not w -> 0), not a value the panel method should reproduce."""
     C = np.asarray(model.C_inf)
     U = table.attrs["forward_speed"]
     munk = -U**2 * float(table.added_mass.values[0, 0, 0])
