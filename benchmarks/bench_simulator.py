@@ -21,7 +21,7 @@ only comparable on a quiet machine):
   run time as a ratio to the warm forward time. `--grad-runs N`: the gradient over N runs spread over the
   sweep instead; the forward sweep of those runs is then compiled and timed too, and the ratio is to it
   (the output says so). `--grad-mode forward` (default): forward mode, jax.jacfwd over the parameters,
-  with diffrax.ForwardMode (Settings(adjoint="forward")); the tangents ride along the same solver steps.
+  with diffrax.ForwardMode (Settings(adjoint=diffrax.ForwardMode())); the tangents ride along the same solver steps.
   `--grad-mode reverse`: jax.grad through diffrax.RecursiveCheckpointAdjoint (`--checkpoints`); its compile
   is impractical on a small machine (benchmarks/README.md). The gradient is compiled ahead of time
   (jit(...).lower(x).compile()), so its run time contains no compilation.
@@ -53,6 +53,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -231,7 +232,8 @@ def main(argv=None):
         x0 = {nm: jaxses.get_parameter(vessel, nm) for nm in names}
         forward = args.grad_mode == "forward"
         gset = Settings(n_transient=args.transient, n_periods=args.periods, samples_per_period=32,
-                        adjoint="forward" if forward else "recursive", checkpoints=args.checkpoints)
+                        adjoint=diffrax.ForwardMode() if forward else
+                        diffrax.RecursiveCheckpointAdjoint(checkpoints=args.checkpoints))
 
         def loss(x):
             v = set_parameters(vessel, x)

@@ -25,8 +25,8 @@ and the loss is L(z) = 1/2 sum r^2 = chi^2 / 2 with x = x(z) the transformed par
 (`calibration.parameters`). `loss_and_grad` is ONE jit-compiled function of z over the whole data set.
 
 Derivatives through the nonlinear simulation are taken in forward mode: the simulator's default model
-(`default_model`, marked `model.forward_mode = True`) runs with `Settings.adjoint = "forward"`
-(diffrax.ForwardMode; `make_problem` sets it), one tangent per
+(`default_model`, marked `model.forward_mode = True`) runs with `Settings.adjoint = diffrax.ForwardMode()`
+(`make_problem` sets it), one tangent per
 fitted parameter, which compiles in far less time and memory than reverse mode through the adaptive
 solve and is what the residual Jacobian of Levenberg-Marquardt needs (`evaluate`). For such a problem
 `loss` is given a custom reverse rule, dL/dz = J^T r with J from the same forward pass, so the optax
@@ -42,6 +42,7 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -65,7 +66,7 @@ def default_model():
     def model(vessel, omega, amplitude, settings, eq):
         return jaxses.response(vessel, omega, amplitude, settings, eq=eq)
 
-    model.forward_mode = True  # make_problem runs it with Settings.adjoint = "forward"
+    model.forward_mode = True  # make_problem runs it with Settings.adjoint = diffrax.ForwardMode()
     return model, jaxses.equilibrium
 
 
@@ -179,7 +180,7 @@ def make_problem(data: TankData, vessel, params, *, model: Callable | None = Non
     if model is None:
         model, prepare = default_model()
     if getattr(model, "forward_mode", False):  # the simulator: differentiated in forward mode (module docstring)
-        settings = dataclasses.replace(settings or jaxses.Settings(), adjoint="forward")
+        settings = dataclasses.replace(settings or jaxses.Settings(), adjoint=diffrax.ForwardMode())
     if initial:
         names = {p.name if isinstance(p, ParameterSpec) else p.split("=", 1)[0].strip() for p in params}
         unknown = set(initial) - names
@@ -322,7 +323,7 @@ def residuals(z, problem: Problem):
 def forward_mode(problem: Problem) -> bool:
     """Whether the problem's model is differentiated in forward mode only (its simulation settings name
     the forward adjoint, module docstring)."""
-    return getattr(problem.settings, "adjoint", None) == "forward"
+    return isinstance(getattr(problem.settings, "adjoint", None), diffrax.ForwardMode)
 
 
 def loss(z, problem: Problem):

@@ -5,8 +5,8 @@ from the calm-water equilibrium and records whole encounter periods of the diagn
 does the same with the radiation memory as a direct convolution. Time t [s], the state as in
 jaxses.dynamics (SI units).
 
-Solver: `Settings.solver` = "tsit5" (default: Tsitouras' explicit 5(4) Runge-Kutta pair with a PID
-step-size controller) or "kvaerno5" (an L-stable ESDIRK 5(4) method for stiff cases). The plenum
+Solver: `Settings.solver` = diffrax.Tsit5() (default: Tsitouras' explicit 5(4) Runge-Kutta pair with a PID
+step-size controller) or diffrax.Kvaerno5() (an L-stable ESDIRK 5(4) method for stiff cases). The plenum
 pressure time constants tau = (V/(kappa p) + dV/dp) / (dQ/dp) are about 0.5-3 s at full scale (HYDROSES)
 against encounter periods of 1-20 s, so the explicit method is limited by accuracy, not stability;
 at model scale (DUTSES) tau is a few ms against periods of 0.25-2 s: mildly stiff, the adaptive explicit
@@ -68,21 +68,37 @@ from .equilibrium import Equilibrium, equilibrium, state_at_rest
 from .linear import linear_state
 from .seals import STATUS_MESSAGES
 
+# The diffrax solvers and adjoints that `simulate` supports (Settings.solver, Settings.adjoint), by name.
 SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
-ADJOINTS = ("recursive", "forward")
+ADJOINTS = {"recursive": diffrax.RecursiveCheckpointAdjoint, "forward": diffrax.ForwardMode}
+
+
+def _check_choice(field: str, value, allowed: dict):
+    """ValueError naming Settings.<field> and the allowed diffrax classes unless value is an instance of one."""
+    if isinstance(value, tuple(allowed.values())):
+        return
+    options = " or ".join(f"diffrax.{cls.__name__}()" for cls in allowed.values())
+    named = isinstance(value, str) and value in allowed
+    hint = f" (for {value!r}, pass diffrax.{allowed[value].__name__}())" if named else ""
+    raise ValueError(f"Settings.{field} must be {options}, got {value!r}{hint}")
 
 
 class Settings(eqx.Module):
-    """Simulation settings (all static). n_transient, n_periods: encounter periods discarded / analysed;
-    samples_per_period: output points per period; rtol, atol: step control on the scaled state;
-    max_steps: solver step budget; warm_start: start from the linear steady state; solver: "tsit5" or
-    "kvaerno5"; bag_iterations: most Newton iterations of the stern-bag solve per right-hand side, warm-started
-    from the bag solution carried along the trajectory (see `simulate`); adjoint: how the solve is
-    differentiated, "recursive" (reverse mode for jax.grad/vjp: diffrax.RecursiveCheckpointAdjoint with
-    `checkpoints`, None = diffrax's choice from max_steps) or "forward" (forward mode for jax.jvp/jacfwd:
-    diffrax.ForwardMode, the tangents are integrated along the same steps). Both give the same forward run
-    and the derivative of the same discrete solution; forward mode compiles far faster here (see
-    benchmarks/bench_simulator.py) and costs about one tangent run per parameter."""
+    """Simulation settings, all static: Settings is hashable and equal settings hash equal, so a jitted
+    function that takes them as a static argument compiles once per distinct value.
+
+    n_transient, n_periods: encounter periods discarded / analysed; samples_per_period: output points per
+    period; rtol, atol: step control on the scaled state; max_steps: solver step budget; warm_start: start
+    from the linear steady state; solver: the diffrax solver of `simulate`, diffrax.Tsit5() (default) or
+    diffrax.Kvaerno5() (module docstring); bag_iterations: most Newton iterations of the stern-bag solve per
+    right-hand side, warm-started from the bag solution carried along the trajectory (see `simulate`);
+    adjoint: how the solve is differentiated, diffrax.RecursiveCheckpointAdjoint() (default; reverse mode for
+    jax.grad/vjp, with its `checkpoints`, None = diffrax's choice from max_steps) or diffrax.ForwardMode()
+    (forward mode for jax.jvp/jacfwd: the tangents are integrated along the same steps). Both give the same
+    forward run and the derivative of the same discrete solution; forward mode compiles far faster here
+    (see benchmarks/bench_simulator.py) and costs about one tangent run per parameter. Any other solver or
+    adjoint, a name such as "tsit5" included, is a ValueError naming the field and the allowed objects
+    (SOLVERS, ADJOINTS). `simulate_direct` uses neither: it takes fixed Kvaerno3 steps."""
 
     n_transient: int = eqx.field(static=True, default=5)
     n_periods: int = eqx.field(static=True, default=30)
@@ -91,10 +107,13 @@ class Settings(eqx.Module):
     atol: float = eqx.field(static=True, default=1e-7)
     max_steps: int = eqx.field(static=True, default=40_000)
     warm_start: bool = eqx.field(static=True, default=True)
-    solver: str = eqx.field(static=True, default="tsit5")
+    solver: diffrax.AbstractSolver = eqx.field(static=True, default=diffrax.Tsit5())
     bag_iterations: int = eqx.field(static=True, default=16)
-    adjoint: str = eqx.field(static=True, default="recursive")
-    checkpoints: int | None = eqx.field(static=True, default=None)
+    adjoint: diffrax.AbstractAdjoint = eqx.field(static=True, default=diffrax.RecursiveCheckpointAdjoint())
+
+    def __check_init__(self):
+        _check_choice("solver", self.solver, SOLVERS)
+        _check_choice("adjoint", self.adjoint, ADJOINTS)
 
 
 class Run(eqx.Module):
@@ -217,10 +236,6 @@ def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
 
 def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings()) -> Run:
     """Integrate the nonlinear model under `forcing` (jaxses.dynamics.make_forcing) with diffrax."""
-    if settings.solver not in SOLVERS:
-        raise ValueError(f"settings.solver must be one of {sorted(SOLVERS)}, got {settings.solver!r}")
-    if settings.adjoint not in ADJOINTS:
-        raise ValueError(f"settings.adjoint must be one of {ADJOINTS}, got {settings.adjoint!r}")
     eq = equilibrium(vessel) if eq is None else eq
     layout = layout_of(vessel)
     args = (vessel, layout, forcing)
@@ -297,7 +312,7 @@ def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_ba
     (`simulate`); s1, the first step (1/samples_per_period) and the output times s_out are Python/NumPy
     numbers, so nothing in the solve's set-up is checked at run time."""
     return diffrax.diffeqsolve(
-        diffrax.ODETerm(f), SOLVERS[settings.solver](), 0.0, s1, 1.0 / settings.samples_per_period, z0, args,
+        diffrax.ODETerm(f), settings.solver, 0.0, s1, 1.0 / settings.samples_per_period, z0, args,
         # the recorded outputs, and the final time and bag status
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=s_out, fn=save), diffrax.SubSaveAt(t1=True, fn=at_end)]),
         # dtmin (1e-7 of a period, not forced): a run whose right-hand side stops being finite fails
@@ -305,15 +320,8 @@ def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_ba
         stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-7,
                                                   force_dtmin=False),
         max_steps=settings.max_steps, throw=False, event=diffrax.Event((left_physics, left_bag_model)),
-        adjoint=_adjoint(settings),
+        adjoint=settings.adjoint,
     )
-
-
-def _adjoint(settings: Settings):
-    """The diffrax adjoint of `settings.adjoint` (see Settings)."""
-    if settings.adjoint == "forward":
-        return diffrax.ForwardMode()
-    return diffrax.RecursiveCheckpointAdjoint(checkpoints=settings.checkpoints)
 
 
 def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None, bag_status=0) -> Run:

@@ -371,7 +371,7 @@ def test_gradient_equals_central_differences(noisy):
 
 def forward_only_toy(v, omega, amplitude, settings):
     """toy_response with the heave found by a while loop with a data-dependent trip count (a damped fixed-point
-    iteration): JAX can differentiate it in forward mode only, like the simulator with adjoint="forward"."""
+    iteration): JAX can differentiate it in forward mode only, like the simulator with adjoint=diffrax.ForwardMode()."""
     r = toy_response(v, omega, amplitude)
 
     def body(c):
@@ -387,12 +387,14 @@ def test_forward_mode_model_has_a_reverse_gradient(noisy):
     """A problem whose settings name the forward adjoint: loss_and_grad (reverse mode) and the optax
     optimisers use dL/dz = J^T r from a forward-mode pass (calibration.problem.loss), equal to the plain
     model's reverse-mode gradient; with the plain loss, reverse mode through the while loop fails."""
+    import diffrax
+
     from jaxses import Settings
 
     params = list(TRUE) + ["gain=0.2:5"]
     plain = make_problem(noisy, toy_vessel(), params, model=toy_response, initial=START)
-    fwd = make_problem(noisy, toy_vessel(), params, model=forward_only_toy, settings=Settings(adjoint="forward"),
-                       initial=START)
+    fwd = make_problem(noisy, toy_vessel(), params, model=forward_only_toy,
+                       settings=Settings(adjoint=diffrax.ForwardMode()), initial=START)
     z = jnp.asarray(plain.z0) + 0.05
     v0, g0 = loss_and_grad(z, plain)
     v1, g1 = loss_and_grad(z, fwd)
@@ -403,8 +405,8 @@ def test_forward_mode_model_has_a_reverse_gradient(noisy):
     # L-BFGS (optax, reverse-mode gradients) takes the same path on both problems
     opts = FitOptions(optimizer="lbfgs", max_iter=20)
     a = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START), opts)
-    b = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=forward_only_toy, settings=Settings(adjoint="forward"),
-                         initial=START), opts)
+    b = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=forward_only_toy,
+                         settings=Settings(adjoint=diffrax.ForwardMode()), initial=START), opts)
     for n in TRUE:
         assert abs(b.values[n] - a.values[n]) <= 1e-6 * abs(a.values[n]), n
 

@@ -1,6 +1,7 @@
 """Time-domain simulation (issue 2 items 8-12): consistency with the linear model at small amplitude,
 physics checks in words, vmap == loop, gradients of simulated RAOs == finite differences."""
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -132,12 +133,12 @@ def test_gradient_of_simulated_pressure_rao_matches_finite_differences(dutses, d
 
 @pytest.mark.slow
 def test_forward_mode_gradient_matches_finite_differences(dutses):
-    """Settings(adjoint="forward") (diffrax.ForwardMode, what the benchmark's gradient uses): the same forward
+    """Settings(adjoint=diffrax.ForwardMode()) (what the benchmark's gradient uses): the same forward
     run as the default adjoint, and jax.jacfwd over two parameters == central differences."""
     names = ["leakage.stern_coefficient", "fan_cushion.slope"]
     x0 = {nm: get_parameter(dutses, nm) for nm in names}
     fwd_settings = Settings(n_transient=2, n_periods=4, samples_per_period=32, rtol=1e-8, atol=1e-10,
-                            adjoint="forward")
+                            adjoint=diffrax.ForwardMode())
 
     def amp(x, settings):
         return jnp.abs(response(set_parameters(dutses, x), 4.0, 0.005, settings).cushion_pressure)
@@ -284,3 +285,38 @@ def test_gap_smoothing_is_converged_in_waves(name):
         rel = jnp.abs(m[0::2] / m[1::2] - 1)
         print(name, q, "relative change eps -> eps/4:", rel)
         assert bool(jnp.all(rel < 1e-2)), (q, rel)
+
+
+def test_settings_are_typed_hashable_and_checked():
+    """Settings.solver and Settings.adjoint are diffrax objects. Settings is a static argument of jitted
+    functions: equal Settings hash equal and reuse the compiled function (jax.jit and equinox's filter_jit,
+    which the sweep uses), different ones do not. A name in place of an object, or a solver or adjoint that
+    `simulate` does not support, is a ValueError naming the field and the allowed objects. Runs no simulation."""
+    a = Settings(solver=diffrax.Kvaerno5(), adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=8))
+    b = Settings(solver=diffrax.Kvaerno5(), adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=8))
+    assert a == b and hash(a) == hash(b)
+    assert Settings() == Settings() and hash(Settings()) == hash(Settings())
+    assert a != Settings(solver=diffrax.Kvaerno5()) and Settings() != Settings(adjoint=diffrax.ForwardMode())
+    for jit in (lambda fn: jax.jit(fn, static_argnums=1), eqx.filter_jit):
+        traced = []
+
+        def fn(x, settings, traced=traced):
+            traced.append(settings)
+            return x * settings.n_periods
+
+        f = jit(fn)
+        f(jnp.asarray(1.0), a)
+        f(jnp.asarray(1.0), b)
+        assert len(traced) == 1
+        f(jnp.asarray(1.0), Settings())
+        assert len(traced) == 2
+    with pytest.raises(ValueError, match=r"Settings.solver must be diffrax.Tsit5\(\) or diffrax.Kvaerno5\(\), "
+                                         r"got 'tsit5' \(for 'tsit5', pass diffrax.Tsit5\(\)\)"):
+        Settings(solver="tsit5")
+    with pytest.raises(ValueError, match=r"Settings.solver must be .* got Dopri5\(\)"):
+        Settings(solver=diffrax.Dopri5())
+    with pytest.raises(ValueError, match=r"Settings.adjoint must be diffrax.RecursiveCheckpointAdjoint\(\) or "
+                                         r"diffrax.ForwardMode\(\), got 'forward'"):
+        Settings(adjoint="forward")
+    with pytest.raises(ValueError, match="Settings.adjoint must be"):
+        Settings(adjoint=diffrax.BacksolveAdjoint())
