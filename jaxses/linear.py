@@ -29,6 +29,8 @@ import jax
 import jax.numpy as jnp
 
 from .dynamics import (
+    I_ETA3,
+    I_ETA5,
     I_PC,
     I_PS,
     I_V3,
@@ -166,14 +168,17 @@ def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
 
 
 def linear_system(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
-                  difference_scale=None):
+                  difference_scale=None, hull_cushion=None):
     """The linear model as the complex system K y_hat = F_hat of the first-order steady response to
     `forcing` (module docstring): K = i omega_e I - J plus, for radiation "exact", the hull radiation
     impedance in the velocity rows and the water's memory compliance i omega_e (C(omega_e) - D) in the
     plenum rows through M^{-1} (docs/design.md 3.10). Returns (K, F_hat, y0, args) with args = (vessel,
     layout, forcing) as linearised (`linear_state` solves it; a study can add terms to K and F_hat: the
     plenum rows' M is `jaxses.dynamics.plenum_compliance(0, y0, (vessel, layout, calm_forcing(forcing)))`, the velocity rows'
-    mass `jaxses.dynamics.mass_matrix`). jacobian and difference_scale as in `linear_state`."""
+    mass `jaxses.dynamics.mass_matrix`). jacobian and difference_scale as in `linear_state`; hull_cushion: a
+    `jaxses.hull_cushion.HullCushionCoupling` whose terms are added (radiation "exact" only; rigid or
+    dynamic water; head seas at the coupling's speed)."""
+    _check_hull_cushion(vessel, forcing, radiation, hull_cushion)
     vessel_lin, layout, y0, forcing_lin = _linearisation_point(vessel, forcing, eq, radiation)
     w = forcing_lin.omega_e
 
@@ -212,11 +217,44 @@ def linear_system(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
         M = plenum_compliance(0.0, y0, (vessel, layout, calm_forcing(forcing)))
         col = jnp.linalg.solve(M, jnp.array([1.0, 0.0])) * (1j * w * _water_memory_compliance(vessel, w))
         K = K.at[jnp.array([I_PC, I_PS]), I_PC].add(col)
+    if hull_cushion is not None:
+        from .hull_cushion import coupling_terms
+
+        M = plenum_compliance(0.0, y0, (vessel, layout, calm_forcing(forcing)))
+        dK, dF = coupling_terms(hull_cushion, _water_compliance(vessel, w), w, forcing.wave.amplitude, M,
+                                mass_matrix(vessel), forcing.mode, layout.size)
+        K, F_hat = K + dK, F_hat + dF
     return K, F_hat, y0, (vessel, layout, forcing)
 
 
+def _water_compliance(vessel, omega_e):
+    """C(omega_e) [m^3/Pa] of the vessel's own water model (0 with rigid water)."""
+    if vessel.cushion.water is None:
+        return jnp.zeros((), complex)
+    return _water_memory_compliance(vessel, omega_e) + vessel.cushion.water.instantaneous
+
+
+def _check_hull_cushion(vessel, forcing, radiation, coupling):
+    """ValueError for a hull-cushion coupling the linear model cannot take (`linear_system`)."""
+    if coupling is None:
+        return
+    if radiation != "exact":
+        raise ValueError("hull_cushion needs radiation='exact': the state-space (time-domain) model has no "
+                         "hull-cushion states")
+    if vessel.cushion.free_surface == "static":
+        raise ValueError("hull_cushion needs cushion.free_surface = 'rigid' or 'dynamic' (the coupling's "
+                         "compliance replaces the water's own), got 'static'")
+    if forcing.wave.heading != "head":
+        raise ValueError(f"hull_cushion holds head seas only; got heading = {forcing.wave.heading!r}")
+    from ._checks import is_concrete
+
+    if is_concrete(vessel.speed) and abs(float(vessel.speed) - coupling.speed) > 1e-3 * max(coupling.speed, 1e-9):
+        raise ValueError(f"hull_cushion was solved at {coupling.speed:g} m/s; vessel.speed = "
+                         f"{float(vessel.speed):g} m/s (they must agree within 0.1 %)")
+
+
 def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
-                 difference_scale=None):
+                 difference_scale=None, hull_cushion=None):
     """Complex state amplitude y_hat of the first-order steady response to `forcing` (any amplitude:
     the result is linear in it), the solution of `linear_system`. jacobian: J from `calm_jacobian` for the
     same vessel, mode and hold (computed here if None). Returns (y0, y_hat, args) with args = (vessel,
@@ -231,19 +269,19 @@ def linear_state(vessel, forcing, eq: Equilibrium, *, radiation="state_space", j
     The simulator's warm start uses them (jaxses.simulate.initial_state; checked by
     tests/test_linear.py::test_difference_warm_start_equals_forward_mode)."""
     K, F_hat, y0, args = linear_system(vessel, forcing, eq, radiation=radiation, jacobian=jacobian,
-                                       difference_scale=difference_scale)
+                                       difference_scale=difference_scale, hull_cushion=hull_cushion)
     return y0, jnp.linalg.solve(K, F_hat), args
 
 
 def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_space", jacobian=None,
-                       difference_scale=None):
+                       difference_scale=None, hull_cushion=None):
     """Complex first-harmonic amplitudes of every `Diagnostics` quantity in the linear model, plus
     the radiation correction of the forces for the exact frequency-domain treatment (jacobian and
     difference_scale: as in `linear_state`; with difference_scale the state amplitude comes from central
     differences of the right-hand side, a far smaller graph, equal to the forward-mode one within 1e-7
     relative, tests/test_linear.py::test_difference_warm_start_equals_forward_mode)."""
     y0, y_hat, args = linear_state(vessel, forcing, eq, radiation=radiation, jacobian=jacobian,
-                                   difference_scale=difference_scale)
+                                   difference_scale=difference_scale, hull_cushion=hull_cushion)
     v_lin, layout, fo = args
     w = fo.omega_e
 
@@ -268,6 +306,16 @@ def linear_diagnostics(vessel, forcing, eq: Equilibrium, *, radiation="state_spa
     if radiation == "exact" and v_lin.cushion.water is not None:
         dv = _water_memory_compliance(v_lin, w) * y_hat[I_PC]
         out = eqx.tree_at(lambda d: d.volumes, out, out.volumes.at[0].add(dv))
+    if hull_cushion is not None:
+        from .hull_cushion import coupling_at
+
+        C_h, V, V_D, F = coupling_at(hull_cushion, w)
+        p_hat = y_hat[I_PC]
+        dv = (C_h - _water_compliance(v_lin, w)) * p_hat - V_D * fo.wave.amplitude
+        if fo.mode == "free":
+            dv = dv - V @ y_hat[jnp.array([I_ETA3, I_ETA5])]
+        out = eqx.tree_at(lambda d: (d.force_z, d.moment_y, d.volumes), out,
+                          (out.force_z + F[0] * p_hat, out.moment_y + F[1] * p_hat, out.volumes.at[0].add(dv)))
     return y_hat, out
 
 
