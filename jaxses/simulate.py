@@ -378,7 +378,9 @@ def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Se
     # the stripped state: everything but the radiation memory states (the water states stay)
     y0 = jnp.concatenate([y_full[:full_layout.i_rad], full_layout.water_states(y_full)])
     scale = state_scale(stripped, layout)
-    solver = diffrax.Kvaerno3()
+    # the implicit stages solved by a chord iteration 1000 times tighter than the adaptive runs' step
+    # control (rtol, atol on the scaled state): outside diffeqsolve no controller lends it tolerances
+    solver = diffrax.Kvaerno3(root_finder=diffrax.VeryChord(rtol=1e-3 * settings.rtol, atol=1e-3 * settings.atol))
     model = (stripped, layout, forcing)
     # the term's args are the step's memory force (held over the step)
     term = diffrax.ODETerm(lambda t, z, f_mem: rhs(t, z * scale, model, memory_force=f_mem) / scale)

@@ -320,3 +320,30 @@ def test_settings_are_typed_hashable_and_checked():
         Settings(adjoint="forward")
     with pytest.raises(ValueError, match="Settings.adjoint must be"):
         Settings(adjoint=diffrax.BacksolveAdjoint())
+
+
+@pytest.mark.slow
+def test_direct_convolution_equals_state_space():
+    """`simulate_direct` (the radiation memory as a trapezoid convolution over the velocity history, fixed
+    Kvaerno3 steps, docs/design.md 3.1.4) against `simulate` (the fitted state-space memory, adaptive
+    Tsit5): HYDROSES free at 45 kn (forward-speed table, so the C_inf restoring too), omega = 0.61 rad/s,
+    A = 0.01 m, first harmonics of heave, pitch and p_c within 1 %. Measured: 0.04 %, 0.45 %, 0.23 %. Slow:
+    about 6 minutes (the direct run's scan compiles for 4-5 minutes on two shared cores)."""
+    from jaxses.analysis import first_harmonic
+    from jaxses.linear import equilibrium_forcing
+    from jaxses.simulate import simulate, simulate_direct
+
+    vessel = load_vessel("HYDROSES")
+    eq = jax.jit(equilibrium)(vessel)
+    settings = Settings(n_transient=3, n_periods=3)
+    forcing = equilibrium_forcing(vessel, eq, 0.61, 0.01)
+    state_space = jax.jit(lambda f: simulate(vessel, f, eq, settings))(forcing)
+    direct = simulate_direct(vessel, forcing, eq, settings)
+    assert bool(state_space.solver_ok) and bool(direct.finite)
+    w = float(forcing.omega_e)
+    for name, get in (("heave", lambda d: d.eta[:, 0]), ("pitch", lambda d: d.eta[:, 1]),
+                      ("p_c", lambda d: d.p[:, 0])):
+        a = complex(first_harmonic(state_space.t, get(state_space.d), w))
+        b = complex(first_harmonic(direct.t, get(direct.d), w))
+        print(name, a, b, abs(b - a) / abs(a))
+        assert abs(b - a) < 0.01 * abs(a), (name, a, b)
