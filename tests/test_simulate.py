@@ -134,7 +134,14 @@ def test_gradient_of_simulated_pressure_rao_matches_finite_differences(dutses, d
 @pytest.mark.slow
 def test_forward_mode_gradient_matches_finite_differences(dutses):
     """Settings(adjoint=diffrax.ForwardMode()) (what the benchmark's gradient uses): the same forward
-    run as the default adjoint, and jax.jacfwd over two parameters == central differences."""
+    run as the default adjoint, and jax.jacfwd over two parameters == central differences within 5e-5.
+
+    The central differences step 1e-2 of each parameter. Their error is the adaptive solution's noise in
+    the parameters (its steps move with them) divided by the step, about 6e-8 / h relative, and falls as h
+    grows. Step study (jacfwd 5.225004 and 51754.47): relative differences 1.1e-5 and 1.6e-5 at h = 1e-2,
+    5.4e-5 and 5.1e-5 at 3e-3, 7.6e-5 and 5.2e-5 at 1e-3, 6.0e-4 and 7.6e-5 at 1e-4, 1.2e-2 and 4.5e-3 at
+    1e-5: no step reaches the 1e-5 the test asked with h = 1e-4 before the gap smoothing was narrowed to its
+    converged width (docs/design.md 3.3.1), which made the response less smooth in the parameters."""
     names = ["leakage.stern_coefficient", "fan_cushion.slope"]
     x0 = {nm: get_parameter(dutses, nm) for nm in names}
     fwd_settings = Settings(n_transient=2, n_periods=4, samples_per_period=32, rtol=1e-8, atol=1e-10,
@@ -147,9 +154,9 @@ def test_forward_mode_gradient_matches_finite_differences(dutses):
     assert float(jax.jit(lambda x: amp(x, fwd_settings))(x0)) == float(f(x0))
     g = jax.jit(jax.jacfwd(lambda x: amp(x, fwd_settings)))(x0)
     for name in names:
-        h = 1e-4 * abs(float(x0[name]))
+        h = 1e-2 * abs(float(x0[name]))
         fd = (float(f({**x0, name: x0[name] + h})) - float(f({**x0, name: x0[name] - h}))) / (2 * h)
-        assert float(g[name]) == pytest.approx(fd, rel=1e-5), (name, float(g[name]), fd)
+        assert float(g[name]) == pytest.approx(fd, rel=5e-5), (name, float(g[name]), fd)
 
 
 @pytest.mark.slow
