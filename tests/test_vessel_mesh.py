@@ -160,13 +160,16 @@ def fake_vessel(tmp_path, monkeypatch, hydroses_rankine_table):
 
 def test_cache_is_written_once_and_reused(fake_vessel, monkeypatch):
     """The first load solves the 5 table frequencies one at a time and writes hulls.hydro-<key>.nc beside
-    the mesh; a second load reads it (no solve, the same table); the same mesh elsewhere with the cache
+    the mesh (the radiation model fitted to it goes to the user cache's fitted/); a second load reads it (no
+    solve, the same table); the same mesh elsewhere with the cache
     file beside it reads it too; a changed mesh (moved 1 cm forward) has another key, so a solve starts."""
     folder, path, calls = fake_vessel
     first = load_vessel(path, hydro_options=KERNEL)
     np.testing.assert_allclose([c[0] for c in calls], table_frequencies(0.3, 0.7, 5, 23.15), rtol=1e-12)
     cache = list(folder.glob("hulls.hydro-*.nc"))
-    assert len(cache) == 1 and not (folder / "user_cache").exists()
+    assert len(cache) == 1 and not (folder / "user_cache" / "hydro").exists()
+    # the radiation model fitted to the table is kept in the user cache (jaxses._fitted_models)
+    assert len(list((folder / "user_cache" / "fitted").glob("radiation-*.npz"))) == 1
     assert not list(folder.glob(".*.tmp"))                  # nothing half-written left behind
     monkeypatch.setattr(H._solve, "solve", _no_solve)
     again = load_vessel(path, hydro_options=KERNEL)
