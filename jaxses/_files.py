@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_file", "write_text", "split_complex", "merge_complex", "user_cache_dir"]
+__all__ = ["atomic_file", "write_text", "split_complex", "merge_complex", "user_cache_dir", "user_cache_at"]
 
 # the suffixes of the two halves of a complex netCDF variable (and the older pair, read only)
 COMPLEX_PARTS = ("_real", "_imag")
@@ -37,6 +37,21 @@ def user_cache_dir() -> Path:
         return Path(env)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "jaxses"
+
+
+@contextlib.contextmanager
+def user_cache_at(folder):
+    """Point the user cache folder ($JAXSES_CACHE_DIR) at `folder` for the block and restore it after (the
+    generators of the shipped caches compute into a temporary folder). Checked by tests/test_files.py."""
+    saved = os.environ.get("JAXSES_CACHE_DIR")
+    os.environ["JAXSES_CACHE_DIR"] = str(folder)
+    try:
+        yield Path(folder)
+    finally:
+        if saved is None:
+            os.environ.pop("JAXSES_CACHE_DIR", None)
+        else:
+            os.environ["JAXSES_CACHE_DIR"] = saved
 
 
 def _fsync_path(path, directory=False):

@@ -107,3 +107,21 @@ def test_hydro_and_hydro_data_write_the_same_complex_names(tmp_path):
     back = hydro.load(str(tmp_path / "old.nc"))
     np.testing.assert_array_equal(back["force"].values, ds["force"].values)
     assert set(back.data_vars) == {"force", "mass"}
+
+
+def test_user_cache_at_points_the_cache_and_restores_it(tmp_path, monkeypatch):
+    import os
+
+    from jaxses._files import user_cache_at, user_cache_dir
+
+    monkeypatch.setenv("JAXSES_CACHE_DIR", str(tmp_path / "before"))
+    with user_cache_at(tmp_path / "inside") as folder:
+        assert user_cache_dir() == folder == tmp_path / "inside"
+    assert user_cache_dir() == tmp_path / "before"
+    monkeypatch.delenv("JAXSES_CACHE_DIR")
+    try:
+        with user_cache_at(tmp_path / "inside"):
+            raise RuntimeError("inside the block")
+    except RuntimeError:
+        pass
+    assert "JAXSES_CACHE_DIR" not in os.environ

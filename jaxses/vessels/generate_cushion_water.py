@@ -17,12 +17,12 @@ Run:  python -m jaxses.vessels.generate_cushion_water [VESSEL ...]   (default: e
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
+from jaxses._files import user_cache_at
 from jaxses.cushion_water import SHIPPED_SPECTRA
 from jaxses.vessel_io import read_vessel_dict, shipped_vessels, vessel_from_dict
 
@@ -32,16 +32,8 @@ def main(argv=None) -> int:
     ap.add_argument("vessels", nargs="*", default=None)
     args = ap.parse_args(argv)
     SHIPPED_SPECTRA.mkdir(parents=True, exist_ok=True)
-    saved = os.environ.get("JAXSES_CACHE_DIR")
-    with tempfile.TemporaryDirectory() as tmp:
-        os.environ["JAXSES_CACHE_DIR"] = tmp
-        try:
-            _generate(args.vessels or shipped_vessels(), Path(tmp))
-        finally:
-            if saved is None:
-                os.environ.pop("JAXSES_CACHE_DIR", None)
-            else:
-                os.environ["JAXSES_CACHE_DIR"] = saved
+    with tempfile.TemporaryDirectory() as tmp, user_cache_at(tmp):
+        _generate(args.vessels or shipped_vessels(), Path(tmp))
     return 0
 
 

@@ -19,13 +19,13 @@ Run:  python -m jaxses.vessels.generate_fitted_models [VESSEL ...]   (default: e
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
 from jaxses import _fitted_models
+from jaxses._files import user_cache_at
 from jaxses.vessel_io import read_vessel_dict, shipped_vessels, vessel_from_dict
 
 
@@ -35,9 +35,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     shipped = _fitted_models.SHIPPED_FITS
     shipped.mkdir(parents=True, exist_ok=True)
-    saved = os.environ.get("JAXSES_CACHE_DIR")
-    with tempfile.TemporaryDirectory() as tmp:
-        os.environ["JAXSES_CACHE_DIR"] = tmp
+    with tempfile.TemporaryDirectory() as tmp, user_cache_at(tmp):
         _fitted_models.SHIPPED_FITS = Path(tmp) / "none"        # fit afresh, whatever ships
         try:
             for name in args.vessels or shipped_vessels():
@@ -50,10 +48,6 @@ def main(argv=None) -> int:
                     print(f"{name}: {f.name} ({state}) fitted in {time.perf_counter() - t0:.1f} s")
         finally:
             _fitted_models.SHIPPED_FITS = shipped
-            if saved is None:
-                os.environ.pop("JAXSES_CACHE_DIR", None)
-            else:
-                os.environ["JAXSES_CACHE_DIR"] = saved
     return 0
 
 
