@@ -31,8 +31,8 @@ from _record import append_record, best_time, load_average  # noqa: E402
 
 def forward_mode_pair():
     """(model, prepare) of the linear model with J and F_hat by forward mode (the baseline): the package's
-    `linear_model` on a linearisation point without a difference scale."""
-    from calibration.models import LinearPoint, linear_model
+    `LINEAR_MODEL` on a linearisation point without a difference scale."""
+    from calibration.models import LINEAR_MODEL, LinearPoint
     from jaxses.equilibrium import equilibrium
     from jaxses.linear import calm_jacobian, equilibrium_forcing
 
@@ -41,7 +41,7 @@ def forward_mode_pair():
         jac = calm_jacobian(vessel, equilibrium_forcing(vessel, eq, 1.0, 0.0), eq, radiation="exact")
         return LinearPoint(eq=eq, jacobian=jac, difference_scale=None)
 
-    return linear_model, prepare
+    return LINEAR_MODEL, prepare
 
 
 def main(argv=None):

@@ -9,7 +9,7 @@
 
 Both solve the calm-water equilibrium once per (experiment, speed) group: prepare = jaxses.equilibrium
 for "nonlinear"; for "linear", `linear_prepare` also computes the state matrix J there (it does not depend
-on the frequency), and `linear_model.linear_in_amplitude` tells `calibration.problem` to run it once per
+on the frequency), and `LINEAR_MODEL.linear_in_amplitude` tells `calibration.problem` to run it once per
 frequency at A = 1. The linear model takes J and the forcing vector F_hat by central differences of the
 right-hand side (jaxses.linear, difference_scale: steps of 1e-6 of the state scale), not by forward mode:
 a fit differentiates the model once more (forward mode in the parameters), and through forward-mode J that
@@ -36,7 +36,9 @@ from jaxses.linear import calm_jacobian, equilibrium_forcing, linear_diagnostics
 from jaxses.simulate import state_scale
 from jaxses.sweep import FIRST_HARMONICS
 
-__all__ = ["MODELS", "get_model", "LinearResponse", "LinearPoint", "linear_model", "linear_prepare"]
+from .problem import ForwardModel
+
+__all__ = ["MODELS", "get_model", "LinearResponse", "LinearPoint", "linear_model", "linear_prepare", "LINEAR_MODEL"]
 
 
 # One jax.Array field per name of jaxses.sweep.FIRST_HARMONICS (the names jaxses.Response carries them under,
@@ -79,7 +81,7 @@ def linear_model(vessel, omega, amplitude, settings, point) -> LinearResponse:
     jaxses.linear.linear_state (radiation "exact"); the captive heave force and pitch moment come from
     jaxses.linear.linear_diagnostics (the first-order amplitudes of the recorded diagnostics along the linear
     solution). In free mode the forces are not provided (NaN): fit motions and pressures. The output is
-    linear in the amplitude (attribute linear_in_amplitude).
+    linear in the amplitude (`LINEAR_MODEL` declares it).
     """
     eq = point.eq
     forcing = equilibrium_forcing(vessel, eq, omega, amplitude)
@@ -94,7 +96,8 @@ def linear_model(vessel, omega, amplitude, settings, point) -> LinearResponse:
                           omega_e=forcing.omega_e, k=forcing.wave.k)
 
 
-linear_model.linear_in_amplitude = True
+LINEAR_MODEL = ForwardModel(linear_model, linear_in_amplitude=True)
+"""`linear_model` as a calibration model: linear in the amplitude."""
 
 
 def _nonlinear():
@@ -104,7 +107,7 @@ def _nonlinear():
 
 
 def _linear():
-    return linear_model, linear_prepare
+    return LINEAR_MODEL, linear_prepare
 
 
 MODELS = {"nonlinear": _nonlinear, "linear": _linear}

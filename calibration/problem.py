@@ -9,10 +9,13 @@ field vessel.experiment), returning an object whose fields are the first-harmoni
 (a(t) = Re{a exp(+i omega_e t)}, phase referenced to the incident crest at x = 0) and real mean values named
 in `calibration.tankdata.QUANTITIES`, plus the wave number k [rad/m].
 
+What a model declares about itself it declares as a `ForwardModel` (a callable record: the response function
+and two flags); a plain function is a model with both flags off.
+
 Rows are grouped by (experiment, speed); within a group the model is vmapped over the distinct (omega, A)
 conditions, each response is computed once and every row picks its quantity from it. A model whose
-output is linear in the amplitude (the attribute `model.linear_in_amplitude = True`, as the linear
-frequency-domain model `calibration.models.linear_model`) is evaluated once per distinct omega at A = 1
+output is linear in the amplitude (`ForwardModel.linear_in_amplitude`, as the linear frequency-domain
+model `calibration.models.LINEAR_MODEL`) is evaluated once per distinct omega at A = 1
 and scaled by each row's A: a test matrix of n levels then costs one model evaluation per frequency. For row i with
 measurement m_i, standard deviation sigma_i and model prediction p_i(x) (normalised as the quantity says,
 e.g. heave_rao = heave / A), the residual pair is
@@ -25,7 +28,7 @@ and the loss is L(z) = 1/2 sum r^2 = chi^2 / 2 with x = x(z) the transformed par
 (`calibration.parameters`). `loss_and_grad` is ONE jit-compiled function of z over the whole data set.
 
 Derivatives through the nonlinear simulation are taken in forward mode: the simulator's default model
-(`default_model`, marked `model.forward_mode = True`) runs with `Settings.adjoint = diffrax.ForwardMode()`
+(`default_model`, `ForwardModel.forward_mode`) runs with `Settings.adjoint = diffrax.ForwardMode()`
 (`make_problem` sets it), one tangent per
 fitted parameter, which compiles in far less time and memory than reverse mode through the adaptive
 solve and is what the residual Jacobian of Levenberg-Marquardt needs (`evaluate`). For such a problem
@@ -55,19 +58,37 @@ from .parameters import ParameterSpec, get_parameter, make_specs, set_parameters
 from .tankdata import QUANTITIES, TankData
 
 __all__ = ["Problem", "make_problem", "residuals", "loss", "loss_and_grad", "residual_jacobian", "predict",
-           "frequency_range", "default_model", "group_vessel", "forward_mode", "nonfinite_conditions"]
+           "frequency_range", "default_model", "group_vessel", "forward_mode", "nonfinite_conditions",
+           "ForwardModel"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ForwardModel:
+    """A calibration model with what it declares about itself (module docstring). response(vessel, omega, A
+    [, settings[, aux]]) -> Response for one condition; calling the record calls it. forward_mode: the model
+    is a simulation differentiated in forward mode (`make_problem` sets Settings.adjoint =
+    diffrax.ForwardMode(), and the loss's reverse rule is J^T r from the forward pass); linear_in_amplitude:
+    the output is linear in A, so it is evaluated once per frequency at A = 1 and scaled. Hashable (a static
+    field of `Problem`). A plain function passed as a model is ForwardModel(function). Checked by
+    tests/test_calibration_fit.py::test_forward_model_declares_what_plain_functions_do_not."""
+
+    response: Callable
+    forward_mode: bool = False
+    linear_in_amplitude: bool = False
+
+    def __call__(self, *args):
+        return self.response(*args)
+
+
+def _simulated_response(vessel, omega, amplitude, settings, eq):
+    return jaxses.response(vessel, omega, amplitude, settings, eq=eq)
 
 
 def default_model():
     """(model, prepare) for the jaxses simulator: model(vessel, omega, A, settings, eq) = jaxses.response with
     the calm-water equilibrium eq = prepare(vessel) = jaxses.equilibrium(vessel) solved ONCE per group (outside
-    the vmap over conditions) instead of once per condition."""
-
-    def model(vessel, omega, amplitude, settings, eq):
-        return jaxses.response(vessel, omega, amplitude, settings, eq=eq)
-
-    model.forward_mode = True  # make_problem runs it with Settings.adjoint = diffrax.ForwardMode()
-    return model, jaxses.equilibrium
+    the vmap over conditions) instead of once per condition; a `ForwardModel` in forward mode."""
+    return ForwardModel(_simulated_response, forward_mode=True), jaxses.equilibrium
 
 
 def _env(vessel, name, default):
@@ -171,15 +192,19 @@ def make_problem(data: TankData, vessel, params, *, model: Callable | None = Non
                  initial: dict | None = None) -> Problem:
     """Build the Problem.
 
-    params: names or 'NAME=LO:HI' strings or ParameterSpecs (calibration.parameters). model: a function
-    model(vessel, omega, A[, settings]) -> Response; or, with prepare given, model(vessel, omega, A, settings,
-    prepare(vessel)) where prepare runs once per (experiment, speed) group. Default: jaxses.response with
+    params: names or 'NAME=LO:HI' strings or ParameterSpecs (calibration.parameters). model: a
+    `ForwardModel` or a function model(vessel, omega, A[, settings]) -> Response; or, with prepare given,
+    model(vessel, omega, A, settings, prepare(vessel)) where prepare runs once per (experiment, speed) group. Default: jaxses.response with
     prepare = jaxses.equilibrium (`default_model`). use_phase False fits amplitudes only even where phases
     were measured. initial: start values {name: x} (default: the vessel's values).
     """
     if model is None:
         model, prepare = default_model()
-    if getattr(model, "forward_mode", False):  # the simulator: differentiated in forward mode (module docstring)
+    if not isinstance(model, ForwardModel):
+        if not callable(model):
+            raise ValueError(f"model must be a ForwardModel or a function; got {model!r}")
+        model = ForwardModel(model)
+    if model.forward_mode:  # the simulator: differentiated in forward mode (module docstring)
         settings = dataclasses.replace(settings or jaxses.Settings(), adjoint=diffrax.ForwardMode())
     if initial:
         names = {p.name if isinstance(p, ParameterSpec) else p.split("=", 1)[0].strip() for p in params}
@@ -201,7 +226,7 @@ def make_problem(data: TankData, vessel, params, *, model: Callable | None = Non
     m_re = np.where(mode == 0, data.value * np.cos(phase), data.value)
     m_im = np.where(mode == 0, data.value * np.sin(phase), 0.0)
 
-    linear = bool(getattr(model, "linear_in_amplitude", False))
+    linear = model.linear_in_amplitude
     if linear:
         mean_rows = np.nonzero(mode == 2)[0]
         if mean_rows.size:

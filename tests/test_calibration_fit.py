@@ -19,7 +19,7 @@ import pytest
 
 from calibration.fit import CheckpointMismatch, FitOptions, fit
 from calibration.parameters import ParameterSpec, get_parameter, make_specs, parse_parameter, set_parameters
-from calibration.problem import loss, loss_and_grad, make_problem, predict, residual_jacobian, residuals
+from calibration.problem import ForwardModel, loss, loss_and_grad, make_problem, predict, residual_jacobian, residuals
 from calibration.tankdata import TankData
 from calibration.uncertainty import NonIdentifiableWarning, gauss_newton
 
@@ -150,12 +150,8 @@ def test_loss_is_zero_at_truth_and_layout(clean):
     assert pr.n_residuals == len(clean) + int(np.sum(np.isfinite(clean.phase)))
 
 
-def _toy_linear(v, omega, amplitude, settings=None):
-    """toy_response declared linear in the amplitude (true of its heave, pressure and force)."""
-    return toy_response(v, omega, amplitude, settings)
-
-
-_toy_linear.linear_in_amplitude = True
+# toy_response declared linear in the amplitude (true of its heave, pressure and force)
+_toy_linear = ForwardModel(toy_response, linear_in_amplitude=True)
 
 
 def test_model_linear_in_amplitude_runs_once_per_frequency(clean):
@@ -608,3 +604,37 @@ def test_amplitude_from_steepness_uses_the_finite_depth_wavenumber():
     k = np.asarray(wavenumber(jnp.asarray(omega), 2.0, 9.81))
     assert np.max(np.abs(k / (omega**2 / 9.81) - 1.0)) > 0.1
     np.testing.assert_allclose(np.asarray(pr.groups[0].row_amplitude), 0.02 / k, rtol=1e-14)
+
+
+def test_forward_model_declares_what_plain_functions_do_not(noisy):
+    """A model's properties come from its ForwardModel record, not from attributes on a function: a plain
+    function is a model with both flags off (an attribute on it is not read); forward_mode=True makes the
+    problem run with the forward adjoint; linear_in_amplitude=True evaluates one condition per frequency at
+    A = 1 (test_model_linear_in_amplitude_runs_once_per_frequency checks the residuals); the shipped models
+    declare theirs; anything else is refused by name."""
+    import diffrax
+
+    from calibration.models import get_model
+    from calibration.problem import forward_mode
+
+    def flagged(v, omega, amplitude, settings=None):
+        return toy_response(v, omega, amplitude, settings)
+
+    flagged.linear_in_amplitude = True                 # the old contract: no longer read
+    noisy = noisy.select(noisy.quantity != "added_resistance")
+    assert all(not g.linear_in_amplitude for g in make_problem(noisy, toy_vessel(), list(TRUE), model=flagged).groups)
+
+    plain = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    assert plain.model == ForwardModel(toy_response) and not forward_mode(plain)
+    assert all(not g.linear_in_amplitude for g in plain.groups)
+    fwd = make_problem(noisy, toy_vessel(), list(TRUE), model=ForwardModel(toy_response, forward_mode=True),
+                       initial=START)
+    assert forward_mode(fwd) and isinstance(fwd.settings.adjoint, diffrax.ForwardMode)
+    lin = make_problem(noisy, toy_vessel(), list(TRUE), model=ForwardModel(toy_response, linear_in_amplitude=True),
+                       initial=START)
+    assert all(g.linear_in_amplitude for g in lin.groups)
+    assert np.all(np.asarray(lin.groups[0].amplitude) == 1.0)
+    assert get_model("linear")[0].linear_in_amplitude and not get_model("linear")[0].forward_mode
+    assert get_model("nonlinear")[0].forward_mode and not get_model("nonlinear")[0].linear_in_amplitude
+    with pytest.raises(ValueError, match="model must be a ForwardModel or a function"):
+        make_problem(noisy, toy_vessel(), list(TRUE), model="linear", initial=START)
