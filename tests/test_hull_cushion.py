@@ -39,7 +39,7 @@ def test_coupling_from_a_panel_dataset_keeps_signs_and_interpolates():
     c = hull_cushion_coupling(_panel_dataset())
     assert c.speed == 3.72
     C, V, VD, F = coupling_at(c, 1.5)
-    assert complex(C) == pytest.approx(0.1 / 1.5 * 0 + 0.5 * ((0.1 + 0.05j) / 1.0 + (0.1 + 0.05j) / 2.0))
+    assert complex(C) == pytest.approx(0.5 * ((0.1 + 0.05j) / 1.0 + (0.1 + 0.05j) / 2.0))   # -(-(0.1 + 0.05i) / w)
     np.testing.assert_allclose(np.asarray(V), [(1 + 2j) * 1.5, (3 - 1j) * 1.5])
     np.testing.assert_allclose(np.asarray(F), [(5 + 1j) * 1.5, (7 + 2j) * 1.5])
     assert complex(VD) == pytest.approx(4 - 3j)
