@@ -7,8 +7,9 @@ functions of their inputs and take from tens of seconds to minutes on two cores,
 stored as an .npz file of its fields under a key, a hash of
 
 * the kind of model and `FIT_VERSION` (raise it when a fitting procedure changes its result),
-* a text that names every input of the fit (for the radiation model the sha1 of the hull table's bytes
-  and the kernel options; for the water the patch, its speed, depth and band) and
+* a text that names every input of the fit (for the radiation model a sha1 of the hull table's content,
+  `jaxses.radiation.table_digest`, and the kernel options; for the water the patch, its speed, depth and
+  band) and
 * the default arguments of the fitting function (so changing a default makes a new key),
 
 and is looked up first among the fits shipped for the shipped vessels (`SHIPPED_FITS`, written by

@@ -212,15 +212,17 @@ def linear_system(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
             rows = jnp.array([I_V3, I_V5])
             block = jnp.linalg.solve(mass_matrix(vessel), gamma)
             K = K.at[rows[:, None], rows[None, :]].add(-block)
-    if radiation == "exact" and vessel.cushion.water is not None:
-        # M (p_c', p_s') = ... - (i w (C(w) - D) p_c_hat, 0): the exact water memory (docs/design.md 3.2.1)
+    exact_water = radiation == "exact" and vessel.cushion.water is not None
+    if exact_water or hull_cushion is not None:
+        # the plenum compliance matrix at rest, once: a seal solve with the volume derivatives
         M = plenum_compliance(0.0, y0, (vessel, layout, calm_forcing(forcing)))
+    if exact_water:
+        # M (p_c', p_s') = ... - (i w (C(w) - D) p_c_hat, 0): the exact water memory (docs/design.md 3.2.1)
         col = jnp.linalg.solve(M, jnp.array([1.0, 0.0])) * (1j * w * _water_memory_compliance(vessel, w))
         K = K.at[jnp.array([I_PC, I_PS]), I_PC].add(col)
     if hull_cushion is not None:
         from .hull_cushion import coupling_terms
 
-        M = plenum_compliance(0.0, y0, (vessel, layout, calm_forcing(forcing)))
         dK, dF = coupling_terms(hull_cushion, _water_compliance(vessel, w), w, forcing.wave.amplitude, M,
                                 mass_matrix(vessel), forcing.mode, layout.size)
         K, F_hat = K + dK, F_hat + dF

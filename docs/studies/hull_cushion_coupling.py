@@ -24,6 +24,7 @@ the coupling yet.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -51,16 +52,11 @@ def main():
     rho_g = float(vessel.environment.rho_water * vessel.environment.g)
     table = H.load(str(TABLE))
     full = hull_cushion_coupling(table)
-    zero2 = jnp.zeros_like(full.motion_volume)
+    none2, none = jnp.zeros_like(full.motion_volume), jnp.zeros_like(full.scattered_volume)
     steps = {
         "open-water patch": None,
-        "+ hull compliance": full.__class__(omega=full.omega, compliance=full.compliance, motion_volume=zero2,
-                                            scattered_volume=jnp.zeros_like(full.scattered_volume), force=zero2,
-                                            speed=full.speed),
-        "+ motions and hull forces": full.__class__(omega=full.omega, compliance=full.compliance,
-                                                    motion_volume=full.motion_volume,
-                                                    scattered_volume=jnp.zeros_like(full.scattered_volume),
-                                                    force=full.force, speed=full.speed),
+        "+ hull compliance": dataclasses.replace(full, motion_volume=none2, scattered_volume=none, force=none2),
+        "+ motions and hull forces": dataclasses.replace(full, scattered_volume=none),
         "+ scattered wave": full,
     }
 
