@@ -5,7 +5,9 @@ State vector y (flat, float64; `StateLayout` says where each part lives):
      q_fan_cushion (m^3/s, only with a fan lag), q_fan_bag (m^3/s, only with a fan lag),
      x_rad (radiation memory states of the fitted state-space kernel, docs/design.md 3.1),
      x_water (states of the water under the cushion, docs/design.md 3.2.1, only with
-     cushion.free_surface = "dynamic")]
+     cushion.free_surface = "dynamic"),
+     x_coupling (states of the hull-cushion coupling, docs/design.md 3.2.3, only with
+     cushion.hull_coupling: the calm equilibrium it is driven from, then the fitted states)]
 Pressures are excess pressures over ambient. Equations (docs/design.md 3.1-3.4):
     (M + A_inf) v' = F_grav + F_hs + F_exc + F_cushion + F_seals - B_inf v - mu(t)
     V_c/(kappa (p_c + p_a)) p_c' + dV_c/dt = Q_fan,c + Q_s->c - Q_leak,bow - Q_leak,stern
@@ -40,6 +42,7 @@ class StateLayout(eqx.Module):
     fan_bag_lag: bool = eqx.field(static=True)
     n_rad: int = eqx.field(static=True)
     n_water: int = eqx.field(static=True, default=0)
+    n_coupling: int = eqx.field(static=True, default=0)
 
     @property
     def i_qfc(self):
@@ -58,14 +61,21 @@ class StateLayout(eqx.Module):
         return self.i_rad + self.n_rad
 
     @property
-    def size(self):
+    def i_coupling(self):
         return self.i_water + self.n_water
+
+    @property
+    def size(self):
+        return self.i_coupling + self.n_coupling
 
     def radiation_states(self, y):
         return y[self.i_rad:self.i_water]
 
     def water_states(self, y):
-        return y[self.i_water:self.size]
+        return y[self.i_water:self.i_coupling]
+
+    def coupling_states(self, y):
+        return y[self.i_coupling:self.size]
 
 
 def layout_of(vessel: Vessel) -> StateLayout:
@@ -73,7 +83,9 @@ def layout_of(vessel: Vessel) -> StateLayout:
     n_rad = 0 if rad is None else int(rad.ss_A.shape[0])
     water = vessel.cushion.water
     n_water = 0 if water is None else int(water.ss_A.shape[0])
-    return StateLayout(vessel.fan_cushion.dynamic, vessel.fan_bag.dynamic, n_rad, n_water)
+    coupling = vessel.cushion.hull_coupling
+    n_coupling = 0 if coupling is None else coupling.n_states
+    return StateLayout(vessel.fan_cushion.dynamic, vessel.fan_bag.dynamic, n_rad, n_water, n_coupling)
 
 
 class Forcing(eqx.Module):
@@ -184,25 +196,39 @@ def make_forcing(vessel: Vessel, omega=1.0, amplitude=0.0, *, mode=None, heading
 def seal_water_own(vessel: Vessel, p_c, water_memory):
     """The water's own elevation at the bow and stern seal lines (2,) [m] due to the cushion pressure p_c
     [Pa] (docs/design.md 3.2.1), on which the seals ride: with dynamic water zeta_e = water_memory +
-    edge_instantaneous p_c, from its memory part water_memory = edge_C x_water [m];
+    edge_instantaneous p_c, from its memory part water_memory (`water_line_memory`: edge_C x_water plus the
+    hull-cushion coupling's elevations) [m]; with rigid water water_memory alone (zeros without a coupling);
     with the static surface -p_c/(2 rho_w g) at both (the mean of the static depression's two sides at an
-    edge, the dynamic water's limit at U = 0, omega -> 0); zeros with rigid water."""
+    edge, the dynamic water's limit at U = 0, omega -> 0)."""
     if vessel.cushion.free_surface == "static":
         env = vessel.environment
         return jnp.full(2, -0.5 * p_c / (env.rho_water * env.g))
     if water_memory is None:
         return jnp.zeros(2)
+    if vessel.cushion.water is None:
+        return water_memory
     return water_memory + vessel.cushion.water.edge_instantaneous * p_c
 
 
-def water_line_memory(vessel: Vessel, layout: StateLayout, y):
-    """m (2,) [m]: the memory part of the dynamic water's own elevation at the bow and stern seal lines,
-    m = edge_C x_water (docs/design.md 3.2.1), from the state y; None without dynamic water. The seals ride
-    on incident wave + m + edge_instantaneous p_c (`seal_water_own`); its rate along a trajectory is
-    edge_C x_water' (`rhs_terms`)."""
-    if not layout.n_water:
+def water_line_memory(vessel: Vessel, layout: StateLayout, y, forcing: Forcing | None = None, t=0.0):
+    """m (2,) [m]: the memory part of the water's own elevation at the bow and stern seal lines from the
+    state y: with dynamic water edge_C x_water (docs/design.md 3.2.1), plus with a hull-cushion coupling its
+    elevations (`jaxses.hull_cushion.coupling_outputs` at time t [s], with the forcing's motion and wave;
+    without a forcing, the state's own displacement in calm water; docs/design.md 3.2.3); None with neither. The seals ride on incident wave + m +
+    edge_instantaneous p_c (`seal_water_own`); its rate along a trajectory is computed by `rhs_terms`."""
+    if not (layout.n_water or layout.n_coupling):
         return None
-    return vessel.cushion.water.edge_C @ layout.water_states(y)
+    m = jnp.zeros(2)
+    if layout.n_water:
+        m = m + vessel.cushion.water.edge_C @ layout.water_states(y)
+    if layout.n_coupling:
+        from .hull_cushion import coupling_outputs
+
+        calm = RegularWave(omega=jnp.asarray(1.0), amplitude=jnp.asarray(0.0), speed=vessel.speed)
+        q = y[jnp.array([I_ETA3, I_ETA5])] if forcing is None else forcing.motion(t, y)[0]
+        m = m + coupling_outputs(vessel.cushion.hull_coupling, layout.coupling_states(y), q, y[I_PC],
+                                 calm if forcing is None else forcing.wave, t)[2]
+    return m
 
 
 def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_iterations=None,
@@ -317,10 +343,12 @@ class RhsTerms(eqx.Module):
     (9, 5 or 6) the same of the bag's scaled unknowns (only with volume derivatives, else None;
     `volumes_and_derivatives`); seal_water (2,) [m]: the dynamic water's own
     elevation at the bow and stern seal lines, on which the seals ride (`seal_water_own`: zeros for rigid
-    water); dx_water: the water states' rate x_water' (None without dynamic water); flows [m^3/s]: q_fc,
+    water; with a hull-cushion coupling its elevations included); dx_water: the water states' rate x_water'
+    (None without dynamic water); coupling_volume_rate [m^3/s]: the hull-cushion coupling's air-volume rate
+    (None without one; its volume is in vol, its hull force in forces); flows [m^3/s]: q_fc,
     q_fs (cushion and bag fans), q_bow, q_stern (leakage under the seals), q_sc (bag to cushion); gap_b,
     gap_s [m]: the smoothed bow and stern seal gaps; forces (2,) = (F_z [N], M_y [N m]) on the vessel
-    (gravity, hydrostatics, waves, cushion, seals; no radiation)."""
+    (gravity, hydrostatics, waves, cushion, seals, the hull-cushion coupling; no radiation)."""
 
     q: jax.Array
     v: jax.Array
@@ -332,6 +360,7 @@ class RhsTerms(eqx.Module):
     dsol: jax.Array | None
     seal_water: jax.Array
     dx_water: jax.Array | None
+    coupling_volume_rate: jax.Array | None
     q_fc: jax.Array
     q_fs: jax.Array
     q_bow: jax.Array
@@ -353,7 +382,7 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     p = y[jnp.array([I_PC, I_PS])]
     guess = forcing.bag_guess if bag_guess is None else bag_guess
     dsol = None
-    mem = water_line_memory(vessel, layout, y)
+    mem = water_line_memory(vessel, layout, y, forcing, t)
     dx_water, mem_rate = None, None
     if layout.n_water:
         from .cushion_water import water_state_derivative
@@ -361,6 +390,15 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
         # x_water' (docs/design.md 3.2.1): the water states' rate, its seal-line part and (rhs) its volume part
         dx_water = water_state_derivative(vessel.cushion.water, layout.water_states(y), p[0])
         mem_rate = vessel.cushion.water.edge_C @ dx_water
+    coupling_volume, coupling_force, coupling_volume_rate = None, None, None
+    if layout.n_coupling:
+        from .hull_cushion import coupling_outputs, coupling_rates
+
+        # the hull-cushion coupling (docs/design.md 3.2.3): air volume, hull force, seal-line elevations
+        model, x_c = vessel.cushion.hull_coupling, layout.coupling_states(y)
+        coupling_volume, coupling_force, _ = coupling_outputs(model, x_c, q, p[0], wave, t)
+        coupling_volume_rate, elevation_rate = coupling_rates(model, x_c, q, p[0], v, wave, t)
+        mem_rate = elevation_rate if mem_rate is None else mem_rate + elevation_rate
     if with_volume_derivatives:
         vol, dvol, (bow, bag), dsol = volumes_and_derivatives(vessel, q, p, t, wave, guess, bag_iterations,
                                                               mem, mem_rate)
@@ -371,6 +409,8 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     if layout.n_water:
         # memory part of the water's response to p_c (docs/design.md 3.2.1)
         vol = vol.at[0].add(vessel.cushion.water.ss_C @ layout.water_states(y))
+    if layout.n_coupling:
+        vol = vol.at[0].add(coupling_volume)
 
     # Fans (docs/design.md 3.3), static characteristic or first-order lag state.
     q_fc = y[layout.i_qfc] if layout.fan_cushion_lag else vessel.fan_cushion.static_flow(p[0])
@@ -398,8 +438,11 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     fz = -weight + f_hs + f_exc + f_cush + bow.Fz + bag.Fz
     my = m_grav + m_hs + m_exc + m_cush + bow.My + bag.My
     forces = jnp.stack([fz, my])
+    if layout.n_coupling:
+        forces = forces + coupling_force
     return RhsTerms(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol,
-                    seal_water=seal_water_own(vessel, p[0], mem), dx_water=dx_water, q_fc=q_fc, q_fs=q_fs,
+                    seal_water=seal_water_own(vessel, p[0], mem), dx_water=dx_water,
+                    coupling_volume_rate=coupling_volume_rate, q_fc=q_fc, q_fs=q_fs,
                     q_bow=q_bow, q_stern=q_stern, q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
 
 
@@ -485,6 +528,8 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, memory_f
     if layout.n_water:
         # the rate C_w x_water' of the water's memory volume (docs/design.md 3.2.1)
         dvol_motion = dvol_motion.at[0].add(vessel.cushion.water.ss_C @ ev.dx_water)
+    if layout.n_coupling:
+        dvol_motion = dvol_motion.at[0].add(ev.coupling_volume_rate)   # docs/design.md 3.2.3
     net_flow = jnp.stack([ev.q_fc + ev.q_sc - ev.q_bow - ev.q_stern, ev.q_fs - ev.q_sc])
     dp = jnp.linalg.solve(_compliance_matrix(vessel, ev), net_flow - dvol_motion)
 
@@ -497,6 +542,11 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, memory_f
         parts.append(dy_rad)
     if layout.n_water:
         parts.append(ev.dx_water)
+    if layout.n_coupling:
+        from .hull_cushion import coupling_state_derivative
+
+        parts.append(coupling_state_derivative(vessel.cushion.hull_coupling, layout.coupling_states(y), ev.q,
+                                               p[0]))
     dsol = ev.dsol
     du = dsol @ jnp.concatenate([v, dp, jnp.ones(dsol.shape[1] - 4)])
     return jnp.concatenate(parts), du, ev.bag.solution

@@ -63,8 +63,9 @@ def _scales(vessel: Vessel):
 def state_at_rest(vessel, eta, p, layout):
     """The state vector (layout.size,) of `vessel` at rest at displacement eta = (eta3 [m], eta5 [rad]) and
     plenum pressures p = (p_c, p_s) [Pa]: velocities zero, lagged fan flows at their static values
-    Q(p) [m^3/s], radiation states zero, and the water states under the cushion at their steady response
-    to p_c (docs/design.md 3.2.1). The calm equilibrium and the start of every run use it."""
+    Q(p) [m^3/s], radiation states zero, the water states under the cushion at their steady response
+    to p_c (docs/design.md 3.2.1), and a hull-cushion coupling at rest with (eta, p_c) its reference
+    (docs/design.md 3.2.3). The calm equilibrium and the start of every run use it."""
     y = jnp.zeros(layout.size)
     y = y.at[0].set(eta[0]).at[1].set(eta[1]).at[I_PC].set(p[0]).at[I_PS].set(p[1])
     if layout.fan_cushion_lag:
@@ -75,7 +76,10 @@ def state_at_rest(vessel, eta, p, layout):
         from .cushion_water import water_steady_state
 
         # the water under the cushion at rest under the steady p_c (docs/design.md 3.2.1)
-        y = y.at[layout.i_water:].set(water_steady_state(vessel.cushion.water, p[0]))
+        y = y.at[layout.i_water:layout.i_coupling].set(water_steady_state(vessel.cushion.water, p[0]))
+    if layout.n_coupling:
+        # the hull-cushion coupling's reference: this state itself (docs/design.md 3.2.3)
+        y = y.at[layout.i_coupling:layout.i_coupling + 3].set(jnp.stack([eta[0], eta[1], p[0]]))
     return y
 
 

@@ -240,6 +240,9 @@ def _check_hull_cushion(vessel, forcing, radiation, coupling):
     """ValueError for a hull-cushion coupling the linear model cannot take (`linear_system`)."""
     if coupling is None:
         return
+    if vessel.cushion.hull_coupling is not None:
+        raise ValueError("hull_cushion: the vessel holds its own hull-cushion coupling (cushion.hull_coupling, "
+                         "states of the model); a second one would count the hulls twice")
     if radiation != "exact":
         raise ValueError("hull_cushion needs radiation='exact': the state-space (time-domain) model has no "
                          "hull-cushion states")

@@ -177,7 +177,26 @@ def state_scale(vessel, layout):
         by_volume = dv / (jnp.abs(water.ss_C) + 1e-300)
         by_edge = zd / (jnp.max(jnp.abs(water.edge_C), axis=0) + 1e-300)
         scale = jnp.concatenate([scale, jnp.minimum(by_volume, by_edge)])
+    if layout.n_coupling:
+        scale = jnp.concatenate([scale, _coupling_scale(vessel)])
     return scale
+
+
+def _coupling_scale(vessel):
+    """Nominal magnitudes of the hull-cushion coupling's states (docs/design.md 3.2.3): its deviations those
+    of heave, pitch and p_c; a fitted state's unit changes the air volume by at most what p0 in p_c does to
+    the air alone (as the water's states), a seal line's elevation by at most z_d and the hull force by at
+    most the weight (the moment by W L)."""
+    model = vessel.cushion.hull_coupling
+    env = vessel.environment
+    zd, L, p0 = vessel.cushion.deck_height, vessel.cushion_length, vessel.fan_cushion.pressure0
+    dv = vessel.cushion_area * zd / (env.kappa * (env.p_atm + p0)) * p0
+    W = vessel.weight
+    limits = jnp.stack([dv, W, W * L, zd, zd])
+    by_p = jnp.min(limits[:, None] / (jnp.abs(model.pressure_C) + 1e-300), axis=0)
+    by_m = jnp.min(limits[jnp.array([0, 3, 4]), None] / (jnp.abs(model.motion_C) + 1e-300), axis=0)
+    dev = jnp.stack([jnp.asarray(zd, float), jnp.asarray(zd / L, float), jnp.asarray(p0, float)])
+    return jnp.concatenate([dev, by_p, by_m])
 
 
 def initial_state(vessel, forcing, eq, layout, warm_start=True):
@@ -219,7 +238,7 @@ def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
     q_eq, p_eq, u_eq = nodiff((eq.eta, eq.p, eq.bag_solution))
     wave = forcing.wave
     layout = layout_of(vessel)
-    m1 = water_line_memory(vessel, layout, y0)
+    m1 = water_line_memory(vessel, layout, y0, forcing, 0.0)
     m_eq = water_line_memory(vessel, layout, state_at_rest(vessel, q_eq, p_eq, layout))
 
     def stage(i, carry):
@@ -285,7 +304,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     def bag_at(t, z):
         y = z[:n] * scale
         q, _ = forcing.motion(t, y)
-        mem = water_line_memory(vessel, layout, y)
+        mem = water_line_memory(vessel, layout, y, forcing, t)
         return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its, mem)[1]
 
     def at_end(s, z, args):

@@ -82,13 +82,16 @@ class Cushion(eqx.Module):
     giving the air-volume change and the water elevation at the bow and stern seal lines that paper
     eq. 4 uses, docs/design.md 3.2.1 and 3.6; None otherwise). diaphragm_compliance C_d [m^3/Pa]: a
     flexible diaphragm in the wet deck (paper 3.1, used in model tests to scale the cushion stiffness) adds
-    C_d p_c to the cushion volume; 0 for none.
+    C_d p_c to the cushion volume; 0 for none. hull_coupling: the panel method's hull-cushion coupling in
+    the time domain (`jaxses.hull_cushion.HullCushionStates`, docs/design.md 3.2.3; rigid or dynamic
+    water), or None.
     """
 
     beam: jax.Array
     deck_height: jax.Array
     diaphragm_compliance: jax.Array
     water: eqx.Module | None = None
+    hull_coupling: eqx.Module | None = None
     free_surface: str = eqx.field(static=True, default="rigid")
 
     def __check_init__(self):
@@ -96,6 +99,9 @@ class Cushion(eqx.Module):
             raise ValueError("cushion.free_surface = 'dynamic' needs its water model (Cushion.water), and only"
                              f" it has one; got free_surface = {self.free_surface!r} with water = "
                              f"{type(self.water).__name__}")
+        if self.hull_coupling is not None and self.free_surface == "static":
+            raise ValueError("cushion.hull_coupling needs free_surface = 'rigid' or 'dynamic' (its compliance "
+                             "is taken relative to the water model's), got 'static'")
 
 
 class Vessel(eqx.Module):
@@ -176,7 +182,8 @@ def calibratable_parameters(vessel: Vessel) -> list[str]:
     """Dotted names of all scalar float leaves (excluding environment constants and hull stations)."""
     out = []
     skip_prefixes = ("environment.", "hulls.x", "hulls.weights", "hulls.waterline_beam", "hulls.section_area",
-                     "hulls.draft", "hulls.radiation", "cushion.water")
+                     "hulls.draft", "hulls.radiation", "cushion.water",
+                     "cushion.hull_coupling")
 
     def walk(obj, prefix):
         if isinstance(obj, eqx.Module):

@@ -113,7 +113,7 @@ TOP_KEYS = {"vessel", "environment", "body", "hulls", "cushion", "fan_cushion", 
 META_KEYS = {
     "vessel": {"name", "description", "experiment", "hydro"},
     "hulls": {"type", "count", "stations", "mesh", "half", "n_omega"},
-    "cushion": {"free_surface"},
+    "cushion": {"free_surface", "hull_coupling"},
     "fan_cushion": {"dynamic"},
     "fan_bag": {"dynamic"},
 }
@@ -126,6 +126,64 @@ FREE_SURFACES = ("rigid", "static", "dynamic")
 
 class VesselFileError(ValueError):
     """An invalid vessel definition; the message names the field and the allowed range."""
+
+
+def _resolve_data_file(name: str, base_dir) -> Path:
+    """A data file named in a vessel file: relative to the vessel file's folder, else among the shipped
+    vessels' files (jaxses/vessels)."""
+    path = Path(name)
+    if not path.is_absolute():
+        path = Path(base_dir or ".") / path
+        if not path.exists():
+            path = Path(str(resources.files("jaxses") / "vessels" / name))
+    return path
+
+
+_HULL_COUPLINGS: dict = {}
+
+
+def _hull_coupling(name, where, base_dir, hydro, free_surface, water, v):
+    """The time-domain hull-cushion coupling (`jaxses.hull_cushion.HullCushionStates`, docs/design.md
+    3.2.3) of `cushion.hull_coupling = "file.nc"`, a panel-method table of the hulls with this cushion
+    (`jaxses.hydro.solve(mesh, ..., cushion=box)` saved by `jaxses.hydro.save`), fitted relative to the
+    vessel's water model (kept in memory for the process: the fit takes about a second).
+    VesselFileError naming the field for a missing file, a table without the coupling's variables, another
+    speed, a vessel without hull coefficients or with the static free surface."""
+    from . import hydro as hydro_pkg
+    from .hull_cushion import hull_cushion_coupling, hull_cushion_states
+
+    field = f"{where}: cushion.hull_coupling = {name!r}"
+    if not isinstance(name, str):
+        raise VesselFileError(f"{field}: must be a string naming a panel-method table (.nc)")
+    if hydro == "none":
+        raise VesselFileError(f"{field} needs hull coefficients (vessel.hydro = a table or 'mesh'): the "
+                              "coupling's forces act with the hulls' radiation")
+    if free_surface == "static":
+        raise VesselFileError(f"{field} needs cushion.free_surface = 'rigid' or 'dynamic', got 'static'")
+    path = _resolve_data_file(name, base_dir)
+    if not path.exists():
+        raise VesselFileError(f"{field}: file not found")
+    try:
+        table = hull_cushion_coupling(hydro_pkg.load(path))
+    except (ValueError, KeyError, OSError) as e:
+        raise VesselFileError(f"{field}: {e}") from None
+    if abs(table.speed - v["vessel.speed"]) > 1e-3 * max(v["vessel.speed"], 1e-9):
+        raise VesselFileError(f"{field} was solved at {table.speed:g} m/s but vessel.speed = "
+                              f"{v['vessel.speed']:g} m/s; they must agree (within 0.1%)")
+    if table.seal_elevation is None:
+        raise VesselFileError(f"{field}: the table has no seal-line elevations (cushion_seal_elevation)")
+    key = (str(path.resolve()), path.stat().st_mtime_ns, free_surface,
+           None if water is None else (water.length, water.beam, water.speed, water.depth, water.n_states))
+    if key not in _HULL_COUPLINGS:
+        Cv = Ev = None
+        if water is not None:
+            from .cushion_water import water_compliance, water_edge_transfer
+
+            w = np.asarray(table.omega)
+            Cv = np.array([complex(water_compliance(water, x)) for x in w])
+            Ev = np.stack([np.asarray(water_edge_transfer(water, x)) for x in w], axis=1)
+        _HULL_COUPLINGS[key] = hull_cushion_states(table, Cv, Ev)
+    return _HULL_COUPLINGS[key]
 
 
 def shipped_vessels() -> list[str]:
@@ -360,11 +418,7 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
     elif hydro != "none":
         from .hydro_data import load_hydro_dataset
 
-        hpath = Path(hydro)
-        if not hpath.is_absolute():
-            hpath = Path(base_dir or ".") / hpath
-            if not hpath.exists():
-                hpath = Path(str(resources.files("jaxses") / "vessels" / hydro))
+        hpath = _resolve_data_file(hydro, base_dir)
         if not hpath.exists():
             raise VesselFileError(f"{where}: vessel.hydro = {hydro!r}: file not found (or use 'none'"
                                   + (" or 'mesh')" if uses_mesh else ")"))
@@ -397,9 +451,13 @@ def vessel_from_dict(data: dict, *, where="<dict>", base_dir=None, hydro_options
         water = cached_cushion_water(v["bow_seal.x_attach"] - v["stern_seal.x_front"], v["cushion.beam"],
                                      v["vessel.speed"], v["environment.depth"], v["environment.rho_water"],
                                      v["environment.g"], omega_max=v["cushion.water_omega_max"])
+    coupling = None
+    coupling_file = data.get("cushion", {}).get("hull_coupling")
+    if coupling_file is not None:
+        coupling = _hull_coupling(coupling_file, where, base_dir, hydro, free_surface, water, v)
     cushion = Cushion(beam=a("cushion.beam"), deck_height=a("cushion.deck_height"),
                       diaphragm_compliance=a("cushion.diaphragm_compliance"), water=water,
-                      free_surface=free_surface)
+                      hull_coupling=coupling, free_surface=free_surface)
 
     def fan(sec):
         dyn = data.get(sec, {}).get("dynamic", False)

@@ -108,3 +108,172 @@ def test_compliance_term_equals_the_water_models_exact_term(dutses):
     print("with the coupling", a, "\nraised water table", b, "\nplain", plain)
     assert np.max(np.abs(a / b - 1.0)) < 1e-10
     assert np.max(np.abs(plain / b - 1.0)) > 1e-3      # delta matters
+
+
+# ----------------------------------------------------------------------------------------------------
+# The coupling in the time domain (HullCushionStates, docs/design.md 3.2.3)
+
+@pytest.fixture(scope="module")
+def hydroses():
+    return load_vessel("HYDROSES")
+
+
+def _fitted_rows(model):
+    """The fitted transfer functions on the table's frequencies, recomputed from the realisation by
+    (i w - A)^{-1}: pressure rows (5, n), heave rows (3, n), pitch rows (3, n) (the motion blocks are one
+    block-diagonal A_m, each input exciting its own block)."""
+    w = np.asarray(model.table.omega)
+
+    def tf(A, B, C, D):
+        A, B, C, D = (np.asarray(a) for a in (A, B, C, D))
+        x = np.stack([np.linalg.solve(1j * wi * np.eye(A.shape[0]) - A, B) for wi in w], axis=1)
+        return C @ x + D[:, None]
+
+    Bm, Dm = np.asarray(model.motion_B), np.asarray(model.motion_D)
+    return (tf(model.pressure_A, model.pressure_B, model.pressure_C, model.pressure_D),
+            tf(model.motion_A, Bm[:, 0], model.motion_C, Dm[:, 0]),
+            tf(model.motion_A, Bm[:, 1], model.motion_C, Dm[:, 1]))
+
+
+def test_states_reproduce_the_coupling_table(hydroses):
+    """The shipped HYDROSES vessel's coupling states (cushion.hull_coupling) against the panel table they were
+    fitted to, each row's largest error over the 48 table frequencies as a fraction of the largest value of
+    the total it belongs to (`HullCushionStates`): volumes and forces within 3 % (measured 0.7-2.8 %), the
+    seal-line elevations within 10 % (bow 0.1-0.5 %; stern per unit p_c 1.6 %, per unit heave 9.5 %, per
+    unit pitch 5.4 %: the stern line's table is rough above omega_e = 2.3 rad/s, where it changes by up
+    to 20 % of its largest value between neighbouring frequencies); up to omega_e = 2.3 rad/s every row
+    within 4 % (measured 0.1-3.5 %, the largest the stern line per unit heave). The recomputed errors equal
+    the stored fit_error. Stable poles; zero in calm water at rest."""
+    from jaxses.cushion_water import water_compliance, water_edge_transfer
+    from jaxses.dynamics import layout_of
+    from jaxses.equilibrium import state_at_rest
+    from jaxses.hull_cushion import FIT_ERROR_ROWS, coupling_outputs
+    from jaxses.waves import RegularWave
+
+    model = hydroses.cushion.hull_coupling
+    t = model.table
+    w = np.asarray(t.omega)
+    water = hydroses.cushion.water
+    Cv = np.array([complex(water_compliance(water, x)) for x in w])
+    Ev = np.stack([np.asarray(water_edge_transfer(water, x)) for x in w], axis=1)
+    E, V, F, Ch = (np.asarray(a) for a in (t.seal_elevation, t.motion_volume, t.force, t.compliance))
+    targets = [Ch - Cv, F[:, 0], F[:, 1], E[:, 0, 2] - Ev[0], E[:, 1, 2] - Ev[1],
+               -V[:, 0], E[:, 0, 0], E[:, 1, 0], -V[:, 1], E[:, 0, 1], E[:, 1, 1]]
+    scales = [np.abs(Ch).max(), np.abs(F[:, 0]).max(), np.abs(F[:, 1]).max()] + [np.abs(E[:, :, 2]).max()] * 2 + [
+        np.abs(V[:, 0]).max()] + [np.abs(E[:, :, 0]).max()] * 2 + [np.abs(V[:, 1]).max()] + [np.abs(E[:, :, 1]).max()] * 2
+    fitted = np.concatenate(_fitted_rows(model))
+    err = np.array([np.abs(f - g) / s for f, g, s in zip(fitted, targets, scales)])
+    worst = err.max(axis=1)
+    band = err[:, w <= 2.3].max(axis=1)
+    for name, a, b in zip(FIT_ERROR_ROWS, worst, band):
+        print(f"{name}: {100 * a:.2f} % (omega_e <= 2.3 rad/s: {100 * b:.2f} %)")
+    np.testing.assert_allclose(worst, model.fit_error, rtol=1e-6)
+    elevation = np.array(["elevation" in n for n in FIT_ERROR_ROWS])
+    assert np.all(worst[~elevation] < 0.03) and np.all(worst[elevation] < 0.10)
+    assert np.all(band < 0.04)
+    for A in (model.pressure_A, model.motion_A):
+        assert np.max(np.linalg.eigvals(np.asarray(A)).real) < 0
+    layout = layout_of(hydroses)
+    y = state_at_rest(hydroses, jnp.array([0.05, 0.002]), jnp.array([11000.0, 11300.0]), layout)
+    calm = RegularWave(omega=jnp.asarray(0.5), amplitude=jnp.asarray(0.0), speed=hydroses.speed)
+    dv, force, elevation = coupling_outputs(model, layout.coupling_states(y), y[:2], y[I_PC], calm, 3.0)
+    assert float(dv) == 0.0 and np.all(np.asarray(force) == 0.0) and np.all(np.asarray(elevation) == 0.0)
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d["cushion"].update(hull_coupling="no_such_table.nc"), "file not found"),
+    (lambda d: d["cushion"].update(hull_coupling=3), "must be a string"),
+    (lambda d: d["cushion"].update(free_surface="static"), "free_surface = 'rigid' or 'dynamic'"),
+    (lambda d: d["vessel"].update(hydro="none"), "needs hull coefficients"),
+    (lambda d: d["cushion"].update(hull_coupling="hydroses_hulls_rankine.nc"), "lacks"),
+])
+def test_vessel_file_refuses_a_coupling_it_cannot_use(change, words):
+    """cushion.hull_coupling: a VesselFileError naming the field for a missing file, a non-string, the static
+    free surface, a vessel without hull coefficients and a table without the cushion variables (the hull
+    table)."""
+    from jaxses.vessel_io import VesselFileError, read_vessel_dict, vessel_from_dict
+
+    d = read_vessel_dict("HYDROSES")
+    change(d)
+    with pytest.raises(VesselFileError, match="cushion.hull_coupling"):
+        try:
+            vessel_from_dict(d, where="HYDROSES")
+        except VesselFileError as e:
+            assert __import__("re").search(words, str(e)), str(e)
+            raise
+
+
+def test_a_vessel_with_its_own_coupling_refuses_a_second(hydroses):
+    c = hull_cushion_coupling(_panel_dataset())
+    fo = equilibrium_forcing(hydroses, _FakeEq(), 0.5, 0.01)
+    with pytest.raises(ValueError, match="count the hulls twice"):
+        linear_system(hydroses, fo, None, radiation="exact", hull_cushion=c)
+
+
+def _without_seal_elevations(vessel):
+    """The vessel with its coupling states' seal-line elevation outputs zeroed (volumes and forces kept)."""
+    m = vessel.cushion.hull_coupling
+    m = dataclasses.replace(
+        m, pressure_C=m.pressure_C.at[3:].set(0.0), motion_C=m.motion_C.at[1:].set(0.0),
+        motion_D=m.motion_D.at[1:].set(0.0),
+        table=dataclasses.replace(m.table, scattered_seal_elevation=jnp.zeros_like(m.table.scattered_seal_elevation)))
+    return dataclasses.replace(vessel, cushion=dataclasses.replace(vessel.cushion, hull_coupling=m))
+
+
+@pytest.mark.slow
+def test_states_equal_the_tables_exact_terms_in_the_linear_model(hydroses):
+    """The time-domain coupling's states (their seal-line elevations zeroed) in the exact linear model
+    against the same table's exact frequency-domain terms (`coupling_terms`, `hull_cushion=` of the vessel
+    without states): two independent routes from the table into the equations. HYDROSES free, omega = 0.34,
+    0.61, 0.94 rad/s (omega_e = 0.61, 1.49, 3.03): heave, pitch and p_c within 2 % (measured 0.07-0.16 % at
+    the first two, 0.2-1.4 % at the third, where the table is rough and the fit 1-3 % off). Slow: two
+    HYDROSES linear-model compiles, about 4 minutes."""
+    from jaxses.dynamics import I_ETA3, I_ETA5
+
+    plain = dataclasses.replace(hydroses, cushion=dataclasses.replace(hydroses.cushion, hull_coupling=None))
+    states = _without_seal_elevations(hydroses)
+    eq = jax.jit(equilibrium)(plain)
+    table = hydroses.cushion.hull_coupling.table
+
+    @jax.jit
+    def response(vessel, w, coupling):
+        fo = equilibrium_forcing(vessel, eq, w, 1.0)
+        scale = state_scale(*linearised_layout(vessel, fo, eq, radiation="exact"))
+        y, _ = linear_diagnostics(vessel, fo, eq, radiation="exact", difference_scale=scale, hull_cushion=coupling)
+        return jnp.stack([y[I_ETA3], y[I_ETA5], y[I_PC]])
+
+    for w in (0.34, 0.61, 0.94):
+        a = np.asarray(response(plain, w, table))
+        b = np.asarray(response(states, w, None))
+        print(w, np.abs(b / a - 1.0))
+        assert np.max(np.abs(b / a - 1.0)) < 0.02, (w, a, b)
+
+
+@pytest.mark.slow
+def test_time_domain_with_the_coupling_equals_the_linear_model(hydroses):
+    """HYDROSES free with its coupling states: the simulation at kA = 1e-5 equals the linear model with the
+    same states (radiation "state_space") within 1 % in heave, pitch and p_c, at omega = 0.5 rad/s
+    (omega_e = 1.09 rad/s, the pitch peak) and 0.94 rad/s. Slow: a HYDROSES simulation graph (minutes)."""
+    from jaxses.linear import linear_diagnostics as lin_diag
+    from jaxses.simulate import Settings
+    from jaxses.sweep import response
+
+    eq = jax.jit(equilibrium)(hydroses)
+    settings = Settings(n_transient=3, n_periods=3, rtol=1e-8, atol=1e-10)
+    run = jax.jit(lambda w, a: response(hydroses, w, a, settings, eq))
+
+    @jax.jit
+    def linear(w, a):
+        fo = equilibrium_forcing(hydroses, eq, w, a)
+        scale = state_scale(*linearised_layout(hydroses, fo, eq, radiation="state_space"))
+        return lin_diag(hydroses, fo, eq, radiation="state_space", difference_scale=scale)[1]
+
+    for w in (0.5, 0.94):
+        A = 1e-5 * 9.81 / w**2
+        r = run(w, A)
+        lin = linear(w, A)
+        assert bool(r.solver_ok) and bool(r.finite)
+        for name, a, b in (("heave", r.heave, lin.eta[0]), ("pitch", r.pitch, lin.eta[1]),
+                           ("p_c", r.cushion_pressure, lin.p[0])):
+            print(w, name, complex(a), complex(b), abs(a - b) / abs(b))
+            assert abs(a - b) < 0.01 * abs(b), (w, name, a, b)

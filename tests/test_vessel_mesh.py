@@ -35,6 +35,7 @@ OMEGA_RAO = np.array([0.3, 0.5, 0.7])        # [rad/s], nodes of the coarse tabl
 def _mesh_toml(folder, mesh_name, *, hydro="mesh", free_surface="rigid", **hull_keys):
     """A copy of hydroses.toml whose hulls are the mesh `mesh_name` (in `folder`); returns its path."""
     d = read_vessel_dict("HYDROSES")
+    d["cushion"].pop("hull_coupling")          # the shipped coupling table is the parametric hulls'
     for k in PARAMETRIC_HULL_KEYS:
         d["hulls"].pop(k, None)
     d["hulls"] = {"mesh": mesh_name, **hull_keys, **d["hulls"]}  # damping_scale stays
@@ -50,6 +51,7 @@ def _parametric():
     d = read_vessel_dict("HYDROSES")
     d["vessel"]["hydro"] = "none"
     d["cushion"]["free_surface"] = "rigid"
+    d["cushion"].pop("hull_coupling")
     return vessel_from_dict(d)
 
 
@@ -258,10 +260,10 @@ def test_mesh_vessel_raos_match_the_parametric_vessel(tmp_path):
     t1 = time.time()
     cache = list(tmp_path.glob("hulls.hydro-*.nc"))
     assert len(cache) == 1
-    pv = vessel_from_dict({**read_vessel_dict("HYDROSES"), "vessel": {**read_vessel_dict("HYDROSES")["vessel"],
-                                                                       "hydro": str(cache[0])},
-                           "cushion": {**read_vessel_dict("HYDROSES")["cushion"], "free_surface": "rigid"}},
-                          hydro_options=KERNEL)
+    shipped = read_vessel_dict("HYDROSES")
+    cushion = {k: x for k, x in shipped["cushion"].items() if k != "hull_coupling"}
+    pv = vessel_from_dict({**shipped, "vessel": {**shipped["vessel"], "hydro": str(cache[0])},
+                           "cushion": {**cushion, "free_surface": "rigid"}}, hydro_options=KERNEL)
     a = np.asarray(_linear_raos(pv, jnp.asarray(OMEGA_RAO)))
     b = np.asarray(_linear_raos(mv, jnp.asarray(OMEGA_RAO)))
     rel = b / a - 1

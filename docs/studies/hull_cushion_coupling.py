@@ -12,14 +12,16 @@ wave the hulls scatter into the cushion V_D (jaxses.hull_cushion). This script r
 1. the open-water patch alone (the shipped model);
 2. + the hulls' compliance C_h in place of the patch's;
 3. + the motions' volumes V_3, V_5 and the hull forces F_c;
-4. + the scattered wave V_D (the whole coupling),
+4. + the scattered wave V_D (the whole coupling of the table's volumes and forces),
+5. the shipped vessel's own coupling states (cushion.hull_coupling, docs/design.md 3.2.3: the same terms
+   fitted, plus the seal-line elevations of the hulls' waves, on which the seals ride),
 
 and prints heave |eta_3|/A, pitch |eta_5|/(kA), |p_c|/(rho g A) and their ratios to 1, with the table's
-coefficients there and its grid check.
+coefficients there and its grid check. Steps 1-4 use the vessel without its coupling states.
 
-Run:  python docs/studies/hull_cushion_coupling.py   (a few minutes on two cores: two linear-model compiles)
-The figures it printed are in docs/design.md 6; no test checks them: the time-domain model does not have
-the coupling yet.
+Run:  python docs/studies/hull_cushion_coupling.py   (a few minutes on two cores: three linear-model compiles)
+The figures it printed are in docs/design.md 6; tests/test_hull_cushion.py checks that step 5 without the
+seal-line elevations equals step 4 (the states against the table's exact terms).
 """
 
 from __future__ import annotations
@@ -48,7 +50,8 @@ TABLE = Path(__file__).resolve().parents[2] / "jaxses" / "vessels" / "hydroses_c
 
 def main():
     vessel = load_vessel("HYDROSES")
-    eq = jax.jit(equilibrium)(vessel)
+    plain = dataclasses.replace(vessel, cushion=dataclasses.replace(vessel.cushion, hull_coupling=None))
+    eq = jax.jit(equilibrium)(plain)
     rho_g = float(vessel.environment.rho_water * vessel.environment.g)
     table = H.load(str(TABLE))
     full = hull_cushion_coupling(table)
@@ -61,24 +64,25 @@ def main():
     }
 
     @jax.jit
-    def raos(w, coupling):
-        fo = equilibrium_forcing(vessel, eq, w, 1.0)
-        scale = state_scale(*linearised_layout(vessel, fo, eq, radiation="exact"))
-        _, d = linear_diagnostics(vessel, fo, eq, radiation="exact", difference_scale=scale, hull_cushion=coupling)
+    def raos(v, w, coupling):
+        fo = equilibrium_forcing(v, eq, w, 1.0)
+        scale = state_scale(*linearised_layout(v, fo, eq, radiation="exact"))
+        _, d = linear_diagnostics(v, fo, eq, radiation="exact", difference_scale=scale, hull_cushion=coupling)
         return jnp.stack([jnp.abs(d.eta[0]), jnp.abs(d.eta[1]) / fo.wave.k, jnp.abs(d.p[0]) / rho_g]), fo.omega_e
 
     print("grid check of the table:", json.dumps(json.loads(table.attrs["grid_check"])))
     for w in WAVES:
-        base, we = raos(w, None)
+        base, we = raos(plain, w, None)
         we = float(we)
         C, V, VD, F = (np.asarray(x) for x in coupling_at(full, we))
         print(f"omega = {w} rad/s (omega_e = {we:.3f}): C_open = {complex(water_compliance(vessel.cushion.water, we)):.4f}, "
               f"C_h = {complex(C):.4f} m^3/Pa; V_3 = {complex(V[0]):.1f} m^3/m, F_3c = {complex(F[0]):.1f} N/Pa; "
               f"V_5 = {complex(V[1]):.0f} m^3/rad, F_5c = {complex(F[1]):.0f} N m/Pa; V_D = {complex(VD):.1f} m^3/m")
         base = np.asarray(base)
-        for name, c in steps.items():
-            r = np.asarray(raos(w, c)[0])
-            print(f"    {name:26s} heave {r[0]:.4f}  pitch {r[1]:.4f}  p_c {r[2]:.4f}   / open: "
+        for name, (v, c) in [*((n, (plain, c)) for n, c in steps.items()),
+                             ("the vessel's states", (vessel, None))]:
+            r = np.asarray(raos(v, w, c)[0])
+            print(f"    {name:28s} heave {r[0]:.4f}  pitch {r[1]:.4f}  p_c {r[2]:.4f}   / open: "
                   f"{r[0] / base[0]:.3f} {r[1] / base[1]:.3f} {r[2] / base[2]:.3f}")
 
 

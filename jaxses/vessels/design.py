@@ -94,7 +94,9 @@ def designed_variant(name, free_surface):
     """The shipped vessel `name` with cushion.free_surface set to "rigid", "static" or "dynamic" and its
     fan flows and seal lengths designed for the same targets (DESIGNS) above that water: how to compare
     water models at the same calm gaps, pressures and flows (the shipped seal lengths are designed above the
-    dynamic water's steady cushion wave; with rigid water they would put the bag in the water). A
+    dynamic water's steady cushion wave; with rigid water they would put the bag in the water). The rigid
+    and static variants have no hull-cushion coupling (cushion.hull_coupling, docs/design.md 3.2.3: the
+    water under the cushion is then the incident wave's, or its quasi-static depression, alone). A
     RuntimeError if the design does not converge. Checked by tests/test_vessels_design.py."""
     from jaxses.vessel_io import read_vessel_dict, vessel_from_dict
 
@@ -102,6 +104,7 @@ def designed_variant(name, free_surface):
     if d["cushion"].get("free_surface") == free_surface:
         return load_vessel(name)       # the shipped file is its own design (tests/test_vessels_design.py)
     d["cushion"]["free_surface"] = free_surface
+    d["cushion"].pop("hull_coupling", None)
     vessel = vessel_from_dict(d, where=f"{name} ({free_surface} water)")
     start = DESIGNS[name].get("start" if free_surface == "dynamic" else "start_rigid", {})
     values, eq = design(name, vessel=vessel, start=start)
