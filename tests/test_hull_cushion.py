@@ -225,9 +225,9 @@ def test_states_equal_the_tables_exact_terms_in_the_linear_model(hydroses):
     """The time-domain coupling's states (their seal-line elevations zeroed) in the exact linear model
     against the same table's exact frequency-domain terms (`coupling_terms`, `hull_cushion=` of the vessel
     without states): two independent routes from the table into the equations. HYDROSES free, omega = 0.34,
-    0.61, 0.94 rad/s (omega_e = 0.61, 1.49, 3.03): heave, pitch and p_c within 2 % (measured 0.07-0.16 % at
-    the first two, 0.2-1.4 % at the third, where the table is rough and the fit 1-3 % off). Slow: two
-    HYDROSES linear-model compiles, about 4 minutes."""
+    0.61, 0.94 rad/s (omega_e = 0.61, 1.49, 3.03): heave, pitch and p_c within 2 % (measured 0.03-0.18 % at
+    the first two, 0.3-1.4 % at the third, where the table is rough and the fit 1-3 % off). Slow: two
+    HYDROSES linear-model compiles, about 2 minutes."""
     from jaxses.dynamics import I_ETA3, I_ETA5
 
     plain = dataclasses.replace(hydroses, cushion=dataclasses.replace(hydroses.cushion, hull_coupling=None))
@@ -253,7 +253,8 @@ def test_states_equal_the_tables_exact_terms_in_the_linear_model(hydroses):
 def test_time_domain_with_the_coupling_equals_the_linear_model(hydroses):
     """HYDROSES free with its coupling states: the simulation at kA = 1e-5 equals the linear model with the
     same states (radiation "state_space") within 1 % in heave, pitch and p_c, at omega = 0.5 rad/s
-    (omega_e = 1.09 rad/s, the pitch peak) and 0.94 rad/s. Slow: a HYDROSES simulation graph (minutes)."""
+    (omega_e = 1.09 rad/s, the pitch peak) and 0.94 rad/s (measured 5e-7 to 4e-5 relative). Slow: a
+    HYDROSES simulation graph (about 2 minutes)."""
     from jaxses.linear import linear_diagnostics as lin_diag
     from jaxses.simulate import Settings
     from jaxses.sweep import response
@@ -277,3 +278,38 @@ def test_time_domain_with_the_coupling_equals_the_linear_model(hydroses):
                            ("p_c", r.cushion_pressure, lin.p[0])):
             print(w, name, complex(a), complex(b), abs(a - b) / abs(b))
             assert abs(a - b) < 0.01 * abs(b), (w, name, a, b)
+
+
+@pytest.mark.slow
+def test_gradient_through_the_coupled_model_matches_finite_differences(hydroses):
+    """jax.grad of the HYDROSES linear response with the coupling states (what the calibration of
+    hydroses_free differentiates: the exact linear model, J by central differences of the right-hand side)
+    with respect to the two calibrated parameters, leakage.stern_coefficient and fan_cushion.slope, against
+    central differences (relative step 3e-3), omega = 0.61 rad/s: within 1e-4 of each derivative (measured
+    1.0e-6 and 2.3e-5). Step study (the differences against the gradient 0.289557 and 0.028580): stern
+    1.3e-4, 1.5e-5, 1.0e-6, 2.7e-8, 3.0e-5, 2.7e-5, 1.1e-4 and fan slope 2.2e-6, 6.8e-5, 2.3e-5, 6.2e-4,
+    9.3e-4, 3.8e-3, 7.3e-4 at steps 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5: truncation above, the linear
+    model's own noise (its differences and solves) over the step below. The coupling itself is fixed data
+    (the table); this checks that its states carry the derivatives of the equilibrium and the plenum
+    through. Slow: about 5 minutes."""
+    from jaxses.dynamics import I_ETA5
+    from jaxses.vessel import get_parameter, set_parameters
+
+    names = ("leakage.stern_coefficient", "fan_cushion.slope")
+    x0 = {n: get_parameter(hydroses, n) for n in names}
+
+    @jax.jit
+    def objective(x):
+        v = set_parameters(hydroses, x)
+        eq = equilibrium(v)
+        fo = equilibrium_forcing(v, eq, 0.61, 1.0)
+        scale = jax.lax.stop_gradient(state_scale(*linearised_layout(v, fo, eq, radiation="exact")))
+        y, _ = linear_diagnostics(v, fo, eq, radiation="exact", difference_scale=scale)
+        return jnp.abs(y[I_PC]) / 1e4 + jnp.abs(y[I_ETA5]) * 1e2
+
+    g = jax.jit(jax.grad(objective))(x0)
+    for n in names:
+        h = 3e-3 * abs(float(x0[n]))
+        fd = (float(objective({**x0, n: x0[n] + h})) - float(objective({**x0, n: x0[n] - h}))) / (2 * h)
+        print(n, float(g[n]), fd)
+        assert abs(float(g[n]) - fd) < 1e-4 * abs(fd), (n, float(g[n]), fd)
