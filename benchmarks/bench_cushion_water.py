@@ -1,4 +1,4 @@
-"""Cost of the dynamic water under the cushion (docs/design.md 3.2.1) in the nonlinear sweep.
+"""Cost of the dynamic water under the cushion (docs/design.md 3.2.1, 3.2.3) in the nonlinear sweep.
 
     python benchmarks/bench_cushion_water.py [--vessel HYDROSES] [--n-omega 8] [--steepness 0.05]
         [--periods 10] [--transient 5] [--repeat 2]
@@ -9,9 +9,11 @@ the full nonlinear model) with cushion.free_surface = "rigid" and "dynamic" in o
 valid runs and the ratio dynamic / rigid of the warm times (the target: at most 1.3). The dynamic vessel is
 the shipped file; the rigid one is `jaxses.vessels.design.designed_variant(name, "rigid")`, the same design
 targets (pressures, calm seal gaps) met with rigid water (docs/design.md 3.8): the shipped seal lengths with
-rigid water would put the bag in the water. The time to build each vessel (the water model's fit, the rigid
-variant's design solve) is printed separately. One JSON
-record per run is appended to benchmarks/results.jsonl (benchmarks/_record.py).
+rigid water would put the bag in the water. Where the shipped vessel has hull-cushion coupling states
+(cushion.hull_coupling, docs/design.md 3.2.3), a third sweep runs it without them ("dynamic, no coupling":
+the same equilibrium) and the ratio coupled / uncoupled is their cost (the target: at most 1.3). The time
+to build each vessel (the water model's fit, the coupling's fit, the rigid variant's design solve) is
+printed separately. One JSON record per run is appended to benchmarks/results.jsonl (benchmarks/_record.py).
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from jaxses.vessels.design import designed_variant
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _record import append_record, load_average  # noqa: E402
+
+UNCOUPLED = "dynamic, no coupling"
 
 
 def main(argv=None):
@@ -55,6 +59,12 @@ def main(argv=None):
         t0 = time.perf_counter()
         vessels[fs] = designed_variant(args.vessel, fs)  # the shipped file for its own water
         build[fs] = time.perf_counter() - t0
+    if vessels["dynamic"].cushion.hull_coupling is not None:
+        import dataclasses
+
+        v = vessels["dynamic"]
+        vessels[UNCOUPLED] = dataclasses.replace(v, cushion=dataclasses.replace(v.cushion, hull_coupling=None))
+        build[UNCOUPLED] = 0.0
     depth = vessels["rigid"].environment.depth
     amplitude = args.steepness / np.asarray(wavenumber(omega, depth))
     fns, compile_s, warm, out = {}, {}, {fs: [] for fs in vessels}, {}
@@ -78,10 +88,16 @@ def main(argv=None):
                    "warm_s": round(min(warm[fs]), 3), "steps": steps, "valid": n_valid}
         print(f"{fs}: warm sweep {min(warm[fs]):.2f} s (best of {args.repeat}), steps {steps}, "
               f"valid runs {n_valid}/{omega.size}", flush=True)
-    fig["ratio_warm"] = round(min(warm["dynamic"]) / min(warm["rigid"]), 3)
+    base = UNCOUPLED if UNCOUPLED in vessels else "dynamic"
+    fig["ratio_warm"] = round(min(warm[base]) / min(warm["rigid"]), 3)
+    if UNCOUPLED in vessels:
+        fig["ratio_warm_coupling"] = round(min(warm["dynamic"]) / min(warm[UNCOUPLED]), 3)
     rec = append_record("cushion_water", args, fig, load_start)
-    print(f"dynamic / rigid warm sweep: {rec['ratio_warm']:.2f} (target <= 1.3); load {load_start} -> "
-          f"{rec['load_end']}", flush=True)
+    print(f"{base} / rigid warm sweep: {rec['ratio_warm']:.2f} (target <= 1.3)", flush=True)
+    if UNCOUPLED in vessels:
+        print(f"dynamic (coupled) / {UNCOUPLED} warm sweep: {rec['ratio_warm_coupling']:.2f} (target <= 1.3)",
+              flush=True)
+    print(f"load {load_start} -> {rec['load_end']}", flush=True)
 
 
 if __name__ == "__main__":
