@@ -234,7 +234,8 @@ def test_calibration_imports_jaxses_directly_and_no_private_names():
 @pytest.mark.parametrize("name", sorted(n for n, s in DATASETS.items() if s.experiment == "free"))
 def test_free_sets_are_made_about_a_stable_equilibrium(name):
     """A linear steady response is physical only about a stable equilibrium: every eigenvalue of the
-    calm-water Jacobian of a free-sailing set's true vessel has a negative real part (the DUTSES plates,
+    calm-water Jacobian of a free-sailing set's true vessel but its structural zeros (the coupling's
+    reference states, the C_inf integrators' conserved offsets) has a negative real part (the DUTSES plates,
     without hull hydrodynamics, fail this when free: +0.15 +- 4.89i rad/s, so no DUTSES free set ships)."""
     import dataclasses
 
@@ -242,8 +243,9 @@ def test_free_sets_are_made_about_a_stable_equilibrium(name):
 
     from calibration.make_datasets import true_values
     from jaxses import load_vessel, set_parameters
-    from jaxses.dynamics import make_forcing
+    from jaxses.dynamics import layout_of, make_forcing
     from jaxses.equilibrium import equilibrium
+    from jaxses.hull_cushion import N_REFERENCE
     from jaxses.linear import calm_jacobian
 
     spec = DATASETS[name]
@@ -251,7 +253,19 @@ def test_free_sets_are_made_about_a_stable_equilibrium(name):
     vessel = dataclasses.replace(set_parameters(vessel, true_values(spec, vessel)), experiment="free")
     eq = equilibrium(vessel)
     f = make_forcing(vessel, 1.0, 0.0, mode="free", bag_guess=eq.bag_solution)
-    ev = np.linalg.eigvals(np.asarray(jax.jit(calm_jacobian)(vessel, f, eq)))
+    J = np.asarray(jax.jit(calm_jacobian)(vessel, f, eq))
+    # Structural zero eigenvalues, no modes of the vessel: the hull-cushion coupling's reference states
+    # (docs/design.md 3.2.3) are constants (zero rows of J; the others are the eigenvalues of the rest), and
+    # each C_inf integrator x_I' = v repeats eta' = v, so x_I - eta is conserved (docs/design.md 3.1.2)
+    layout = layout_of(vessel)
+    keep = np.ones(J.shape[0], bool)
+    keep[layout.i_coupling:layout.i_coupling + (N_REFERENCE if layout.n_coupling else 0)] = False
+    assert not np.any(J[~keep])
+    ev = np.linalg.eigvals(J[np.ix_(keep, keep)])
+    rad = vessel.hulls.radiation
+    conserved = np.argsort(np.abs(ev))[:0 if rad is None else rad.n_integrators]
+    assert np.all(np.abs(ev[conserved]) < 1e-9), ev[conserved]
+    ev = np.delete(ev, conserved)
     assert np.max(ev.real) < 0.0, ev[np.argsort(-ev.real)][:4]
 
 
