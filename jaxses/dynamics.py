@@ -214,8 +214,9 @@ def water_line_memory(vessel: Vessel, layout: StateLayout, y, forcing: Forcing |
     """m (2,) [m]: the memory part of the water's own elevation at the bow and stern seal lines from the
     state y: with dynamic water edge_C x_water (docs/design.md 3.2.1), plus with a hull-cushion coupling its
     elevations (`jaxses.hull_cushion.coupling_outputs` at time t [s], with the forcing's motion and wave;
-    without a forcing, the state's own displacement in calm water; docs/design.md 3.2.3); None with neither. The seals ride on incident wave + m +
-    edge_instantaneous p_c (`seal_water_own`); its rate along a trajectory is computed by `rhs_terms`."""
+    without a forcing, the state's own displacement in calm water; docs/design.md 3.2.3); None with neither.
+    The seals ride on incident wave + m + edge_instantaneous p_c (`seal_water_own`); its rate along a
+    trajectory is computed by `rhs_terms`."""
     if not (layout.n_water or layout.n_coupling):
         return None
     m = jnp.zeros(2)

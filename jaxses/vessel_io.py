@@ -172,8 +172,12 @@ def _hull_coupling(name, where, base_dir, hydro, free_surface, water, v):
                               f"{v['vessel.speed']:g} m/s; they must agree (within 0.1%)")
     if table.seal_elevation is None:
         raise VesselFileError(f"{field}: the table has no seal-line elevations (cushion_seal_elevation)")
-    key = (str(path.resolve()), path.stat().st_mtime_ns, free_surface,
-           None if water is None else (water.length, water.beam, water.speed, water.depth, water.n_states))
+    import hashlib
+
+    water_digest = None if water is None else hashlib.sha1(
+        np.asarray(water.compliance_table).tobytes() + np.asarray(water.edge_table).tobytes()
+        + np.asarray(water.omega_table).tobytes()).hexdigest()
+    key = (str(path.resolve()), path.stat().st_mtime_ns, water_digest)
     if key not in _HULL_COUPLINGS:
         Cv = Ev = None
         if water is not None:
