@@ -31,6 +31,8 @@ equilibrium, held by a vessel as `cushion.hull_coupling` (vessel file: `[cushion
 
 from __future__ import annotations
 
+import warnings
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -248,8 +250,6 @@ def hull_cushion_states(coupling: HullCushionCoupling, vessel_compliance=None, v
     Bm = np.zeros((k3 + k5, 2))
     Bm[:k3, 0], Bm[k3:, 1] = B3, B5
     errors = tuple(float(e) for e in np.concatenate([err_p, err3, err5]))
-    import warnings
-
     for name, e in zip(FIT_ERROR_ROWS, errors):
         if e > max_fit_error:
             warnings.warn(f"hull-cushion states: the fit of {name} misses the table by {100 * e:.3g} % of its "
