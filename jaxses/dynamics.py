@@ -210,25 +210,29 @@ def seal_water_own(vessel: Vessel, p_c, water_memory):
     return water_memory + vessel.cushion.water.edge_instantaneous * p_c
 
 
-def water_line_memory(vessel: Vessel, layout: StateLayout, y, forcing: Forcing | None = None, t=0.0):
+def water_line_memory(vessel: Vessel, layout: StateLayout, y, forcing: Forcing | None = None, t=0.0,
+                      coupling_elevation=None):
     """m (2,) [m]: the memory part of the water's own elevation at the bow and stern seal lines from the
     state y: with dynamic water edge_C x_water (docs/design.md 3.2.1), plus with a hull-cushion coupling its
-    elevations (`jaxses.hull_cushion.coupling_outputs` at time t [s], with the forcing's motion and wave;
-    without a forcing, the state's own displacement in calm water; docs/design.md 3.2.3); None with neither.
-    The seals ride on incident wave + m + edge_instantaneous p_c (`seal_water_own`); its rate along a
-    trajectory is computed by `rhs_terms`."""
+    elevations (docs/design.md 3.2.3): `coupling_elevation` where the caller has them (`rhs_terms`, from
+    `jaxses.hull_cushion.coupling_response`), else `jaxses.hull_cushion.coupling_outputs` at time t [s] with
+    the forcing's motion and wave (without a forcing, the state's own displacement in calm water); None with
+    neither. The seals ride on incident wave + m + edge_instantaneous p_c (`seal_water_own`); its rate along
+    a trajectory is computed by `rhs_terms`."""
     if not (layout.n_water or layout.n_coupling):
         return None
     m = jnp.zeros(2)
     if layout.n_water:
         m = m + vessel.cushion.water.edge_C @ layout.water_states(y)
     if layout.n_coupling:
-        from .hull_cushion import coupling_outputs
+        if coupling_elevation is None:
+            from .hull_cushion import coupling_outputs
 
-        calm = RegularWave(omega=jnp.asarray(1.0), amplitude=jnp.asarray(0.0), speed=vessel.speed)
-        q = y[jnp.array([I_ETA3, I_ETA5])] if forcing is None else forcing.motion(t, y)[0]
-        m = m + coupling_outputs(vessel.cushion.hull_coupling, layout.coupling_states(y), q, y[I_PC],
-                                 calm if forcing is None else forcing.wave, t)[2]
+            calm = RegularWave(omega=jnp.asarray(1.0), amplitude=jnp.asarray(0.0), speed=vessel.speed)
+            q = y[jnp.array([I_ETA3, I_ETA5])] if forcing is None else forcing.motion(t, y)[0]
+            coupling_elevation = coupling_outputs(vessel.cushion.hull_coupling, layout.coupling_states(y), q,
+                                                  y[I_PC], calm if forcing is None else forcing.wave, t)[2]
+        m = m + coupling_elevation
     return m
 
 
@@ -345,7 +349,7 @@ class RhsTerms(eqx.Module):
     `volumes_and_derivatives`); seal_water (2,) [m]: the dynamic water's own
     elevation at the bow and stern seal lines, on which the seals ride (`seal_water_own`: zeros for rigid
     water; with a hull-cushion coupling its elevations included); dx_water: the water states' rate x_water'
-    (None without dynamic water); coupling_volume_rate [m^3/s]: the hull-cushion coupling's air-volume rate
+    (None without dynamic water); coupling: the hull-cushion coupling's `jaxses.hull_cushion.CouplingResponse`
     (None without one; its volume is in vol, its hull force in forces); flows [m^3/s]: q_fc,
     q_fs (cushion and bag fans), q_bow, q_stern (leakage under the seals), q_sc (bag to cushion); gap_b,
     gap_s [m]: the smoothed bow and stern seal gaps; forces (2,) = (F_z [N], M_y [N m]) on the vessel
@@ -361,7 +365,7 @@ class RhsTerms(eqx.Module):
     dsol: jax.Array | None
     seal_water: jax.Array
     dx_water: jax.Array | None
-    coupling_volume_rate: jax.Array | None
+    coupling: eqx.Module | None
     q_fc: jax.Array
     q_fs: jax.Array
     q_bow: jax.Array
@@ -383,7 +387,13 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     p = y[jnp.array([I_PC, I_PS])]
     guess = forcing.bag_guess if bag_guess is None else bag_guess
     dsol = None
-    mem = water_line_memory(vessel, layout, y, forcing, t)
+    coupling = None
+    if layout.n_coupling:
+        from .hull_cushion import coupling_response
+
+        # the hull-cushion coupling (docs/design.md 3.2.3): air volume, hull force, seal-line elevations, rates
+        coupling = coupling_response(vessel.cushion.hull_coupling, layout.coupling_states(y), q, p[0], v, wave, t)
+    mem = water_line_memory(vessel, layout, y, forcing, t, None if coupling is None else coupling.elevation)
     dx_water, mem_rate = None, None
     if layout.n_water:
         from .cushion_water import water_state_derivative
@@ -391,15 +401,8 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
         # x_water' (docs/design.md 3.2.1): the water states' rate, its seal-line part and (rhs) its volume part
         dx_water = water_state_derivative(vessel.cushion.water, layout.water_states(y), p[0])
         mem_rate = vessel.cushion.water.edge_C @ dx_water
-    coupling_volume, coupling_force, coupling_volume_rate = None, None, None
-    if layout.n_coupling:
-        from .hull_cushion import coupling_outputs, coupling_rates
-
-        # the hull-cushion coupling (docs/design.md 3.2.3): air volume, hull force, seal-line elevations
-        model, x_c = vessel.cushion.hull_coupling, layout.coupling_states(y)
-        coupling_volume, coupling_force, _ = coupling_outputs(model, x_c, q, p[0], wave, t)
-        coupling_volume_rate, elevation_rate = coupling_rates(model, x_c, q, p[0], v, wave, t)
-        mem_rate = elevation_rate if mem_rate is None else mem_rate + elevation_rate
+    if coupling is not None:
+        mem_rate = coupling.elevation_rate if mem_rate is None else mem_rate + coupling.elevation_rate
     if with_volume_derivatives:
         vol, dvol, (bow, bag), dsol = volumes_and_derivatives(vessel, q, p, t, wave, guess, bag_iterations,
                                                               mem, mem_rate)
@@ -410,8 +413,8 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     if layout.n_water:
         # memory part of the water's response to p_c (docs/design.md 3.2.1)
         vol = vol.at[0].add(vessel.cushion.water.ss_C @ layout.water_states(y))
-    if layout.n_coupling:
-        vol = vol.at[0].add(coupling_volume)
+    if coupling is not None:
+        vol = vol.at[0].add(coupling.volume)
 
     # Fans (docs/design.md 3.3), static characteristic or first-order lag state.
     q_fc = y[layout.i_qfc] if layout.fan_cushion_lag else vessel.fan_cushion.static_flow(p[0])
@@ -439,11 +442,11 @@ def rhs_terms(vessel: Vessel, layout: StateLayout, forcing: Forcing, t, y, with_
     fz = -weight + f_hs + f_exc + f_cush + bow.Fz + bag.Fz
     my = m_grav + m_hs + m_exc + m_cush + bow.My + bag.My
     forces = jnp.stack([fz, my])
-    if layout.n_coupling:
-        forces = forces + coupling_force
+    if coupling is not None:
+        forces = forces + coupling.force
     return RhsTerms(q=q, v=v, p=p, bow=bow, bag=bag, vol=vol, dvol=dvol, dsol=dsol,
-                    seal_water=seal_water_own(vessel, p[0], mem), dx_water=dx_water,
-                    coupling_volume_rate=coupling_volume_rate, q_fc=q_fc, q_fs=q_fs,
+                    seal_water=seal_water_own(vessel, p[0], mem), dx_water=dx_water, coupling=coupling,
+                    q_fc=q_fc, q_fs=q_fs,
                     q_bow=q_bow, q_stern=q_stern, q_sc=q_sc, gap_b=gap_b, gap_s=gap_s, forces=forces)
 
 
@@ -530,7 +533,7 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, memory_f
         # the rate C_w x_water' of the water's memory volume (docs/design.md 3.2.1)
         dvol_motion = dvol_motion.at[0].add(vessel.cushion.water.ss_C @ ev.dx_water)
     if layout.n_coupling:
-        dvol_motion = dvol_motion.at[0].add(ev.coupling_volume_rate)   # docs/design.md 3.2.3
+        dvol_motion = dvol_motion.at[0].add(ev.coupling.volume_rate)   # docs/design.md 3.2.3
     net_flow = jnp.stack([ev.q_fc + ev.q_sc - ev.q_bow - ev.q_stern, ev.q_fs - ev.q_sc])
     dp = jnp.linalg.solve(_compliance_matrix(vessel, ev), net_flow - dvol_motion)
 
@@ -544,10 +547,7 @@ def rhs_with_bag_guess(t, y, args, bag_guess=None, bag_iterations=None, memory_f
     if layout.n_water:
         parts.append(ev.dx_water)
     if layout.n_coupling:
-        from .hull_cushion import coupling_state_derivative
-
-        parts.append(coupling_state_derivative(vessel.cushion.hull_coupling, layout.coupling_states(y), ev.q,
-                                               p[0]))
+        parts.append(ev.coupling.state_rate)
     dsol = ev.dsol
     du = dsol @ jnp.concatenate([v, dp, jnp.ones(dsol.shape[1] - 4)])
     return jnp.concatenate(parts), du, ev.bag.solution

@@ -1,4 +1,4 @@
-"""The hull-cushion coupling of the panel method in the linear model (frequency domain, exact).
+"""The hull-cushion coupling of the panel method: its table, its exact terms in the linear model, its states.
 
 The simulator's water under the cushion is a pressure patch on open water (docs/design.md 3.2.1). The panel
 method with the hulls and the cushion patch together (`jaxses.hydro.solve(mesh, ..., cushion=box)`; for
@@ -25,8 +25,8 @@ study's, on a vessel without coupling states) leaves the seal-line elevations th
 In the time domain (`HullCushionStates`, `hull_cushion_states`; docs/design.md 3.2.3) the same terms and the
 seal-line elevations of the hulls' waves are rational fits driven by the deviations from the calm
 equilibrium, held by a vessel as `cushion.hull_coupling` (vessel file: `[cushion] hull_coupling =
-"table.nc"`); the simulator and the linear model then carry them as states (`coupling_outputs`,
-`coupling_rates`, `coupling_state_derivative`). Checked by tests/test_hull_cushion.py.
+"table.nc"`); the simulator and the linear model then carry them as states (`coupling_response` on the
+right-hand side, `coupling_outputs` where only the values are needed). Checked by tests/test_hull_cushion.py.
 """
 
 from __future__ import annotations
@@ -34,11 +34,12 @@ from __future__ import annotations
 import warnings
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 __all__ = ["HullCushionCoupling", "hull_cushion_coupling", "coupling_at", "coupling_terms", "HullCushionStates",
-           "hull_cushion_states", "coupling_outputs", "coupling_rates", "coupling_state_derivative",
+           "hull_cushion_states", "CouplingResponse", "coupling_response", "coupling_outputs",
            "FIT_ERROR_ROWS", "N_REFERENCE"]
 
 
@@ -214,11 +215,11 @@ def _fit_rows(omega, rows, scales, proper, candidates):
     return A, B, C * scales, D * scales[:, 0], err, n_pairs
 
 
-def hull_cushion_states(coupling: HullCushionCoupling, vessel_compliance=None, vessel_edges=None, *,
-                        candidates=(8, 12, 16), max_fit_error=0.15) -> HullCushionStates:
+def hull_cushion_states(coupling: HullCushionCoupling, water=None, *, candidates=(8, 12, 16),
+                        max_fit_error=0.15) -> HullCushionStates:
     """The time-domain coupling (`HullCushionStates`) fitted to `coupling`'s table, with the hulls' part
-    taken relative to the vessel's own water model: vessel_compliance (n,) C_v [m^3/Pa] and vessel_edges
-    (2, n) E_v [m/Pa] at the table's frequencies (None: rigid water, zeros). Three fits (pressure, heave,
+    taken relative to the vessel's own water model `water` (a `jaxses.cushion_water.CushionWater`: its
+    C_v [m^3/Pa] and seal-line E_v [m/Pa] at the table's frequencies; None: rigid water, zeros). Three fits (pressure, heave,
     pitch inputs), each with common poles, the pole-pair count the best of `candidates`. A UserWarning
     names a row whose error exceeds `max_fit_error` (the table is then too rough for a rational fit).
     ValueError if the table has no seal-line elevations."""
@@ -226,9 +227,12 @@ def hull_cushion_states(coupling: HullCushionCoupling, vessel_compliance=None, v
         raise ValueError("hull-cushion states need the seal-line elevations of the table "
                          "(cushion_seal_elevation, cushion_seal_elevation_diffraction)")
     w = np.asarray(coupling.omega, float)
-    n = w.size
-    Cv = np.zeros(n, complex) if vessel_compliance is None else np.asarray(vessel_compliance, complex)
-    Ev = np.zeros((2, n), complex) if vessel_edges is None else np.asarray(vessel_edges, complex)
+    if water is None:
+        Cv, Ev = np.zeros(w.size, complex), np.zeros((2, w.size), complex)
+    else:
+        from .cushion_water import water_compliance, water_edge_transfer
+
+        Cv, Ev = np.asarray(water_compliance(water, w)), np.asarray(water_edge_transfer(water, w))
     Ch = np.asarray(coupling.compliance)
     F = np.asarray(coupling.force)
     E = np.asarray(coupling.seal_elevation)                     # (n, seal, mode)
@@ -270,14 +274,17 @@ def _deviations(model: HullCushionStates, x, q, p_c):
     return d, x[N_REFERENCE:N_REFERENCE + n_p], x[N_REFERENCE + n_p:]
 
 
-def _scattered(model: HullCushionStates, wave):
-    """(V_D, E_D (2,)) at the wave's encounter frequency [m^3/m, m/m]; ValueError for a wave that is not
-    from ahead (the table holds head seas only)."""
+def _scattered(model: HullCushionStates, wave, t):
+    """(V_D, E_D (2,)) [m^3, m] times the wave's complex amplitude A e^{i omega_e t} at time t [s], and that
+    phasor: the scattered wave's volume and seal-line elevations are Re of the first two. ValueError for a
+    wave that is not from ahead (the table holds head seas only)."""
     if wave.heading != "head":
         raise ValueError(f"the hull-cushion coupling holds head seas only; got heading = {wave.heading!r}")
-    t = model.table
-    return (_interp(wave.omega_e, t.omega, t.scattered_volume),
-            jnp.stack([_interp(wave.omega_e, t.omega, t.scattered_seal_elevation[:, j]) for j in range(2)]))
+    tab = model.table
+    phasor = jnp.exp(1j * wave.omega_e * t) * wave.amplitude
+    VD = _interp(wave.omega_e, tab.omega, tab.scattered_volume)
+    ED = jnp.stack([_interp(wave.omega_e, tab.omega, tab.scattered_seal_elevation[:, j]) for j in range(2)])
+    return VD * phasor, ED * phasor
 
 
 def coupling_outputs(model: HullCushionStates, x, q, p_c, wave, t):
@@ -288,29 +295,40 @@ def coupling_outputs(model: HullCushionStates, x, q, p_c, wave, t):
     d, xp, xm = _deviations(model, x, q, p_c)
     yp = model.pressure_C @ xp + model.pressure_D * d[2]
     ym = model.motion_C @ xm + model.motion_D @ d[:2]
-    VD, ED = _scattered(model, wave)
-    e = jnp.exp(1j * wave.omega_e * t) * wave.amplitude
-    dv = yp[0] + ym[0] - jnp.real(VD * e)
-    return dv, yp[1:3], yp[3:5] + ym[1:3] + jnp.real(ED * e)
+    VD, ED = _scattered(model, wave, t)
+    return yp[0] + ym[0] - jnp.real(VD), yp[1:3], yp[3:5] + ym[1:3] + jnp.real(ED)
 
 
-def coupling_state_derivative(model: HullCushionStates, x, q, p_c):
-    """x' of the coupling's states: r' = 0, x_p' = A_p x_p + B_p d_2, x_m' = A_m x_m + B_m d_{0,1}
-    (`HullCushionStates`; q, p_c as in `coupling_outputs`)."""
-    d, xp, xm = _deviations(model, x, q, p_c)
-    return jnp.concatenate([jnp.zeros(N_REFERENCE), model.pressure_A @ xp + model.pressure_B * d[2],
-                            model.motion_A @ xm + model.motion_B @ d[:2]])
+class CouplingResponse(eqx.Module):
+    """The coupling at one (t, y) (`coupling_response`): volume Delta V_air [m^3], force (2,) [N, N m] and
+    elevation (2,) [m] as `coupling_outputs`; their rates along the trajectory volume_rate [m^3/s] and
+    elevation_rate (2,) [m/s]; state_rate: the states' derivative x' (n_states,)."""
+
+    volume: jax.Array
+    force: jax.Array
+    elevation: jax.Array
+    volume_rate: jax.Array
+    elevation_rate: jax.Array
+    state_rate: jax.Array
 
 
-def coupling_rates(model: HullCushionStates, x, q, p_c, v, wave, t):
-    """(d Delta V_air/dt [m^3/s], d elevation/dt (2,) [m/s]) along a trajectory with velocity v (2,): the
-    fitted rows' C x' (D_p is zero in these rows, so p_c' is not needed) plus D_m v, and the scattered
-    wave's rate (q, p_c as in `coupling_outputs`)."""
+def coupling_response(model: HullCushionStates, x, q, p_c, v, wave, t) -> CouplingResponse:
+    """Everything the right-hand side needs of the coupling at time t (`CouplingResponse`), from one
+    evaluation: the outputs of `coupling_outputs`; the states' derivative r' = 0, x_p' = A_p x_p + B_p d_2,
+    x_m' = A_m x_m + B_m d_{0,1}; the rates C x' + D_m v of the volume and elevation rows (D_p is zero there,
+    so p_c' is not needed) plus the scattered wave's. v (2,) [m/s, rad/s]: the motion's velocity; the other
+    arguments as in `coupling_outputs`."""
     d, xp, xm = _deviations(model, x, q, p_c)
     dxp = model.pressure_A @ xp + model.pressure_B * d[2]
     dxm = model.motion_A @ xm + model.motion_B @ d[:2]
-    yp = model.pressure_C @ dxp
-    ym = model.motion_C @ dxm + model.motion_D @ v
-    VD, ED = _scattered(model, wave)
-    e = 1j * wave.omega_e * jnp.exp(1j * wave.omega_e * t) * wave.amplitude
-    return yp[0] + ym[0] - jnp.real(VD * e), yp[3:5] + ym[1:3] + jnp.real(ED * e)
+    yp = model.pressure_C @ xp + model.pressure_D * d[2]
+    ym = model.motion_C @ xm + model.motion_D @ d[:2]
+    dyp = model.pressure_C @ dxp
+    dym = model.motion_C @ dxm + model.motion_D @ v
+    VD, ED = _scattered(model, wave, t)
+    iw = 1j * wave.omega_e
+    return CouplingResponse(volume=yp[0] + ym[0] - jnp.real(VD), force=yp[1:3],
+                            elevation=yp[3:5] + ym[1:3] + jnp.real(ED),
+                            volume_rate=dyp[0] + dym[0] - jnp.real(iw * VD),
+                            elevation_rate=dyp[3:5] + dym[1:3] + jnp.real(iw * ED),
+                            state_rate=jnp.concatenate([jnp.zeros(N_REFERENCE), dxp, dxm]))

@@ -16,6 +16,7 @@ first use and cached beside it.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import tomllib
 from importlib import resources
@@ -172,21 +173,12 @@ def _hull_coupling(name, where, base_dir, hydro, free_surface, water, v):
                               f"{v['vessel.speed']:g} m/s; they must agree (within 0.1%)")
     if table.seal_elevation is None:
         raise VesselFileError(f"{field}: the table has no seal-line elevations (cushion_seal_elevation)")
-    import hashlib
-
     water_digest = None if water is None else hashlib.sha1(
         np.asarray(water.compliance_table).tobytes() + np.asarray(water.edge_table).tobytes()
         + np.asarray(water.omega_table).tobytes()).hexdigest()
     key = (str(path.resolve()), path.stat().st_mtime_ns, water_digest)
     if key not in _HULL_COUPLINGS:
-        Cv = Ev = None
-        if water is not None:
-            from .cushion_water import water_compliance, water_edge_transfer
-
-            w = np.asarray(table.omega)
-            Cv = np.array([complex(water_compliance(water, x)) for x in w])
-            Ev = np.stack([np.asarray(water_edge_transfer(water, x)) for x in w], axis=1)
-        _HULL_COUPLINGS[key] = hull_cushion_states(table, Cv, Ev)
+        _HULL_COUPLINGS[key] = hull_cushion_states(table, water)
     return _HULL_COUPLINGS[key]
 
 

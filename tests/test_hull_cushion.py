@@ -4,6 +4,7 @@ exact term, and (slow) the HYDROSES table through the linear model."""
 
 import dataclasses
 import math
+import re
 
 import jax
 import jax.numpy as jnp
@@ -154,8 +155,7 @@ def test_states_reproduce_the_coupling_table(hydroses):
     t = model.table
     w = np.asarray(t.omega)
     water = hydroses.cushion.water
-    Cv = np.array([complex(water_compliance(water, x)) for x in w])
-    Ev = np.stack([np.asarray(water_edge_transfer(water, x)) for x in w], axis=1)
+    Cv, Ev = np.asarray(water_compliance(water, w)), np.asarray(water_edge_transfer(water, w))
     E, V, F, Ch = (np.asarray(a) for a in (t.seal_elevation, t.motion_volume, t.force, t.compliance))
     targets = [Ch - Cv, F[:, 0], F[:, 1], E[:, 0, 2] - Ev[0], E[:, 1, 2] - Ev[1],
                -V[:, 0], E[:, 0, 0], E[:, 1, 0], -V[:, 1], E[:, 0, 1], E[:, 1, 1]]
@@ -195,12 +195,9 @@ def test_vessel_file_refuses_a_coupling_it_cannot_use(change, words):
 
     d = read_vessel_dict("HYDROSES")
     change(d)
-    with pytest.raises(VesselFileError, match="cushion.hull_coupling"):
-        try:
-            vessel_from_dict(d, where="HYDROSES")
-        except VesselFileError as e:
-            assert __import__("re").search(words, str(e)), str(e)
-            raise
+    with pytest.raises(VesselFileError, match="cushion.hull_coupling") as caught:
+        vessel_from_dict(d, where="HYDROSES")
+    assert re.search(words, str(caught.value)), str(caught.value)
 
 
 def test_a_vessel_with_its_own_coupling_refuses_a_second(hydroses):
