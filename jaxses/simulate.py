@@ -34,7 +34,10 @@ A terminating event stops a run whose cushion pressure falls below zero or whose
 (`Run.left_physics`), a second one a run whose stern bag leaves its model (e.g. the wet deck at the bag
 reaching the water, `Run.left_bag_model`); `describe_failures` names the reason
 (jaxses.seals.STATUS_MESSAGES) and the time (tests/test_simulate.py::test_large_waves_leave_physics_in_words,
-test_bag_stop_names_the_reason).
+test_bag_stop_names_the_reason). Where the bag's warm-started solve fails at the stop, the bag is solved once
+more there by continuation from the calm equilibrium's shape: a shape away from the run's is another branch
+of the quasi-static membrane, so the shape the run followed has folded (`STATUS_FOLD`: the bag would snap
+through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4).
 
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start",
 jaxses.linear.linear_state), so the transient is small; `n_transient` periods are discarded and `n_periods`
@@ -66,7 +69,7 @@ from .dynamics import (
 )
 from .equilibrium import Equilibrium, equilibrium, state_at_rest
 from .linear import linear_state
-from .seals import STATUS_MESSAGES
+from .seals import STATUS_FOLD, STATUS_MESSAGES
 
 # The diffrax solvers and adjoints that `simulate` supports (Settings.solver, Settings.adjoint), by name.
 SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
@@ -116,6 +119,12 @@ class Settings(eqx.Module):
         _check_choice("adjoint", self.adjoint, ADJOINTS)
 
 
+# Where a run's warm-started bag solve fails, a shape found by continuation from the calm equilibrium that
+# differs from the run's last bag unknowns by more than this (scaled units: lengths / (L_f + L_a), tensions
+# / (p_ref (L_f + L_a))) is another branch, not the one the run followed (`simulate`'s at_end).
+_FOLD_DISTANCE = 0.05
+
+
 class Run(eqx.Module):
     """A simulation: t (n,) [s] output times (whole periods after the transient); d: Diagnostics with a
     leading time axis; omega_e [rad/s]; status flags: solver_ok (the solver finished), finite (no NaN/inf),
@@ -123,7 +132,8 @@ class Run(eqx.Module):
     left_physics (the run was stopped by the terminating event: p_c < 0 or a non-finite state; then
     t_min_pc is the time it was stopped), left_bag_model (stopped because the stern bag left its model,
     e.g. the wet deck at the bag reached the water; t_min_pc is again the stop time), bag_status (why:
-    an index into jaxses.seals.STATUS_MESSAGES, the bag's status at the stop; 0 otherwise); t_stop [s]:
+    an index into jaxses.seals.STATUS_MESSAGES, the bag's status at the stop, STATUS_FOLD where the shape
+    the run followed has ended and another exists; 0 otherwise); t_stop [s]:
     where the integration ended (t1, an event, or a solver failure)."""
 
     t: jax.Array
@@ -218,8 +228,9 @@ def initial_state(vessel, forcing, eq, layout, warm_start=True):
 
 
 def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
-                         iterations: int = Settings().bag_iterations):
-    """(u, converged): the stern-bag solution (scaled unknowns) at the initial state y0, t = 0.
+                         iterations: int = Settings().bag_iterations, t=0.0):
+    """(u, converged): the stern-bag solution (scaled unknowns) at the state y0 at time t [s] (the run's
+    start, t = 0; `simulate` also calls it at a stop, to tell a fold of the bag's shape from a failed solve).
 
     Continuation from the calm-water equilibrium, whose bag solution `eq.bag_solution` is known: in
     `stages` equal steps s = 1/stages ... 1 the displacement, the pressures, the wave amplitude and the
@@ -233,12 +244,12 @@ def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
     solves of the run (see `simulate`)."""
     nodiff = lambda tree: jax.tree.map(lambda x: jax.lax.stop_gradient(x) if eqx.is_array(x) else x, tree)  # noqa: E731
     vessel, forcing, y0 = nodiff(vessel), nodiff(forcing), nodiff(y0)
-    q1, _ = forcing.motion(0.0, y0)
+    q1, _ = forcing.motion(t, y0)
     p1 = y0[jnp.array([I_PC, I_PS])]
     q_eq, p_eq, u_eq = nodiff((eq.eta, eq.p, eq.bag_solution))
     wave = forcing.wave
     layout = layout_of(vessel)
-    m1 = water_line_memory(vessel, layout, y0, forcing, 0.0)
+    m1 = water_line_memory(vessel, layout, y0, forcing, t)
     m_eq = water_line_memory(vessel, layout, state_at_rest(vessel, q_eq, p_eq, layout))
 
     def stage(i, carry):
@@ -246,7 +257,7 @@ def initial_bag_solution(vessel, forcing, eq: Equilibrium, y0, stages: int = 4,
         s = i / stages
         wave_s = eqx.tree_at(lambda w: w.amplitude, wave, s * wave.amplitude)
         m_s = None if m1 is None else m_eq + s * (m1 - m_eq)
-        bag = seal_states(vessel, q_eq + s * (q1 - q_eq), p_eq + s * (p1 - p_eq), 0.0, wave_s, u, iterations,
+        bag = seal_states(vessel, q_eq + s * (q1 - q_eq), p_eq + s * (p1 - p_eq), t, wave_s, u, iterations,
                           m_s)[1]
         return bag.solution, bag.converged
 
@@ -309,8 +320,17 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
 
     def at_end(s, z, args):
         # the final time [s] (the event time when a terminating event fires) and the bag's status there (as
-        # a float: diffrax fills its output buffers with inf before the save, which an integer cannot hold)
-        return s * T, bag_at(s * T, z).status.astype(jnp.float64)
+        # a float: diffrax fills its output buffers with inf before the save, which an integer cannot hold).
+        # Where the warm-started solve fails, a solve by continuation from the calm equilibrium's shape
+        # (initial_bag_solution at the stop) tells why: if it finds a shape away from the one the run
+        # followed, that shape's branch has ended (a fold of the quasi-static membrane: STATUS_FOLD);
+        # otherwise the solve itself failed (status 1).
+        bag = bag_at(s * T, z)
+        y = z[:n] * scale
+        u_alt, alt_ok = initial_bag_solution(vessel, forcing, eq, y, iterations=its, t=s * T)
+        away = jnp.max(jnp.abs(u_alt - z[n:] * u_scale)) > _FOLD_DISTANCE
+        status = jnp.where((bag.status == 1) & alt_ok & away, STATUS_FOLD, bag.status)
+        return s * T, status.astype(jnp.float64)
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
     with warnings.catch_warnings():

@@ -552,3 +552,61 @@ def test_bad_geometry_raises_naming_field(field, value):
         kw["z_web"] = 0.05  # W == A
     with pytest.raises(ValueError, match=field):
         SternBagSeal(**kw)
+
+
+# The shipped HYDROSES bag (hydroses.toml) and the bag's inputs (heave, pitch, p_c, p_s, water height and
+# slope) in a free run at kA 0.05, omega 0.61 rad/s (default Settings) in its second encounter period: at
+# s = 1.3875 and 1.3975 periods and at its stop (s = 1.3996, t = 5.91 s), the bag pressure far below the
+# cushion's, the front span concave; RUN_SHAPES: the scaled bag unknowns the run carried at the first two.
+SHIPPED = dict(HULL, length_aft=12.6145957)
+FOLD_PATH = [
+    (-1.6057434716869183, 0.016217483657396274, 7450.6879270197205, 3946.8325121355506, 0.4696133299315206,
+     0.010931656989525355),
+    (-1.6070116865547477, 0.018589815590564135, 7863.914463980966, 4216.5193031824, 0.4643142710424195,
+     0.007846514036579585),
+    (-1.6073301919013416, 0.01909062159207255, 7957.284555110753, 4249.429599853096, 0.46256362441139176,
+     0.007187071595819345),
+]
+RUN_SHAPES = [
+    [-0.1603383917584899, 0.0380218648404295, -10.343484512734632, 9.601385086077297, 0.04546560086067141,
+     0.0551719628768576, 0.06855987369253495, 0.22158828769962813, 0.0],
+    [-0.15914723014602603, 0.047240580550109136, -10.135960479280198, 9.194030451446093, 0.04575927425667951,
+     0.05831890674121231, 0.07915809726177224, 0.2054559995812948, 0.0],
+]
+
+
+def test_the_bag_has_two_shapes_and_the_run_s_shape_folds():
+    """docs/design.md 3.4.4, Folds: at the same inputs the shape the run followed and the from-scratch shape
+    both solve the bag equations (two shapes, J 0.9 m apart); the run's shape has its junction rising ever
+    faster (0.32 m in the last 0.01 periods) and the smallest singular value of the residual's Jacobian on
+    it falling, and at the run's stop it has no continuation (no warm solve converges, even with 100
+    iterations) while the other shape still exists. The simulator reports that stop as STATUS_FOLD
+    (tests/test_simulate.py::test_a_fold_of_the_bag_s_shape_is_named, slow)."""
+    from jaxses.seals.stern_bag import bag_residual, solve_parameters
+
+    seal = SternBagSeal(**SHIPPED)
+
+    def solve(x, guess=None, iterations=None):
+        return stern_bag_response(seal, *x[:4], x[4], x[5], FULL_BEAM, guess=guess, iterations=iterations)
+
+    def smallest_singular_value(x, u):
+        prm = solve_parameters(seal, *x)
+        return np.linalg.svd(np.asarray(jax.jacfwd(lambda v: bag_residual(v, prm))(u)), compute_uv=False)[-1]
+
+    run = [solve(x, guess=np.asarray(u)) for x, u in zip(FOLD_PATH[:2], RUN_SHAPES)]
+    for r, u in zip(run, RUN_SHAPES):
+        assert bool(r.converged) and float(r.residual) < 1e-12
+        np.testing.assert_allclose(np.asarray(r.solution), u, atol=1e-9)  # the run's shape solves the equations
+    other = solve(FOLD_PATH[1])  # from scratch
+    assert bool(other.converged) and float(other.residual) < 1e-12
+    assert float(run[1].z_J - other.z_J) > 0.8 and abs(float(run[1].volume / other.volume) - 1) > 1e-3
+    rise = [float(r.z_J - r.water_height) for r in run]
+    assert rise[1] - rise[0] > 0.3
+    s_min = [smallest_singular_value(x, r.solution) for x, r in zip(FOLD_PATH[:2], run)]
+    assert s_min[1] < 0.5 * s_min[0]
+    last = run[1]
+    for f in np.linspace(0.25, 1.0, 4):  # on towards the stop, warm-started
+        x = tuple(np.asarray(FOLD_PATH[1]) + f * (np.asarray(FOLD_PATH[2]) - np.asarray(FOLD_PATH[1])))
+        last = solve(x, guess=last.solution, iterations=100)
+    assert not bool(last.converged) and int(last.status) == 1 and float(last.residual) > 1e-7
+    assert bool(solve(FOLD_PATH[2]).converged)

@@ -354,3 +354,24 @@ def test_direct_convolution_equals_state_space():
         b = complex(first_harmonic(direct.t, get(direct.d), w))
         print(name, a, b, abs(b - a) / abs(a))
         assert abs(b - a) < 0.01 * abs(a), (name, a, b)
+
+
+@pytest.mark.slow
+def test_a_fold_of_the_bag_s_shape_is_named():
+    """HYDROSES free at kA 0.05, omega 0.61 rad/s (default Settings) stops in its second encounter period where
+    the bag's shape folds (p_c 8.0 kPa over p_s 4.2 kPa, the front span concave; docs/design.md 3.4.4 and
+    tests/test_seals_stern_bag.py::test_the_bag_has_two_shapes_and_the_run_s_shape_folds): the stop is
+    reported as STATUS_FOLD, in words, not as a failed solve."""
+    from jaxses.linear import equilibrium_forcing
+    from jaxses.seals import STATUS_FOLD
+    from jaxses.simulate import simulate
+    from jaxses.waves import wavenumber
+
+    v = load_vessel("HYDROSES")
+    eq = equilibrium(v)
+    k = float(wavenumber(0.61, float(v.environment.depth), float(v.environment.g)))
+    run = simulate(v, equilibrium_forcing(v, eq, 0.61, 0.05 / k), eq, Settings())
+    assert bool(run.left_bag_model) and int(run.bag_status) == STATUS_FOLD
+    assert 5.5 < float(run.t_stop) < 6.5
+    msgs = describe_failures(run, "HYDROSES")
+    assert any("the bag's shape folded" in m for m in msgs), msgs

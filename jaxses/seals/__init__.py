@@ -15,6 +15,7 @@ from .bow_finger import (
     bow_seal_response as bow_seal_response,
 )
 from .stern_bag import (
+    STATUS_FOLD as STATUS_FOLD,
     STATUS_MESSAGES as STATUS_MESSAGES,
     SternBagResponse as SternBagResponse,
     SternBagSeal as SternBagSeal,

@@ -100,6 +100,7 @@ from .._checks import check_value, is_concrete
 from .bow_finger import body_to_earth
 
 __all__ = [
+    "STATUS_FOLD",
     "STATUS_MESSAGES",
     "SternBagSeal",
     "SternBagResponse",
@@ -132,7 +133,13 @@ STATUS_MESSAGES = (
     "the water contact on the front span lost the aft span's contact",
     "the front span or the web junction went below the water line away from the contact",
     "the front span's water contact reached the web junction while the web is taut",
+    "the bag's shape folded: the membrane shape the run followed has no continuation here, another shape does "
+    "(the bag would snap through to it, driven by the membrane's inertia, which the quasi-static bag model "
+    "neglects)",
 )
+# Index of the fold in STATUS_MESSAGES: given by the simulator at a run's stop (jaxses.simulate), never by
+# stern_bag_response, which sees one state only.
+STATUS_FOLD = len(STATUS_MESSAGES) - 1
 _STEPS = (1.0, 0.5, 0.25, 0.1, 0.03)
 
 
