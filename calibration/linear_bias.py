@@ -6,19 +6,19 @@ matters; paper section 2.4: leakage "cannot be captured by a linear formulation"
 For a data set made by the nonlinear time-domain model (`calibration.make_datasets.DATASETS[NAME]` with
 model "nonlinear"), the first-harmonic rows of each amplitude (or steepness) level are fitted alone with
 jaxses' linear frequency-domain model (`calibration.models.linear_model`; Levenberg-Marquardt, the best of
-the set's documented start values and the screened starts of `calibration.fit`), and each fitted parameter is compared with the truth that made the data:
+the set's documented start values and the screened starts of `calibration.fit`), and each fitted parameter
+is compared with the truth that made the data:
 
     bias_j = (x_fit,j - x_true,j) / se_j,
 
-se_j the Gauss-Newton standard error of that fit (the set's own uncertainties, not scaled by chi^2; a
-parameter the fit drives onto a bound, where the data no longer depend on it, has no finite se and no bias
-in se (`calibration.uncertainty.gauss_newton` flags it not identifiable: se > |x| or no sensitivity); the
-report says so and gives its change in per cent). The
-mean rows (added resistance) are left out: the linear model has no second-order output. With the nonlinear
-model's exact output as data (noise-free, the set's uncertainties kept as weights) bias_j is the linear
-model's error alone; the command line also fits the set as shipped (the same output plus its documented
-noise draw, `calibration.coverage.draw_noise`). chi^2/dof > 1 says the linear model cannot fit the
-nonlinear data within their uncertainties.
+se_j the Gauss-Newton standard error of that fit (the set's own uncertainties, not scaled by chi^2). A
+parameter the fit drives onto a bound, where the data hardly depend on it, is flagged not identifiable by
+`calibration.uncertainty.gauss_newton` (se > |x| or no sensitivity): it gets no bias in se, and the report
+says so and gives its change in per cent. The mean rows (added resistance) are left out: the linear model
+has no second-order output. With the nonlinear model's exact output as data (noise-free, the set's
+uncertainties kept as weights) bias_j is the linear model's error alone; the command line also fits the
+set as shipped (the same output plus its documented noise draw, `calibration.coverage.draw_noise`).
+chi^2/dof > 1 says the linear model cannot fit the nonlinear data within their uncertainties.
 
 A set made by the linear model would give bias 0 to the fit's tolerance (checked on an analytic model in
 tests/test_calibration_linear_bias.py, which also checks the bias of an amplitude-dependent damping against
