@@ -37,7 +37,9 @@ reaching the water, `Run.left_bag_model`); `describe_failures` names the reason
 test_bag_stop_names_the_reason). Where the bag's warm-started solve fails at the stop, the bag is solved once
 more there by continuation from the calm equilibrium's shape: a shape away from the run's is another branch
 of the quasi-static membrane, so the shape the run followed has folded (`STATUS_FOLD`: the bag would snap
-through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4).
+through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4); a failed solve with
+the wet deck at the bag's forward attachment within 1 % of the membrane length of the water is the wet deck
+reaching it (status 4).
 
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start",
 jaxses.linear.linear_state), so the transient is small; `n_transient` periods are discarded and `n_periods`
@@ -123,6 +125,9 @@ class Settings(eqx.Module):
 # differs from the run's last bag unknowns by more than this (scaled units: lengths / (L_f + L_a), tensions
 # / (p_ref (L_f + L_a))) is another branch, not the one the run followed (`simulate`'s at_end).
 _FOLD_DISTANCE = 0.05
+# A run's stop where the bag solve fails with the wet deck at the bag's forward attachment A less than this
+# fraction of the membrane length L_f + L_a above the water is reported as the wet deck reaching the water.
+_WET_DECK_MARGIN = 0.01
 
 
 class Run(eqx.Module):
@@ -325,11 +330,16 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         # (initial_bag_solution at the stop) tells why: if it finds a shape away from the one the run
         # followed, that shape's branch has ended (a fold of the quasi-static membrane: STATUS_FOLD);
         # otherwise the solve itself failed (status 1).
+        # A failed solve with the wet deck at A within _WET_DECK_MARGIN of the water is the wet deck reaching
+        # it (status 4): the bag's contact has run forward onto A there and the solve fails a step early.
         bag = bag_at(s * T, z)
         y = z[:n] * scale
         u_alt, alt_ok = initial_bag_solution(vessel, forcing, eq, y, iterations=its, t=s * T)
         away = jnp.max(jnp.abs(u_alt - z[n:] * u_scale)) > _FOLD_DISTANCE
+        deck = bag.z_A - (bag.water_height + bag.water_slope * (bag.x_A - bag.x_ref))
+        span = vessel.stern_seal.length_front + vessel.stern_seal.length_aft
         status = jnp.where((bag.status == 1) & alt_ok & away, STATUS_FOLD, bag.status)
+        status = jnp.where((bag.status == 1) & (deck < _WET_DECK_MARGIN * span), 4, status)
         return s * T, status.astype(jnp.float64)
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
