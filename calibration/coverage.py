@@ -26,7 +26,7 @@ import warnings
 
 import numpy as np
 
-__all__ = ["draw_noise", "coverage", "main"]
+__all__ = ["draw_noise", "fit_with_errors", "coverage", "main"]
 
 
 def draw_noise(clean, seed, p):
@@ -41,12 +41,15 @@ def draw_noise(clean, seed, p):
     return dataclasses.replace(clean, value=value, phase=phase)
 
 
-def _fit_one(data, vessel, spec, start, model, prepare, max_iter, starts=1):
+def fit_with_errors(data, vessel, params, start, model, prepare, max_iter, starts=1):
+    """(FitResult, Uncertainty): `params` fitted to `data` by Levenberg-Marquardt from `start` ({name: x}),
+    the best of `starts` (`calibration.fit`), and the Gauss-Newton standard errors there (no warnings: the
+    callers judge identifiability from the result). Used by the coverage draws and `calibration.linear_bias`."""
     from .fit import FitOptions, fit
     from .problem import make_problem
     from .uncertainty import gauss_newton
 
-    pr = make_problem(data, vessel, spec.params, model=model, prepare=prepare, initial=start)
+    pr = make_problem(data, vessel, params, model=model, prepare=prepare, initial=start)
     res = fit(pr, FitOptions(optimizer="lm", max_iter=max_iter, starts=starts))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -75,12 +78,12 @@ def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int 
     def deviations(res, unc):
         return np.array([(res.values[n] - truth[n]) / unc.std_error[j] for j, n in enumerate(spec.params)])
 
-    res, unc = _fit_one(draw_noise(clean, spec.seed, p), vessel, spec, start, model, prepare, max_iter, starts)
+    res, unc = fit_with_errors(draw_noise(clean, spec.seed, p), vessel, spec.params, start, model, prepare, max_iter, starts)
     documented = {"seed": spec.seed, "deviation": deviations(res, unc), "chi2": unc.chi2, "dof": unc.dof}
     devs, chi, its, conv = [], [], [], []
     t0 = time.perf_counter()
     for seed in range(first_seed, first_seed + draws):
-        res, unc = _fit_one(draw_noise(clean, seed, p), vessel, spec, start, model, prepare, max_iter, starts)
+        res, unc = fit_with_errors(draw_noise(clean, seed, p), vessel, spec.params, start, model, prepare, max_iter, starts)
         devs.append(deviations(res, unc))
         chi.append(unc.chi2 / unc.dof)
         its.append(res.iterations)

@@ -31,7 +31,6 @@ import argparse
 import dataclasses
 import sys
 import time
-import warnings
 
 import numpy as np
 
@@ -67,12 +66,10 @@ def linear_bias(data, vessel, params, *, truth: dict | None = None, start: dict 
     (default `calibration.models.get_model("linear")`; any ForwardModel linear in the amplitude). Rows of
     mean quantities are dropped; a level left without rows is skipped.
     """
-    from .fit import FitOptions, fit
+    from .coverage import fit_with_errors
     from .models import get_model
     from .parameters import get_parameter
-    from .problem import make_problem
     from .tankdata import QUANTITIES
-    from .uncertainty import gauss_newton
 
     if model is None:
         model, prepare = get_model("linear")
@@ -92,11 +89,7 @@ def linear_bias(data, vessel, params, *, truth: dict | None = None, start: dict 
     out = []
     for lev in np.unique(level[first]):
         sub = data.select(first & (level == lev))
-        problem = make_problem(sub, vessel, list(params), model=model, prepare=prepare, initial=start)
-        res = fit(problem, FitOptions(optimizer="lm", max_iter=max_iter, starts=starts))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            unc = gauss_newton(problem, res.z, warn=False)
+        res, unc = fit_with_errors(sub, vessel, list(params), start, model, prepare, max_iter, starts)
         se = {n: float(unc.std_error[j]) for j, n in enumerate(params)}
         out.append(LevelBias(
             by=by, level=float(lev), values={n: float(res.values[n]) for n in params}, std_error=se,

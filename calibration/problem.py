@@ -195,8 +195,9 @@ def make_problem(data: TankData, vessel, params, *, model: Callable | None = Non
     params: names or 'NAME=LO:HI' strings or ParameterSpecs (calibration.parameters). model: a
     `ForwardModel` or a function model(vessel, omega, A[, settings]) -> Response; or, with prepare given,
     model(vessel, omega, A, settings, prepare(vessel)) where prepare runs once per (experiment, speed)
-    group. Default: jaxses.response with prepare = jaxses.equilibrium (`default_model`). use_phase False fits amplitudes only even where phases
-    were measured. initial: start values {name: x} (default: the vessel's values).
+    group. Default: jaxses.response with prepare = jaxses.equilibrium (`default_model`). use_phase False
+    fits amplitudes only even where phases were measured. initial: start values {name: x} (default: the
+    vessel's values).
     """
     if model is None:
         model, prepare = default_model()

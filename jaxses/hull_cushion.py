@@ -219,8 +219,8 @@ def hull_cushion_states(coupling: HullCushionCoupling, water=None, *, candidates
                         max_fit_error=0.15) -> HullCushionStates:
     """The time-domain coupling (`HullCushionStates`) fitted to `coupling`'s table, with the hulls' part
     taken relative to the vessel's own water model `water` (a `jaxses.cushion_water.CushionWater`: its
-    C_v [m^3/Pa] and seal-line E_v [m/Pa] at the table's frequencies; None: rigid water, zeros). Three fits (pressure, heave,
-    pitch inputs), each with common poles, the pole-pair count the best of `candidates`. A UserWarning
+    C_v [m^3/Pa] and seal-line E_v [m/Pa] at the table's frequencies; None: rigid water, zeros). Three fits
+    (pressure, heave, pitch inputs), each with common poles, the pole-pair count the best of `candidates`. A UserWarning
     names a row whose error exceeds `max_fit_error` (the table is then too rough for a rational fit).
     ValueError if the table has no seal-line elevations."""
     if coupling.seal_elevation is None or coupling.scattered_seal_elevation is None:
@@ -293,9 +293,14 @@ def coupling_outputs(model: HullCushionStates, x, q, p_c, wave, t):
     incident `wave` (jaxses.waves.RegularWave): the air-volume change of the cushion, the hull force and
     moment, and the water elevation at the bow and stern seal lines (`HullCushionStates`)."""
     d, xp, xm = _deviations(model, x, q, p_c)
+    return _outputs(model, d, xp, xm, *_scattered(model, wave, t))
+
+
+def _outputs(model: HullCushionStates, d, xp, xm, VD, ED):
+    """(Delta V_air, force (2,), elevation (2,)) from the deviations d, the states x_p, x_m and the scattered
+    wave's (V_D, E_D) phasors of `_scattered` (`coupling_outputs`)."""
     yp = model.pressure_C @ xp + model.pressure_D * d[2]
     ym = model.motion_C @ xm + model.motion_D @ d[:2]
-    VD, ED = _scattered(model, wave, t)
     return yp[0] + ym[0] - jnp.real(VD), yp[1:3], yp[3:5] + ym[1:3] + jnp.real(ED)
 
 
@@ -321,14 +326,12 @@ def coupling_response(model: HullCushionStates, x, q, p_c, v, wave, t) -> Coupli
     d, xp, xm = _deviations(model, x, q, p_c)
     dxp = model.pressure_A @ xp + model.pressure_B * d[2]
     dxm = model.motion_A @ xm + model.motion_B @ d[:2]
-    yp = model.pressure_C @ xp + model.pressure_D * d[2]
-    ym = model.motion_C @ xm + model.motion_D @ d[:2]
     dyp = model.pressure_C @ dxp
     dym = model.motion_C @ dxm + model.motion_D @ v
     VD, ED = _scattered(model, wave, t)
+    volume, force, elevation = _outputs(model, d, xp, xm, VD, ED)
     iw = 1j * wave.omega_e
-    return CouplingResponse(volume=yp[0] + ym[0] - jnp.real(VD), force=yp[1:3],
-                            elevation=yp[3:5] + ym[1:3] + jnp.real(ED),
+    return CouplingResponse(volume=volume, force=force, elevation=elevation,
                             volume_rate=dyp[0] + dym[0] - jnp.real(iw * VD),
                             elevation_rate=dyp[3:5] + dym[1:3] + jnp.real(iw * ED),
                             state_rate=jnp.concatenate([jnp.zeros(N_REFERENCE), dxp, dxm]))
