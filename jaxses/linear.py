@@ -136,6 +136,25 @@ def equilibrium_forcing(vessel, eq: Equilibrium, omega, amplitude=1.0, *, headin
 FD_STEP = 1e-6
 """Relative step of the central differences of `linear_state(..., difference_scale=...)` [-]."""
 
+DIFFERENCE_CHUNK = 128
+"""Most right-hand sides the central differences evaluate in one vmap [-]: their 2 n + 4 states go in equal
+vmapped chunks of at most this many, one after another (`_map_states`), so the bag's batched 9 x 9
+factorisations stay below the 2e5 FLOP (128 x 729 = 93 312) at which jaxlib's CPU LAPACK kernels split a
+batch over XLA's thread pool and can deadlock (jaxses.sweep, module docstring). HYDROSES has n = 311 states:
+626 at once gave such calls in every run. tests/test_sweep.py::test_a_run_s_graph_gives_lapack_no_batch_it_splits."""
+
+
+def _map_states(f, xs):
+    """f over the leading axis of the pytree xs in ceil(m / DIFFERENCE_CHUNK) equal vmapped chunks (the last
+    row repeated to fill the last; those results dropped): the values of jax.vmap(f)(xs)."""
+    m = jax.tree.leaves(xs)[0].shape[0]
+    chunks = -(-m // DIFFERENCE_CHUNK)
+    size = -(-m // chunks)
+    pad = chunks * size - m
+    padded = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), xs)
+    out = jax.lax.map(lambda x: f(*x), padded, batch_size=size)
+    return jax.tree.map(lambda y: y[:m], out)
+
 
 def linearised_layout(vessel, forcing, eq: Equilibrium, *, radiation="state_space"):
     """(vessel, layout) as the linear model linearises them for `radiation` ("exact": without the hull
@@ -155,7 +174,7 @@ def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
     forcing's mode, hold, speed and bag guess enter. `radiation` as in `linear_state` ("exact" drops the
     state-space memory states). difference_scale None: forward mode (exact); an array of the linearised
     state's typical sizes (`linearised_layout`): central differences with steps FD_STEP * difference_scale
-    in one vmap of the right-hand side, as `linear_state` takes them (a far smaller graph: no second
+    in vmapped chunks of the right-hand side (`DIFFERENCE_CHUNK`), as `linear_state` takes them (a far smaller graph: no second
     derivatives through the bag solve)."""
     vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
     f = lambda y: rhs(0.0, y, (vessel, layout, calm_forcing(forcing)))  # noqa: E731
@@ -163,7 +182,7 @@ def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
         return jax.jacfwd(f)(y0)
     n = y0.shape[0]
     h = FD_STEP * jnp.asarray(difference_scale)
-    out = jax.vmap(f)(jnp.concatenate([y0 + jnp.diag(h), y0 - jnp.diag(h)]))
+    out = _map_states(f, (jnp.concatenate([y0 + jnp.diag(h), y0 - jnp.diag(h)]),))
     return ((out[:n] - out[n:]) / (2.0 * h[:, None])).T
 
 
@@ -191,8 +210,8 @@ def linear_system(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
         J = calm_jacobian(vessel, forcing, eq, radiation=radiation) if jacobian is None else jacobian
         F_hat = complex_amplitude(lambda t: jax.jacfwd(lambda e: f_of(y0, e, t))(0.0), w)
     else:
-        # one vmap of the right-hand side over the 2 n states y0 +- h_i e_i in calm water (J, unless given)
-        # and over amplitudes +-FD_STEP at t = 0 and pi/(2 w) (F_hat)
+        # the right-hand side over the 2 n states y0 +- h_i e_i in calm water (J, unless given) and over
+        # amplitudes +-FD_STEP at t = 0 and pi/(2 w) (F_hat), in vmapped chunks (DIFFERENCE_CHUNK)
         n = y0.shape[0]
         h = FD_STEP * jnp.asarray(difference_scale)
         m = 0 if jacobian is not None else 2 * n
@@ -200,7 +219,7 @@ def linear_system(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
         ys = jnp.concatenate([ys, jnp.tile(y0, (4, 1))])
         eps = jnp.concatenate([jnp.zeros(m), FD_STEP * jnp.array([1.0, -1.0, 1.0, -1.0])])
         ts = jnp.concatenate([jnp.zeros(m + 2), jnp.full(2, jnp.pi / (2.0 * w))])
-        out = jax.vmap(f_of)(ys, eps, ts)
+        out = _map_states(f_of, (ys, eps, ts))
         J = ((out[:n] - out[n:m]) / (2.0 * h[:, None])).T if jacobian is None else jacobian
         d = (out[m::2] - out[m + 1::2]) / (2.0 * FD_STEP)
         F_hat = d[0] - 1j * d[1]

@@ -17,6 +17,21 @@ call per level, `linear_raos` gives the linear model's RAOs (jaxses.linear). Uni
 heave [m], pitch [rad], pressures [Pa], forces [N], moments [N m]. Checked by tests/test_simulate.py
 (small-amplitude agreement with the linear model, vmapped sweep equal to a loop, gradients against finite
 differences) and tests/test_sweep.py (the forcing of the nonlinear runs).
+
+Runs on a CPU go one at a time (`map_runs`, the policy of every batch of runs: sweeps, the linear RAOs and
+calibration's conditions), for two reasons. Speed: a vmapped adaptive solve advances every run until the
+slowest ends, and on a CPU vectorising gains almost nothing (benchmarks/README.md, history). And a
+deadlock: jaxlib's CPU LAPACK kernels (jaxlib/cpu/lapack_kernels.cc, ParallelBatchMap, jaxlib 0.10.2)
+split a batched factorisation or triangular solve whose batch x cost reaches 2e5 FLOP over XLA's intra-op
+thread pool and then block the pool thread that called them until the pieces are done; two such calls
+running at once on a pool of two threads (two cores) each wait for pieces queued behind the other, and
+the process hangs at 0 % CPU for ever. A calibration of 14 DUTSES conditions vmapped had two: the warm
+starts' 14 complex 58 x 58 factorisations and the bag's 14 x 120 9 x 9 ones in the linearisation
+(gdb: both pool threads in ParallelBatchMap's wait). Mapped one at a time, what is left batched is the
+linearisation's bag matrices, 2 n + 4 of them, which go in chunks of at most 128 (jaxses.linear.
+DIFFERENCE_CHUNK, 93 000 FLOP; HYDROSES's 626 at once were split), and jaxlib runs those inline.
+tests/test_sweep.py::test_runs_on_a_cpu_give_lapack_no_batch_it_splits and
+test_a_run_s_graph_gives_lapack_no_batch_it_splits check the graphs.
 """
 
 from __future__ import annotations
@@ -143,6 +158,19 @@ def response(vessel, omega, amplitude, settings: Settings | None = None, eq: Equ
     return analyse(run, forcing, eq, calm, settings)
 
 
+def map_runs(f, xs, batch_size="auto"):
+    """f mapped over the leading axis of the pytree xs (runs or conditions), sharing a device as
+    batch_size (static) says: "all" every run vmapped at once; an int B in vmapped batches of B, one batch
+    after another (jax.lax.map); None one run after another (jax.lax.map); "auto" (default): "all" on an
+    accelerator, None on a CPU (module docstring: speed, and a jaxlib deadlock of batched LAPACK calls).
+    Checked by tests/test_sweep.py::test_runs_on_a_cpu_give_lapack_no_batch_it_splits."""
+    if batch_size == "auto":
+        batch_size = None if jax.default_backend() == "cpu" else "all"
+    if batch_size == "all":
+        return jax.vmap(f)(xs)
+    return jax.lax.map(f, xs, batch_size=batch_size)
+
+
 def response_grid(vessel, omega, amplitude, settings: Settings, heading="head", batch_size="auto") -> Response:
     """Responses on flat arrays omega (n,), amplitude (n,): one jit-compiled call over all runs.
 
@@ -150,18 +178,17 @@ def response_grid(vessel, omega, amplitude, settings: Settings, heading="head", 
     * "all": every run vmapped at once (one batched adaptive solve);
     * an int B: batches of B runs vmapped, one batch after another (jax.lax.map);
     * None: one run after another;
-    * "auto" (default): "all" on an accelerator, None on a CPU.
+    * "auto" (default): "all" on an accelerator, None on a CPU (`map_runs`).
     A vmapped adaptive solve advances every run of its batch until the slowest one ends, so a batch
     costs max(steps) x B right-hand sides. On a CPU the batch gains almost nothing from vectorising
-    (benchmarks/README.md, history), so there the runs go one at a time, sorted by frequency.
+    (benchmarks/README.md, history), and batched LAPACK calls can deadlock there (module docstring), so
+    the runs go one at a time, sorted by frequency.
     With several devices (several GPUs, or CPU cores exposed as devices by setting
     XLA_FLAGS=--xla_force_host_platform_device_count=N before JAX starts) the runs are dealt out over
     the devices in order of frequency (shard_map), so each device gets a similar mix of short and long
     runs. The result of a run does not depend on the batching beyond
     floating-point rounding, which can change an adaptive solve's step sequence: the RAOs then differ at
     the level of the integration tolerance (1e-4 relative at rtol 1e-5)."""
-    if batch_size == "auto":
-        batch_size = None if jax.default_backend() == "cpu" else "all"
     return _response_grid(vessel, omega, amplitude, settings, heading, batch_size, jax.device_count())
 
 
@@ -170,10 +197,7 @@ def _response_grid(vessel, omega, amplitude, settings, heading, batch_size, n_de
     eq = equilibrium(vessel)
 
     def runs(w, a):
-        one = lambda wa: response(vessel, wa[0], wa[1], settings, eq, heading)  # noqa: E731
-        if batch_size == "all":
-            return jax.vmap(one)((w, a))
-        return jax.lax.map(one, (w, a), batch_size=batch_size)
+        return map_runs(lambda wa: response(vessel, wa[0], wa[1], settings, eq, heading), (w, a), batch_size)
 
     n = omega.shape[0]
     order = jnp.argsort(omega)
@@ -343,7 +367,8 @@ def to_dataset(vessel, resp: Response, by, levels, omega, heading="head", on_fai
 
 
 def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Dataset:
-    """RAOs of the linear frequency-domain model (jaxses.linear) for each omega (one vmapped jit call)."""
+    """RAOs of the linear frequency-domain model (jaxses.linear) for each omega (one jit call over the
+    frequencies, `map_runs`)."""
     from .linear import calm_jacobian, linear_diagnostics
 
     wave_response_mode(vessel)  # a forced experiment is refused before anything is compiled
@@ -365,7 +390,7 @@ def linear_raos(vessel, omega, *, heading="head", radiation="exact") -> xr.Datas
             y_hat, d = linear_diagnostics(vessel, forcing, eq, radiation=radiation, jacobian=jac)
             return d, forcing.omega_e
 
-        return jax.vmap(one)(omegas)
+        return map_runs(one, omegas)
 
     d, we = jax.device_get(sweep(jnp.asarray(omega)))
     rho_g = float(env.rho_water * env.g)
