@@ -101,6 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "others, a fit in itself with the jaxses models)")
     p.add_argument("--profile-level", type=float, default=_PROFILE_DEFAULTS["level"],
                    help="profile interval level (default %(default)s)")
+    p.add_argument("--leave-out-stopped", action=argparse.BooleanOptionalAction,
+                   default=CLI_FIT_OPTIONS.leave_out_stopped,
+                   help="leave out of the loss the test conditions whose simulations stop where the fit is (p_c "
+                        "below ambient, the wet deck, a seal solve), take them back where they run again, and "
+                        "name those left out at the end, with each simulation's reason, in the report and its "
+                        "warnings (default); --no-leave-out-stopped: such a condition ends the fit with an error "
+                        "that names it")
     p.add_argument("--amplitude-only", action="store_true", help="ignore measured phases (fit amplitudes only)")
     p.add_argument("--scale-by-chi2", action="store_true",
                    help="scale the covariance by the reduced chi^2 (default: trust the stated uncertainties)")
@@ -123,15 +130,34 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def describe_nonfinite(problem, data, error) -> str:
-    """The error of a fit that stopped on a non-finite loss, with the test conditions whose predictions are
-    not finite at the point where the first start stopped, and, for the nonlinear model, why each of their
-    simulations stopped in words (jaxses.raos with the vessel at that point: one more compile). Checked by
-    tests/test_calibration_cli.py::test_cli_names_the_conditions_of_a_nonfinite_loss."""
+def describe_conditions(problem, conds, z) -> list[str]:
+    """One line per test condition of `conds` (`calibration.problem.conditions_of`), and, for the nonlinear
+    model, why its simulation stops at the unconstrained point z, in words (jaxses.raos with the vessel at
+    that point: one more compile)."""
     import jax.numpy as jnp
 
     import jaxses
 
+    vessel = problem.vessel_at(jnp.asarray(z))
+    lines = []
+    for c in conds:
+        by = "amplitude" if "amplitude" in c else "steepness"
+        where = f"{c['experiment']}, omega = {c['omega']:g} rad/s, {by} = {c[by]:g} ({c['rows']} rows)"
+        if problem.settings is not None and c["experiment"] == vessel.experiment:
+            try:
+                ds = jaxses.raos(vessel, [c["omega"]], settings=problem.settings, on_failure="mask",
+                                 **{by: [c[by]]})
+                where += ": " + str(ds["status"].values.ravel()[0])
+            except (ValueError, RuntimeError) as e:  # the description must not hide the fit's own result
+                where += f" (its simulation could not be rerun to say why: {e})"
+        lines.append(where)
+    return lines
+
+
+def describe_nonfinite(problem, data, error) -> str:
+    """The error of a fit that stopped on a non-finite loss, with the test conditions whose predictions are
+    not finite at the point where the first start stopped and why (`describe_conditions`). Checked by
+    tests/test_calibration_cli.py::test_cli_names_the_conditions_of_a_nonfinite_loss."""
     from .problem import nonfinite_conditions
 
     z = error.starts[0].z
@@ -140,19 +166,23 @@ def describe_nonfinite(problem, data, error) -> str:
         return f"{error}; every prediction is finite there (the gradient is not)"
     values = ", ".join(f"{n} = {v:.6g}" for n, v in problem.physical(z).items())
     lines = [f"{error}.", f"At {values}, the model gives no finite prediction for these test conditions:"]
-    vessel = problem.vessel_at(jnp.asarray(z))
-    for c in conds:
-        by = "amplitude" if "amplitude" in c else "steepness"
-        where = f"  {c['experiment']}, omega = {c['omega']:g} rad/s, {by} = {c[by]:g} ({c['rows']} rows)"
-        if problem.settings is not None and c["experiment"] == vessel.experiment:
-            try:
-                ds = jaxses.raos(vessel, [c["omega"]], settings=problem.settings, on_failure="mask",
-                                 **{by: [c[by]]})
-                where += ": " + str(ds["status"].values.ravel()[0])
-            except (ValueError, RuntimeError) as e:  # the description must not hide the fit's own error
-                where += f" (its simulation could not be rerun to say why: {e})"
-        lines.append(where)
-    lines.append("Start the fit where these conditions run (--initial NAME=VALUE), or leave their rows out.")
+    lines += [f"  {line}" for line in describe_conditions(problem, conds, z)]
+    lines.append("Start the fit where these conditions run (--initial NAME=VALUE), or leave their rows out "
+                 "(--leave-out-stopped).")
+    return "\n".join(lines)
+
+
+def left_out_message(problem, data, result) -> str:
+    """The warning for the test conditions a fit left out (`calibration.fit`, Conditions that stop): which,
+    and why each stops at the fitted point (`describe_conditions`). Checked by
+    tests/test_calibration_cli.py::test_cli_leaves_out_stopped_conditions_and_names_them."""
+    from .problem import conditions_of
+
+    conds = conditions_of(data, result.left_out)
+    lines = [f"{len(conds)} test condition{'s' if len(conds) != 1 else ''} ({len(result.left_out)} rows) left "
+             "out of the fit: the model gives no finite prediction there at the fitted values, so the fit is "
+             "of the other rows only:"]
+    lines += [f"    {line}" for line in describe_conditions(problem, conds, result.z)]
     return "\n".join(lines)
 
 
@@ -243,8 +273,9 @@ def main(argv: list[str] | None = None) -> int:
         options = FitOptions(optimizer=args.optimizer, max_iter=args.max_iter, gtol=args.gtol, ftol=args.ftol,
                              xtol=args.xtol,
                              learning_rate=args.learning_rate, starts=args.starts, spread=args.spread,
-                             screen_per_start=args.screen_per_start, seed=args.seed, checkpoint=ck, checkpoint_every=args.checkpoint_every,
-                             resume=args.resume)
+                             screen_per_start=args.screen_per_start, seed=args.seed,
+                             leave_out_stopped=args.leave_out_stopped, checkpoint=ck,
+                             checkpoint_every=args.checkpoint_every, resume=args.resume)
     except (TankDataError, KeyError, ValueError, FileNotFoundError, ImportError, AttributeError) as e:
         return fail(str(e).strip("'\""))
 
@@ -283,12 +314,17 @@ def main(argv: list[str] | None = None) -> int:
     if bar is not None:
         bar.close()
 
+    problem = result.problem(problem)  # the rows the fit ends on
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonIdentifiableWarning)
         unc = gauss_newton(problem, result.z, scale_by_chi2=args.scale_by_chi2)
         competing_minima(problem, result, unc)
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
+    if result.left_out:
+        msg = left_out_message(problem, data, result)
+        unc.messages.append(msg)
+        print(f"warning: {msg}", file=sys.stderr)
     profiles = []
     for pname in args.profile:
         if not args.quiet:

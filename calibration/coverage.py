@@ -53,7 +53,7 @@ def fit_with_errors(data, vessel, params, start, model, prepare, max_iter, start
     res = fit(pr, FitOptions(optimizer="lm", max_iter=max_iter, starts=starts))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        unc = gauss_newton(pr, res.z, warn=False)
+        unc = gauss_newton(res.problem(pr), res.z, warn=False)
     return res, unc
 
 

@@ -53,9 +53,24 @@ and a converged start ends within SAME_MINIMUM_RTOL = 1e-6 of its loss (relative
 chi^2 difference of 2e-6 L, far below what moves a parameter by a visible fraction of its standard error),
 the converged one is taken instead -- the same minimum, reached (`best_start`).
 
+Conditions that stop (`leave_out_stopped`, default True): where the loss at a start is not finite because
+some test conditions' predictions are not (a nonlinear run stopped outside the model's range: p_c below
+ambient, the wet deck on the water, a failed seal solve), the rows of those conditions are left out of the
+loss (`Problem.active`; nothing is recompiled) and the start begins again from the same point on the rest.
+When it has converged, the left-out conditions are simulated at its point; those that now run are taken back
+and the start goes on from there (the Levenberg-Marquardt state begun afresh), until none comes back. An
+accepted LM point always has every row in the loss finite (a trial point where one is not is a rejected
+step), so the rows in the loss only grow after the first evaluation and the stages end. The conditions
+still left out at the end are the StartResult's `left_out` (data rows) and are named by the caller
+(`jaxses calibrate`: in its report and its warnings, with each simulation's reason); `notes` says what
+happened when. Among the starts, the best is taken from those that leave out the fewest rows (their
+losses are over the same rows). With leave_out_stopped False a non-finite loss ends the start, and a fit
+whose every start ended so raises NonFiniteLoss. Rows the given Problem already leaves out stay out.
+Checked by tests/test_calibration_fit.py::test_stopped_conditions_are_left_out_and_taken_back.
+
 Checkpoints (`checkpoint=path`): every `checkpoint_every` iterations, at the end of every start and on
 KeyboardInterrupt, the whole fit state (current start, iterate, optimiser state leaves, stopping counters,
-history, finished starts) is written through jaxses._files.atomic_file (temporary file in the same folder,
+history, the rows in the loss, finished starts) is written through jaxses._files.atomic_file (temporary file in the same folder,
 fsync, os.replace), so a checkpoint file is always complete. `resume=True` loads it (after checking it belongs to the same problem
 and options) and continues; because every step is the same compiled function of the same float64 state, the
 resumed fit is bit-for-bit the uninterrupted one.
@@ -79,14 +94,14 @@ from scipy.stats import qmc
 
 from jaxses._files import atomic_file
 
-from .problem import Problem, evaluate, loss, loss_and_grad
+from .problem import Problem, evaluate, loss, loss_and_grad, predict
 
 __all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch", "NonFiniteLoss"]
 
 OPTIMIZERS = ("lbfgs", "adam", "lm")
 SAME_MINIMUM_RTOL = 1e-6
 LM_MAX_REJECTIONS = 12
-CHECKPOINT_VERSION = 3
+CHECKPOINT_VERSION = 4
 
 
 class NonFiniteLoss(RuntimeError):
@@ -121,6 +136,7 @@ class FitOptions:
     screen_per_start: int = 8
     seed: int = 0
     lm_tau: float = 1e-6
+    leave_out_stopped: bool = True
     checkpoint: str | None = None
     checkpoint_every: int = 10
     resume: bool = False
@@ -152,7 +168,9 @@ class FitOptions:
 @dataclasses.dataclass
 class StartResult:
     """One start: initial and final z, final loss and gradient norm, iterations, stop reason, history
-    (loss and ||grad||_inf per iteration, iterate k = 0 first)."""
+    (loss and ||grad||_inf per iteration, iterate k = 0 first), left_out (the data rows, indices into the
+    problem's TankData, that the fit left out of the loss because their conditions' predictions were not
+    finite, module docstring) and notes (when conditions were left out or taken back, in words)."""
 
     z_initial: np.ndarray
     z: np.ndarray
@@ -163,6 +181,8 @@ class StartResult:
     reason: str
     loss_history: list
     grad_history: list
+    left_out: list = dataclasses.field(default_factory=list)
+    notes: list = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -187,6 +207,16 @@ class FitResult:
     @property
     def iterations(self):
         return self.best.iterations
+
+    @property
+    def left_out(self) -> list:
+        """The best start's left-out data rows (StartResult.left_out)."""
+        return self.best.left_out
+
+    def problem(self, problem: Problem) -> Problem:
+        """`problem` with the rows the best start left out taken out of the loss: the problem whose optimum
+        this result is (for the uncertainty, the report and the plots)."""
+        return problem.without_rows(self.left_out) if self.left_out else problem
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -333,7 +363,7 @@ def _problem_fingerprint(problem: Problem, options: FitOptions) -> str:
     h.update(json.dumps({"names": problem.names, "specs": [dataclasses.astuple(s) for s in problem.specs],
                          "options": options.fingerprint(), "version": CHECKPOINT_VERSION},
                         sort_keys=True, default=str).encode())
-    for a in (problem.measured_re, problem.measured_im, problem.sigma, problem.mode, problem.z0):
+    for a in (problem.measured_re, problem.measured_im, problem.sigma, problem.mode, problem.z0, problem.active):
         h.update(np.ascontiguousarray(np.asarray(a)).tobytes())
     for g in problem.groups:
         h.update(np.asarray(g.omega).tobytes() + np.asarray(g.amplitude).tobytes()
@@ -356,10 +386,11 @@ def _start_from_json(d) -> StartResult:
     return StartResult(**d)
 
 
-def _save_checkpoint(path, fingerprint, start, iteration, z, state, counters, history, finished, fresh):
+def _save_checkpoint(path, fingerprint, start, iteration, z, state, counters, history, finished, fresh, active,
+                     notes):
     leaves = jax.tree_util.tree_leaves(state)
     meta = {"version": CHECKPOINT_VERSION, "fingerprint": fingerprint, "start": start, "iteration": iteration,
-            "fresh": bool(fresh),
+            "fresh": bool(fresh), "active": [bool(a) for a in active], "notes": list(notes),
             "counters": counters, "history": history, "finished": [_start_to_json(s) for s in finished]}
     arrays = {f"state_{i}": np.asarray(leaf) for i, leaf in enumerate(leaves)}
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
@@ -425,10 +456,37 @@ def start_points(problem: Problem, options: FitOptions) -> tuple[np.ndarray, np.
     return np.stack(pts), np.zeros(0)
 
 
+def _stopped_rows(options: FitOptions, z, problem: Problem) -> np.ndarray:
+    """bool [n], in the problem's row order: the rows of every model condition with a prediction that is not
+    finite at z (through the optimiser's compiled function for LM, the predictions' own otherwise)."""
+    p = predict(problem, z, reuse_fit_graph=options.optimizer == "lm")[np.asarray(problem.order)]
+    cond = problem.condition_index()
+    return np.isin(cond, np.unique(cond[~np.isfinite(p)]))
+
+
+def _count(problem: Problem, rows) -> str:
+    """'N conditions (M rows: experiment omega = w rad/s, A = a m; ...)' for a bool row mask (problem order;
+    the amplitude only where the model runs at each row's own)."""
+    ids = np.unique(problem.condition_index()[rows])
+    names, offset = [], 0
+    for g in problem.groups:
+        w, a = np.asarray(g.omega), np.asarray(g.amplitude)
+        for c in range(w.shape[0]):
+            if offset + c in ids:
+                names.append(f"{g.experiment} omega = {w[c]:g} rad/s" +
+                             ("" if g.linear_in_amplitude else f", A = {a[c]:g} m"))
+        offset += w.shape[0]
+    n, m = ids.size, int(np.sum(rows))
+    return f"{n} condition{'s' if n != 1 else ''} ({m} row{'s' if m != 1 else ''}: {'; '.join(names)})"
+
+
 def best_start(starts: list) -> StartResult:
-    """The result of a multi-start fit among StartResults with finite losses: the lowest final loss, or, where
-    that start did not converge, the lowest converged start within SAME_MINIMUM_RTOL * max(L, 1) of it (module
-    docstring, Starts). Checked by tests/test_calibration_fit.py::test_best_start_prefers_a_converged_start_at_the_same_minimum."""
+    """The result of a multi-start fit among StartResults with finite losses: of those that leave out the
+    fewest rows (module docstring, Conditions that stop), the lowest final loss, or, where that start did not
+    converge, the lowest converged start within SAME_MINIMUM_RTOL * max(L, 1) of it (module docstring,
+    Starts). Checked by tests/test_calibration_fit.py::test_best_start_prefers_a_converged_start_at_the_same_minimum."""
+    fewest = min(len(s.left_out) for s in starts)
+    starts = [s for s in starts if len(s.left_out) == fewest]
     best = min(starts, key=lambda s: s.loss)
     if best.converged:
         return best
@@ -446,18 +504,24 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
     zs, screen_losses = start_points(problem, options)
     ck = options.checkpoint
     fp = _problem_fingerprint(problem, options) if ck else ""
+    given = np.asarray(problem.active, dtype=bool)  # rows the caller put in the loss
     finished: list[StartResult] = []
+
+    def fresh_snap(start):
+        return {"start": start, "it": 0, "z": None, "state": None, "counters": {"small": 0, "prev": None},
+                "history": {"loss": [], "grad": []}, "active": given.copy(), "notes": []}
+
     # `snap` is the consistent state between iterations: (start, iteration, z, optimiser state, counters,
-    # history); z None means "begin this start afresh".
-    snap = {"start": 0, "it": 0, "z": None, "state": None, "counters": {"small": 0, "prev": None},
-            "history": {"loss": [], "grad": []}}
+    # history, rows in the loss, notes); z None means "begin this start afresh".
+    snap = fresh_snap(0)
     if ck and options.resume and os.path.exists(ck):
         template = _init_state(options, jnp.asarray(zs[0]), problem)
         meta, z_ck, state = _load_checkpoint(ck, fp, template)
         finished = meta["finished"]
         snap = {"start": meta["start"], "it": meta["iteration"], "z": None if meta["fresh"] else jnp.asarray(z_ck),
                 "state": None if meta["fresh"] else state, "counters": meta["counters"],
-                "history": meta["history"]}
+                "history": meta["history"], "active": np.asarray(meta["active"], dtype=bool),
+                "notes": meta["notes"]}
 
     def save():
         if ck:
@@ -465,27 +529,41 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
             z_ = jnp.asarray(zs[min(snap["start"], options.starts - 1)]) if fresh else snap["z"]
             st = _init_state(options, z_, problem) if fresh else snap["state"]
             _save_checkpoint(ck, fp, snap["start"], snap["it"], z_, st, snap["counters"], snap["history"],
-                             finished, fresh)
+                             finished, fresh, snap["active"], snap["notes"])
+
+    def restart(it, z, active, history, notes):
+        """The same start begun again at z (a fresh optimiser state) on the rows `active`."""
+        pr = problem.with_active(active)
+        return dict(snap, it=it + 1, z=jnp.asarray(z), state=_init_state(options, jnp.asarray(z), pr),
+                    counters={"small": 0, "prev": None}, history=history, active=active, notes=notes)
 
     try:
         while snap["start"] < options.starts:
             start = snap["start"]
             if snap["z"] is None:
                 z0 = jnp.asarray(zs[start])
-                snap = dict(snap, it=0, z=z0, state=_init_state(options, z0, problem), counters={"small": 0, "prev": None},
-                            history={"loss": [], "grad": []})
+                snap = dict(fresh_snap(start), z=z0, state=_init_state(options, z0, problem))
             reason, converged = f"reached max_iter = {options.max_iter}", False
             while True:
                 it, z, state = snap["it"], snap["z"], snap["state"]
+                active, notes = snap["active"], list(snap["notes"])
+                pr = problem.with_active(active) if not np.array_equal(active, given) else problem
                 counters = dict(snap["counters"])
                 history = {k: list(v) for k, v in snap["history"].items()}
-                z_new, state_new, value, grad = _step(options, z, state, problem)
+                z_new, state_new, value, grad = _step(options, z, state, pr)
                 z_rep = _current(options, z, state_new)
                 value, gnorm = float(value), float(jnp.max(jnp.abs(grad)))
                 history["loss"].append(value)
                 history["grad"].append(gnorm)
                 if not np.isfinite(value) or not np.isfinite(gnorm):
                     reason = f"loss or gradient is not finite at iteration {it}: check the bounds and the data"
+                    if options.leave_out_stopped and it < options.max_iter:
+                        stopped = _stopped_rows(options, z, pr) & active
+                        if stopped.any() and (active & ~stopped).any():
+                            notes.append(f"iteration {it}: {_count(pr, stopped)} left out, their predictions "
+                                         "not finite here; the start begun again on the other rows")
+                            snap = restart(it, z, active & ~stopped, history, notes)
+                            continue
                     break
                 if gnorm <= options.gtol:
                     reason, converged = f"gradient norm {gnorm:.3g} <= gtol {options.gtol:g}", True
@@ -537,12 +615,25 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                               "z": np.asarray(z_new)})
                 if ck and (it + 1) % options.checkpoint_every == 0:
                     save()
+            left = given & ~active
+            if converged and left.any() and it < options.max_iter:
+                # converged without some conditions: those that run at this point are taken back
+                back = left & ~_stopped_rows(options, z_rep, pr)
+                if back.any():
+                    notes.append(f"iteration {it}: converged without {_count(pr, left)}; {_count(pr, back)} "
+                                 "run here and were taken back, the start going on from this point")
+                    snap = restart(it, z_rep, active | back, history, notes)
+                    continue
+            if left.any():
+                notes.append(f"{_count(pr, left)} left out at the end: their predictions are not finite at the "
+                             "start's final point")
             finished.append(StartResult(z_initial=np.asarray(zs[start]), z=np.asarray(z_rep, dtype=float),
                                         loss=value, grad_norm=gnorm, iterations=it, converged=converged,
                                         reason=reason, loss_history=history["loss"],
-                                        grad_history=history["grad"]))
-            snap = {"start": start + 1, "it": 0, "z": None, "state": None, "counters": {"small": 0, "prev": None},
-                    "history": {"loss": [], "grad": []}}
+                                        grad_history=history["grad"],
+                                        left_out=sorted(int(i) for i in np.asarray(problem.order)[left]),
+                                        notes=notes))
+            snap = fresh_snap(start + 1)
             save()
     except KeyboardInterrupt:
         save()

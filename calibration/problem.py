@@ -12,8 +12,10 @@ in `calibration.tankdata.QUANTITIES`, plus the wave number k [rad/m].
 What a model declares about itself it declares as a `ForwardModel` (a callable record: the response function
 and two flags); a plain function is a model with both flags off.
 
-Rows are grouped by (experiment, speed); within a group the model is vmapped over the distinct (omega, A)
-conditions, each response is computed once and every row picks its quantity from it. A model whose
+Rows are grouped by (experiment, speed); within a group the model is mapped over the distinct (omega, A)
+conditions (`jaxses.sweep.map_runs`: vmapped on an accelerator, one after another on a CPU, where vmapped
+simulations gain nothing and their batched LAPACK calls can deadlock), each response is computed once and
+every row picks its quantity from it. A model whose
 output is linear in the amplitude (`ForwardModel.linear_in_amplitude`, as the linear frequency-domain
 model `calibration.models.LINEAR_MODEL`) is evaluated once per distinct omega at A = 1
 and scaled by each row's A: a test matrix of n levels then costs one model evaluation per frequency. For row i with
@@ -26,6 +28,12 @@ e.g. heave_rao = heave / A), the residual pair is
 
 and the loss is L(z) = 1/2 sum r^2 = chi^2 / 2 with x = x(z) the transformed parameters
 (`calibration.parameters`). `loss_and_grad` is ONE jit-compiled function of z over the whole data set.
+
+Rows left out: `Problem.active` marks the rows in the loss (all, from `make_problem`); a left-out row's
+residual pair is zero whatever the model gives there (NaN included, and so its Jacobian rows), and it is
+not counted in `Problem.n_residuals`. The mask is an array of fixed shape, so leaving rows out or taking
+them back (`Problem.without_rows`, `Problem.with_active`; what `calibration.fit` does with a test condition
+whose simulation stops) compiles nothing new. `conditions_of` names the test conditions of data rows.
 
 Derivatives through the nonlinear simulation are taken in forward mode: the simulator's default model
 (`default_model`, `ForwardModel.forward_mode`) runs with `Settings.adjoint = diffrax.ForwardMode()`
@@ -52,6 +60,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxses
+from jaxses.sweep import map_runs
 from jaxses.waves import wavenumber
 
 from .parameters import ParameterSpec, get_parameter, make_specs, set_parameters, to_physical, to_unconstrained
@@ -59,7 +68,7 @@ from .tankdata import QUANTITIES, TankData
 
 __all__ = ["Problem", "make_problem", "residuals", "loss", "loss_and_grad", "residual_jacobian", "predict",
            "frequency_range", "default_model", "group_vessel", "forward_mode", "nonfinite_conditions",
-           "ForwardModel"]
+           "conditions_of", "ForwardModel"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,7 +96,7 @@ def _simulated_response(vessel, omega, amplitude, settings, eq):
 def default_model():
     """(model, prepare) for the jaxses simulator: model(vessel, omega, A, settings, eq) = jaxses.response with
     the calm-water equilibrium eq = prepare(vessel) = jaxses.equilibrium(vessel) solved ONCE per group (outside
-    the vmap over conditions) instead of once per condition; a `ForwardModel` in forward mode."""
+    the map over conditions) instead of once per condition; a `ForwardModel` in forward mode."""
     return ForwardModel(_simulated_response, forward_mode=True), jaxses.equilibrium
 
 
@@ -145,7 +154,8 @@ class _Group(eqx.Module):
 class Problem(eqx.Module):
     """Everything the loss needs, as a pytree: base vessel, parameter specs (static), model (static),
     groups, and per row (in the order of `rows`, a permutation of the data rows): measured real and
-    imaginary parts, sigma, mode (0 complex, 1 amplitude only, 2 mean)."""
+    imaginary parts, sigma, mode (0 complex, 1 amplitude only, 2 mean) and active (the row is in the loss;
+    module docstring, Rows left out)."""
 
     vessel: Any
     groups: tuple
@@ -155,6 +165,7 @@ class Problem(eqx.Module):
     mode: jax.Array
     order: jax.Array  # order[j] = data row of the j-th residual pair
     z0: jax.Array
+    active: jax.Array  # bool [n]: the j-th residual pair is in the loss
     specs: tuple = eqx.field(static=True)
     model: Callable = eqx.field(static=True)
     prepare: Callable | None = eqx.field(static=True, default=None)
@@ -170,8 +181,36 @@ class Problem(eqx.Module):
 
     @property
     def n_residuals(self):
-        """Number of informative real residual components: 2 per row with a phase, 1 per other row."""
-        return int(np.sum(np.where(np.asarray(self.mode) == 0, 2, 1)))
+        """Number of informative real residual components of the rows in the loss: 2 per row with a phase,
+        1 per other row."""
+        return int(np.sum(np.where(np.asarray(self.mode) == 0, 2, 1) * np.asarray(self.active)))
+
+    def left_out(self) -> list[int]:
+        """The data rows (indices into the TankData the problem was made from, ascending) not in the loss."""
+        return sorted(int(i) for i in np.asarray(self.order)[~np.asarray(self.active)])
+
+    def with_active(self, active) -> Problem:
+        """The same problem with the rows in the loss given by `active` (bool [n], in the problem's row
+        order); nothing is recompiled (module docstring, Rows left out)."""
+        active = jnp.asarray(active, dtype=bool)
+        if active.shape != self.active.shape:
+            raise ValueError(f"active must have one entry per data row ({self.active.shape[0]}), got shape "
+                             f"{active.shape}")
+        return eqx.tree_at(lambda p: p.active, self, active)
+
+    def without_rows(self, rows) -> Problem:
+        """The problem with the data rows `rows` (indices into its TankData) left out of the loss as well."""
+        out = np.isin(np.asarray(self.order), np.asarray(list(rows), dtype=int))
+        return self.with_active(np.asarray(self.active) & ~out)
+
+    def condition_index(self) -> np.ndarray:
+        """[n] int, in the problem's row order: one number per model condition (group and (omega, A)), the
+        same for every row that one simulation answers."""
+        out, offset = [], 0
+        for g in self.groups:
+            out.append(np.asarray(g.row_condition) + offset)
+            offset += int(np.asarray(g.omega).shape[0])
+        return np.concatenate(out) if out else np.zeros(0, dtype=int)
 
     def physical(self, z) -> dict:
         """{name: value} (floats) for an unconstrained vector z."""
@@ -269,7 +308,8 @@ def make_problem(data: TankData, vessel, params, *, model: Callable | None = Non
     return Problem(vessel=vessel, groups=tuple(groups), measured_re=jnp.asarray(m_re[order]),
                    measured_im=jnp.asarray(m_im[order]), sigma=jnp.asarray(data.uncertainty[order]),
                    mode=jnp.asarray(mode[order]), order=jnp.asarray(order), z0=jnp.asarray(z0),
-                   specs=specs, model=model, prepare=prepare, settings=settings)
+                   active=jnp.ones(order.shape[0], dtype=bool), specs=specs, model=model, prepare=prepare,
+                   settings=settings)
 
 
 def group_vessel(vessel, group):
@@ -301,7 +341,8 @@ def _group_predictions(problem: Problem, vessel, group: _Group):
         cols = jnp.stack([jnp.asarray(getattr(r, c)).astype(complex) for c in group.columns])
         return cols, jnp.asarray(r.k, dtype=float)
 
-    table, k = jax.vmap(one)(group.omega, group.amplitude)
+    # the conditions as jaxses shares a device between runs (one at a time on a CPU: jaxses.sweep.map_runs)
+    table, k = map_runs(lambda wa: one(*wa), (group.omega, group.amplitude))
     p = table[group.row_condition, group.row_column]
     a = group.row_amplitude
     if group.linear_in_amplitude:  # the model ran at A = 1
@@ -338,7 +379,9 @@ def _residuals_from(p, problem: Problem):
     r1 = jnp.where(problem.mode == 0, re - problem.measured_re,
                    jnp.where(problem.mode == 1, amp - problem.measured_re, re - problem.measured_re))
     r2 = jnp.where(problem.mode == 0, im - problem.measured_im, 0.0)
-    return jnp.concatenate([r1, r2]) / jnp.concatenate([problem.sigma, problem.sigma])
+    r = jnp.concatenate([r1, r2]) / jnp.concatenate([problem.sigma, problem.sigma])
+    # a left-out row's pair is zero, also where its prediction is NaN (a select: no NaN in the tangents)
+    return jnp.where(jnp.concatenate([problem.active, problem.active]), r, 0.0)
 
 
 def residuals(z, problem: Problem):
@@ -410,19 +453,23 @@ def _predictions(z, problem: Problem):
     return _predict_sorted(z, problem)
 
 
-def nonfinite_conditions(problem: Problem, data, z) -> list[dict]:
-    """The test conditions of `data` (the TankData the problem was made from) whose model predictions are not
-    finite at the unconstrained point z: one dict per (experiment, omega, amplitude or steepness) with
-    `rows`, the number of its data rows. Evaluated through the fit's compiled function (`predict`). Checked by
-    tests/test_calibration_cli.py::test_cli_names_the_conditions_of_a_nonfinite_loss."""
-    bad = ~np.isfinite(predict(problem, z))
+def conditions_of(data, rows) -> list[dict]:
+    """The test conditions of the data rows `rows` (indices into the TankData `data`): one dict per
+    (experiment, omega, amplitude or steepness), sorted, with `rows`, how many of the given rows it has."""
     found = {}
-    for i in np.flatnonzero(bad):
+    for i in rows:
         level = ("amplitude", float(data.amplitude[i])) if np.isfinite(data.amplitude[i]) else \
             ("steepness", float(data.steepness[i]))
         key = (str(data.experiment[i]), float(data.omega[i])) + level
         found[key] = found.get(key, 0) + 1
     return [{"experiment": e, "omega": w, by: a, "rows": n} for (e, w, by, a), n in sorted(found.items())]
+
+
+def nonfinite_conditions(problem: Problem, data, z) -> list[dict]:
+    """The test conditions of `data` (the TankData the problem was made from) whose model predictions are not
+    finite at the unconstrained point z (`conditions_of`), evaluated through the fit's compiled function
+    (`predict`). Checked by tests/test_calibration_cli.py::test_cli_names_the_conditions_of_a_nonfinite_loss."""
+    return conditions_of(data, np.flatnonzero(~np.isfinite(predict(problem, z))))
 
 
 def predict(problem: Problem, z, *, reuse_fit_graph: bool = True) -> np.ndarray:

@@ -17,7 +17,7 @@ from jaxses import vessel_io
 from jaxses._files import atomic_file, write_text
 
 from .fit import FitResult
-from .problem import Problem, predict
+from .problem import Problem, conditions_of, predict
 from .tankdata import QUANTITIES, TankData, unit_factor
 from .uncertainty import Uncertainty
 
@@ -73,10 +73,11 @@ def report_dict(problem: Problem, data: TankData, result: FitResult, unc: Uncert
         "condition_number": unc.condition, "warnings": unc.messages,
         "optimizer": result.options.optimizer, "iterations": result.iterations, "converged": result.converged,
         "stop_reason": result.best.reason, "wall_time_s": result.wall_time,
+        "left_out_conditions": conditions_of(data, result.left_out), "notes": result.best.notes,
         "starts": [{"loss": s.loss, "iterations": s.iterations, "converged": s.converged, "reason": s.reason}
                    for s in result.starts],
         "screen_losses": [None if not np.isfinite(v) else float(v) for v in result.screen_losses],
-        "loss_history": result.best.loss_history,
+        "loss_history": [v if np.isfinite(v) else None for v in result.best.loss_history],
         "profiles": [_profile_dict(pf) for pf in profiles],
     }
 
@@ -102,8 +103,9 @@ def write_report(path, problem: Problem, data: TankData, result: FitResult, unc:
     lines += [f"data: {data.source} ({len(data)} rows, {problem.n_residuals} residual components)",
               f"optimizer: {result.options.optimizer}, {result.iterations} iterations, "
               f"{len(result.starts)} start(s){_screening_text(result)}, {result.wall_time:.1f} s; "
-              f"stop: {result.best.reason}",
-              f"chi^2 = {unc.chi2:.6g}, dof = {unc.dof}, reduced chi^2 = "
+              f"stop: {result.best.reason}"]
+    lines += [f"  {note}" for note in result.best.notes]
+    lines += [f"chi^2 = {unc.chi2:.6g}, dof = {unc.dof}, reduced chi^2 = "
               f"{unc.chi2 / unc.dof if unc.dof > 0 else float('nan'):.4g}; "
               f"condition number (equilibrated J) = {unc.condition:.3g}", "",
               format_table(rows), "", "correlations:"]

@@ -156,6 +156,8 @@ def competing_minima(problem: Problem, result, unc: Uncertainty, *, delta_chi2: 
     msgs = []
     for k, st in enumerate(result.starts):
         chi2_k = 2.0 * float(st.loss)
+        if st.left_out != result.best.left_out:  # a loss over other rows: not comparable
+            continue
         if not (st.converged and np.isfinite(chi2_k)) or chi2_k - best >= delta_chi2:
             continue
         xk = np.array(list(problem.physical(np.asarray(st.z, float)).values()), dtype=float)
@@ -212,7 +214,9 @@ def profile_likelihood(problem: Problem, z, name: str, *, n: int = 21, span: flo
     +-span standard errors where the parameter is determined and a relative change of order e^max_dz where
     it is not (infinite standard error). At each value the other parameters are refitted (LM, `options`,
     default calibration.fit.FitOptions(optimizer="lm", max_iter=40)), walking outwards from z and starting
-    each refit at its neighbour's solution. The held problem has one parameter less: its model is compiled
+    each refit at its neighbour's solution. The refits keep the problem's rows (leave_out_stopped False: a
+    profile over fewer rows would not be comparable), so a value where a condition stops raises
+    calibration.fit.NonFiniteLoss. The held problem has one parameter less: its model is compiled
     once for the whole profile.
     """
     from scipy.stats import chi2 as chi2_dist
@@ -226,7 +230,7 @@ def profile_likelihood(problem: Problem, z, name: str, *, n: int = 21, span: flo
         raise ValueError(f"{name!r} is not a fitted parameter of this problem ({', '.join(names)})")
     if n < 3 or n % 2 == 0:
         raise ValueError(f"n must be odd and >= 3 (the optimum is the middle point), got {n}")
-    options = options or FitOptions(optimizer="lm", max_iter=40)
+    options = dataclasses.replace(options or FitOptions(optimizer="lm", max_iter=40), leave_out_stopped=False)
     z = np.asarray(z, dtype=float)
     j = names.index(name)
     spec = problem.specs[j]

@@ -84,13 +84,15 @@ def toy_response_that_stops(v, omega, amplitude, settings=None):
 
 
 def test_cli_names_the_conditions_of_a_nonfinite_loss(tmp_path, capsys):
-    """A fit whose start gives no finite prediction for some test conditions fails with an error that names
-    each of them (experiment, omega, amplitude, rows) and the parameter values there, never a silent NaN."""
+    """With --no-leave-out-stopped, a fit whose start gives no finite prediction for some test conditions fails
+    with an error that names each of them (experiment, omega, amplitude, rows) and the parameter values there,
+    never a silent NaN."""
     data = tmp_path / "toy.csv"
     save_csv(synthetic(toy_vessel()), data)
     rc = main([str(data), "--vessel", "test_calibration_fit:toy_vessel", "--model",
                "test_calibration_cli:toy_response_that_stops", "--params", *TRUE, "--initial",
-               *[f"{k}={v}" for k, v in START.items()], "--out", str(tmp_path / "o"), "--quiet"])
+               *[f"{k}={v}" for k, v in START.items()], "--out", str(tmp_path / "o"), "--quiet",
+               "--no-leave-out-stopped"])
     assert rc == 1
     err = capsys.readouterr().err
     assert "non-finite loss" in err and "body.mass = 90" in err
@@ -100,6 +102,36 @@ def test_cli_names_the_conditions_of_a_nonfinite_loss(tmp_path, capsys):
     assert any("free, omega = 9 rad/s, amplitude = 0.01 (3 rows)" in ln for ln in named), named
     assert any("captive, omega = 9 rad/s, amplitude = 0.02 (1 rows)" in ln for ln in named), named
     assert not (tmp_path / "o" / "report.json").exists()
+
+
+def test_cli_leaves_out_stopped_conditions_and_names_them(tmp_path, capsys):
+    """By default the conditions that stop at the start are left out and taken back where they run (the
+    report says when; none is left out at the end, no warning); where they stop at the fitted point too, the
+    fit is of the other rows, and the report, its JSON and a warning name each condition left out."""
+    data = tmp_path / "toy.csv"
+    save_csv(synthetic(toy_vessel(), noise=1.0, seed=2), data)
+    args = [str(data), "--vessel", "test_calibration_fit:toy_vessel", "--params", *TRUE, "--initial",
+            *[f"{k}={v}" for k, v in START.items()], "--quiet", "--no-plots"]
+    rc = main(args + ["--model", "test_calibration_cli:toy_response_that_stops", "--out", str(tmp_path / "a")])
+    assert rc == 0
+    rep = json.loads((tmp_path / "a" / "report.json").read_text())
+    assert rep["converged"] and rep["left_out_conditions"] == [] and rep["warnings"] == []
+    assert len(rep["notes"]) == 2 and "taken back" in rep["notes"][1]
+    assert "4 conditions (8 rows: captive omega = 9 rad/s" in (tmp_path / "a" / "report.txt").read_text()
+    assert rep["dof"] == rep["residual_components"] - 3 == 96 - 3  # 64 rows, 32 of them with a phase
+    capsys.readouterr()
+
+    rc = main(args + ["--model", "test_calibration_fit:toy_stopping_below_105", "--out", str(tmp_path / "b")])
+    assert rc == 0
+    err = capsys.readouterr().err
+    assert "4 test conditions (8 rows) left out of the fit" in err
+    rep = json.loads((tmp_path / "b" / "report.json").read_text())
+    assert [(c["experiment"], c["omega"], c["amplitude"], c["rows"]) for c in rep["left_out_conditions"]] == \
+        [("captive", 9.0, 0.01, 1), ("captive", 9.0, 0.02, 1), ("free", 9.0, 0.01, 3), ("free", 9.0, 0.02, 3)]
+    assert any("left out of the fit" in w for w in rep["warnings"])
+    text = (tmp_path / "b" / "report.txt").read_text()
+    assert "WARNINGS" in text and "free, omega = 9 rad/s, amplitude = 0.01 (3 rows)" in text
+    assert rep["residual_components"] == 96 - 12 and rep["dof"] == 96 - 12 - 3  # not the 9 rad/s rows
 
 
 def test_cli_profile_writes_the_interval(tmp_path):

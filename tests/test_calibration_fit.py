@@ -207,7 +207,8 @@ def test_multistart_escapes_a_local_minimum(clean, screen_per_start):
 
 def test_best_start_prefers_a_converged_start_at_the_same_minimum():
     """calibration.fit.best_start: the lowest loss, unless it did not converge and a converged start lies within
-    1e-6 (relative) of it; a converged start further up, or any start when the lowest converged, is not taken."""
+    1e-6 (relative) of it; a converged start further up, or any start when the lowest converged, is not taken;
+    only starts that leave out the fewest rows compete."""
     from calibration.fit import StartResult, best_start
 
     def start(loss, converged):
@@ -219,6 +220,9 @@ def test_best_start_prefers_a_converged_start_at_the_same_minimum():
     assert best_start([other, lowest]) is lowest                       # 1.4 higher: another minimum
     assert best_start([start(33.58006316, True), same]).loss == 33.58006316
     assert best_start([lowest, start(33.58006316 + 1e-4, True)]) is lowest  # 3e-6 relative: too far
+    # a start that left rows out (calibration.fit, Conditions that stop) has a loss over fewer rows
+    fewer_rows = dataclasses.replace(start(1.0, True), left_out=[3, 4])
+    assert best_start([fewer_rows, other]) is other
 
 
 @pytest.mark.parametrize("optimizer", ["lm", "lbfgs"])
@@ -638,3 +642,114 @@ def test_forward_model_declares_what_plain_functions_do_not(noisy):
     assert get_model("nonlinear")[0].forward_mode and not get_model("nonlinear")[0].linear_in_amplitude
     with pytest.raises(ValueError, match="model must be a ForwardModel or a function"):
         make_problem(noisy, toy_vessel(), list(TRUE), model="linear", initial=START)
+
+
+def _stops(v, omega, limit):
+    """True where the stand-in 'stops' (test-only): above 8.5 rad/s while body.mass < limit [kg]."""
+    return (omega > 8.5) & (v.body.mass < limit)
+
+
+def toy_stopping_below_95(v, omega, amplitude, settings=None):
+    """toy_response with no result (NaN) above 8.5 rad/s while body.mass < 95 kg: leaves its range at the
+    start (mass 90), not at the truth (100)."""
+    r = toy_response(v, omega, amplitude, settings)
+    return jax.tree_util.tree_map(lambda x: jnp.where(_stops(v, omega, 95.0), jnp.nan, x), r)
+
+
+def toy_stopping_below_105(v, omega, amplitude, settings=None):
+    """As toy_stopping_below_95 but below 105 kg: the truth (100) too leaves its range above 8.5 rad/s."""
+    r = toy_response(v, omega, amplitude, settings)
+    return jax.tree_util.tree_map(lambda x: jnp.where(_stops(v, omega, 105.0), jnp.nan, x), r)
+
+
+def test_stopped_conditions_are_left_out_and_taken_back(clean):
+    """calibration.fit, Conditions that stop: from the start (mass 90) the 9 rad/s conditions have no result;
+    they are left out, the start fits the rest, reaches mass > 95 where they run, takes them back and ends
+    at the noise-free truth, with every row in the loss, the same optimum as the model that never stops.
+    Where they stop also at the truth (below 105 kg) they stay out and are named; their rows carry no
+    weight (the optimum is that of the data without them) and dof counts only the rows in the loss."""
+    from calibration.problem import conditions_of
+
+    full = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    ref = fit(full, FitOptions(optimizer="lm", max_iter=100, gtol=1e-10))
+    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_stopping_below_95, initial=START)
+    assert not np.isfinite(float(loss(pr.z0, pr)))
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100, gtol=1e-10))
+    assert res.converged and res.left_out == [], res.best.notes
+    assert len(res.best.notes) == 2
+    assert "4 conditions (8 rows: captive omega = 9 rad/s, A = 0.01 m; captive omega = 9 rad/s, A = 0.02 m; " \
+        "free omega = 9 rad/s, A = 0.01 m; free omega = 9 rad/s, A = 0.02 m) left out" in res.best.notes[0], \
+        res.best.notes
+    assert "run here and were taken back" in res.best.notes[1], res.best.notes
+    for n, t in TRUE.items():
+        assert abs(res.values[n] - t) / t < 1e-8 and abs(res.values[n] - ref.values[n]) / t < 1e-8
+    # refused as before where asked
+    from calibration.fit import NonFiniteLoss
+
+    with pytest.raises(NonFiniteLoss):
+        fit(pr, FitOptions(optimizer="lm", max_iter=100, leave_out_stopped=False))
+
+    stays = make_problem(clean, toy_vessel(), list(TRUE), model=toy_stopping_below_105, initial=START)
+    out = fit(stays, FitOptions(optimizer="lm", max_iter=100, gtol=1e-10))
+    nine = np.flatnonzero(clean.omega > 8.5)
+    assert out.converged and out.left_out == sorted(nine.tolist())
+    assert [(c["experiment"], c["amplitude"], c["rows"]) for c in conditions_of(clean, out.left_out)] == \
+        [("captive", 0.01, 1), ("captive", 0.02, 1), ("free", 0.01, 3), ("free", 0.02, 3)]
+    assert "left out at the end" in out.best.notes[-1]
+    kept = make_problem(clean.select(clean.omega < 8.5), toy_vessel(), list(TRUE), model=toy_response,
+                        initial=START)
+    alone = fit(kept, FitOptions(optimizer="lm", max_iter=100, gtol=1e-10))
+    for n in TRUE:
+        assert abs(out.values[n] - alone.values[n]) / TRUE[n] < 1e-8
+    fitted = out.problem(stays)
+    assert fitted.n_residuals == kept.n_residuals < full.n_residuals
+    assert float(loss(jnp.asarray(out.z), fitted)) < 1e-16
+
+
+def test_resume_with_left_out_conditions_equals_uninterrupted(tmp_path, noisy):
+    """A checkpoint holds the rows in the loss: a fit interrupted after leaving the 9 rad/s conditions out
+    resumes to the uninterrupted result, bit for bit."""
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_stopping_below_95, initial=START)
+    kw = dict(optimizer="lm", max_iter=40, gtol=1e-12, checkpoint_every=1)
+    ref = fit(pr, FitOptions(**kw))
+    ck = str(tmp_path / "c.npz")
+
+    def cb(info):
+        if info["iteration"] == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        fit(pr, FitOptions(**kw, checkpoint=ck), callback=cb)
+    res = fit(pr, FitOptions(**kw, checkpoint=ck, resume=True))
+    np.testing.assert_array_equal(res.z, ref.z)
+    assert res.best.notes == ref.best.notes and res.left_out == ref.left_out
+    np.testing.assert_array_equal(res.best.loss_history, ref.best.loss_history)  # the first is NaN in both
+
+
+_A40 = jnp.asarray(np.random.default_rng(0).standard_normal((40, 40))) + 40.0 * jnp.eye(40)
+
+
+def toy_with_a_solve(v, omega, amplitude, settings=None):
+    """toy_response whose heave passes through a complex 40 x 40 solve (as the simulator's warm start does;
+    identity in value: the solve of M x = M 1 is 1)."""
+    r = toy_response(v, omega, amplitude, settings)
+    m = omega * _A40 + 1j * jnp.eye(40)
+    x = jnp.linalg.solve(m, m @ jnp.ones(40, dtype=complex))
+    return eqx.tree_at(lambda q: q.heave, r, r.heave * jnp.mean(x))
+
+
+def test_conditions_on_a_cpu_give_lapack_no_batch_it_splits(clean):
+    """The calibration's conditions are mapped as jaxses maps runs (jaxses.sweep.map_runs: one after another on
+    a CPU), so the residual + Jacobian graph has no batched LAPACK call that jaxlib would split over its thread
+    pool, where two at once deadlock a two-core machine (tests/lapack_batches.py); its 32 conditions vmapped
+    would give 32 x 3 x 40^3 FLOP in one call."""
+    from lapack_batches import lapack_calls, split_calls
+
+    from calibration.problem import evaluate
+
+    pr = make_problem(clean, toy_vessel(), list(TRUE), model=toy_with_a_solve, initial=START)
+    text = evaluate.lower(pr.z0, pr).as_text()
+    assert any(c[2] == 3 * 40**3 for c in lapack_calls(text))  # the solve is there
+    assert split_calls(text) == []
+    ref = make_problem(clean, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    np.testing.assert_allclose(residuals(pr.z0, pr), residuals(ref.z0, ref), rtol=1e-9, atol=1e-9)

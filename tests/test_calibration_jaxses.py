@@ -131,17 +131,26 @@ def test_shipped_set_is_what_its_script_makes(name):
 
 
 @pytest.mark.slow
-def test_twin_noise_free_recovers_parameters_jaxses():
-    spec = DATASETS["dutses_captive"]
+@pytest.mark.parametrize("name", ["dutses_captive", "dutses_captive_nonlinear"])
+def test_twin_noise_free_recovers_parameters_jaxses(name):
+    """The set's matrix at every other frequency, made without noise by the model that fits it, fitted from
+    the sidecar's start: every parameter within 1e-4 of the truth. For the nonlinear set (8 conditions, 4
+    parameters; about 20 minutes on 2 cores) the A = 0.04 m conditions stop at the start (the cushion
+    pressure below ambient) and are left out until the fit reaches values where they run, then taken back
+    (calibration.fit, Conditions that stop): none is left out at the end."""
+    spec = DATASETS[name]
     data, vessel = synthesize(spec, noise=False)
     keep = np.isin(data.omega, spec.omega[::2])
     data = data.select(keep)
     model, prepare = get_model(spec.model)
-    pr = make_problem(data, vessel, spec.params, settings=_settings(data), model=model, prepare=prepare)
-    res = calibration.fit(pr, calibration.FitOptions(optimizer="lm", max_iter=40, gtol=1e-10))
+    pr = make_problem(data, vessel, spec.params, settings=_settings(data), model=model, prepare=prepare,
+                      initial=data.metadata["start_parameters"])
+    res = calibration.fit(pr, calibration.FitOptions(optimizer="lm", max_iter=60, gtol=1e-10))
     truth = data.metadata["true_parameters"]
-    rel = {n: abs(res.values[n] - t) / abs(t) for n, t in truth.items()}
-    print("twin noise-free relative errors:", rel, res.iterations, "iterations")
+    rel = {n: abs(res.values[n] - truth[n]) / abs(truth[n]) for n in spec.params}
+    print(name, "twin noise-free relative errors:", rel, res.iterations, "iterations;", res.best.reason,
+          res.best.notes)
+    assert res.left_out == []
     assert max(rel.values()) < 1e-4
 
 
@@ -153,7 +162,14 @@ _CAPTIVE_SEED_NOTE = (
     "(200 draws: deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so this is the draw")
 
 
-_XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE}
+_NONLINEAR_NOTE = (
+    "the nonlinear fit (19 min) ends with bow_seal.length at +3.26 se (the others within 1.5 se) on a "
+    "negligible LM step after rejections with |dL/dz| 2.3e3: there the forward-mode Jacobian disagrees with "
+    "central differences (relative 0.7-4.1 per column, worst in the omega = 2 rad/s, A = 0.01 m bag-pressure "
+    "and pitch-moment rows) and the loss jumps by 0.01-0.02 at steps of 1e-4 in z: the response is not smooth "
+    "in the parameters at that scale (calibration/data/README.md)")
+
+_XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE, "dutses_captive_nonlinear": _NONLINEAR_NOTE}
 
 
 @pytest.mark.slow
@@ -345,3 +361,23 @@ def test_response_fields_have_one_home():
     assert {q.attribute for q in QUANTITIES.values() if q.kind == "harmonic"} == set(FIRST_HARMONICS)
     means = {q.attribute for q in QUANTITIES.values() if q.kind == "mean"}
     assert means <= set(response) and not means & set(FIRST_HARMONICS)
+
+
+@pytest.mark.slow
+def test_nonlinear_fit_graph_gives_lapack_no_batch_it_splits():
+    """The residual + Jacobian graph of the nonlinear DUTSES set (14 conditions, 4 parameters; lowered, not
+    compiled: about a minute) has no batched LAPACK call that jaxlib would split over XLA's thread pool
+    (tests/lapack_batches.py). With the conditions vmapped it had two, the warm starts' 14 complex 58 x 58
+    factorisations and the linearisation's 14 x 120 bag matrices, and `jaxses calibrate` of this set hung
+    in its first evaluation with both pool threads waiting in them (jaxses.sweep, module docstring)."""
+    from lapack_batches import lapack_calls, split_calls
+
+    data = calibration.load_csv(os.path.join(DATA, "dutses_captive_nonlinear.csv"))
+    md = data.metadata
+    model, prepare = get_model(md["model"])
+    pr = make_problem(data, _vessel("DUTSES"), md["fit_parameters"], settings=_settings(data), model=model,
+                      prepare=prepare, initial=md["start_parameters"])
+    text = evaluate.lower(pr.z0, pr).as_text()
+    calls = lapack_calls(text)
+    print(len(calls), "LAPACK calls; largest batch x cost", max(b * c for _, b, c in calls))
+    assert calls and split_calls(text) == []
