@@ -100,7 +100,8 @@ DATASETS = {
             units={"heave_force": "N", "pitch_moment": "N m", "cushion_pressure": "Pa", "bag_pressure": "Pa",
                    "added_resistance": "N"},
             phases=("heave_force", "pitch_moment", "cushion_pressure", "bag_pressure"),
-            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=5, model="nonlinear",
+            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32, "rtol": 1e-8, "atol": 1e-10},
+            seed=5, model="nonlinear",
             description="DUTSES captive wave-force tests at 3.72 m/s made by the NONLINEAR time-domain model: "
                         "heave force, pitch moment, cushion and bag pressure amplitudes and phases and the mean "
                         "added resistance (paper eq. 4) at the paper's amplitudes 0.01, 0.02 and 0.04 m, omega "

@@ -39,7 +39,8 @@ Derivatives through the nonlinear simulation are taken in forward mode: the simu
 (`default_model`, `ForwardModel.forward_mode`) runs with `Settings.adjoint = diffrax.ForwardMode()`
 (`make_problem` sets it), one tangent per
 fitted parameter, which compiles in far less time and memory than reverse mode through the adaptive
-solve and is what the residual Jacobian of Levenberg-Marquardt needs (`evaluate`). For such a problem
+solve and is what the residual Jacobian of Levenberg-Marquardt needs (`evaluate`), with step-control
+tolerances of at most FORWARD_MODE_RTOL / FORWARD_MODE_ATOL (the tangents' own error is not controlled). For such a problem
 `loss` is given a custom reverse rule, dL/dz = J^T r with J from the same forward pass, so the optax
 optimisers and `loss_and_grad` work unchanged (tests/test_calibration_fit.py,
 tests/test_calibration_jaxses.py).
@@ -69,6 +70,17 @@ from .tankdata import QUANTITIES, TankData
 __all__ = ["Problem", "make_problem", "residuals", "loss", "loss_and_grad", "residual_jacobian", "predict",
            "frequency_range", "default_model", "group_vessel", "forward_mode", "nonfinite_conditions",
            "conditions_of", "ForwardModel"]
+
+
+FORWARD_MODE_RTOL = 1e-8
+FORWARD_MODE_ATOL = 1e-10
+"""The simulator's step-control tolerances for a fit in forward mode (`make_problem` tightens looser ones to
+these): diffrax controls the steps on the solution alone, so the tangents' error is uncontrolled. At the
+jaxses default rtol 1e-5 the forward-mode Jacobian of DUTSES captive at omega = 2 rad/s, A = 0.01 m was 80
+times the central differences (1.2 against 105.7 in a bag-pressure row, every parameter's column wrong by
+0.7-10 relative), and a fit of the nonlinear set stopped on that; at 1e-8 / 1e-10 the columns agree to
+7e-6 - 2e-4 (h = 1e-3 and 3e-4 in z). tests/test_calibration_jaxses.py::
+test_nonlinear_jacobian_equals_central_differences."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -245,7 +257,10 @@ def make_problem(data: TankData, vessel, params, *, model: Callable | None = Non
             raise ValueError(f"model must be a ForwardModel or a function; got {model!r}")
         model = ForwardModel(model)
     if model.forward_mode:  # the simulator: differentiated in forward mode (module docstring)
-        settings = dataclasses.replace(settings or jaxses.Settings(), adjoint=diffrax.ForwardMode())
+        settings = settings or jaxses.Settings()
+        settings = dataclasses.replace(settings, adjoint=diffrax.ForwardMode(),
+                                       rtol=min(settings.rtol, FORWARD_MODE_RTOL),
+                                       atol=min(settings.atol, FORWARD_MODE_ATOL))
     if initial:
         names = {p.name if isinstance(p, ParameterSpec) else p.split("=", 1)[0].strip() for p in params}
         unknown = set(initial) - names

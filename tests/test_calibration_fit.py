@@ -614,7 +614,8 @@ def test_forward_model_declares_what_plain_functions_do_not(noisy):
     """A model's properties come from its ForwardModel record, not from attributes on a function: a plain
     function is a model with both flags off (an attribute on it is not read); forward_mode=True makes the
     problem run with the forward adjoint; linear_in_amplitude=True evaluates one condition per frequency at
-    A = 1 (test_model_linear_in_amplitude_runs_once_per_frequency checks the residuals); the shipped models
+    A = 1 (test_model_linear_in_amplitude_runs_once_per_frequency checks the residuals) and step control at
+    most rtol 1e-8, atol 1e-10 (calibration.problem.FORWARD_MODE_RTOL); the shipped models
     declare theirs; anything else is refused by name."""
     import diffrax
 
@@ -634,6 +635,15 @@ def test_forward_model_declares_what_plain_functions_do_not(noisy):
     fwd = make_problem(noisy, toy_vessel(), list(TRUE), model=ForwardModel(toy_response, forward_mode=True),
                        initial=START)
     assert forward_mode(fwd) and isinstance(fwd.settings.adjoint, diffrax.ForwardMode)
+    # the step control of a forward-mode fit is at most FORWARD_MODE_RTOL / ATOL (the tangents' error is
+    # not controlled); tighter settings stay
+    from calibration.problem import FORWARD_MODE_ATOL, FORWARD_MODE_RTOL
+    from jaxses import Settings
+
+    assert (fwd.settings.rtol, fwd.settings.atol) == (FORWARD_MODE_RTOL, FORWARD_MODE_ATOL) == (1e-8, 1e-10)
+    tight = make_problem(noisy, toy_vessel(), list(TRUE), model=ForwardModel(toy_response, forward_mode=True),
+                         settings=Settings(rtol=1e-10, atol=1e-12, n_periods=5), initial=START)
+    assert (tight.settings.rtol, tight.settings.atol, tight.settings.n_periods) == (1e-10, 1e-12, 5)
     lin = make_problem(noisy, toy_vessel(), list(TRUE), model=ForwardModel(toy_response, linear_in_amplitude=True),
                        initial=START)
     assert all(g.linear_in_amplitude for g in lin.groups)

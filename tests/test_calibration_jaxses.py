@@ -381,3 +381,30 @@ def test_nonlinear_fit_graph_gives_lapack_no_batch_it_splits():
     calls = lapack_calls(text)
     print(len(calls), "LAPACK calls; largest batch x cost", max(b * c for _, b, c in calls))
     assert calls and split_calls(text) == []
+
+
+@pytest.mark.slow
+def test_nonlinear_jacobian_equals_central_differences():
+    """The forward-mode residual Jacobian of the nonlinear model (`evaluate`, step control at
+    calibration.problem.FORWARD_MODE_RTOL) against central differences (h = 1e-3 in z) for the shipped nonlinear
+    set's omega = 2 rad/s, A = 0.01 m condition at the fitted point of its CLI fit (calibration/data/README.md):
+    every column within 1e-3 relative (measured 7e-6 - 2e-4). At the simulator's default rtol 1e-5 the same
+    columns were wrong by 0.7-10 (a bag-pressure row 105.7 against 1.2): diffrax controls the steps on the
+    solution, not on its tangents. About 5 minutes on 2 cores."""
+    data = calibration.load_csv(os.path.join(DATA, "dutses_captive_nonlinear.csv"))
+    data = data.select((data.omega == 2.0) & (data.amplitude == 0.01))
+    md = data.metadata
+    model, prepare = get_model("nonlinear")
+    pr = make_problem(data, _vessel("DUTSES"), md["fit_parameters"], settings=_settings(data), model=model,
+                      prepare=prepare)
+    z = jnp.asarray(pr.unconstrained([0.8187396, 0.4659292, -0.000210559, 0.1026221]))
+    jac, r, _ = (np.asarray(a) for a in evaluate(z, pr))
+    assert np.all(np.isfinite(r))
+    h = 1e-3
+    for j, name in enumerate(pr.names):
+        e = np.zeros(len(z))
+        e[j] = h
+        fd = (np.asarray(evaluate(z + e, pr)[1]) - np.asarray(evaluate(z - e, pr)[1])) / (2 * h)
+        err = np.linalg.norm(fd - jac[:, j]) / np.linalg.norm(fd)
+        print(name, "relative difference", err)
+        assert err < 1e-3, (name, err)

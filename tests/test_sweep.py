@@ -72,12 +72,13 @@ def test_runs_on_a_cpu_give_lapack_no_batch_it_splits():
                                jax.jit(lambda x: sweep.map_runs(one, x, "all"))(ws), rtol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["DUTSES", "HYDROSES"])
+@pytest.mark.parametrize("name", [pytest.param("DUTSES", marks=pytest.mark.slow), "HYDROSES"])
 def test_a_run_s_graph_gives_lapack_no_batch_it_splits(name):
     """One nonlinear run of each shipped vessel (its graph lowered, not compiled) has no batched LAPACK call
     that jaxlib would split over XLA's thread pool (tests/lapack_batches.py): the linearisation of the warm
     start takes its 2 n + 4 right-hand sides in chunks (jaxses.linear.DIFFERENCE_CHUNK). HYDROSES (n = 311)
-    had two such calls (626 bag matrices at once) before."""
+    had two such calls (626 bag matrices at once) before; DUTSES (n = 58) is marked slow (the nonlinear
+    calibration graph's slow test covers it too)."""
     import equinox as eqx
     from lapack_batches import lapack_calls, split_calls
 
