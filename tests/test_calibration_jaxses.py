@@ -162,14 +162,7 @@ _CAPTIVE_SEED_NOTE = (
     "(200 draws: deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so this is the draw")
 
 
-_NONLINEAR_NOTE = (
-    "the nonlinear fit (19 min) ends with bow_seal.length at +3.26 se (the others within 1.5 se) on a "
-    "negligible LM step after rejections with |dL/dz| 2.3e3: there the forward-mode Jacobian disagrees with "
-    "central differences (relative 0.7-4.1 per column, worst in the omega = 2 rad/s, A = 0.01 m bag-pressure "
-    "and pitch-moment rows) and the loss jumps by 0.01-0.02 at steps of 1e-4 in z: the response is not smooth "
-    "in the parameters at that scale (calibration/data/README.md)")
-
-_XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE, "dutses_captive_nonlinear": _NONLINEAR_NOTE}
+_XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE}
 
 
 @pytest.mark.slow
@@ -183,11 +176,13 @@ def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
 
     spec = DATASETS[name]
     out = tmp_path / name
-    # a nonlinear set: one start (each LM iteration is 6 simulations with 4 tangents; about 12 minutes on
-    # 2 cores with the compile)
+    # a nonlinear set: one start, and ftol 1e-9 (its loss is smooth to about 1e-8 relative at rtol 1e-8:
+    # with 1e-12 LM goes on at a flat loss until its step is negligible); 60-100 s per LM iteration on 2
+    # cores, 42 min for this set with the machine shared (calibration/data/README.md)
+    extra = [] if spec.model == "linear" else ["--ftol", "1e-9"]
     starts = "6" if spec.model == "linear" else "1"
     rc = main([os.path.join(DATA, f"{name}.csv"), "--vessel", spec.vessel, "--params", *spec.params,
-               "--optimizer", "lm", "--max-iter", "60", "--starts", starts, "--out", str(out), "--quiet"])
+               "--optimizer", "lm", "--max-iter", "60", "--starts", starts, "--out", str(out), "--quiet", *extra])
     assert rc == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["converged"] and rep["iterations"] <= 60
