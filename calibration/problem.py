@@ -79,7 +79,7 @@ these): diffrax controls the steps on the solution alone, so the tangents' error
 jaxses default rtol 1e-5 the forward-mode Jacobian of DUTSES captive at omega = 2 rad/s, A = 0.01 m was 80
 times the central differences (1.2 against 105.7 in a bag-pressure row, every parameter's column wrong by
 0.7-10 relative), and a fit of the nonlinear set stopped on that; at 1e-8 / 1e-10 the columns agree to
-7e-6 - 2e-4 (h = 1e-3 and 3e-4 in z). tests/test_calibration_jaxses.py::
+7e-6 - 2.3e-4 (h = 1e-3 and 3e-4 in z). tests/test_calibration_jaxses.py::
 test_nonlinear_jacobian_equals_central_differences."""
 
 
@@ -196,10 +196,6 @@ class Problem(eqx.Module):
         """Number of informative real residual components of the rows in the loss: 2 per row with a phase,
         1 per other row."""
         return int(np.sum(np.where(np.asarray(self.mode) == 0, 2, 1) * np.asarray(self.active)))
-
-    def left_out(self) -> list[int]:
-        """The data rows (indices into the TankData the problem was made from, ascending) not in the loss."""
-        return sorted(int(i) for i in np.asarray(self.order)[~np.asarray(self.active)])
 
     def with_active(self, active) -> Problem:
         """The same problem with the rows in the loss given by `active` (bool [n], in the problem's row
