@@ -135,7 +135,7 @@ def test_shipped_set_is_what_its_script_makes(name):
 def test_twin_noise_free_recovers_parameters_jaxses(name):
     """The set's matrix at every other frequency, made without noise by the model that fits it, fitted from
     the sidecar's start: every parameter within 1e-4 of the truth. For the nonlinear set (8 conditions, 4
-    parameters; about 20 minutes on 2 cores) the A = 0.04 m conditions stop at the start (the cushion
+    parameters; 11 minutes on 2 cores, relative errors 3e-9 - 4e-8 in 6 iterations) the A = 0.04 m conditions stop at the start (the cushion
     pressure below ambient) and are left out until the fit reaches values where they run, then taken back
     (calibration.fit, Conditions that stop): none is left out at the end."""
     spec = DATASETS[name]
