@@ -78,12 +78,14 @@ def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int 
     def deviations(res, unc):
         return np.array([(res.values[n] - truth[n]) / unc.std_error[j] for j, n in enumerate(spec.params)])
 
-    res, unc = fit_with_errors(draw_noise(clean, spec.seed, p), vessel, spec.params, start, model, prepare, max_iter, starts)
+    res, unc = fit_with_errors(draw_noise(clean, spec.seed, p), vessel, spec.params, start, model, prepare,
+                               max_iter, starts)
     documented = {"seed": spec.seed, "deviation": deviations(res, unc), "chi2": unc.chi2, "dof": unc.dof}
     devs, chi, its, conv = [], [], [], []
     t0 = time.perf_counter()
     for seed in range(first_seed, first_seed + draws):
-        res, unc = fit_with_errors(draw_noise(clean, seed, p), vessel, spec.params, start, model, prepare, max_iter, starts)
+        res, unc = fit_with_errors(draw_noise(clean, seed, p), vessel, spec.params, start, model, prepare,
+                                   max_iter, starts)
         devs.append(deviations(res, unc))
         chi.append(unc.chi2 / unc.dof)
         its.append(res.iterations)

@@ -70,9 +70,9 @@ Checked by tests/test_calibration_fit.py::test_stopped_conditions_are_left_out_a
 
 Checkpoints (`checkpoint=path`): every `checkpoint_every` iterations, at the end of every start and on
 KeyboardInterrupt, the whole fit state (current start, iterate, optimiser state leaves, stopping counters,
-history, the rows in the loss, finished starts) is written through jaxses._files.atomic_file (temporary file in the same folder,
-fsync, os.replace), so a checkpoint file is always complete. `resume=True` loads it (after checking it belongs to the same problem
-and options) and continues; because every step is the same compiled function of the same float64 state, the
+history, the rows in the loss, finished starts) is written through jaxses._files.atomic_file (temporary
+file in the same folder, fsync, os.replace), so a checkpoint file is always complete. `resume=True` loads it
+(after checking it belongs to the same problem and options) and continues; because every step is the same compiled function of the same float64 state, the
 resumed fit is bit-for-bit the uninterrupted one.
 """
 
@@ -286,9 +286,10 @@ def _lm_step(z, state, problem, max_step):
     their Jacobian at the trial point z, the same compiled function the uncertainty and the plots use, so an
     accepted step's Jacobian is already there). z is accepted (becomes the current point) if its loss is
     below the current one, else rejected; the damping is updated by Nielsen's rule and the next trial point
-    is computed from the current point (`_lm_update`). Returns value and gradient at the current point."""
-    jac, r, _ = evaluate(z, problem)
-    return _lm_update(z, jac, r, state, max_step)
+    is computed from the current point (`_lm_update`). Returns (next trial point, state, value and gradient
+    at the current point, the predictions at z)."""
+    jac, r, p = evaluate(z, problem)
+    return (*_lm_update(z, jac, r, state, max_step), p)
 
 
 @jax.jit
@@ -347,10 +348,12 @@ def _init_state(options, z, problem):
 
 
 def _step(options, z, state, problem):
+    """(z_new, state_new, value, grad, p): one iteration of the optimiser; p the predictions at z (problem row
+    order) where the step evaluated them (LM), else None."""
     if options.optimizer == "adam":
-        return _adam_step(z, state, problem, options.learning_rate)
+        return (*_adam_step(z, state, problem, options.learning_rate), None)
     if options.optimizer == "lbfgs":
-        return _lbfgs_step(z, state, problem, options.max_step)
+        return (*_lbfgs_step(z, state, problem, options.max_step), None)
     return _lm_step(z, state, problem, options.max_step)
 
 
@@ -456,10 +459,13 @@ def start_points(problem: Problem, options: FitOptions) -> tuple[np.ndarray, np.
     return np.stack(pts), np.zeros(0)
 
 
-def _stopped_rows(options: FitOptions, z, problem: Problem) -> np.ndarray:
+def _stopped_rows(options: FitOptions, z, problem: Problem, p=None) -> np.ndarray:
     """bool [n], in the problem's row order: the rows of every model condition with a prediction that is not
-    finite at z (through the optimiser's compiled function for LM, the predictions' own otherwise)."""
-    p = predict(problem, z, reuse_fit_graph=options.optimizer == "lm")[np.asarray(problem.order)]
+    finite at z. p: the predictions at z in that order if the step has them; else evaluated (through the
+    optimiser's compiled function for LM, the predictions' own otherwise)."""
+    if p is None:
+        p = predict(problem, z, reuse_fit_graph=options.optimizer == "lm")[np.asarray(problem.order)]
+    p = np.asarray(p)
     cond = problem.condition_index()
     return np.isin(cond, np.unique(cond[~np.isfinite(p)]))
 
@@ -468,14 +474,8 @@ def _count(problem: Problem, rows) -> str:
     """'N conditions (M rows: experiment omega = w rad/s, A = a m; ...)' for a bool row mask (problem order;
     the amplitude only where the model runs at each row's own)."""
     ids = np.unique(problem.condition_index()[rows])
-    names, offset = [], 0
-    for g in problem.groups:
-        w, a = np.asarray(g.omega), np.asarray(g.amplitude)
-        for c in range(w.shape[0]):
-            if offset + c in ids:
-                names.append(f"{g.experiment} omega = {w[c]:g} rad/s" +
-                             ("" if g.linear_in_amplitude else f", A = {a[c]:g} m"))
-        offset += w.shape[0]
+    every = problem.condition_names()
+    names = [every[i] for i in ids]
     n, m = ids.size, int(np.sum(rows))
     return f"{n} condition{'s' if n != 1 else ''} ({m} row{'s' if m != 1 else ''}: {'; '.join(names)})"
 
@@ -550,7 +550,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                 pr = problem.with_active(active) if not np.array_equal(active, given) else problem
                 counters = dict(snap["counters"])
                 history = {k: list(v) for k, v in snap["history"].items()}
-                z_new, state_new, value, grad = _step(options, z, state, pr)
+                z_new, state_new, value, grad, p_eval = _step(options, z, state, pr)
                 z_rep = _current(options, z, state_new)
                 value, gnorm = float(value), float(jnp.max(jnp.abs(grad)))
                 history["loss"].append(value)
@@ -558,7 +558,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                 if not np.isfinite(value) or not np.isfinite(gnorm):
                     reason = f"loss or gradient is not finite at iteration {it}: check the bounds and the data"
                     if options.leave_out_stopped and it < options.max_iter:
-                        stopped = _stopped_rows(options, z, pr) & active
+                        stopped = _stopped_rows(options, z, pr, p_eval) & active
                         if stopped.any() and (active & ~stopped).any():
                             notes.append(f"iteration {it}: {_count(pr, stopped)} left out, their predictions "
                                          "not finite here; the start begun again on the other rows")

@@ -40,8 +40,8 @@ Derivatives through the nonlinear simulation are taken in forward mode: the simu
 (`make_problem` sets it), one tangent per
 fitted parameter, which compiles in far less time and memory than reverse mode through the adaptive
 solve and is what the residual Jacobian of Levenberg-Marquardt needs (`evaluate`), with step-control
-tolerances of at most FORWARD_MODE_RTOL / FORWARD_MODE_ATOL (the tangents' own error is not controlled). For such a problem
-`loss` is given a custom reverse rule, dL/dz = J^T r with J from the same forward pass, so the optax
+tolerances of at most FORWARD_MODE_RTOL / FORWARD_MODE_ATOL (the tangents' own error is not controlled). For
+such a problem `loss` is given a custom reverse rule, dL/dz = J^T r with J from the same forward pass, so the optax
 optimisers and `loss_and_grad` work unchanged (tests/test_calibration_fit.py,
 tests/test_calibration_jaxses.py).
 """
@@ -213,12 +213,18 @@ class Problem(eqx.Module):
 
     def condition_index(self) -> np.ndarray:
         """[n] int, in the problem's row order: one number per model condition (group and (omega, A)), the
-        same for every row that one simulation answers."""
+        same for every row that one simulation answers; `condition_names` in the same numbering."""
         out, offset = [], 0
         for g in self.groups:
             out.append(np.asarray(g.row_condition) + offset)
             offset += int(np.asarray(g.omega).shape[0])
         return np.concatenate(out) if out else np.zeros(0, dtype=int)
+
+    def condition_names(self) -> list[str]:
+        """'experiment omega = w rad/s, A = a m' per model condition, numbered as `condition_index` (without
+        the amplitude where the model runs at A = 1 and scales by each row's)."""
+        return [f"{g.experiment} omega = {w:g} rad/s" + ("" if g.linear_in_amplitude else f", A = {a:g} m")
+                for g in self.groups for w, a in zip(np.asarray(g.omega), np.asarray(g.amplitude))]
 
     def physical(self, z) -> dict:
         """{name: value} (floats) for an unconstrained vector z."""

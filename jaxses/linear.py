@@ -174,8 +174,8 @@ def calm_jacobian(vessel, forcing, eq: Equilibrium, *, radiation="state_space", 
     forcing's mode, hold, speed and bag guess enter. `radiation` as in `linear_state` ("exact" drops the
     state-space memory states). difference_scale None: forward mode (exact); an array of the linearised
     state's typical sizes (`linearised_layout`): central differences with steps FD_STEP * difference_scale
-    in vmapped chunks of the right-hand side (`DIFFERENCE_CHUNK`), as `linear_state` takes them (a far smaller graph: no second
-    derivatives through the bag solve)."""
+    in vmapped chunks of the right-hand side (`DIFFERENCE_CHUNK`), as `linear_state` takes them (a far
+    smaller graph: no second derivatives through the bag solve)."""
     vessel, layout, y0, forcing = _linearisation_point(vessel, forcing, eq, radiation)
     f = lambda y: rhs(0.0, y, (vessel, layout, calm_forcing(forcing)))  # noqa: E731
     if difference_scale is None:

@@ -71,7 +71,7 @@ from .dynamics import (
 )
 from .equilibrium import Equilibrium, equilibrium, state_at_rest
 from .linear import linear_state
-from .seals import STATUS_FOLD, STATUS_MESSAGES
+from .seals import STATUS_FOLD, STATUS_MESSAGES, wet_deck_height
 
 # The diffrax solvers and adjoints that `simulate` supports (Settings.solver, Settings.adjoint), by name.
 SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
@@ -336,7 +336,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         y = z[:n] * scale
         u_alt, alt_ok = initial_bag_solution(vessel, forcing, eq, y, iterations=its, t=s * T)
         away = jnp.max(jnp.abs(u_alt - z[n:] * u_scale)) > _FOLD_DISTANCE
-        deck = bag.z_A - (bag.water_height + bag.water_slope * (bag.x_A - bag.x_ref))
+        deck = wet_deck_height(bag)
         span = vessel.stern_seal.length_front + vessel.stern_seal.length_aft
         status = jnp.where((bag.status == 1) & alt_ok & away, STATUS_FOLD, bag.status)
         status = jnp.where((bag.status == 1) & (deck < _WET_DECK_MARGIN * span), 4, status)

@@ -170,8 +170,8 @@ _XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE}
                                   if n in _XFAIL else n for n in sorted(DATASETS)])
 def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
     """`jaxses calibrate` as a naval architect would run it: the sidecar's parameters, LM, 6 starts (1 for a
-    nonlinear set; a second minimum within delta chi^2 < 4 would be reported as a warning and fail here); every parameter
-    within two standard errors of the truth and chi^2 a plausible chi^2(dof) draw."""
+    nonlinear set; a second minimum within delta chi^2 < 4 would be reported as a warning and fail here); every
+    parameter within two standard errors of the truth and chi^2 a plausible chi^2(dof) draw."""
     from calibration.cli import main
 
     spec = DATASETS[name]

@@ -6,7 +6,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxses.seals import STATUS_MESSAGES, SternBagResponse, SternBagSeal, stern_bag_response, stern_bag_shape
+from jaxses.seals import (
+    STATUS_MESSAGES,
+    SternBagResponse,
+    SternBagSeal,
+    stern_bag_response,
+    stern_bag_shape,
+    wet_deck_height,
+)
 
 # DUTSES-like model scale: wet deck 0.05 m above calm water, beam 0.525 m, p_c 300 Pa, p_s 306 Pa.
 MODEL = dict(x_front=-1.5, z_front=0.05, x_aft=-1.62, z_aft=0.03, x_web=-1.60, z_web=0.05,
@@ -453,7 +460,10 @@ def test_states_outside_the_model_are_flagged():
         r = _solve(full, heave=heave, p_c=p_c, p_s=FULL_PS, beam=FULL_BEAM)
         assert not bool(r.converged)
         assert "wet deck" in STATUS_MESSAGES[int(r.status)], (heave, p_c, int(r.status))
-    assert bool(_solve(full, heave=-2.9, p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM).converged)
+        # the wet deck's height the simulator reads at a failed solve: A 5 cm below the water
+        assert float(wet_deck_height(r)) == pytest.approx(-0.05, abs=1e-9)
+    ok = _solve(full, heave=-2.9, p_c=FULL_PC, p_s=FULL_PS, beam=FULL_BEAM)
+    assert bool(ok.converged) and float(wet_deck_height(ok)) == pytest.approx(0.1, abs=1e-9)
 
 
 FIELDS = list(MODEL)

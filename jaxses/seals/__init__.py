@@ -21,4 +21,5 @@ from .stern_bag import (
     SternBagSeal as SternBagSeal,
     stern_bag_response as stern_bag_response,
     stern_bag_shape as stern_bag_shape,
+    wet_deck_height as wet_deck_height,
 )

@@ -106,6 +106,7 @@ __all__ = [
     "SternBagResponse",
     "stern_bag_response",
     "stern_bag_shape",
+    "wet_deck_height",
 ]
 
 _N_NEWTON = 30  # iterations of the first (free-hanging) solve
@@ -398,9 +399,21 @@ class _Params(NamedTuple):
     pr: Array  # pressure scale [Pa]
 
 
+def _above_water(x, z, h, slope, x_ref):
+    """Vertical height of the earth point (x, z) above the water line z_w(x) = h + slope (x - x_ref) [m]."""
+    return z - (h + slope * (x - x_ref))
+
+
 def _height(p, prm: _Params):
-    """Vertical height of the point p above the water line z_w(x) = h + slope (x - x_ref)."""
-    return p[1] - (prm.h + prm.slope * (p[0] - prm.xref))
+    """Vertical height of the point p above the solve's water line (`_above_water`)."""
+    return _above_water(p[0], p[1], prm.h, prm.slope, prm.xref)
+
+
+def wet_deck_height(r: SternBagResponse):
+    """Height of the bag's forward attachment A (on the wet deck) above the response's water line [m]: what
+    the solve's wet-deck check (status 4) tests, from a SternBagResponse (`jaxses.simulate` reads a failed
+    solve with A this close to the water as the wet deck reaching it)."""
+    return _above_water(r.x_A, r.z_A, r.water_height, r.water_slope, r.x_ref)
 
 
 def _unpack(u, prm: _Params):
