@@ -244,13 +244,22 @@ def seal_states(vessel: Vessel, q, p, t, wave: RegularWave, bag_guess=None, bag_
     incident wave's height and slope at the attachments (docs/design.md 3.4) plus, with dynamic water, the
     water's own seal-line elevation `seal_water_own(vessel, p_c, water_memory)` (its height only; water_memory
     from `water_line_memory`; the static surface's depression needs none)."""
-    xb, xs = vessel.bow_seal.x_attach, vessel.stern_seal.x_front
+    xs = vessel.stern_seal.x_front
     own = seal_water_own(vessel, p[0], water_memory)
-    bow = bow_seal_response(vessel.bow_seal, q[0], q[1], p[0], wave.elevation(xb, t) + own[0],
-                            wave.slope(xb, t), vessel.cushion.beam, vessel.leakage.gap_smoothing)
+    bow = bow_seal_state(vessel, q, p[0], t, wave, own[0])
     bag = stern_bag_response(vessel.stern_seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t) + own[1],
                              wave.slope(xs, t), vessel.cushion.beam, guess=bag_guess, iterations=bag_iterations)
     return bow, bag
+
+
+def bow_seal_state(vessel: Vessel, q, p_c, t, wave: RegularWave, own_elevation):
+    """The bow finger seal's response (jaxses.seals.bow_finger.bow_seal_response) at displacement q, cushion
+    pressure p_c [Pa] and time t [s], on the water line of `seal_states`: the incident wave's height and
+    slope at the attachment plus the water's own elevation there, own_elevation [m] (`seal_water_own`'s
+    first entry). Cheap: no implicit solve (the simulator's bow wet-deck event calls it at every step)."""
+    xb = vessel.bow_seal.x_attach
+    return bow_seal_response(vessel.bow_seal, q[0], q[1], p_c, wave.elevation(xb, t) + own_elevation,
+                             wave.slope(xb, t), vessel.cushion.beam, vessel.leakage.gap_smoothing)
 
 
 def plenum_volumes(vessel: Vessel, q, p, t, wave: RegularWave, seals=None, bag_guess=None, water_memory=None):

@@ -30,16 +30,21 @@ off, and where the pocket under the web junction closes as the web goes slack (t
 pocket length then vary as the square root of the distance to the closure, and Newton's steps shrink);
 tests/test_seals_stern_bag.py::test_warm_solves_cross_the_pocket_closure_within_the_simulators_cap checks
 that the default cap converges there (the measurements behind it: benchmarks/README.md).
-A terminating event stops a run whose cushion pressure falls below zero or whose state stops being finite
-(`Run.left_physics`), a second one a run whose stern bag leaves its model (e.g. the wet deck at the bag
-reaching the water, `Run.left_bag_model`); `describe_failures` names the reason
+A terminating event stops a run whose cushion pressure falls below zero, whose wet deck at the bow seal's
+attachment comes within 1 % of the finger length of the water (the bow ploughs into the wave; the finger
+seal model needs its attachment above the water, and beyond it the run's step size collapsed:
+`Run.bow_deck_wet`) or whose state stops being finite (`Run.left_physics`), a second one a run whose stern
+bag leaves its model (e.g. the wet deck at the bag reaching the water, `Run.left_bag_model`);
+`describe_failures` names the reason
 (jaxses.seals.STATUS_MESSAGES) and the time (tests/test_simulate.py::test_large_waves_leave_physics_in_words,
 test_bag_stop_names_the_reason). Where the bag's warm-started solve fails at the stop, the bag is solved once
 more there by continuation from the calm equilibrium's shape: a shape away from the run's is another branch
 of the quasi-static membrane, so the shape the run followed has folded (`STATUS_FOLD`: the bag would snap
-through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4); a failed solve with
-the wet deck at the bag's forward attachment within 1 % of the membrane length of the water is the wet deck
-reaching it (status 4).
+through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4). A run whose wet deck
+at the bag's forward attachment comes within 1 % of the membrane length of the water is stopped there, the
+wet deck reaching it (status 4), whether the bag solve still converges (the front span then lies flat on the
+water nearly to the deck, the bag's compliance vanishes and its pressure climbs steeply: without the stop
+the step size collapses) or fails a step early.
 
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start",
 jaxses.linear.linear_state), so the transient is small; `n_transient` periods are discarded and `n_periods`
@@ -62,11 +67,13 @@ from .dynamics import (
     I_PC,
     I_PS,
     Diagnostics,
+    bow_seal_state,
     diagnostics,
     layout_of,
     rhs,
     rhs_with_bag_guess,
     seal_states,
+    seal_water_own,
     water_line_memory,
 )
 from .equilibrium import Equilibrium, equilibrium, state_at_rest
@@ -125,8 +132,9 @@ class Settings(eqx.Module):
 # differs from the run's last bag unknowns by more than this (scaled units: lengths / (L_f + L_a), tensions
 # / (p_ref (L_f + L_a))) is another branch, not the one the run followed (`simulate`'s at_end).
 _FOLD_DISTANCE = 0.05
-# A run's stop where the bag solve fails with the wet deck at the bag's forward attachment A less than this
-# fraction of the membrane length L_f + L_a above the water is reported as the wet deck reaching the water.
+# A run whose wet deck at the bag's forward attachment A comes less than this fraction of the membrane length
+# L_f + L_a above the water is stopped there (the `left_bag_model` event of `simulate`, whether the bag solve
+# converges or fails there) and reported as the wet deck reaching the water (status 4).
 _WET_DECK_MARGIN = 0.01
 
 
@@ -138,7 +146,8 @@ class Run(eqx.Module):
     t_min_pc is the time it was stopped), left_bag_model (stopped because the stern bag left its model,
     e.g. the wet deck at the bag reached the water; t_min_pc is again the stop time), bag_status (why:
     an index into jaxses.seals.STATUS_MESSAGES, the bag's status at the stop, STATUS_FOLD where the shape
-    the run followed has ended and another exists; 0 otherwise); t_stop [s]:
+    the run followed has ended and another exists; 0 otherwise); bow_deck_wet (stopped by the first event
+    because the wet deck at the bow seal's attachment reached the water: the bow ploughs in); t_stop [s]:
     where the integration ended (t1, an event, or a solver failure)."""
 
     t: jax.Array
@@ -154,6 +163,7 @@ class Run(eqx.Module):
     left_bag_model: jax.Array
     t_stop: jax.Array
     bag_status: jax.Array
+    bow_deck_wet: jax.Array
 
 
 def state_scale(vessel, layout):
@@ -306,16 +316,33 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     def save(s, z, args):
         return diagnostics(s * T, z[:n] * scale, args, z[n:] * u_scale, its)
 
-    def left_physics(t, z, args, **kwargs):
-        # Terminating event: the cushion pressure falls below ambient (the seals collapse) or the state
+    def left_physics(s, z, args, **kwargs):
+        # Terminating event: the cushion pressure falls below ambient (the seals collapse), the wet deck at
+        # the bow seal's attachment comes within _WET_DECK_MARGIN of the plate length of the water (the bow
+        # ploughs into the wave: the finger seal model needs its attachment above the water), or the state
         # stops being finite; the run ends there instead of grinding on, and the reason is reported.
         y = z[:n] * scale
-        return (y[I_PC] < 0.0) | jnp.any(~jnp.isfinite(z))
+        return (y[I_PC] < 0.0) | (bow_deck_at(s * T, z) < bow_margin) | jnp.any(~jnp.isfinite(z))
+
+    bow_margin = _WET_DECK_MARGIN * vessel.bow_seal.length
+
+    def bow_deck_at(t, z):
+        # the bow seal attachment's height above its water line [m]
+        y = z[:n] * scale
+        q, _ = forcing.motion(t, y)
+        own = seal_water_own(vessel, y[I_PC], water_line_memory(vessel, layout, y, forcing, t))
+        return bow_seal_state(vessel, q, y[I_PC], t, forcing.wave, own[0]).attachment_height
+
+    span = vessel.stern_seal.length_front + vessel.stern_seal.length_aft
 
     def left_bag_model(s, z, args, **kwargs):
-        # Terminating event: the stern bag leaves its model at an accepted step (e.g. the wet deck at the
-        # bag reaches the water, docs/design.md 3.4; jaxses.seals.STATUS_MESSAGES).
-        return ~bag_at(s * T, z).converged
+        # Terminating event: the stern bag leaves its model at an accepted step (docs/design.md 3.4;
+        # jaxses.seals.STATUS_MESSAGES), or the wet deck at its forward attachment A comes within
+        # _WET_DECK_MARGIN of the membrane length of the water: the front span then lies flat on the water
+        # all but its last millimetres, the bag's compliance vanishes and the run would otherwise grind to a
+        # step-size collapse with the bag squeezed to many times its pressure (the deck slamming).
+        bag = bag_at(s * T, z)
+        return ~bag.converged | (wet_deck_height(bag) < _WET_DECK_MARGIN * span)
 
     def bag_at(t, z):
         y = z[:n] * scale
@@ -330,17 +357,17 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         # (initial_bag_solution at the stop) tells why: if it finds a shape away from the one the run
         # followed, that shape's branch has ended (a fold of the quasi-static membrane: STATUS_FOLD);
         # otherwise the solve itself failed (status 1).
-        # A failed solve with the wet deck at A within _WET_DECK_MARGIN of the water is the wet deck reaching
-        # it (status 4): the bag's contact has run forward onto A there and the solve fails a step early.
+        # The wet deck at A within _WET_DECK_MARGIN of the water, with a converged or a failed solve, is the
+        # wet deck reaching it (status 4): the bag's contact has run forward onto A (a failed solve: a step
+        # early).
         bag = bag_at(s * T, z)
         y = z[:n] * scale
         u_alt, alt_ok = initial_bag_solution(vessel, forcing, eq, y, iterations=its, t=s * T)
         away = jnp.max(jnp.abs(u_alt - z[n:] * u_scale)) > _FOLD_DISTANCE
         deck = wet_deck_height(bag)
-        span = vessel.stern_seal.length_front + vessel.stern_seal.length_aft
         status = jnp.where((bag.status == 1) & alt_ok & away, STATUS_FOLD, bag.status)
-        status = jnp.where((bag.status == 1) & (deck < _WET_DECK_MARGIN * span), 4, status)
-        return s * T, status.astype(jnp.float64)
+        status = jnp.where((bag.status <= 1) & (deck < _WET_DECK_MARGIN * span), 4, status)
+        return s * T, status.astype(jnp.float64), bow_deck_at(s * T, z)
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
     with warnings.catch_warnings():
@@ -352,8 +379,10 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     event = sol.result == diffrax.RESULTS.event_occurred
     ok = sol.result == diffrax.RESULTS.successful
     bag_event = event & sol.event_mask[1]
-    return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], event & sol.event_mask[0],
-                     bag_event, sol.ys[1][0][0], jnp.where(bag_event, sol.ys[1][1][0], 0.0).astype(jnp.int32))
+    physics_event = event & sol.event_mask[0]
+    return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], physics_event,
+                     bag_event, sol.ys[1][0][0], jnp.where(bag_event, sol.ys[1][1][0], 0.0).astype(jnp.int32),
+                     physics_event & (sol.ys[1][2][0] < bow_margin))
 
 
 def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_bag_model):
@@ -364,16 +393,19 @@ def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_ba
         diffrax.ODETerm(f), settings.solver, 0.0, s1, 1.0 / settings.samples_per_period, z0, args,
         # the recorded outputs, and the final time and bag status
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=s_out, fn=save), diffrax.SubSaveAt(t1=True, fn=at_end)]),
-        # dtmin (1e-7 of a period, not forced): a run whose right-hand side stops being finite fails
-        # fast with dt_min_reached instead of shrinking its step until max_steps.
-        stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-7,
+        # dtmin (1e-10 of a period, not forced): a run whose right-hand side stops being finite fails
+        # fast with dt_min_reached instead of shrinking its step until max_steps; small enough for the steps
+        # of 1e-6 s a HYDROSES run at rtol 1e-8 takes where the bag's front span meets the water in steep
+        # waves (kA 0.15, omega 0.6 rad/s: at 1e-7 of a period it stopped there, short of the wet deck).
+        stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-10,
                                                   force_dtmin=False),
         max_steps=settings.max_steps, throw=False, event=diffrax.Event((left_physics, left_bag_model)),
         adjoint=settings.adjoint,
     )
 
 
-def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None, bag_status=0) -> Run:
+def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None, bag_status=0,
+              bow_deck_wet=False) -> Run:
     leaves = jax.tree_util.tree_leaves(d)
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.floating)]))
     pc = d.p[..., 0]
@@ -388,7 +420,7 @@ def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, 
                t_min_pc=jnp.where(stopped, t_end, ts[i_min]),
                bag_ok=jnp.all(d.bag_converged | ~valid) & ~bag_event, n_steps=n_steps,
                left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event), t_stop=t_end,
-               bag_status=jnp.asarray(bag_status, dtype=jnp.int32))
+               bag_status=jnp.asarray(bag_status, dtype=jnp.int32), bow_deck_wet=jnp.asarray(bow_deck_wet))
 
 
 def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings(),
@@ -495,6 +527,10 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
         if flat.left_bag_model[i]:
             msgs.append(f"{tag}: the stern bag left the bag model's range at t = {flat.t_min_pc[i]:.4g} s: "
                         f"{STATUS_MESSAGES[int(flat.bag_status[i])]}; the run was stopped there")
+        elif flat.left_physics[i] and flat.bow_deck_wet[i]:
+            msgs.append(f"{tag}: the wet deck at the bow seal's attachment reached the water at t = "
+                        f"{flat.t_min_pc[i]:.4g} s (the bow ploughs into the wave, outside the finger seal "
+                        "model); the run was stopped there")
         elif flat.left_physics[i]:
             msgs.append(f"{tag}: the run left the model's physical range at t = {flat.t_min_pc[i]:.4g} s "
                         "(cushion pressure fell below ambient, so the seals collapse, or the state diverged); "

@@ -52,6 +52,10 @@ def test_heave_pitch_and_water_line_kinematics():
     assert float(r.x_tip) == pytest.approx(xt, abs=1e-15)
     assert float(r.z_tip) == pytest.approx(zt, abs=1e-15)
     assert float(r.clearance) == pytest.approx(zt - (h + s * (xt - 1.8)), abs=1e-15)
+    # the attachment A (on the wet deck), moved like the tip, above the same water line (the simulator's
+    # bow wet-deck stop reads it)
+    xa, za = 1.8 + 0.05 * pitch, 0.05 + heave - 1.8 * pitch
+    assert float(r.attachment_height) == pytest.approx(za - (h + s * (xa - 1.8)), abs=1e-15)
 
 
 def test_inclined_plate_force_direction_and_area():

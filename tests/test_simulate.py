@@ -356,6 +356,34 @@ def test_direct_convolution_equals_state_space():
         assert abs(b - a) < 0.01 * abs(a), (name, a, b)
 
 
+def test_the_wet_deck_reaching_the_water_stops_a_run_in_words():
+    """HYDROSES free at rtol 1e-8 in steep waves, at both ends of the cushion: at kA 0.05, omega 0.37 rad/s the
+    bow pitches into the wave and the wet deck at the bow seal's attachment reaches the water within 2 s
+    (the finger seal model needs its attachment above the water; the run used to go on with the finger's
+    effective length negative); at kA 0.15, omega 0.6 rad/s the stern bag's front span is squeezed flat on
+    the water under the wet deck within 0.4 s while its solve still converges and the bag pressure climbs to
+    several times its calm value (the run's step size used to collapse there). Each run is stopped by its
+    event (the wet deck within 1 % of the seal's length of the water) and the stop is said in words."""
+    from jaxses.linear import equilibrium_forcing
+    from jaxses.simulate import simulate
+    from jaxses.waves import wavenumber
+
+    v = load_vessel("HYDROSES")
+    eq = equilibrium(v)
+    settings = Settings(n_transient=1, n_periods=1, rtol=1e-8, atol=1e-10)
+    run = jax.jit(lambda f: simulate(v, f, eq, settings))
+    k = lambda w: float(wavenumber(w, float(v.environment.depth), float(v.environment.g)))  # noqa: E731
+    bow = run(equilibrium_forcing(v, eq, 0.371429, 0.05 / k(0.371429)))
+    assert bool(bow.left_physics) and bool(bow.bow_deck_wet) and not bool(bow.left_bag_model)
+    assert 0.5 < float(bow.t_stop) < 2.0
+    msgs = describe_failures(bow, "bow")
+    assert any("wet deck at the bow seal's attachment reached the water" in m for m in msgs), msgs
+    bag = run(equilibrium_forcing(v, eq, 0.6, 0.15 / k(0.6)))
+    assert bool(bag.left_bag_model) and int(bag.bag_status) == 4 and not bool(bag.bow_deck_wet)
+    assert bool(bag.solver_ok) and float(bag.t_stop) < 0.5
+    assert any(STATUS_MESSAGES[4] in m for m in describe_failures(bag, "bag"))
+
+
 @pytest.mark.slow
 def test_a_fold_of_the_bag_s_shape_is_named():
     """HYDROSES free at kA 0.05, omega 0.61 rad/s (default Settings) stops in its second encounter period where

@@ -90,6 +90,9 @@ class BowSealResponse(eqx.Module):
         cushion_area: x-z area between the earth vertical through the attachment and the effective
             plate [m^2]; positive when the plate lies aft of that vertical (the area is removed from the
             rectangular cushion prism ending at x_attach). Multiply by the beam for a volume.
+        attachment_height: height g_A of the attachment A (on the wet deck) above the local water line
+            [m]; the model needs g_A > 0 (a run stops where the wet deck comes within 1 % of the plate
+            length of the water: jaxses.simulate).
     """
 
     clearance: Array
@@ -102,6 +105,7 @@ class BowSealResponse(eqx.Module):
     Fz: Array
     My: Array
     cushion_area: Array
+    attachment_height: Array
 
 
 def bow_seal_response(
@@ -186,4 +190,5 @@ def bow_seal_response(
         Fz=fz,
         My=my,
         cushion_area=area,
+        attachment_height=g_a,
     )
