@@ -40,8 +40,8 @@ from jaxses._files import write_text
 
 from .parameters import get_parameter
 
-__all__ = ["DATASETS", "DatasetSpec", "draw", "synthesize", "template_rows", "drop_failed_conditions", "make_all",
-           "main"]
+__all__ = ["DATASETS", "DatasetSpec", "draw", "synthesize", "template_rows", "drop_failed_conditions", "stop_reasons",
+           "make_all", "main"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,6 +122,24 @@ DATASETS = {
                         "tank measures them against its wave probe) at the paper's four steepness levels "
                         "kA = 0.01, 0.05, 0.10, 0.15 and its frequency range omega = 0.2-1.4 rad/s in steps of "
                         "0.1 rad/s (13 frequencies, across the pitch and cushion resonances)."),
+        DatasetSpec(
+            name="hydroses_free_nonlinear", vessel="HYDROSES", experiment="free",
+            omega=(0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4),
+            levels=(0.05, 0.10, 0.15), by="steepness",
+            quantities=("heave_rao", "pitch_rao", "cushion_pressure_rao", "added_resistance_rao"),
+            factors={"leakage.stern_coefficient": 0.8, "fan_cushion.slope": 1.2, "stern_seal.length_aft": 1.01},
+            units={"heave_rao": "m/m", "pitch_rao": "rad/rad", "cushion_pressure_rao": "-",
+                   "added_resistance_rao": "kN/m^2"},
+            phases=("heave_rao", "pitch_rao", "cushion_pressure_rao"),
+            settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32, "rtol": 1e-8, "atol": 1e-10},
+            seed=7, model="nonlinear",
+            description="HYDROSES (full scale) free sailing at 45 kn made by the NONLINEAR time-domain model: "
+                        "heave, pitch and cushion-pressure RAO amplitudes and phases (relative to the incident "
+                        "crest at the centre of gravity) and the added-resistance operator R_add/A^2 (paper "
+                        "eq. 4) at the paper's steepness levels kA = 0.05, 0.10, 0.15 and its frequencies "
+                        "omega = 0.2-1.4 rad/s every 0.1 rad/s (the runs that stop are dropped and named in the "
+                        "sidecar); the truth includes a seal-geometry parameter (the stern bag's aft membrane "
+                        "length, +1 %: the calm gap under the bag 0.086 m instead of 0.109 m)."),
     )
 }
 
@@ -158,10 +176,12 @@ def draw(p, sigma, mean, has_phase, seed, noise: bool = True):
     return value, phase
 
 
-def drop_failed_conditions(spec: DatasetSpec, template, p):
+def drop_failed_conditions(spec: DatasetSpec, template, p, reasons=None):
     """Rows whose model output is not finite (a nonlinear run that stopped: p_c < 0, the wet deck, the bag
     model) are dropped by condition (omega, level): every row of such a condition goes, and the condition is
-    named in the returned list (for the sidecar) and printed. A matrix with no condition left is refused."""
+    named in the returned list (for the sidecar) and printed, with its reason: reasons(conditions) -> one
+    sentence per (omega, level) (`stop_reasons`: the simulation's own words), else a generic one. A matrix
+    with no condition left is refused."""
     lev = template.amplitude if spec.by == "amplitude" else template.steepness
     bad = ~np.isfinite(p)
     conds = sorted({(float(w), float(a)) for w, a, b in zip(template.omega, lev, bad) if b})
@@ -172,12 +192,36 @@ def drop_failed_conditions(spec: DatasetSpec, template, p):
         drop |= (template.omega == w) & (lev == a)
     if drop.all():
         raise RuntimeError(f"{spec.name}: the {spec.model} model gave no finite result at any condition of the matrix")
-    dropped = [{"omega": w, spec.by: a, "reason": f"the {spec.model} model gave no finite result (a run that left "
-                "its physical range; `jaxses raos` names why)"} for w, a in conds]
+    generic = (f"the {spec.model} model gave no finite result (a run that left its physical range; `jaxses raos` "
+               "names why)")
+    said = reasons(conds) if reasons is not None else [generic] * len(conds)
+    dropped = [{"omega": w, spec.by: a, "reason": r} for (w, a), r in zip(conds, said)]
     for d in dropped:
         print(f"{spec.name}: condition omega = {d['omega']:g} rad/s, {spec.by} = {d[spec.by]:g} dropped: "
               f"{d['reason']}")
     return template.select(~drop), p[~drop], dropped
+
+
+def stop_reasons(spec: DatasetSpec, vessel, settings):
+    """reasons(conditions) for `drop_failed_conditions`: each (omega, level) condition simulated again by
+    jaxses.raos (the vessel at the set's truth, the set's settings, one condition per call: one compile) and
+    its stop in the simulation's words (jaxses.simulate.describe_failures), e.g. "the wet deck at the bow
+    seal's attachment reached the water at t = 1.26 s ...". A vessel whose experiment is not the set's gets
+    None (the generic reason)."""
+    import jaxses
+
+    if vessel.experiment != spec.experiment:
+        return None
+
+    def reasons(conds):
+        out = []
+        for w, a in conds:
+            ds = jaxses.raos(vessel, [w], settings=settings, on_failure="mask", **{spec.by: [a]})
+            said = str(ds["status"].values.ravel()[0]).replace(f"{spec.by}={a:g}, omega={w:g} rad/s: ", "")
+            out.append(said or "the simulation run again gives a result (the stop was not reproduced)")
+        return out
+
+    return reasons
 
 
 def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict | None = None,
@@ -202,7 +246,8 @@ def synthesize(spec: DatasetSpec, *, noise: bool = True, seed=None, values: dict
     pr = make_problem(template, vessel, list(truth), settings=settings, initial=truth, model=model,
                       prepare=prepare)
     p = predict(pr, pr.z0, reuse_fit_graph=False)
-    template, p, dropped = drop_failed_conditions(spec, template, p)
+    reasons = stop_reasons(spec, pr.vessel_at(pr.z0), settings) if spec.model == "nonlinear" else None
+    template, p, dropped = drop_failed_conditions(spec, template, p, reasons)
     q = template.quantity
     mean = np.array([QUANTITIES[x].kind == "mean" for x in q])
     size = np.where(mean, np.abs(p.real), np.abs(p))

@@ -65,9 +65,9 @@ def test_shipped_dataset_loads_and_documents_its_truth(name):
     assert np.all(csv.uncertainty > 0) and set(csv.experiment) == {spec.experiment}
     # phases exactly where the spec says a tank measures them
     np.testing.assert_array_equal(np.isfinite(csv.phase), np.isin(csv.quantity, spec.phases))
-    lev = csv.amplitude if spec.by == "amplitude" else csv.steepness
-    assert sorted(set(lev.tolist())) == sorted(spec.levels)
-    assert sorted(set(csv.omega.tolist())) == sorted(spec.omega)
+    # the matrix's conditions, less the dropped ones (a frequency stopped at every level is absent)
+    kept = {(float(w), float(a)) for a in spec.levels for w in spec.omega} - dropped
+    assert {(float(w), float(a)) for w, a in zip(csv.omega, level)} == kept
 
 
 def _small(name, n_omega=2):
@@ -131,7 +131,7 @@ def test_shipped_set_is_what_its_script_makes(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["dutses_captive", "dutses_captive_nonlinear"])
+@pytest.mark.parametrize("name", ["dutses_captive", "dutses_captive_nonlinear", "hydroses_free_nonlinear"])
 def test_twin_noise_free_recovers_parameters_jaxses(name):
     """The set's matrix at every other frequency, made without noise by the model that fits it, fitted from
     the sidecar's start: every parameter within 1e-4 of the truth. For the nonlinear set (8 conditions, 4
@@ -176,13 +176,11 @@ def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
 
     spec = DATASETS[name]
     out = tmp_path / name
-    # a nonlinear set: one start, and ftol 1e-9 (its loss is smooth to about 1e-8 relative at rtol 1e-8:
-    # with 1e-12 LM goes on at a flat loss until its step is negligible); 60-100 s per LM iteration on 2
-    # cores, 42 min for this set with the machine shared (calibration/data/README.md)
-    extra = [] if spec.model == "linear" else ["--ftol", "1e-9"]
+    # a nonlinear set: one start (and the nonlinear model's own ftol, calibration.fit.SIMULATOR_FTOL); 60-100 s
+    # per LM iteration on 2 cores, 42 min for the DUTSES set with the machine shared (calibration/data/README.md)
     starts = "6" if spec.model == "linear" else "1"
     rc = main([os.path.join(DATA, f"{name}.csv"), "--vessel", spec.vessel, "--params", *spec.params,
-               "--optimizer", "lm", "--max-iter", "60", "--starts", starts, "--out", str(out), "--quiet", *extra])
+               "--optimizer", "lm", "--max-iter", "60", "--starts", starts, "--out", str(out), "--quiet"])
     assert rc == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["converged"] and rep["iterations"] <= 60
@@ -334,6 +332,9 @@ def test_failed_conditions_are_dropped_by_name():
     assert len(kept) == len(template) - stopped.sum() and np.all(np.isfinite(pk))
     assert [(d["omega"], d["amplitude"]) for d in dropped] == [(2.0, 0.02)]
     assert "no finite result" in dropped[0]["reason"]
+    # with the simulation's own words (calibration.make_datasets.stop_reasons gives them for a nonlinear set)
+    said = lambda conds: [f"stopped at omega = {w:g}, A = {a:g}" for w, a in conds]  # noqa: E731
+    assert drop_failed_conditions(spec, template, p, said)[2][0]["reason"] == "stopped at omega = 2, A = 0.02"
     with pytest.raises(RuntimeError, match="no finite result at any condition"):
         drop_failed_conditions(spec, template, np.full(len(template), np.nan + 0j))
 
