@@ -38,7 +38,9 @@ step below anything the model's evaluation noise resolves, which is convergence 
 1e-10; the fit that set it: benchmarks/README.md, history; checked by tests/test_calibration_fit.py::
 test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates); otherwise stop at max_iter. SciPy's
 defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
-max|J^T r|; ftol on the predicted rather than the last actual decrease).
+max|J^T r|; ftol on the predicted rather than the last actual decrease). The default ftol (None) is the
+model's: 1e-12, or 1e-9 for the time-domain simulator, whose loss is smooth only to about 1e-8
+(`SIMULATOR_FTOL`).
 
 Starts: start 0 is the initial vector z0. With `screen_per_start` = m > 0 (default 8) the other
 starts - 1 are screened: the loss is evaluated, through the optimiser's own compiled function (LM: `evaluate`;
@@ -57,8 +59,11 @@ Conditions that stop (`leave_out_stopped`, default True): where the loss at a st
 some test conditions' predictions are not (a nonlinear run stopped outside the model's range: p_c below
 ambient, the wet deck on the water, a failed seal solve), the rows of those conditions are left out of the
 loss (`Problem.active`; nothing is recompiled) and the start begins again from the same point on the rest.
-When it has converged, the left-out conditions are simulated at its point; those that now run are taken back
-and the start goes on from there (the Levenberg-Marquardt state begun afresh), until none comes back. An
+At every accepted Levenberg-Marquardt point the left-out conditions' predictions are already there (each
+evaluation simulates every condition; the mask only zeroes residuals): those that run are taken back and
+the start goes on from that point (the LM state begun afresh, one evaluation). When a start has converged
+(with any optimiser) the left-out conditions are simulated at its point and those that now run are taken back
+the same way, until none comes back. An
 accepted LM point always has every row in the loss finite (a trial point where one is not is a rejected
 step), so the rows in the loss only grow after the first evaluation and the stages end. The conditions
 still left out at the end are the StartResult's `left_out` (data rows) and are named by the caller
@@ -96,7 +101,8 @@ from jaxses._files import atomic_file
 
 from .problem import Problem, evaluate, loss, loss_and_grad, predict
 
-__all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch", "NonFiniteLoss"]
+__all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "CheckpointMismatch", "NonFiniteLoss",
+           "default_ftol", "LINEAR_FTOL", "SIMULATOR_FTOL"]
 
 OPTIMIZERS = ("lbfgs", "adam", "lm")
 SAME_MINIMUM_RTOL = 1e-6
@@ -119,14 +125,33 @@ class CheckpointMismatch(ValueError):
     """The checkpoint on disk was written by a different problem or different options."""
 
 
+LINEAR_FTOL = 1e-12
+SIMULATOR_FTOL = 1e-9
+"""ftol of a fit whose model is the time-domain simulator (`default_ftol`): its loss is smooth to about 1e-8
+relative at the forward-mode tolerances (calibration.problem.FORWARD_MODE_RTOL), the adaptive steps of
+each run moving with the parameters, so at LINEAR_FTOL (1e-12, for models without such noise) LM goes on at
+a flat loss until its steps are negligible. The nonlinear fit of dutses_captive_nonlinear converges with
+it, every parameter within 1.7 se of the truth (calibration/data/README.md)."""
+
+
+def default_ftol(problem) -> float:
+    """ftol when FitOptions.ftol is None: SIMULATOR_FTOL for a model differentiated in forward mode (the
+    time-domain simulator, calibration.problem.forward_mode), else LINEAR_FTOL. Checked by
+    tests/test_calibration_fit.py::test_ftol_defaults_to_the_model_s_own."""
+    from .problem import forward_mode
+
+    return SIMULATOR_FTOL if forward_mode(problem) else LINEAR_FTOL
+
+
 @dataclasses.dataclass(frozen=True)
 class FitOptions:
-    """Optimiser and stopping options (see module docstring). learning_rate is Adam's step in z."""
+    """Optimiser and stopping options (see module docstring). learning_rate is Adam's step in z; ftol None is
+    the problem's default (`default_ftol`: 1e-12, or SIMULATOR_FTOL for the time-domain simulator)."""
 
     optimizer: str = "lm"
     max_iter: int = 100
     gtol: float = 1e-6
-    ftol: float = 1e-12
+    ftol: float | None = None
     xtol: float = 1e-10
     patience: int = 3
     learning_rate: float = 0.05
@@ -153,7 +178,9 @@ class FitOptions:
             raise ValueError(f"lm_tau must be > 0, got {self.lm_tau}")
         if int(self.screen_per_start) < 0:
             raise ValueError(f"screen_per_start must be >= 0, got {self.screen_per_start}")
-        for name in ("gtol", "ftol", "xtol", "learning_rate", "spread"):
+        if self.ftol is not None and not (self.ftol >= 0):
+            raise ValueError(f"ftol must be >= 0 or None (the model's default, default_ftol), got {self.ftol}")
+        for name in ("gtol", "xtol", "learning_rate", "spread"):
             if not (getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -501,6 +528,8 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
     it may raise to stop the fit (KeyboardInterrupt writes a checkpoint first, if enabled).
     """
     t0 = time.perf_counter()
+    if options.ftol is None:
+        options = dataclasses.replace(options, ftol=default_ftol(problem))
     zs, screen_losses = start_points(problem, options)
     ck = options.checkpoint
     fp = _problem_fingerprint(problem, options) if ck else ""
@@ -565,12 +594,23 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                             snap = restart(it, z, active & ~stopped, history, notes)
                             continue
                     break
+                lm = options.optimizer == "lm"
+                rejected = lm and not bool(state_new.accepted)
+                left = given & ~active
+                if lm and not rejected and left.any() and it < options.max_iter and options.leave_out_stopped:
+                    # an accepted LM point (z, now the current one) where left-out conditions run: their
+                    # predictions come from this evaluation (every condition is simulated, the mask only
+                    # zeroes residuals); the restart evaluates z once more with them in the loss
+                    back = left & ~_stopped_rows(options, z, pr, p_eval)
+                    if back.any():
+                        notes.append(f"iteration {it}: {_count(pr, back)} run here and were taken back (an "
+                                     "accepted point), the start going on from this point")
+                        snap = restart(it, z, active | back, history, notes)
+                        continue
                 if gnorm <= options.gtol:
                     reason, converged = f"gradient norm {gnorm:.3g} <= gtol {options.gtol:g}", True
                     break
                 prev = counters["prev"]
-                lm = options.optimizer == "lm"
-                rejected = lm and not bool(state_new.accepted)
                 if lm:
                     # the current point's Gauss-Newton decrement: no step from here can lower the loss by more
                     # than ftol * max(L, 1) according to the model -- converged without another evaluation

@@ -610,6 +610,26 @@ def test_amplitude_from_steepness_uses_the_finite_depth_wavenumber():
     np.testing.assert_allclose(np.asarray(pr.groups[0].row_amplitude), 0.02 / k, rtol=1e-14)
 
 
+def test_ftol_defaults_to_the_model_s_own(noisy):
+    """FitOptions(ftol=None), the default, is resolved per problem (calibration.fit.default_ftol): 1e-12 for a
+    model without evaluation noise, SIMULATOR_FTOL = 1e-9 for one differentiated in forward mode (the
+    time-domain simulator, whose loss is smooth to about 1e-8); the fit records the value it used, and a
+    given ftol is kept."""
+    from calibration.fit import LINEAR_FTOL, SIMULATOR_FTOL, default_ftol
+
+    noisy = noisy.select(noisy.quantity != "added_resistance")
+    plain = make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START)
+    fwd = make_problem(noisy, toy_vessel(), list(TRUE), model=ForwardModel(toy_response, forward_mode=True),
+                       initial=START)
+    assert (default_ftol(plain), default_ftol(fwd)) == (LINEAR_FTOL, SIMULATOR_FTOL) == (1e-12, 1e-9)
+    assert FitOptions().ftol is None
+    assert fit(fwd, FitOptions(max_iter=3)).options.ftol == SIMULATOR_FTOL
+    assert fit(plain, FitOptions(max_iter=3)).options.ftol == LINEAR_FTOL
+    assert fit(fwd, FitOptions(max_iter=3, ftol=1e-5)).options.ftol == 1e-5
+    with pytest.raises(ValueError, match="ftol"):
+        FitOptions(ftol=-1.0)
+
+
 def test_forward_model_declares_what_plain_functions_do_not(noisy):
     """A model's properties come from its ForwardModel record, not from attributes on a function: a plain
     function is a model with both flags off (an attribute on it is not read); forward_mode=True makes the
@@ -725,12 +745,14 @@ def test_resume_with_left_out_conditions_equals_uninterrupted(tmp_path, noisy):
     ck = str(tmp_path / "c.npz")
 
     def cb(info):
-        if info["iteration"] == 3:
+        # after iteration 1, with the conditions out: they are taken back at iteration 2 (an accepted point)
+        if info["iteration"] >= 2:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
         fit(pr, FitOptions(**kw, checkpoint=ck), callback=cb)
     res = fit(pr, FitOptions(**kw, checkpoint=ck, resume=True))
+    assert len(ref.best.notes) == 2 and "iteration 2:" in ref.best.notes[1], ref.best.notes
     np.testing.assert_array_equal(res.z, ref.z)
     assert res.best.notes == ref.best.notes and res.left_out == ref.left_out
     np.testing.assert_array_equal(res.best.loss_history, ref.best.loss_history)  # the first is NaN in both
