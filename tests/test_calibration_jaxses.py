@@ -134,10 +134,12 @@ def test_shipped_set_is_what_its_script_makes(name):
 @pytest.mark.parametrize("name", ["dutses_captive", "dutses_captive_nonlinear", "hydroses_free_nonlinear"])
 def test_twin_noise_free_recovers_parameters_jaxses(name):
     """The set's matrix at every other frequency, made without noise by the model that fits it, fitted from
-    the sidecar's start: every parameter within 1e-4 of the truth. For the nonlinear set (8 conditions, 4
-    parameters; 11 minutes on 2 cores, relative errors 3e-9 - 4e-8 in 6 iterations) the A = 0.04 m conditions stop at the start (the cushion
-    pressure below ambient) and are left out until the fit reaches values where they run, then taken back
-    (calibration.fit, Conditions that stop): none is left out at the end."""
+    the sidecar's start: every parameter within 1e-4 of the truth. Conditions that stop at the start are
+    left out until the fit reaches values where they run, then taken back (calibration.fit, Conditions that
+    stop): none is left out at the end. Measured on 2 cores: dutses_captive_nonlinear (8 conditions, 4
+    parameters; the A = 0.04 m one stops, the cushion pressure below ambient) 11 minutes, relative errors
+    3e-9 - 4e-8 in 6 iterations; hydroses_free_nonlinear (12 conditions, 3 parameters, with the stern bag's
+    length; kA 0.10 at 0.8 rad/s stops, taken back at iteration 2) 16.6 minutes, 6e-9 - 6e-7 in 5."""
     spec = DATASETS[name]
     data, vessel = synthesize(spec, noise=False)
     keep = np.isin(data.omega, spec.omega[::2])

@@ -105,6 +105,20 @@ def test_bag_stop_names_the_reason(run_one):
     assert int(r.bag_status) == 0 and not describe_failures(r)
 
 
+def test_bow_stop_names_the_reason(run_one):
+    """A run stopped because the wet deck at the bow seal's attachment reached the water (Run.bow_deck_wet,
+    set with the first event) says so in words, with the time, and is not a valid steady state."""
+    from jaxses.simulate import valid
+
+    r = run_one(4.0, 2e-4)
+    stopped = eqx.tree_at(lambda x: (x.left_physics, x.bow_deck_wet, x.t_min_pc), r,
+                          (jnp.asarray(True), jnp.asarray(True), jnp.asarray(0.75)))
+    msgs = describe_failures(stopped, "case")
+    assert msgs == ["case: the wet deck at the bow seal's attachment reached the water at t = 0.75 s (the bow "
+                    "ploughs into the wave, outside the finger seal model); the run was stopped there"], msgs
+    assert not bool(valid(stopped)) and bool(valid(r)) and not bool(r.bow_deck_wet)
+
+
 def test_raos_refuses_bad_arguments(dutses):
     with pytest.raises(ValueError, match="omega"):
         jaxses.raos(dutses, [-1.0, 2.0], amplitude=[0.01])
@@ -356,6 +370,7 @@ def test_direct_convolution_equals_state_space():
         assert abs(b - a) < 0.01 * abs(a), (name, a, b)
 
 
+@pytest.mark.slow
 def test_the_wet_deck_reaching_the_water_stops_a_run_in_words():
     """HYDROSES free at rtol 1e-8 in steep waves, at both ends of the cushion: at kA 0.05, omega 0.37 rad/s the
     bow pitches into the wave and the wet deck at the bow seal's attachment reaches the water within 2 s
@@ -363,7 +378,9 @@ def test_the_wet_deck_reaching_the_water_stops_a_run_in_words():
     effective length negative); at kA 0.15, omega 0.6 rad/s the stern bag's front span is squeezed flat on
     the water under the wet deck within 0.4 s while its solve still converges and the bag pressure climbs to
     several times its calm value (the run's step size used to collapse there). Each run is stopped by its
-    event (the wet deck within 1 % of the seal's length of the water) and the stop is said in words."""
+    event (the wet deck within 1 % of the seal's length of the water) and the stop is said in words. Slow:
+    124 s in the default run's 2 workers, most of it the compile of a HYDROSES run at rtol 1e-8
+    (test_bow_stop_names_the_reason checks the words in the default run)."""
     from jaxses.linear import equilibrium_forcing
     from jaxses.simulate import simulate
     from jaxses.waves import wavenumber
