@@ -130,8 +130,9 @@ SIMULATOR_FTOL = 1e-9
 """ftol of a fit whose model is the time-domain simulator (`default_ftol`): its loss is smooth to about 1e-8
 relative at the forward-mode tolerances (calibration.problem.FORWARD_MODE_RTOL), the adaptive steps of
 each run moving with the parameters, so at LINEAR_FTOL (1e-12, for models without such noise) LM goes on at
-a flat loss until its steps are negligible. The nonlinear fit of dutses_captive_nonlinear converges with
-it, every parameter within 1.7 se of the truth (calibration/data/README.md)."""
+a flat loss until its steps are negligible. The nonlinear fits of the two shipped nonlinear sets converge
+with it, every parameter within 1.7 se of the truth, and their noise-free twins to 6e-7 or better
+(calibration/data/README.md)."""
 
 
 def default_ftol(problem) -> float:
