@@ -568,6 +568,7 @@ def test_bad_geometry_raises_naming_field(field, value):
 # slope) in a free run at kA 0.05, omega 0.61 rad/s (default Settings) in its second encounter period: at
 # s = 1.3875 and 1.3975 periods and at its stop (s = 1.3996, t = 5.91 s), the bag pressure far below the
 # cushion's, the front span concave; RUN_SHAPES: the scaled bag unknowns the run carried at the first two.
+# (At 0.6 rad/s such a run now stops at 1.8 s, where the bow ploughs into the wave: the states are kept as inputs.)
 SHIPPED = dict(HULL, length_aft=12.6145957)
 FOLD_PATH = [
     (-1.6057434716869183, 0.016217483657396274, 7450.6879270197205, 3946.8325121355506, 0.4696133299315206,

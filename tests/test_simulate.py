@@ -267,9 +267,11 @@ def test_small_amplitude_matches_linear_model_with_dynamic_water():
 
 
 # (vessel, [(omega [rad/s], wave amplitude [m])], compared first harmonics): conditions where the seals are in
-# the water over 40-75 % of each period (the smoothing matters only there)
+# the water over 40-75 % of each period (the smoothing matters only there; measured for the study's
+# conditions: HYDROSES kA 0.10 at 1.0 rad/s replaced its 0.8 rad/s, where the bow now ploughs in at 8.8 s, and
+# its contact fraction was not measured)
 _SMOOTHING_CASES = {
-    "HYDROSES": ([(0.94, 0.05 * 9.81 / 0.94**2), (0.80, 0.10 * 9.81 / 0.80**2)],
+    "HYDROSES": ([(0.94, 0.05 * 9.81 / 0.94**2), (1.0, 0.10 * 9.81 / 1.0**2)],
                  ("heave", "pitch", "cushion_pressure", "bag_pressure")),
     "DUTSES": ([(2.0, 0.01), (5.0, 0.01)], ("heave_force", "pitch_moment", "cushion_pressure", "bag_pressure")),
 }
@@ -283,7 +285,10 @@ def test_gap_smoothing_is_converged_in_waves(name):
     added resistances (eq. 4 and eq. 6) within 1 %. Measured in the study behind the shipped values: HYDROSES
     (eps = 5 mm) heave 0.08 %, p_c 0.08 %, eq. 4 0.23 %; DUTSES (eps = 0.125 mm) p_c 0.03 %, eq. 4 0.6 %.
     The widths shipped before (20 mm, 0.5 mm) would fail it by the study's figures (their eps/4 runs: HYDROSES
-    heave 0.9 %, eq. 4 1.8 %; DUTSES p_c 0.6 %, eq. 4 1.8 %); the test itself was not run with them. Slow: one vmapped simulation graph per vessel (about 3-5 minutes on 2 cores)."""
+    heave 0.9 %, eq. 4 1.8 %; DUTSES p_c 0.6 %, eq. 4 1.8 %); the test itself was not run with them. Run at
+    rtol 1e-8 (this test, measured): HYDROSES first harmonics within 0.10 %, eq. 4 0.25 %; DUTSES first
+    harmonics within 0.03 %, eq. 4 0.61 %, eq. 6 0.33 %. Slow: one vmapped simulation graph per vessel (60-72 s
+    each on 2 cores)."""
     vessel = load_vessel(name)
     conditions, quantities = _SMOOTHING_CASES[name]
     eps0 = float(get_parameter(vessel, "leakage.gap_smoothing"))
@@ -291,8 +296,12 @@ def test_gap_smoothing_is_converged_in_waves(name):
     omega = jnp.asarray([w for w, _ in conditions for _ in range(2)])
     amplitude = jnp.asarray([a for _, a in conditions for _ in range(2)])
 
+    # at rtol 1e-8: at the default 1e-5 the bag pressure's first harmonic at kA 0.10, 1.0 rad/s moved by 0.3 % or
+    # 0.7 % between the same two runs vmapped in batches of 6 or 4 (the integration's own error, not eps's)
+    settings = Settings(rtol=1e-8, atol=1e-10)
+
     def one(e, w, a):
-        return response(set_parameters(vessel, {"leakage.gap_smoothing": e}), w, a, Settings())
+        return response(set_parameters(vessel, {"leakage.gap_smoothing": e}), w, a, settings)
 
     r = jax.jit(jax.vmap(one))(eps, omega, amplitude)
     assert bool(jnp.all(r.solver_ok & r.finite & r.bag_ok & ~r.left_physics & ~r.left_bag_model))
@@ -403,10 +412,11 @@ def test_the_wet_deck_reaching_the_water_stops_a_run_in_words():
 
 @pytest.mark.slow
 def test_a_fold_of_the_bag_s_shape_is_named():
-    """HYDROSES free at kA 0.05, omega 0.61 rad/s (default Settings) stops in its second encounter period where
-    the bag's shape folds (p_c 8.0 kPa over p_s 4.2 kPa, the front span concave; docs/design.md 3.4.4 and
-    tests/test_seals_stern_bag.py::test_the_bag_has_two_shapes_and_the_run_s_shape_folds): the stop is
-    reported as STATUS_FOLD, in words, not as a failed solve."""
+    """HYDROSES free at kA 0.15, omega 0.371 rad/s (default Settings, a condition of the README run) stops at
+    0.39 s where the bag's shape folds (docs/design.md 3.4.4 and tests/test_seals_stern_bag.py::
+    test_the_bag_has_two_shapes_and_the_run_s_shape_folds): the stop is reported as STATUS_FOLD, in words, not
+    as a failed solve. (The run this test used to take, kA 0.05 at 0.61 rad/s, folded at 5.5-6.5 s; at 0.6 rad/s
+    such a run now stops at 1.8 s where the bow ploughs into the wave, before the fold.)"""
     from jaxses.linear import equilibrium_forcing
     from jaxses.seals import STATUS_FOLD
     from jaxses.simulate import simulate
@@ -414,9 +424,9 @@ def test_a_fold_of_the_bag_s_shape_is_named():
 
     v = load_vessel("HYDROSES")
     eq = equilibrium(v)
-    k = float(wavenumber(0.61, float(v.environment.depth), float(v.environment.g)))
-    run = simulate(v, equilibrium_forcing(v, eq, 0.61, 0.05 / k), eq, Settings())
+    k = float(wavenumber(0.371429, float(v.environment.depth), float(v.environment.g)))
+    run = simulate(v, equilibrium_forcing(v, eq, 0.371429, 0.15 / k), eq, Settings())
     assert bool(run.left_bag_model) and int(run.bag_status) == STATUS_FOLD
-    assert 5.5 < float(run.t_stop) < 6.5
+    assert 0.3 < float(run.t_stop) < 0.5
     msgs = describe_failures(run, "HYDROSES")
     assert any("the bag's shape folded" in m for m in msgs), msgs
