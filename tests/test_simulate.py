@@ -287,7 +287,7 @@ def test_gap_smoothing_is_converged_in_waves(name):
     The widths shipped before (20 mm, 0.5 mm) would fail it by the study's figures (their eps/4 runs: HYDROSES
     heave 0.9 %, eq. 4 1.8 %; DUTSES p_c 0.6 %, eq. 4 1.8 %); the test itself was not run with them. Run at
     rtol 1e-8 (this test, measured): HYDROSES first harmonics within 0.10 %, eq. 4 0.25 %; DUTSES first
-    harmonics within 0.03 %, eq. 4 0.61 %, eq. 6 0.33 %. Slow: one vmapped simulation graph per vessel (60-72 s
+    harmonics within 0.031 %, eq. 4 0.61 %, eq. 6 0.33 %. Slow: one vmapped simulation graph per vessel (60-72 s
     each on 2 cores)."""
     vessel = load_vessel(name)
     conditions, quantities = _SMOOTHING_CASES[name]
