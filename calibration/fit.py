@@ -77,8 +77,8 @@ Checkpoints (`checkpoint=path`): every `checkpoint_every` iterations, at the end
 KeyboardInterrupt, the whole fit state (current start, iterate, optimiser state leaves, stopping counters,
 history, the rows in the loss, finished starts) is written through jaxses._files.atomic_file (temporary
 file in the same folder, fsync, os.replace), so a checkpoint file is always complete. `resume=True` loads it
-(after checking it belongs to the same problem and options) and continues; because every step is the same compiled function of the same float64 state, the
-resumed fit is bit-for-bit the uninterrupted one.
+(after checking it belongs to the same problem and options) and continues; because every step is the same
+compiled function of the same float64 state, the resumed fit is bit-for-bit the uninterrupted one.
 """
 
 from __future__ import annotations

@@ -203,22 +203,24 @@ def drop_failed_conditions(spec: DatasetSpec, template, p, reasons=None):
 
 
 def stop_reasons(spec: DatasetSpec, vessel, settings):
-    """reasons(conditions) for `drop_failed_conditions`: each (omega, level) condition simulated again by
-    jaxses.raos (the vessel at the set's truth, the set's settings, one condition per call: one compile) and
-    its stop in the simulation's words (jaxses.simulate.describe_failures), e.g. "the wet deck at the bow
-    seal's attachment reached the water at t = 1.26 s ...". A vessel whose experiment is not the set's gets
-    None (the generic reason)."""
+    """reasons(conditions) for `drop_failed_conditions`: the stopped (omega, level) conditions simulated again by
+    one jaxses.raos call (the vessel at the set's truth, the set's settings, on the grid of their frequencies
+    and levels: one equilibrium, one compile) and each one's stop in the simulation's words
+    (jaxses.simulate.describe_failures), e.g. "the wet deck at the bow seal's attachment reached the water at
+    t = 1.26 s ...". A vessel whose experiment is not the set's gets None (the generic reason)."""
     import jaxses
 
     if vessel.experiment != spec.experiment:
         return None
 
     def reasons(conds):
+        ws, levels = sorted({w for w, _ in conds}), sorted({a for _, a in conds})
+        status = jaxses.raos(vessel, ws, settings=settings, on_failure="mask", **{spec.by: levels})["status"].values
         out = []
         for w, a in conds:
-            ds = jaxses.raos(vessel, [w], settings=settings, on_failure="mask", **{spec.by: [a]})
-            said = str(ds["status"].values.ravel()[0]).replace(f"{spec.by}={a:g}, omega={w:g} rad/s: ", "")
-            out.append(said or "the simulation run again gives a result (the stop was not reproduced)")
+            said = str(status[levels.index(a), ws.index(w)]).replace(f"{spec.by}={a:g}, omega={w:g} rad/s: ", "")
+            out.append(said if said != "ok" else "the simulation run again gives a result (the stop was not "
+                       "reproduced)")
         return out
 
     return reasons

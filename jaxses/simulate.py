@@ -316,6 +316,9 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     def save(s, z, args):
         return diagnostics(s * T, z[:n] * scale, args, z[n:] * u_scale, its)
 
+    bow_margin = _WET_DECK_MARGIN * vessel.bow_seal.length
+    bag_margin = _WET_DECK_MARGIN * (vessel.stern_seal.length_front + vessel.stern_seal.length_aft)
+
     def left_physics(s, z, args, **kwargs):
         # Terminating event: the cushion pressure falls below ambient (the seals collapse), the wet deck at
         # the bow seal's attachment comes within _WET_DECK_MARGIN of the plate length of the water (the bow
@@ -324,17 +327,6 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         y = z[:n] * scale
         return (y[I_PC] < 0.0) | (bow_deck_at(s * T, z) < bow_margin) | jnp.any(~jnp.isfinite(z))
 
-    bow_margin = _WET_DECK_MARGIN * vessel.bow_seal.length
-
-    def bow_deck_at(t, z):
-        # the bow seal attachment's height above its water line [m]
-        y = z[:n] * scale
-        q, _ = forcing.motion(t, y)
-        own = seal_water_own(vessel, y[I_PC], water_line_memory(vessel, layout, y, forcing, t))
-        return bow_seal_state(vessel, q, y[I_PC], t, forcing.wave, own[0]).attachment_height
-
-    span = vessel.stern_seal.length_front + vessel.stern_seal.length_aft
-
     def left_bag_model(s, z, args, **kwargs):
         # Terminating event: the stern bag leaves its model at an accepted step (docs/design.md 3.4;
         # jaxses.seals.STATUS_MESSAGES), or the wet deck at its forward attachment A comes within
@@ -342,12 +334,21 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         # all but its last millimetres, the bag's compliance vanishes and the run would otherwise grind to a
         # step-size collapse with the bag squeezed to many times its pressure (the deck slamming).
         bag = bag_at(s * T, z)
-        return ~bag.converged | (wet_deck_height(bag) < _WET_DECK_MARGIN * span)
+        return ~bag.converged | (wet_deck_height(bag) < bag_margin)
+
+    def seal_inputs(t, z):
+        # what the seals see at (t, z): the state y, the displacement q and the seal lines' water memory
+        y = z[:n] * scale
+        return y, forcing.motion(t, y)[0], water_line_memory(vessel, layout, y, forcing, t)
+
+    def bow_deck_at(t, z):
+        # the bow seal attachment's height above its water line [m] (no bag solve: the first event's check)
+        y, q, mem = seal_inputs(t, z)
+        own = seal_water_own(vessel, y[I_PC], mem)
+        return bow_seal_state(vessel, q, y[I_PC], t, forcing.wave, own[0]).attachment_height
 
     def bag_at(t, z):
-        y = z[:n] * scale
-        q, _ = forcing.motion(t, y)
-        mem = water_line_memory(vessel, layout, y, forcing, t)
+        y, q, mem = seal_inputs(t, z)
         return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its, mem)[1]
 
     def at_end(s, z, args):
@@ -366,7 +367,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         away = jnp.max(jnp.abs(u_alt - z[n:] * u_scale)) > _FOLD_DISTANCE
         deck = wet_deck_height(bag)
         status = jnp.where((bag.status == 1) & alt_ok & away, STATUS_FOLD, bag.status)
-        status = jnp.where((bag.status <= 1) & (deck < _WET_DECK_MARGIN * span), 4, status)
+        status = jnp.where((bag.status <= 1) & (deck < bag_margin), 4, status)
         return s * T, status.astype(jnp.float64), bow_deck_at(s * T, z)
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])

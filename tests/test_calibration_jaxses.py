@@ -385,7 +385,8 @@ def test_nonlinear_fit_graph_gives_lapack_no_batch_it_splits():
 def test_nonlinear_jacobian_equals_central_differences():
     """The forward-mode residual Jacobian of the nonlinear model (`evaluate`, step control at
     calibration.problem.FORWARD_MODE_RTOL) against central differences (h = 1e-3 in z) for the shipped nonlinear
-    set's omega = 2 rad/s, A = 0.01 m condition at the fitted point of its CLI fit (calibration/data/README.md):
+    set's omega = 2 rad/s, A = 0.01 m condition at the point where its first complete CLI fit (at rtol 1e-5)
+    stopped, the finger 3.26 se long (calibration/data/README.md):
     every column within 1e-3 relative (measured 2.2e-5 - 2.3e-4). At the simulator's default rtol 1e-5 the same
     columns were wrong by 0.7-10 (a bag-pressure row 105.7 against 1.2): diffrax controls the steps on the
     solution, not on its tangents. About 5 minutes on 2 cores."""
