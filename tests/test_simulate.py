@@ -64,23 +64,24 @@ def test_small_amplitude_matches_linear_model(run_one, linear_one, omega):
     assert float(r.steady_state_change) < 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "with the converged gap smoothing (eps = 0.125 mm) the mean added resistance at 4 rad/s is not quadratic at "
-    "these amplitudes: R_add/A^2 = -4510, -4952, -6845, -16620 N/m^2 at A = 2.5e-5, 5e-5, 1e-4, 2e-4 m (ratio "
-    "9.7 from 1e-4 to 2e-4). With eps = 0.5 mm it was -130948 N/m^2 at every one of them (quadratic to 3e-4): "
-    "that second-order term was the curvature of the smoothed gap at the bag's calm clearance, not physics. "
-    "What the remaining mean is made of (the transient of the water states over 2 periods, the seals' "
-    "contact) is not yet found"))
-def test_captive_added_resistance_is_second_order(run_one):
+def test_captive_added_resistance_is_second_order(dutses):
     """The mean added resistance of DUTSES captive (omega = 4 rad/s) is quadratic in the wave amplitude while
-    the motion of the water relative to the seals stays well inside their calm gaps: doubling A = 1e-4 m
-    multiplies it by 4 within 0.5 % (measured 3.9955; 3.9997 from 2.5e-5 to 5e-5 m, where R_add/A^2 =
-    -1.357e5 N/m^2). From 2e-4 to 4e-4 m it is 5.30: the bag's 0.6 mm calm clearance then closes over
-    part of the period (the seals ride on the incident wave plus the cushion's own waves)."""
-    r1 = run_one(4.0, 1e-4)
-    r2 = run_one(4.0, 2e-4)
-    ratio = float(r2.added_resistance) / float(r1.added_resistance)
-    assert float(r1.added_resistance) != 0.0
+    the seals stay clear of the water (the bag's 0.7 mm calm clearance swings by 2.2 A, the bow's 3.5 mm by
+    1.1 A): doubling A = 1e-4 m multiplies it by 4 within 0.5 % (measured at eps/4: R_add/A^2 = 7361 N/m^2
+    at A = 2.5e-5, 5e-5, 1e-4 m and 7353 at 2e-4 m, the ratio 3.9957). Run at a quarter of the shipped gap
+    smoothing (eps = 0.031 mm): the tail of eps softplus(h/eps) at the bag's clearance (h/eps = 5.6 at the
+    shipped 0.125 mm, its curvature e^(-h/eps)/eps = 30 /m) gives the smoothed gap a mean change of its own
+    that is not quadratic (the exponential tail sampled over the swing); at the shipped width R_add/A^2 is
+    -4510, -4952, -6845, -16620 N/m^2 at A = 2.5e-5 ... 2e-4 m, the smoothing's term outweighing the physics
+    and of the other sign (docs/design.md 3.3.1). Where the seals touch the water, as at the tank's amplitudes,
+    the shipped width is converged (test_gap_smoothing_is_converged_in_waves)."""
+    vessel = set_parameters(dutses, {"leakage.gap_smoothing": float(get_parameter(dutses, "leakage.gap_smoothing")) / 4})
+    eq = jax.jit(equilibrium)(vessel)
+    run = jax.jit(jax.vmap(lambda a: response(vessel, 4.0, a, SETTINGS, eq)))
+    r = run(jnp.asarray([1e-4, 2e-4]))
+    assert bool(jnp.all(r.solver_ok & r.finite & r.bag_ok & ~r.left_physics & ~r.left_bag_model))
+    ratio = float(r.added_resistance[1]) / float(r.added_resistance[0])
+    assert float(r.added_resistance[0]) != 0.0
     assert ratio == pytest.approx(4.0, rel=5e-3)
 
 
