@@ -51,13 +51,26 @@ class Leakage(eqx.Module):
     pressure_smoothing: jax.Array
 
 
-def smooth_gap(clearance, eps):
-    """h_gap = eps softplus(h / eps) [m] (docs/design.md 3.3).
+# The integral P(x) of the C^5 smooth step S(x) = 462 x^6 - 1980 x^7 + 3465 x^8 - 3080 x^9 + 1386 x^10 - 252 x^11
+# (S(0) = 0, S(1) = 1, its first five derivatives zero at both ends, S(x) + S(1 - x) = 1), P(1) = 1/2;
+# coefficients of x^7 ... x^12.
+_STEP_INTEGRAL = (66.0, -247.5, 385.0, -308.0, 126.0, -21.0)
 
-    A smooth version of max(h, 0): the gap is zero while the seal touches the water (h < 0) and grows
-    linearly once it lifts; the error against max(h, 0) is at most eps ln 2 (at h = 0).
+
+def smooth_gap(clearance, eps):
+    """h_gap [m]: max(h, 0) smoothed in the band |h| < eps only (docs/design.md 3.3.1).
+
+    h_gap = 0 for h <= -eps (the seal in the water), h for h >= eps (clear of it), and between them
+    2 eps P((h + eps)/(2 eps)) with P the integral of a C^5 smooth step S from 0 to 1: the slope of the gap
+    rises from 0 to 1 across the band (h_gap' = S, convex, curvature at most 1.35/eps), the gap is C^6
+    across both band edges and h_gap(0) = 0.113 eps. Outside the band the gap is exact, so a seal that
+    stays more than eps clear of the water sees no smoothing at all (no tail: the means of a small-wave run
+    are those of the unsmoothed model). Checked by tests/test_air.py.
     """
-    return eps * jax.nn.softplus(clearance / eps)
+    h = jnp.asarray(clearance)
+    x = jnp.clip((h + eps) / (2.0 * eps), 0.0, 1.0)
+    band = 2.0 * eps * x**7 * jnp.polyval(jnp.asarray(_STEP_INTEGRAL[::-1]), x)
+    return jnp.where(h >= eps, h, band)
 
 
 def smooth_signed_sqrt(dp, delta):

@@ -18,10 +18,34 @@ def test_orifice_flow_closed_form():
 
 
 @pytest.mark.parametrize("eps", [1e-2, 1e-3, 1e-4])
-def test_smooth_gap_converges_to_kink(eps):
-    h = jnp.linspace(-0.1, 0.1, 2001)
-    err = jnp.max(jnp.abs(smooth_gap(h, eps) - jnp.maximum(h, 0.0)))
-    assert float(err) == pytest.approx(eps * math.log(2.0), rel=1e-9)  # worst at h = 0
+def test_smooth_gap_is_exact_outside_its_band(eps):
+    """max(h, 0) exactly for |h| >= eps (no tail), the worst error inside the band at h = 0: 2 eps P(1/2) =
+    (231/2048) eps = 0.1128 eps (P the step's integral, in closed form), increasing, convex."""
+    h = jnp.linspace(-3 * eps, 3 * eps, 6001)
+    g = smooth_gap(h, eps)
+    out = jnp.abs(h) >= eps
+    assert bool(jnp.all(jnp.where(out, g == jnp.maximum(h, 0.0), True)))
+    err = jnp.abs(g - jnp.maximum(h, 0.0))
+    assert float(err.max()) == pytest.approx(231 / 2048 * eps, rel=1e-12)
+    assert float(h[jnp.argmax(err)]) == pytest.approx(0.0, abs=1e-12)
+    assert bool(jnp.all(jnp.diff(g) >= 0)) and bool(jnp.all(jnp.diff(g, 2) >= -1e-12 * eps))
+
+
+def test_smooth_gap_is_smooth_across_the_band_edges():
+    """The slope rises from 0 to 1 across the band and every derivative up to the sixth is continuous at
+    h = -eps and h = +eps (checked by jax.grad just inside and outside; the seventh jumps); the curvature
+    peaks at h = 0 with S'(1/2)/(2 eps) = 1.3535/eps."""
+    eps = 1e-3
+    f = lambda x: smooth_gap(x, eps)  # noqa: E731
+    for k in range(1, 7):
+        d = f
+        for _ in range(k):
+            d = jax.grad(d)
+        for edge in (-eps, eps):
+            inside, outside = float(d(edge - math.copysign(1e-12, edge) * -1)), float(d(edge + math.copysign(1e-12, edge)))
+            assert abs(inside - outside) <= 1e-6 * eps ** (1 - k), (k, edge, inside, outside)
+    assert float(jax.grad(f)(0.0)) == pytest.approx(0.5, abs=1e-15)
+    assert float(jax.grad(jax.grad(f))(0.0)) * eps == pytest.approx(693 / 512, rel=1e-12)
 
 
 def test_smooth_sqrt_converges_and_is_differentiable():

@@ -71,7 +71,7 @@ def test_inclined_plate_force_direction_and_area():
 
 
 def test_smooth_switch_converges_as_smoothing_vanishes():
-    # Tip exactly on the water line is the worst case: error of the effective length ~ eps ln 2.
+    # Tip exactly on the water line is the worst case: error of the effective length ~ 0.113 eps.
     seal = _vertical(0.0)
     errs = []
     for eps in (1e-2, 1e-3, 1e-4, 1e-5):

@@ -64,24 +64,20 @@ def test_small_amplitude_matches_linear_model(run_one, linear_one, omega):
     assert float(r.steady_state_change) < 1e-3
 
 
-def test_captive_added_resistance_is_second_order(dutses):
+def test_captive_added_resistance_is_second_order(run_one):
     """The mean added resistance of DUTSES captive (omega = 4 rad/s) is quadratic in the wave amplitude while
     the seals stay clear of the water (the bag's 0.7 mm calm clearance swings by 2.2 A, the bow's 3.5 mm by
-    1.1 A): doubling A = 1e-4 m multiplies it by 4 within 0.5 % (measured at eps/4: R_add/A^2 = 7361 N/m^2
-    at A = 2.5e-5, 5e-5, 1e-4 m and 7353 at 2e-4 m, the ratio 3.9957). Run at a quarter of the shipped gap
-    smoothing (eps = 0.031 mm): the tail of eps softplus(h/eps) at the bag's clearance (h/eps = 5.6 at the
-    shipped 0.125 mm, its curvature e^(-h/eps)/eps = 30 /m) gives the smoothed gap a mean change of its own
-    that is not quadratic (the exponential tail sampled over the swing); at the shipped width R_add/A^2 is
-    -4510, -4952, -6845, -16620 N/m^2 at A = 2.5e-5 ... 2e-4 m, the smoothing's term outweighing the physics
-    and of the other sign (docs/design.md 3.3.1). Where the seals touch the water, as at the tank's amplitudes,
-    the shipped width is converged (test_gap_smoothing_is_converged_in_waves)."""
-    vessel = set_parameters(dutses, {"leakage.gap_smoothing": float(get_parameter(dutses, "leakage.gap_smoothing")) / 4})
-    eq = jax.jit(equilibrium)(vessel)
-    run = jax.jit(jax.vmap(lambda a: response(vessel, 4.0, a, SETTINGS, eq)))
-    r = run(jnp.asarray([1e-4, 2e-4]))
-    assert bool(jnp.all(r.solver_ok & r.finite & r.bag_ok & ~r.left_physics & ~r.left_bag_model))
-    ratio = float(r.added_resistance[1]) / float(r.added_resistance[0])
-    assert float(r.added_resistance[0]) != 0.0
+    1.1 A): doubling A = 1e-4 m multiplies it by 4 within 0.5 % (measured: R_add/A^2 = 7360.81 and 7360.79
+    N/m^2, ratio 3.99999). Both seals stay outside the gap smoothing's band (|h| < 0.125 mm), where the
+    smoothed gap is exact (jaxses.air.smooth_gap), so this is the unsmoothed model's limit; a smoothing with a
+    tail at every clearance fails it by a factor 2.4 (docs/design.md 3.3.1)."""
+    r1 = run_one(4.0, 1e-4)
+    r2 = run_one(4.0, 2e-4)
+    for r in (r1, r2):
+        assert bool(r.solver_ok & r.finite & r.bag_ok & ~r.left_physics & ~r.left_bag_model)
+    ratio = float(r2.added_resistance) / float(r1.added_resistance)
+    print("R_add/A^2", float(r1.added_resistance) / 1e-8, float(r2.added_resistance) / 4e-8, "ratio", ratio)
+    assert float(r1.added_resistance) != 0.0
     assert ratio == pytest.approx(4.0, rel=5e-3)
 
 
@@ -282,14 +278,12 @@ _SMOOTHING_CASES = {
 @pytest.mark.parametrize("name", list(_SMOOTHING_CASES))
 def test_gap_smoothing_is_converged_in_waves(name):
     """The shipped leakage.gap_smoothing eps (docs/design.md 3.3.1) against eps/4, full nonlinear model in
-    waves where the seals touch the water: first harmonics within 0.5 %, mean cushion pressure and both
-    added resistances (eq. 4 and eq. 6) within 1 %. Measured in the study behind the shipped values: HYDROSES
-    (eps = 5 mm) heave 0.08 %, p_c 0.08 %, eq. 4 0.23 %; DUTSES (eps = 0.125 mm) p_c 0.03 %, eq. 4 0.6 %.
-    The widths shipped before (20 mm, 0.5 mm) would fail it by the study's figures (their eps/4 runs: HYDROSES
-    heave 0.9 %, eq. 4 1.8 %; DUTSES p_c 0.6 %, eq. 4 1.8 %); the test itself was not run with them. Run at
-    rtol 1e-8 (this test, measured): HYDROSES first harmonics within 0.10 %, eq. 4 0.25 %; DUTSES first
-    harmonics within 0.031 %, eq. 4 0.61 %, eq. 6 0.33 %. Slow: one vmapped simulation graph per vessel (60-72 s
-    each on 2 cores)."""
+    waves where the seals touch the water: first harmonics within 0.05 %, mean cushion pressure and both
+    added resistances (eq. 4 and eq. 6) within 0.2 %. Measured (rtol 1e-8): HYDROSES (eps = 5 mm) first
+    harmonics within 0.0043 %, eq. 4 0.016 %; DUTSES (eps = 0.125 mm) first harmonics within 0.0023 %, mean
+    p_c 0.0044 %, eq. 4 0.038 %, eq. 6 0.019 %. A softplus smoothing of the same widths fails it (its eps/4
+    runs: DUTSES eq. 4 0.61 %, eq. 6 0.33 %; HYDROSES eq. 4 0.25 %). Slow: one vmapped simulation graph per
+    vessel (60-120 s each on 2 cores)."""
     vessel = load_vessel(name)
     conditions, quantities = _SMOOTHING_CASES[name]
     eps0 = float(get_parameter(vessel, "leakage.gap_smoothing"))
@@ -310,12 +304,12 @@ def test_gap_smoothing_is_converged_in_waves(name):
         a = jnp.abs(getattr(r, q))
         rel = jnp.abs(a[0::2] / a[1::2] - 1)
         print(name, q, "relative change eps -> eps/4:", rel)
-        assert bool(jnp.all(rel < 5e-3)), (q, rel)
+        assert bool(jnp.all(rel < 5e-4)), (q, rel)
     for q in ("mean_cushion_pressure", "added_resistance", "added_resistance_seal_forces"):
         m = getattr(r, q)
         rel = jnp.abs(m[0::2] / m[1::2] - 1)
         print(name, q, "relative change eps -> eps/4:", rel)
-        assert bool(jnp.all(rel < 1e-2)), (q, rel)
+        assert bool(jnp.all(rel < 2e-3)), (q, rel)
 
 
 def test_settings_are_typed_hashable_and_checked():

@@ -23,12 +23,12 @@ beam ``beam`` [m]; the moment My [N m] is about the earth-frame origin, right-ha
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from .._checks import check_value
+from ..air import smooth_gap
 
 __all__ = ["BowFingerSeal", "BowSealResponse", "bow_seal_response", "body_to_earth"]
 
@@ -126,12 +126,13 @@ def bow_seal_response(
     s_w = length g_A / (g_A - g_T). The effective (wetted-by-cushion) plate runs from A to
     s_eff = min(length, s_w) (for g_T < 0 the lower part is bent back). The min is smoothed as
 
-        s_eff = length (g_A - eps softplus(g_T / eps)) / (g_A - g_T),    eps = ``smoothing`` [m],
+        s_eff = length (g_A - gap(g_T)) / (g_A - g_T),    eps = ``smoothing`` [m],
 
-    i.e. the lower end sits at the smooth max eps softplus(g_T/eps) >= max(g_T, 0) above the water:
-    exact (up to exp(-|g_T|/eps)) away from the switch, C-infinity across it, and converging to the
-    sharp min as eps -> 0 (error <= eps ln 2 in height). Requires g_A > g_T (the plate descends
-    relative to the water line) and g_A > 0 (attachment above water).
+    with gap = jaxses.air.smooth_gap (max(g_T, 0) smoothed in the band |g_T| < eps only), i.e. the lower
+    end sits at the smooth max gap(g_T) >= max(g_T, 0) above the water: exact for |g_T| >= eps, C^6 across
+    the band's edges, and converging to the sharp min as eps -> 0 (error <= 0.113 eps in height, at
+    g_T = 0). Requires g_A > g_T (the plate descends relative to the water line) and g_A > 0 (attachment
+    above water).
 
     Force: the cushion pressure p_c acts on the cushion-facing (aft/upper) side of the effective plate,
     ambient (0 excess) outside; the plate is massless, so the force on the vessel is
@@ -167,7 +168,7 @@ def bow_seal_response(
 
     g_a = height(xa, za)
     g_t = height(xt, zt)
-    g_end = eps * jax.nn.softplus(g_t / eps)
+    g_end = smooth_gap(g_t, eps)
     frac = (g_a - g_end) / (g_a - g_t)
     x_end = xa + frac * (xt - xa)
     z_end = za + frac * (zt - za)

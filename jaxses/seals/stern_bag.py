@@ -316,7 +316,7 @@ class SternBagResponse(eqx.Module):
             water (the leakage gap); in contact it is -kappa_aft l^2 / 8 (<= 0), the depth by which
             the free aft circle of the current curvature would cut the water line over the contact
             chord l (parabolic sagitta). It is continuous through lift-off with a slope of about 1 in
-            the immersion on both sides; use the softplus-smoothed max(clearance, 0) as the gap.
+            the immersion on both sides; use the smoothed max(clearance, 0) as the gap (jaxses.air.smooth_gap).
         contact_length: length of membrane lying flat on the water [m] (>= 0), in all.
         contact_length_front: the part of it on the front span, forward of J [m] (> 0 only when the
             contact straddles the web junction; the web is then slack).
