@@ -61,3 +61,26 @@ def test_coverage_with_several_starts_fits_like_the_command_line(toy_set):
     data = coverage.draw_noise(clean, 100, p)
     dev, _ = _deviations(data, toy_vessel(), starts=3)
     np.testing.assert_allclose(out["deviation"][0], dev, rtol=1e-8, atol=1e-10)
+
+
+def test_coverage_of_some_levels_from_the_truth(toy_set):
+    """--levels keeps the rows of the named amplitudes from each draw of the whole matrix (the rows the shipped
+    set has at that seed) and --start truth fits them from the true values: the same fit done by hand."""
+    out = coverage.coverage(SPEC.name, draws=2, first_seed=100, levels=[0.02], start="truth", verbose=False)
+    clean, vessel, p = synthesize(SPEC, noise=False, with_prediction=True)
+    data = coverage.draw_noise(clean, 100, p)
+    sub = data.select(np.isclose(np.asarray(data.amplitude, float), 0.02))
+    assert 0 < len(sub) < len(data)
+    truth = data.metadata["true_parameters"]
+    pr = make_problem(sub, vessel, SPEC.params, model=toy_response, initial={n: truth[n] for n in SPEC.params})
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=40))
+    unc = gauss_newton(pr, res.z, warn=False)
+    dev = [(res.values[n] - truth[n]) / unc.std_error[j] for j, n in enumerate(SPEC.params)]
+    np.testing.assert_allclose(out["deviation"][0], dev, rtol=1e-8, atol=1e-10)
+    assert out["dof"] == unc.dof
+    text = coverage.summary(out)
+    assert "rows at amplitude [0.02] only" in text and "from the truth values" in text
+    with pytest.raises(ValueError, match="levels: toy_coverage has amplitude"):
+        coverage.coverage(SPEC.name, draws=1, levels=[0.03], verbose=False)
+    with pytest.raises(ValueError, match="start must be"):
+        coverage.coverage(SPEC.name, draws=1, start="somewhere", verbose=False)
