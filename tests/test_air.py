@@ -42,7 +42,8 @@ def test_smooth_gap_is_smooth_across_the_band_edges():
         for _ in range(k):
             d = jax.grad(d)
         for edge in (-eps, eps):
-            inside, outside = float(d(edge - math.copysign(1e-12, edge) * -1)), float(d(edge + math.copysign(1e-12, edge)))
+            # just inside the band and just outside it (1e-15 m, 1e-12 eps, either side of the edge)
+            inside, outside = float(d(edge - math.copysign(1e-15, edge))), float(d(edge + math.copysign(1e-15, edge)))
             assert abs(inside - outside) <= 1e-6 * eps ** (1 - k), (k, edge, inside, outside)
     assert float(jax.grad(f)(0.0)) == pytest.approx(0.5, abs=1e-15)
     assert float(jax.grad(jax.grad(f))(0.0)) * eps == pytest.approx(693 / 512, rel=1e-12)
