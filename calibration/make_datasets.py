@@ -88,6 +88,9 @@ DATASETS = {
             units={"heave_force": "N", "pitch_moment": "N m", "cushion_pressure": "Pa", "bag_pressure": "Pa"},
             phases=("heave_force", "pitch_moment", "cushion_pressure", "bag_pressure"),
             settings={"n_transient": 3, "n_periods": 6, "samples_per_period": 32}, seed=1, model="linear",
+            # at the truth the stern bag rests on the calm water (stern leakage 0.2 % of the bow's), so the
+            # linear model cannot identify the stern coefficient (calibration/data/README.md): not fitted
+            fit=("leakage.bow_coefficient", "fan_cushion.slope"),
             description="DUTSES captive wave-force tests (motions held at the calm-water equilibrium) at 3.72 m/s: "
                         "heave force, pitch moment, cushion and bag pressure amplitudes and phases; amplitudes "
                         "0.01 and 0.04 m (the paper's range), omega 2-7 rad/s."),

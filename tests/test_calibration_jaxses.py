@@ -85,8 +85,10 @@ def test_loss_gradient_equals_central_differences_jaxses():
     vessel = _vessel("DUTSES")
     md = data.metadata
     model, prepare = get_model(md["model"])
-    pr = make_problem(data, vessel, md["fit_parameters"], settings=_settings(data), model=model, prepare=prepare,
-                      initial=md["start_parameters"])
+    # the set's truth factors: the sidecar's two fitted parameters and the stern coefficient (not fitted there,
+    # calibration/data/README.md), so that every leakage coefficient's gradient is checked through the loss
+    pr = make_problem(data, vessel, list(DATASETS["dutses_captive"].factors), settings=_settings(data), model=model,
+                      prepare=prepare, initial=md["start_parameters"])
     z = jnp.asarray(pr.z0)
     value, grad = loss_and_grad(z, pr)  # reverse mode
 
@@ -98,9 +100,8 @@ def test_loss_gradient_equals_central_differences_jaxses():
     errs = []
     for i in range(len(z)):
         # h = 1e-3 in z: the linear model's central differences in the state (calibration.models) leave an
-        # evaluation noise of about 3e-10 of L, which dominates the reference below h ~ 3e-4. Measured
-        # (relative errors, the three parameters): h 1e-5: 1.3e-5, 1.4e-5, 3.7e-5; 1e-4: 1.5e-6, 2.2e-7,
-        # 4.7e-5; 3e-4: 5.3e-8, 3.6e-7, 1.1e-5; 1e-3: 5.0e-6, 3.6e-7, 2.1e-6 (the first's truncation error)
+        # evaluation noise of about 3e-10 of L, which dominates the reference below h ~ 3e-4 (relative errors
+        # measured at h = 1e-3 are in the print below)
         h = 1e-3
         e = jnp.zeros_like(z).at[i].set(h)
         fd = (f(z + e) - f(z - e)) / (2 * h)
@@ -156,20 +157,8 @@ def test_twin_noise_free_recovers_parameters_jaxses(name):
     assert max(rel.values()) < 1e-4
 
 
-_CAPTIVE_SEED_NOTE = (
-    "the documented noise draw (seed 1, an unusually small one: its raw noise is at the 2.6th percentile of "
-    "chi2(96)) puts leakage.bow_coefficient at -2.05 se (chi2/dof 0.72; -2.10 on the set two remakes "
-    "earlier); python -m calibration.coverage "
-    "dutses_captive showed, on this matrix with rigid water, that the weights and standard errors are right "
-    "(200 draws: deviation sd 0.94-0.98, chi2/dof 0.99 +- 0.15), so this is the draw")
-
-
-_XFAIL = {"dutses_captive": _CAPTIVE_SEED_NOTE}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=_XFAIL[n]))
-                                  if n in _XFAIL else n for n in sorted(DATASETS)])
+@pytest.mark.parametrize("name", sorted(DATASETS))
 def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
     """`jaxses calibrate` as a naval architect would run it: the sidecar's parameters, LM, 6 starts (1 for a
     nonlinear set; a second minimum within delta chi^2 < 4 would be reported as a warning and fail here); every
