@@ -69,10 +69,11 @@ def test_equilibrium_gradient_matches_finite_difference(dutses):
 
 
 def test_leakage_smoothing_converges(dutses):
-    """Equilibrium pressure converges as the gap smoothing eps -> 0 (docs/design.md 3.3)."""
-    vals = []
-    for eps in [5e-4, 1e-4, 2e-5, 4e-6]:
-        vals.append(float(solve(set_parameters(dutses, {"leakage.gap_smoothing": eps})).p_c))
-    d = [abs(vals[i + 1] - vals[i]) for i in range(3)]
-    assert d[1] < d[0] and d[2] < d[1]
-    assert d[2] < 1e-3 * vals[-1]
+    """The calm equilibrium does not depend on the gap smoothing once its band |h| < eps (docs/design.md 3.3.1)
+    misses both calm clearances (bag 0.7 mm, bow 3.5 mm): p_c equal to 1e-12 relative for eps = 0.5 mm ... 4 um
+    (the smoothed gap is exact there). A band that reaches the bag's clearance (eps = 2 mm) changes it."""
+    vals = [float(solve(set_parameters(dutses, {"leakage.gap_smoothing": eps})).p_c)
+            for eps in [5e-4, 1e-4, 2e-5, 4e-6]]
+    assert max(vals) - min(vals) <= 1e-12 * vals[0], vals
+    wide = float(solve(set_parameters(dutses, {"leakage.gap_smoothing": 2e-3})).p_c)
+    assert abs(wide / vals[0] - 1.0) > 1e-6, (wide, vals[0])
