@@ -131,8 +131,8 @@ SIMULATOR_FTOL = 1e-9
 relative at the forward-mode tolerances (calibration.problem.FORWARD_MODE_RTOL), the adaptive steps of
 each run moving with the parameters, so at LINEAR_FTOL (1e-12, for models without such noise) LM goes on at
 a flat loss until its steps are negligible. The nonlinear fits of the two shipped nonlinear sets converge
-with it, every parameter within 1.7 se of the truth, and their noise-free twins to 6e-7 or better
-(calibration/data/README.md)."""
+with it (on a negligible step after rejections at that noise floor), every parameter within 1.7 se of
+the truth, and their noise-free twins to 1.3e-6 or better (calibration/data/README.md)."""
 
 
 def default_ftol(problem) -> float:
