@@ -91,6 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "model's, 1e-12, or 1e-9 for the nonlinear model, whose loss is smooth to about 1e-8)")
     p.add_argument("--xtol", type=float, default=CLI_FIT_OPTIONS.xtol,
                    help="(lm) stop when the next step |dz| <= XTOL*(|z| + XTOL) (default %(default)s; 0: off)")
+    p.add_argument("--se-tol", type=float, default=CLI_FIT_OPTIONS.se_tol,
+                   help="(lm) stop, converged at the loss's noise floor, when a step was rejected and the "
+                        "Gauss-Newton step that remains moves the parameters by at most SE_TOL standard errors "
+                        "(default %(default)s; 0: off)")
     p.add_argument("--profile", nargs="+", default=[], metavar="NAME",
                    help="after the fit, the profile-likelihood interval of each named fitted parameter (the "
                         "others refitted on a grid, calibration.uncertainty.profile_likelihood), written into "
@@ -272,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (0.0 < args.profile_level < 1.0):
             return fail(f"--profile-level {args.profile_level}: must be in (0, 1)")
         options = FitOptions(optimizer=args.optimizer, max_iter=args.max_iter, gtol=args.gtol, ftol=args.ftol,
-                             xtol=args.xtol,
+                             xtol=args.xtol, se_tol=args.se_tol,
                              learning_rate=args.learning_rate, starts=args.starts, spread=args.spread,
                              screen_per_start=args.screen_per_start, seed=args.seed,
                              leave_out_stopped=args.leave_out_stopped, checkpoint=ck,

@@ -36,7 +36,15 @@ from the current point has ||dz||_2 <= xtol (||z||_2 + xtol) (MNT Algorithm 3.16
 xtol tests the trial step the same way): after a run of rejected steps the doubled damping has shrunk the
 step below anything the model's evaluation noise resolves, which is convergence to that noise (default
 1e-10; the fit that set it: benchmarks/README.md, history; checked by tests/test_calibration_fit.py::
-test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates); otherwise stop at max_iter. SciPy's
+test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates), or (LM, se_tol > 0) when a step has been
+rejected and the Gauss-Newton step that remains at the current point, measured in standard errors,
+sqrt(g^T (J^T J)^-1 g) <= se_tol (default 0.01): with r = (model - data)/sigma the Gauss-Newton
+covariance of z is (J^T J)^-1 (calibration.uncertainty, s^2 = 1), and by Cauchy-Schwarz no parameter is
+further from the local model's minimum than that many of its standard errors. The rejection says the loss's
+evaluation noise (the simulator's adaptive steps and seal solves) exceeds the decrease still to be had, and
+the decrement 1/2 g^T (J^T J)^-1 g says that decrease is worth less than se_tol^2 / 2 in L, so going on can only trade noise
+(checked by tests/test_calibration_fit.py::test_lm_stops_at_the_noise_floor_within_se_tol); otherwise stop
+at max_iter. SciPy's
 defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
 max|J^T r|; ftol on the predicted rather than the last actual decrease). The default ftol (None) is the
 model's: 1e-12, or 1e-9 for the time-domain simulator, whose loss is smooth only to about 1e-8
@@ -107,7 +115,7 @@ __all__ = ["FitOptions", "FitResult", "StartResult", "fit", "OPTIMIZERS", "Check
 OPTIMIZERS = ("lbfgs", "adam", "lm")
 SAME_MINIMUM_RTOL = 1e-6
 LM_MAX_REJECTIONS = 12
-CHECKPOINT_VERSION = 4
+CHECKPOINT_VERSION = 5
 
 
 class NonFiniteLoss(RuntimeError):
@@ -162,6 +170,7 @@ class FitOptions:
     screen_per_start: int = 8
     seed: int = 0
     lm_tau: float = 1e-6
+    se_tol: float = 0.01
     leave_out_stopped: bool = True
     checkpoint: str | None = None
     checkpoint_every: int = 10
@@ -181,7 +190,7 @@ class FitOptions:
             raise ValueError(f"screen_per_start must be >= 0, got {self.screen_per_start}")
         if self.ftol is not None and not (self.ftol >= 0):
             raise ValueError(f"ftol must be >= 0 or None (the model's default, default_ftol), got {self.ftol}")
-        for name in ("gtol", "xtol", "learning_rate", "spread"):
+        for name in ("gtol", "xtol", "se_tol", "learning_rate", "spread"):
             if not (getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -196,7 +205,8 @@ class FitOptions:
 @dataclasses.dataclass
 class StartResult:
     """One start: initial and final z, final loss and gradient norm, iterations, stop reason, history
-    (loss and ||grad||_inf per iteration, iterate k = 0 first), left_out (the data rows, indices into the
+    (loss, ||grad||_inf and, for LM, the current point's Gauss-Newton decrement 1/2 g^T (J^T J)^-1 g per
+    iteration, iterate k = 0 first; NaN for the other optimisers), left_out (the data rows, indices into the
     problem's TankData, that the fit left out of the loss because their conditions' predictions were not
     finite, module docstring) and notes (when conditions were left out or taken back, in words)."""
 
@@ -209,6 +219,7 @@ class StartResult:
     reason: str
     loss_history: list
     grad_history: list
+    decrement_history: list = dataclasses.field(default_factory=list)
     left_out: list = dataclasses.field(default_factory=list)
     notes: list = dataclasses.field(default_factory=list)
 
@@ -539,7 +550,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
 
     def fresh_snap(start):
         return {"start": start, "it": 0, "z": None, "state": None, "counters": {"small": 0, "prev": None},
-                "history": {"loss": [], "grad": []}, "active": given.copy(), "notes": []}
+                "history": {"loss": [], "grad": [], "decrement": []}, "active": given.copy(), "notes": []}
 
     # `snap` is the consistent state between iterations: (start, iteration, z, optimiser state, counters,
     # history, rows in the loss, notes); z None means "begin this start afresh".
@@ -585,6 +596,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                 value, gnorm = float(value), float(jnp.max(jnp.abs(grad)))
                 history["loss"].append(value)
                 history["grad"].append(gnorm)
+                history["decrement"].append(float(state_new.decrement) if options.optimizer == "lm" else float("nan"))
                 if not np.isfinite(value) or not np.isfinite(gnorm):
                     reason = f"loss or gradient is not finite at iteration {it}: check the bounds and the data"
                     if options.leave_out_stopped and it < options.max_iter:
@@ -620,6 +632,16 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                         reason = (f"the Gauss-Newton model predicts a further loss decrease of only {dec:.3g} "
                                   f"<= ftol*max(L, 1) (gradient norm {gnorm:.3g}"
                                   + (", after a rejected Levenberg-Marquardt step)" if rejected else ")"))
+                        converged = True
+                        break
+                if lm and rejected and options.se_tol > 0:
+                    # the noise floor: a rejected step, and the whole Gauss-Newton step that remains at the
+                    # current point moves no parameter by more than se_tol of its standard error
+                    remaining = float(np.sqrt(2.0 * max(dec, 0.0)))
+                    if remaining <= options.se_tol:
+                        reason = (f"at the loss's noise floor: a Levenberg-Marquardt step was rejected and the "
+                                  f"Gauss-Newton step that remains moves the parameters by at most {remaining:.3g} "
+                                  f"standard errors <= se_tol {options.se_tol:g} (gradient norm {gnorm:.3g})")
                         converged = True
                         break
                 if lm and options.xtol > 0:
@@ -671,7 +693,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
             finished.append(StartResult(z_initial=np.asarray(zs[start]), z=np.asarray(z_rep, dtype=float),
                                         loss=value, grad_norm=gnorm, iterations=it, converged=converged,
                                         reason=reason, loss_history=history["loss"],
-                                        grad_history=history["grad"],
+                                        grad_history=history["grad"], decrement_history=history["decrement"],
                                         left_out=sorted(int(i) for i in np.asarray(problem.order)[left]),
                                         notes=notes))
             snap = fresh_snap(start + 1)

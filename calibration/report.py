@@ -78,6 +78,7 @@ def report_dict(problem: Problem, data: TankData, result: FitResult, unc: Uncert
                    for s in result.starts],
         "screen_losses": [None if not np.isfinite(v) else float(v) for v in result.screen_losses],
         "loss_history": [v if np.isfinite(v) else None for v in result.best.loss_history],
+        "decrement_history": [v if np.isfinite(v) else None for v in result.best.decrement_history],
         "profiles": [_profile_dict(pf) for pf in profiles],
     }
 

@@ -187,7 +187,7 @@ def test_defaults_come_from_fit_options():
     args = vars(parser.parse_args(["data.csv", "--vessel", "DUTSES", "--params", "leakage.bow_coefficient"]))
     library, fields = FitOptions(), [f.name for f in dataclasses.fields(FitOptions)]
     mirrored = [f for f in fields if f in args]
-    assert {"optimizer", "max_iter", "gtol", "ftol", "xtol", "learning_rate", "starts", "spread", "seed",
+    assert {"optimizer", "max_iter", "gtol", "ftol", "xtol", "se_tol", "learning_rate", "starts", "spread", "seed",
             "screen_per_start", "checkpoint_every"} <= set(mirrored)
     for f in mirrored:
         assert args[f] == getattr(CLI_FIT_OPTIONS, f), (f, args[f], getattr(CLI_FIT_OPTIONS, f))

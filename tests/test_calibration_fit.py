@@ -292,13 +292,39 @@ def test_competing_minimum_is_reported(noisy):
             assert "start 2" in msgs[0] and "body.mass" in msgs[0] and "+3.0 se" in msgs[0]
 
 
-def _jittery_response(v, omega, amplitude, settings=None):
-    """toy_response with evaluation noise of relative size 1e-9 in the values only (exact tangents), like a
+def _jittery_response(v, omega, amplitude, settings=None, size=1e-9):
+    """toy_response with evaluation noise of relative size `size` in the values only (exact tangents), like a
     model with implicit solves converged to a tolerance."""
     r = toy_response(v, omega, amplitude)
-    e = 1.0 + jax.lax.stop_gradient(1e-9 * jnp.sin(1e7 * (v.body.damping + v.body.mass + 10.0 * v.leak) + omega))
+    e = 1.0 + jax.lax.stop_gradient(size * jnp.sin(1e7 * (v.body.damping + v.body.mass + 10.0 * v.leak) + omega))
     return ToyResponse(r.heave * e, r.cushion_pressure * e, r.heave_force * e, r.added_resistance * e, r.k,
                        r.omega_e)
+
+
+def _noisier_response(v, omega, amplitude, settings=None):
+    return _jittery_response(v, omega, amplitude, size=1e-6)
+
+
+def test_lm_stops_at_the_noise_floor_within_se_tol(noisy):
+    """A model whose values are noisy to 1e-6 relative (the loss's noise ~1e-3, far above ftol * L): after the
+    first rejected step, whose remaining Gauss-Newton step is far below se_tol = 0.01 standard errors, the fit
+    stops there, converged, in fewer evaluations than the xtol test needs (se_tol 0), at the noise-free optimum
+    to 0.01 standard errors; the noise-free model never stops on this test (it has no rejections there)."""
+    exact = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START),
+                FitOptions(optimizer="lm", max_iter=100))
+    assert "noise floor" not in exact.best.reason, exact.best.reason
+    pr = make_problem(noisy, toy_vessel(), list(TRUE), model=_noisier_response, initial=START)
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100))
+    assert res.converged and "noise floor" in res.best.reason, res.best.reason
+    hist = res.best.loss_history
+    assert hist[-1] == hist[-2] and hist[-2] != hist[-3], hist  # stopped at the first rejection
+    assert np.sqrt(2.0 * res.best.decrement_history[-1]) <= 0.01
+    xtol_only = fit(pr, FitOptions(optimizer="lm", max_iter=100, se_tol=0.0))
+    assert xtol_only.converged and "next Levenberg-Marquardt step" in xtol_only.best.reason
+    assert res.iterations < xtol_only.iterations, (res.iterations, xtol_only.iterations)
+    se = gauss_newton(pr, res.z, warn=False).std_error
+    for j, n in enumerate(TRUE):
+        assert abs(res.values[n] - exact.values[n]) <= 0.01 * se[j], (n, res.values[n], exact.values[n])
 
 
 def test_lm_stops_when_the_model_noise_dominates(noisy):
@@ -319,13 +345,13 @@ def test_lm_stops_when_the_model_noise_dominates(noisy):
 
 
 def test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates(noisy):
-    """With the decrement test off (ftol 0), the noisy model's rejections double the damping until the next
+    """With the decrement and noise-floor tests off (ftol 0, se_tol 0), the noisy model's rejections double the damping until the next
     step is below xtol (|z| + xtol): converged on the step test (MNT Algorithm 3.16) before 12 rejections,
     at the noise-free optimum to 1e-3 standard errors; with xtol 0 as well it stalls (not converged)."""
     exact = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START),
                 FitOptions(optimizer="lm", max_iter=100))
     pr = make_problem(noisy, toy_vessel(), list(TRUE), model=_jittery_response, initial=START)
-    res = fit(pr, FitOptions(optimizer="lm", max_iter=100, ftol=0.0, gtol=0.0))
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100, ftol=0.0, gtol=0.0, se_tol=0.0))
     assert res.converged and "next Levenberg-Marquardt step" in res.best.reason, res.best.reason
     hist = res.best.loss_history
     n_rejected_at_end = len(hist) - 1 - max(i for i in range(len(hist)) if hist[i] != hist[-1] or i == 0)
@@ -333,7 +359,7 @@ def test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates(noisy):
     se = gauss_newton(pr, res.z, warn=False).std_error
     for j, n in enumerate(TRUE):
         assert abs(res.values[n] - exact.values[n]) <= 1e-3 * se[j], (n, res.values[n], exact.values[n])
-    stalled = fit(pr, FitOptions(optimizer="lm", max_iter=100, ftol=0.0, gtol=0.0, xtol=0.0))
+    stalled = fit(pr, FitOptions(optimizer="lm", max_iter=100, ftol=0.0, gtol=0.0, xtol=0.0, se_tol=0.0))
     assert not stalled.converged and "consecutive rejected" in stalled.best.reason, stalled.best.reason
 
 
