@@ -214,6 +214,16 @@ def main(argv=None):
                          "error is <= this fraction of its value (default 0.1)")
     ap.add_argument("--offset-start", action="store_true",
                     help="start the parameters without a sidecar start value at REALISTIC_START offsets")
+    ap.add_argument("--amplitudes", type=float, nargs="+",
+                    help="keep the data rows at these wave amplitudes [m] only (default: every row); a part of "
+                         "a nonlinear set, whose whole matrix makes the finite-difference baseline hours long")
+    ap.add_argument("--package-defaults-only", action="store_true",
+                    help="(lm) time the fit with the package's default tolerances only, not also lm-tol8 and "
+                         "lm-tau3 (each costs minutes per fit on the nonlinear model)")
+    ap.add_argument("--scipy-max-nfev", type=int, default=None,
+                    help="cap on the baseline's residual evaluations (least_squares max_nfev; default SciPy's, "
+                         "100 per parameter for trf); a capped baseline reports status 0 and its time is a lower "
+                         "bound")
     ap.add_argument("--skip-reverse", action="store_true",
                     help="skip the reverse-mode loss+gradient timing (its compile takes long on the nonlinear model)")
     a = ap.parse_args(argv)
@@ -231,6 +241,11 @@ def main(argv=None):
     vessel = load_vessel(a.vessel)
     data = load_data(a.data, vessel_name=vessel.name, omega_range=frequency_range(vessel))
     md = data.metadata
+    if a.amplitudes:
+        keep = np.any(np.isclose(np.asarray(data.amplitude, float)[:, None], np.asarray(a.amplitudes)[None, :]), axis=1)
+        if not keep.any():
+            raise SystemExit(f"--amplitudes {a.amplitudes}: no row of {a.data} is at these amplitudes")
+        data = data.select(keep)
     if a.params in (["realistic"], ["determined"]):
         params = REALISTIC[vessel.name]
     elif a.params == ["sidecar"]:
@@ -305,7 +320,7 @@ def main(argv=None):
     runs = []
     for opt in a.optimizers:
         runs.append((opt, opt, {}))
-        if opt == "lm":
+        if opt == "lm" and not a.package_defaults_only:
             runs.append((opt, "lm-tol8", dict(ftol=1e-8, xtol=1e-8, gtol=1e-8)))
             # the larger start damping tau 1e-3, for comparison (benchmarks/README.md)
             runs.append((opt, "lm-tau3", dict(ftol=1e-8, xtol=1e-8, gtol=1e-8, lm_tau=1e-3)))
@@ -331,7 +346,8 @@ def main(argv=None):
             walls[label].append(res.wall_time)
         n_eval[0] = 0
         t = time.perf_counter()
-        ls = scipy.optimize.least_squares(fun, np.asarray(z0), jac="2-point", method="trf", x_scale=1.0)
+        ls = scipy.optimize.least_squares(fun, np.asarray(z0), jac="2-point", method="trf", x_scale=1.0,
+                                           max_nfev=a.scipy_max_nfev)
         walls["scipy"].append(time.perf_counter() - t)
     for _opt, label, kw in runs:
         res, w = results[label], walls[label]
