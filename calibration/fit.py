@@ -14,7 +14,9 @@ Optimisers (all work on the unconstrained vector z of `calibration.parameters`, 
            gives the scaled J^T J a unit diagonal, so this is MNT's tau * max diag; their choice for a good
            start -- the max_step cap guards the first steps); Nielsen's update from the gain ratio rho
            (actual / predicted decrease): accepted, mu *= max(1/3, 1 - (2 rho - 1)^3); rejected, mu *= nu,
-           nu *= 2 (nu = 2 after an acceptance). Not an optax optimiser; the classical choice for least
+           nu *= 2 (nu = 2 after an acceptance), and mu at least the smallest eigenvalue of the scaled J^T J
+           (`_lm_update`; tests/test_calibration_fit.py::test_lm_rejection_raises_the_damping_to_the_weakest_
+           eigenvalue). Not an optax optimiser; the classical choice for least
            squares. One iteration = one evaluation of residuals AND Jacobian at a trial point (accepted or
            rejected), so an accepted point's Jacobian is already there; a rejected step costs one such
            evaluation (its cost in forward runs: benchmarks/README.md). A larger lm_tau (1e-3) is slower: the
@@ -340,7 +342,9 @@ def _lm_update(z, jac, r, state, max_step):
         (J^T J + mu D) h = -J^T r,     mu_0 = tau = FitOptions.lm_tau, held in the initial state (MNT's
         tau * max diag of the D-scaled J^T J, which is 1);
         gain ratio rho = (F(z) - F(z + h)) / (L(0) - L(h)),  L(0) - L(h) = -g^T h - 1/2 h^T J^T J h;
-        accepted (F decreases): mu *= max(1/3, 1 - (2 rho - 1)^3), nu = 2;   rejected: mu *= nu, nu *= 2.
+        accepted (F decreases): mu *= max(1/3, 1 - (2 rho - 1)^3), nu = 2;   rejected: mu *= nu, nu *= 2,
+        and then mu >= lambda_min, the smallest eigenvalue of D^-1/2 J^T J D^-1/2 (below it the damped step
+        is the rejected one again to within mu / lambda_min; at it its weakest component is halved).
 
     h is shortened to max|h| <= max_step (the gain ratio uses the shortened step's prediction)."""
     f = 0.5 * jnp.sum(r**2)
@@ -352,13 +356,20 @@ def _lm_update(z, jac, r, state, max_step):
     rho = jnp.where(first | ~jnp.isfinite(f), -jnp.inf,
                     (state.f - f) / jnp.maximum(state.pred, 1e-300))
     nielsen = jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0.0, 1.0) - 1.0) ** 3)
-    lam = jnp.where(first, state.lam, jnp.where(accept, state.lam * nielsen, state.lam * state.nu))
-    lam = jnp.clip(lam, 1e-15, 1e15)
-    nu = jnp.where(accept, 2.0, state.nu * 2.0)
     grad = cur_jac.T @ cur_r
     h = cur_jac.T @ cur_jac
     d = jnp.diag(h)
     floor = 1e-12 * jnp.max(d) + 1e-300
+    # after a rejection the damping is at least the smallest eigenvalue of the D-scaled J^T J: below it the
+    # damped step is the rejected Gauss-Newton step again to within mu / lambda_min (Nielsen's doubling from
+    # mu_0 = 1e-6 would spend several evaluations on the same point); at it the step's component along the
+    # weakest direction is halved
+    scale = 1.0 / jnp.sqrt(d + floor)
+    lam_min = jnp.linalg.eigvalsh(h * scale[:, None] * scale[None, :])[0]
+    lam = jnp.where(first, state.lam, jnp.where(accept, state.lam * nielsen,
+                                                 jnp.maximum(state.lam * state.nu, lam_min)))
+    lam = jnp.clip(lam, 1e-15, 1e15)
+    nu = jnp.where(accept, 2.0, state.nu * 2.0)
     dz = -jnp.linalg.solve(h + lam * jnp.diag(d + floor), grad)
     dz = dz * jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(dz)), 1e-300))
     pred = -jnp.dot(grad, dz) - 0.5 * jnp.dot(dz, h @ dz)

@@ -574,11 +574,38 @@ def test_lm_solves_linear_least_squares_in_one_step():
     np.testing.assert_allclose([res.values["a"], res.values["b"]], exact, rtol=1e-9)
 
 
+def test_lm_rejection_raises_the_damping_to_the_weakest_eigenvalue():
+    """After a rejected step from a point with mu = 1e-6 the damping becomes lambda_min of the scaled J^T J
+    (here 0.02, a weakly determined direction) and the next trial step is materially shorter along it (its
+    weak component halved), instead of the same Gauss-Newton step again (mu 2e-6: within 1e-4 of it)."""
+    from calibration.fit import _lm_update, _LMState
+
+    # columns of norms 1 and 2 with correlation 0.98: scaled J^T J = [[1, 0.98], [0.98, 1]], eigenvalues 1.98, 0.02
+    jac = jnp.array([[1.0, 2 * 0.98], [0.0, 2 * np.sqrt(1 - 0.98**2)], [0.0, 0.0]])
+    r = jnp.array([1.0, -2.0, 0.5])
+    z = jnp.zeros(2)
+    cur = _LMState(accepted=jnp.asarray(True), decrement=jnp.asarray(1.0), f=0.5 * jnp.sum(r**2),
+                   init=jnp.asarray(True), jac=jac, lam=jnp.asarray(1e-6), nu=jnp.asarray(2.0),
+                   pred=jnp.asarray(1.0), r=r, step=jnp.asarray(0.0), z=z)
+    gn = -jnp.linalg.solve(jac.T @ jac, jac.T @ r)
+    h = jac.T @ jac
+    d = jnp.sqrt(jnp.diag(h))
+    lam_min = float(jnp.linalg.eigvalsh(h / d[:, None] / d[None, :])[0])
+    assert lam_min == pytest.approx(0.02, rel=1e-9)
+    # a trial point whose loss is higher than the current one: rejected
+    trial, state, _, _ = _lm_update(z + 0.01, jac, r * 10.0, cur, 1e9)
+    assert not bool(state.accepted)
+    assert float(state.lam) == pytest.approx(lam_min, rel=1e-12)
+    dz = np.asarray(trial - z)
+    u = np.asarray(jnp.linalg.eigh(h / d[:, None] / d[None, :])[1][:, 0]) / np.asarray(d)  # weakest direction
+    assert abs(np.dot(dz, u * np.asarray(d) ** 2)) < 0.6 * abs(np.dot(np.asarray(gn), u * np.asarray(d) ** 2))
+
+
 def test_lm_rosenbrock_iterations_and_optimum():
     """Rosenbrock as least squares from (-1.2, 1): the minimum (1, 1) to 1e-8 and SciPy's least_squares
-    (trf, exact Jacobian) optimum to 1e-8; iterations (accepted and rejected trial points) <= 35: measured
-    2026-12-17, 30 with the default lm_tau 1e-6 (26 with 1e-3, 27 with 1; the LM before Nielsen's damping:
-    29) against 25 function evaluations of SciPy trf; the narrow curved valley (and max_step 0.5) keeps any
+    (trf, exact Jacobian) optimum to 1e-8; iterations (accepted and rejected trial points) <= 35: 26 with
+    the default lm_tau 1e-6 and the damping raised to lambda_min after a rejection (6 rejections; without
+    that floor 30, 9 rejections), against 25 function evaluations of SciPy trf; the narrow curved valley (and max_step 0.5) keeps any
     damped Gauss-Newton method near these counts, so this guards against a broken damping, not for speed."""
     import scipy.optimize
 
