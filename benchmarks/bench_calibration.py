@@ -224,6 +224,10 @@ def main(argv=None):
                     help="cap on the baseline's residual evaluations (least_squares max_nfev; default SciPy's, "
                          "100 per parameter for trf); a capped baseline reports status 0 and its time is a lower "
                          "bound")
+    ap.add_argument("--scipy-diff-step", type=float, default=None,
+                    help="the baseline's relative finite-difference step (least_squares diff_step; default "
+                         "SciPy's, about 1.5e-8, which a loss noisy to 1e-6 relative, the nonlinear model's, turns "
+                         "into a Jacobian of noise)")
     ap.add_argument("--skip-reverse", action="store_true",
                     help="skip the reverse-mode loss+gradient timing (its compile takes long on the nonlinear model)")
     a = ap.parse_args(argv)
@@ -347,7 +351,7 @@ def main(argv=None):
         n_eval[0] = 0
         t = time.perf_counter()
         ls = scipy.optimize.least_squares(fun, np.asarray(z0), jac="2-point", method="trf", x_scale=1.0,
-                                           max_nfev=a.scipy_max_nfev)
+                                           max_nfev=a.scipy_max_nfev, diff_step=a.scipy_diff_step)
         walls["scipy"].append(time.perf_counter() - t)
     for _opt, label, kw in runs:
         res, w = results[label], walls[label]

@@ -140,9 +140,10 @@ SIMULATOR_FTOL = 1e-9
 """ftol of a fit whose model is the time-domain simulator (`default_ftol`): its loss is smooth to about 1e-8
 relative at the forward-mode tolerances (calibration.problem.FORWARD_MODE_RTOL), the adaptive steps of
 each run moving with the parameters, so at LINEAR_FTOL (1e-12, for models without such noise) LM goes on at
-a flat loss until its steps are negligible. The nonlinear fits of the two shipped nonlinear sets converge
-with it (on a negligible step after rejections at that noise floor), every parameter within 1.7 se of
-the truth, and their noise-free twins to 1.3e-6 or better (calibration/data/README.md)."""
+a flat loss until its steps are negligible. The losses of the shipped nonlinear sets are in fact noisy to
+1e-6 - 5e-6 relative, so their fits end on the noise-floor test (se_tol, module docstring) before this one,
+every parameter within 1.7 se of the truth; the DUTSES noise-free twin stops on this one, at the truth to
+1.3e-6 or better (calibration/data/README.md)."""
 
 
 def default_ftol(problem) -> float:

@@ -167,8 +167,8 @@ def test_cli_fits_shipped_set_within_two_standard_errors(name, tmp_path):
 
     spec = DATASETS[name]
     out = tmp_path / name
-    # a nonlinear set: one start (and the nonlinear model's own ftol, calibration.fit.SIMULATOR_FTOL); 60-100 s
-    # per LM iteration on 2 cores, 36-45 min for a nonlinear set with the machine shared (calibration/data/README.md)
+    # a nonlinear set: one start (and the nonlinear model's own ftol, calibration.fit.SIMULATOR_FTOL); 35-120 s
+    # per LM iteration on 2 cores, 7-8 iterations to the noise-floor stop, 12-20 min a set (calibration/data/README.md)
     starts = "6" if spec.model == "linear" else "1"
     rc = main([os.path.join(DATA, f"{name}.csv"), "--vessel", spec.vessel, "--params", *spec.params,
                "--optimizer", "lm", "--max-iter", "60", "--starts", starts, "--out", str(out), "--quiet"])
