@@ -49,8 +49,8 @@ the decrement 1/2 g^T (J^T J)^-1 g says that decrease is worth less than se_tol^
 at max_iter. SciPy's
 defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
 max|J^T r|; ftol on the predicted rather than the last actual decrease). The default ftol (None) is the
-model's: 1e-12, or 1e-9 for the time-domain simulator, whose loss is smooth only to about 1e-8
-(`SIMULATOR_FTOL`).
+model's: 1e-12, or 1e-9 for the time-domain simulator, whose loss is not smooth below its evaluation
+noise (`SIMULATOR_FTOL`).
 
 Starts: start 0 is the initial vector z0. With `screen_per_start` = m > 0 (default 8) the other
 starts - 1 are screened: the loss is evaluated, through the optimiser's own compiled function (LM: `evaluate`;
@@ -137,13 +137,13 @@ class CheckpointMismatch(ValueError):
 
 LINEAR_FTOL = 1e-12
 SIMULATOR_FTOL = 1e-9
-"""ftol of a fit whose model is the time-domain simulator (`default_ftol`): its loss is smooth to about 1e-8
-relative at the forward-mode tolerances (calibration.problem.FORWARD_MODE_RTOL), the adaptive steps of
-each run moving with the parameters, so at LINEAR_FTOL (1e-12, for models without such noise) LM goes on at
-a flat loss until its steps are negligible. The losses of the shipped nonlinear sets are in fact noisy to
-1e-6 - 5e-6 relative, so their fits end on the noise-floor test (se_tol, module docstring) before this one,
-every parameter within 1.7 se of the truth; the DUTSES noise-free twin stops on this one, at the truth to
-1.3e-6 or better (calibration/data/README.md)."""
+"""ftol of a fit whose model is the time-domain simulator (`default_ftol`): its loss has an evaluation noise
+at the forward-mode tolerances (calibration.problem.FORWARD_MODE_RTOL), the adaptive steps of each run
+moving with the parameters, so at LINEAR_FTOL (1e-12, for models without such noise) LM would go on at a
+flat loss until its steps are negligible. Measured on the shipped nonlinear sets' fits: 1e-6 (DUTSES) and
+5e-6 (HYDROSES) of L, so their fits end on the noise-floor test (se_tol, module docstring) before this one,
+every parameter within 1.7 se of the truth; the DUTSES noise-free twin (L -> 0, where the noise shrinks
+with the residuals) stops on this one, at the truth to 1.3e-6 or better (calibration/data/README.md)."""
 
 
 def default_ftol(problem) -> float:
