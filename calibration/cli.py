@@ -88,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ftol", type=float, default=CLI_FIT_OPTIONS.ftol,
                    help=f"stop when |dL| <= FTOL*max(L,1) for {CLI_FIT_OPTIONS.patience} iterations, or (lm) "
                         "when the Gauss-Newton model predicts a decrease <= FTOL*max(L,1) (default: the "
-                        "model's, 1e-12, or 1e-9 for the nonlinear model, whose loss has an evaluation noise; see --se-tol)")
+                        "model's, 1e-12, or 1e-9 for the nonlinear model, whose loss has an evaluation "
+                        "noise; see --se-tol)")
     p.add_argument("--xtol", type=float, default=CLI_FIT_OPTIONS.xtol,
                    help="(lm) stop when the next step |dz| <= XTOL*(|z| + XTOL) (default %(default)s; 0: off)")
     p.add_argument("--se-tol", type=float, default=CLI_FIT_OPTIONS.se_tol,

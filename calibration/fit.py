@@ -44,10 +44,9 @@ sqrt(g^T (J^T J)^-1 g) <= se_tol (default 0.01): with r = (model - data)/sigma t
 covariance of z is (J^T J)^-1 (calibration.uncertainty, s^2 = 1), and by Cauchy-Schwarz no parameter is
 further from the local model's minimum than that many of its standard errors. The rejection says the loss's
 evaluation noise (the simulator's adaptive steps and seal solves) exceeds the decrease still to be had, and
-the decrement 1/2 g^T (J^T J)^-1 g says that decrease is worth less than se_tol^2 / 2 in L, so going on can only trade noise
-(checked by tests/test_calibration_fit.py::test_lm_stops_at_the_noise_floor_within_se_tol); otherwise stop
-at max_iter. SciPy's
-defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
+the decrement 1/2 g^T (J^T J)^-1 g says that decrease is worth less than se_tol^2 / 2 in L, so going on
+can only trade noise (checked by tests/test_calibration_fit.py::test_lm_stops_at_the_noise_floor_within_
+se_tol); otherwise stop at max_iter. SciPy's defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
 max|J^T r|; ftol on the predicted rather than the last actual decrease). The default ftol (None) is the
 model's: 1e-12, or 1e-9 for the time-domain simulator, whose loss is not smooth below its evaluation
 noise (`SIMULATOR_FTOL`).

@@ -605,8 +605,9 @@ def test_lm_rosenbrock_iterations_and_optimum():
     """Rosenbrock as least squares from (-1.2, 1): the minimum (1, 1) to 1e-8 and SciPy's least_squares
     (trf, exact Jacobian) optimum to 1e-8; iterations (accepted and rejected trial points) <= 35: 26 with
     the default lm_tau 1e-6 and the damping raised to lambda_min after a rejection (6 rejections; without
-    that floor 30, 9 rejections), against 25 function evaluations of SciPy trf; the narrow curved valley (and max_step 0.5) keeps any
-    damped Gauss-Newton method near these counts, so this guards against a broken damping, not for speed."""
+    that floor 30, 9 rejections), against 25 function evaluations of SciPy trf; the narrow curved valley
+    (and max_step 0.5) keeps any damped Gauss-Newton method near these counts, so this guards against a
+    broken damping, not for speed."""
     import scipy.optimize
 
     pr = _plain_problem(_rosenbrock, [1.0, 3.0], [0.0, 0.0], (-1.2, 1.0))

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import calibration
+import jaxses
 from calibration.make_datasets import DATASETS, synthesize
 from calibration.models import get_model
 from calibration.parameters import get_parameter
@@ -135,9 +136,12 @@ def test_shipped_set_is_what_its_script_makes(name):
 @pytest.mark.parametrize("name", ["dutses_captive", "dutses_captive_nonlinear", "hydroses_free_nonlinear"])
 def test_twin_noise_free_recovers_parameters_jaxses(name):
     """The set's matrix at every other frequency, made without noise by the model that fits it, fitted from
-    the sidecar's start: every parameter within 1e-4 of the truth. Conditions that stop at the start are
-    left out until the fit reaches values where they run, then taken back (calibration.fit, Conditions that
-    stop): none is left out at the end. Measured on 2 cores: dutses_captive_nonlinear (8 conditions, 4
+    the sidecar's start: every parameter within 1e-4 of the truth. A truth factor the set does not fit
+    (dutses_captive's stern coefficient, calibration/data/README.md) is held at its true value: held at the
+    vessel's 0.61 instead of 0.488 it leaves the fit's minimum at L = 1.6e-3, the bow coefficient 8.0e-4 and
+    the fan slope 2.6e-3 from the truth (measured; a model error, not a recovery failure). Conditions that
+    stop at the start are left out until the fit reaches values where they run, then taken back
+    (calibration.fit, Conditions that stop): none is left out at the end. Measured on 2 cores: dutses_captive_nonlinear (8 conditions, 4
     parameters; the A = 0.04 m one stops, the cushion pressure below ambient) 11 minutes, relative errors
     3e-9 - 4e-8 in 6 iterations; hydroses_free_nonlinear (12 conditions, 3 parameters, with the stern bag's
     length; kA 0.10 at 0.8 rad/s stops, taken back at iteration 2) 16.6 minutes, 6e-9 - 6e-7 in 5."""
@@ -146,10 +150,13 @@ def test_twin_noise_free_recovers_parameters_jaxses(name):
     keep = np.isin(data.omega, spec.omega[::2])
     data = data.select(keep)
     model, prepare = get_model(spec.model)
+    truth = data.metadata["true_parameters"]
+    held = {n: v for n, v in truth.items() if n not in spec.params}
+    if held:
+        vessel = jaxses.set_parameters(vessel, held)
     pr = make_problem(data, vessel, spec.params, settings=_settings(data), model=model, prepare=prepare,
                       initial=data.metadata["start_parameters"])
     res = calibration.fit(pr, calibration.FitOptions(optimizer="lm", max_iter=60, gtol=1e-10))
-    truth = data.metadata["true_parameters"]
     rel = {n: abs(res.values[n] - truth[n]) / abs(truth[n]) for n in spec.params}
     print(name, "twin noise-free relative errors:", rel, res.iterations, "iterations;", res.best.reason,
           res.best.notes)
