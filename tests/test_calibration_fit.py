@@ -345,9 +345,10 @@ def test_lm_stops_when_the_model_noise_dominates(noisy):
 
 
 def test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates(noisy):
-    """With the decrement and noise-floor tests off (ftol 0, se_tol 0), the noisy model's rejections double the damping until the next
-    step is below xtol (|z| + xtol): converged on the step test (MNT Algorithm 3.16) before 12 rejections,
-    at the noise-free optimum to 1e-3 standard errors; with xtol 0 as well it stalls (not converged)."""
+    """With the decrement and noise-floor tests off (ftol 0, se_tol 0), the noisy model's rejections double the
+    damping until the next step is below xtol (|z| + xtol): converged on the step test (MNT Algorithm 3.16)
+    before 12 rejections, at the noise-free optimum to 1e-3 standard errors; with xtol 0 as well it stalls
+    (not converged)."""
     exact = fit(make_problem(noisy, toy_vessel(), list(TRUE), model=toy_response, initial=START),
                 FitOptions(optimizer="lm", max_iter=100))
     pr = make_problem(noisy, toy_vessel(), list(TRUE), model=_jittery_response, initial=START)
@@ -574,31 +575,24 @@ def test_lm_solves_linear_least_squares_in_one_step():
     np.testing.assert_allclose([res.values["a"], res.values["b"]], exact, rtol=1e-9)
 
 
-def test_lm_rejection_raises_the_damping_to_the_weakest_eigenvalue():
-    """After a rejected step from a point with mu = 1e-6 the damping becomes lambda_min of the scaled J^T J
-    (here 0.02, a weakly determined direction) and the next trial step is materially shorter along it (its
-    weak component halved), instead of the same Gauss-Newton step again (mu 2e-6: within 1e-4 of it)."""
-    from calibration.fit import _lm_update, _LMState
+def _cube(v, omega, amplitude):
+    return PlainResponse(v.a**3 + v.b * omega + 0j, omega**2 / 9.81)
 
-    # columns of norms 1 and 2 with correlation 0.98: scaled J^T J = [[1, 0.98], [0.98, 1]], eigenvalues 1.98, 0.02
-    jac = jnp.array([[1.0, 2 * 0.98], [0.0, 2 * np.sqrt(1 - 0.98**2)], [0.0, 0.0]])
-    r = jnp.array([1.0, -2.0, 0.5])
-    z = jnp.zeros(2)
-    cur = _LMState(accepted=jnp.asarray(True), decrement=jnp.asarray(1.0), f=0.5 * jnp.sum(r**2),
-                   init=jnp.asarray(True), jac=jac, lam=jnp.asarray(1e-6), nu=jnp.asarray(2.0),
-                   pred=jnp.asarray(1.0), r=r, step=jnp.asarray(0.0), z=z)
-    gn = -jnp.linalg.solve(jac.T @ jac, jac.T @ r)
-    h = jac.T @ jac
-    d = jnp.sqrt(jnp.diag(h))
-    lam_min = float(jnp.linalg.eigvalsh(h / d[:, None] / d[None, :])[0])
-    assert lam_min == pytest.approx(0.02, rel=1e-9)
-    # a trial point whose loss is higher than the current one: rejected
-    trial, state, _, _ = _lm_update(z + 0.01, jac, r * 10.0, cur, 1e9)
-    assert not bool(state.accepted)
-    assert float(state.lam) == pytest.approx(lam_min, rel=1e-12)
-    dz = np.asarray(trial - z)
-    u = np.asarray(jnp.linalg.eigh(h / d[:, None] / d[None, :])[1][:, 0]) / np.asarray(d)  # weakest direction
-    assert abs(np.dot(dz, u * np.asarray(d) ** 2)) < 0.6 * abs(np.dot(np.asarray(gn), u * np.asarray(d) ** 2))
+
+def test_lm_rejection_raises_the_damping_to_the_weakest_eigenvalue():
+    """a^3 + b w fitted from (0.5, 0): the first Gauss-Newton step overshoots (a -> 11) and is rejected. With
+    the damping raised to at least lambda_min of the scaled J^T J after a rejection the fit's first accepted
+    point comes after 3 rejections (13 evaluations in all); with Nielsen's doubling alone from mu_0 = 1e-6 the
+    next trial steps repeat the rejected one to within mu / lambda_min, and it took 7 (20 evaluations;
+    measured with the floor removed). The optimum (2, 1) to 1e-6 either way."""
+    w = np.array([0.5, 1.0, 2.0, 3.0])
+    pr = _plain_problem(_cube, w, 8.0 + 1.0 * w, (0.5, 0.0))
+    res = fit(pr, FitOptions(optimizer="lm", max_iter=100, max_step=100.0))
+    h = res.best.loss_history
+    rejected_first = next(i for i in range(1, len(h)) if h[i] != h[i - 1]) - 1
+    assert res.converged, res.best.reason
+    np.testing.assert_allclose([res.values["a"], res.values["b"]], [2.0, 1.0], atol=1e-6)
+    assert rejected_first <= 3, h
 
 
 def test_lm_rosenbrock_iterations_and_optimum():
