@@ -46,8 +46,9 @@ further from the local model's minimum than that many of its standard errors. Th
 evaluation noise (the simulator's adaptive steps and seal solves) exceeds the decrease still to be had, and
 the decrement 1/2 g^T (J^T J)^-1 g says that decrease is worth less than se_tol^2 / 2 in L, so going on
 can only trade noise (checked by tests/test_calibration_fit.py::test_lm_stops_at_the_noise_floor_within_
-se_tol); otherwise stop at max_iter. SciPy's defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8, xtol=1e-8, gtol=1e-8) here (gtol on the same
-max|J^T r|; ftol on the predicted rather than the last actual decrease). The default ftol (None) is the
+se_tol); otherwise stop at max_iter. SciPy's defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8,
+xtol=1e-8, gtol=1e-8) here (gtol on the same max|J^T r|; ftol on the predicted rather than the last actual
+decrease). The default ftol (None) is the
 model's: 1e-12, or 1e-9 for the time-domain simulator, whose loss is not smooth below its evaluation
 noise (`SIMULATOR_FTOL`).
 
