@@ -246,8 +246,7 @@ def main(argv=None):
     data = load_data(a.data, vessel_name=vessel.name, omega_range=frequency_range(vessel))
     md = data.metadata
     if a.amplitudes:
-        amplitude = np.asarray(data.amplitude, float)
-        keep = np.any(np.isclose(amplitude[:, None], np.asarray(a.amplitudes)[None, :]), axis=1)
+        keep = data.rows_at("amplitude", a.amplitudes)
         if not keep.any():
             raise SystemExit(f"--amplitudes {a.amplitudes}: no row of {a.data} is at these amplitudes")
         data = data.select(keep)

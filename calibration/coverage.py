@@ -90,11 +90,7 @@ def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int 
     first = clean.metadata["start_parameters"] if start == "documented" else {n: truth[n] for n in spec.params}
     model, prepare = get_model(spec.model)
     settings = Settings(**spec.settings) if spec.model == "nonlinear" else None
-    if levels is None:
-        keep = np.ones(len(p), bool)
-    else:
-        level = np.asarray(getattr(clean, spec.by), float)
-        keep = np.any(np.isclose(level[:, None], np.asarray(levels, float)[None, :]), axis=1)
+    keep = np.ones(len(p), bool) if levels is None else clean.rows_at(spec.by, levels)
     if verbose:
         print(f"{name}: model compiled and evaluated in {time.perf_counter() - t0:.1f} s; {int(keep.sum())} of "
               f"{len(p)} rows kept", flush=True)

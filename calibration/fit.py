@@ -48,9 +48,8 @@ the decrement 1/2 g^T (J^T J)^-1 g says that decrease is worth less than se_tol^
 can only trade noise (checked by tests/test_calibration_fit.py::test_lm_stops_at_the_noise_floor_within_
 se_tol); otherwise stop at max_iter. SciPy's defaults ftol = xtol = gtol = 1e-8 are FitOptions(ftol=1e-8,
 xtol=1e-8, gtol=1e-8) here (gtol on the same max|J^T r|; ftol on the predicted rather than the last actual
-decrease). The default ftol (None) is the
-model's: 1e-12, or 1e-9 for the time-domain simulator, whose loss is not smooth below its evaluation
-noise (`SIMULATOR_FTOL`).
+decrease). The default ftol (None) is the model's: 1e-12, or 1e-9 for the time-domain simulator, whose loss
+is not smooth below its evaluation noise (`SIMULATOR_FTOL`).
 
 Starts: start 0 is the initial vector z0. With `screen_per_start` = m > 0 (default 8) the other
 starts - 1 are screened: the loss is evaluated, through the optimiser's own compiled function (LM: `evaluate`;
@@ -555,6 +554,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
     if options.ftol is None:
         options = dataclasses.replace(options, ftol=default_ftol(problem))
     zs, screen_losses = start_points(problem, options)
+    lm = options.optimizer == "lm"
     ck = options.checkpoint
     fp = _problem_fingerprint(problem, options) if ck else ""
     given = np.asarray(problem.active, dtype=bool)  # rows the caller put in the loss
@@ -608,7 +608,7 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                 value, gnorm = float(value), float(jnp.max(jnp.abs(grad)))
                 history["loss"].append(value)
                 history["grad"].append(gnorm)
-                history["decrement"].append(float(state_new.decrement) if options.optimizer == "lm" else float("nan"))
+                history["decrement"].append(float(state_new.decrement) if lm else float("nan"))
                 if not np.isfinite(value) or not np.isfinite(gnorm):
                     reason = f"loss or gradient is not finite at iteration {it}: check the bounds and the data"
                     if options.leave_out_stopped and it < options.max_iter:
@@ -619,7 +619,6 @@ def fit(problem: Problem, options: FitOptions = FitOptions(), callback: Callable
                             snap = restart(it, z, active & ~stopped, history, notes)
                             continue
                     break
-                lm = options.optimizer == "lm"
                 rejected = lm and not bool(state_new.accepted)
                 left = given & ~active
                 if lm and not rejected and left.any() and it < options.max_iter and options.leave_out_stopped:

@@ -194,6 +194,13 @@ class TankData:
     def true_parameters(self) -> dict:
         return dict(self.metadata.get("true_parameters", {}))
 
+    def rows_at(self, field: str, values) -> np.ndarray:
+        """Boolean mask of the rows whose `field` ("amplitude" [m] or "steepness") equals one of `values` to
+        numpy.isclose's tolerances (a row without that field, NaN, matches none). Checked by
+        tests/test_calibration_data.py::test_rows_at_selects_levels."""
+        column = np.asarray(getattr(self, field), dtype=float)
+        return np.any(np.isclose(column[:, None], np.asarray(values, dtype=float)[None, :]), axis=1)
+
     def select(self, mask) -> TankData:
         """The rows where mask is true (a boolean array or an index array)."""
         fields = {f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)

@@ -61,6 +61,19 @@ def test_steepness_instead_of_amplitude(tmp_path):
     assert np.isnan(d.amplitude[0]) and d.steepness[0] == 0.05
 
 
+def test_rows_at_selects_levels(tmp_path):
+    """rows_at: the rows at the named amplitudes (to isclose's tolerance, so 0.02 matches 0.02 + 1e-12), none
+    for a level not in the data, and none for rows that give a steepness instead (NaN amplitude)."""
+    d = load_csv(write(tmp_path, [HEADER] + GOOD_ROWS), omega_range=RANGE)
+    assert d.rows_at("amplitude", [0.02 + 1e-12]).tolist() == [True, True, False]
+    assert d.rows_at("amplitude", [0.02, 0.03]).tolist() == [True, True, True]
+    assert not d.rows_at("amplitude", [0.025]).any()
+    s = load_csv(write(tmp_path, ["vessel,experiment,speed,omega,steepness,quantity,value,uncertainty",
+                                  "HYDROSES,free,23.15,0.5,0.05,heave_rao,0.9,0.02"], "steep.csv"))
+    assert s.rows_at("steepness", [0.05]).tolist() == [True]
+    assert not s.rows_at("amplitude", [0.05]).any()
+
+
 @pytest.mark.parametrize(
     "lines, line, column, words",
     [

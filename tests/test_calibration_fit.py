@@ -9,6 +9,7 @@ essential ones with the real simulator.
 """
 
 import dataclasses
+import itertools
 import warnings
 
 import equinox as eqx
@@ -301,6 +302,12 @@ def _jittery_response(v, omega, amplitude, settings=None, size=1e-9):
                        r.omega_e)
 
 
+def _rejections(loss_history):
+    """Per LM iteration k >= 1: was the trial point evaluated there rejected? (The current point's loss, which
+    the history records, is then unchanged.)"""
+    return [loss_history[k] == loss_history[k - 1] for k in range(1, len(loss_history))]
+
+
 def _noisier_response(v, omega, amplitude, settings=None):
     return _jittery_response(v, omega, amplitude, size=1e-6)
 
@@ -316,8 +323,8 @@ def test_lm_stops_at_the_noise_floor_within_se_tol(noisy):
     pr = make_problem(noisy, toy_vessel(), list(TRUE), model=_noisier_response, initial=START)
     res = fit(pr, FitOptions(optimizer="lm", max_iter=100))
     assert res.converged and "noise floor" in res.best.reason, res.best.reason
-    hist = res.best.loss_history
-    assert hist[-1] == hist[-2] and hist[-2] != hist[-3], hist  # stopped at the first rejection
+    rejections = _rejections(res.best.loss_history)
+    assert rejections[-1] and not rejections[-2], res.best.loss_history  # stopped at the first rejection
     assert np.sqrt(2.0 * res.best.decrement_history[-1]) <= 0.01
     xtol_only = fit(pr, FitOptions(optimizer="lm", max_iter=100, se_tol=0.0))
     assert xtol_only.converged and "next Levenberg-Marquardt step" in xtol_only.best.reason
@@ -337,7 +344,7 @@ def test_lm_stops_when_the_model_noise_dominates(noisy):
     res = fit(pr, FitOptions(optimizer="lm", max_iter=100))
     assert res.converged and "Gauss-Newton model predicts" in res.best.reason, res.best.reason
     assert res.best.grad_norm > 1e-6  # the gradient test could not have stopped it
-    n_rejected = sum(1 for a, b in zip(res.best.loss_history, res.best.loss_history[1:]) if a == b)
+    n_rejected = sum(_rejections(res.best.loss_history))
     assert n_rejected < 3, res.best.loss_history
     se = gauss_newton(pr, res.z, warn=False).std_error
     for j, n in enumerate(TRUE):
@@ -355,7 +362,7 @@ def test_lm_stops_on_a_negligible_step_when_the_model_noise_dominates(noisy):
     res = fit(pr, FitOptions(optimizer="lm", max_iter=100, ftol=0.0, gtol=0.0, se_tol=0.0))
     assert res.converged and "next Levenberg-Marquardt step" in res.best.reason, res.best.reason
     hist = res.best.loss_history
-    n_rejected_at_end = len(hist) - 1 - max(i for i in range(len(hist)) if hist[i] != hist[-1] or i == 0)
+    n_rejected_at_end = sum(1 for _ in itertools.takewhile(bool, reversed(_rejections(hist))))
     assert n_rejected_at_end < 12, hist
     se = gauss_newton(pr, res.z, warn=False).std_error
     for j, n in enumerate(TRUE):
@@ -589,7 +596,7 @@ def test_lm_rejection_raises_the_damping_to_the_weakest_eigenvalue():
     pr = _plain_problem(_cube, w, 8.0 + 1.0 * w, (0.5, 0.0))
     res = fit(pr, FitOptions(optimizer="lm", max_iter=100, max_step=100.0))
     h = res.best.loss_history
-    rejected_first = next(i for i in range(1, len(h)) if h[i] != h[i - 1]) - 1
+    rejected_first = _rejections(h).index(False)
     assert res.converged, res.best.reason
     np.testing.assert_allclose([res.values["a"], res.values["b"]], [2.0, 1.0], atol=1e-6)
     assert rejected_first <= 3, h

@@ -141,11 +141,12 @@ def test_twin_noise_free_recovers_parameters_jaxses(name):
     vessel's 0.61 instead of 0.488 it leaves the fit's minimum at L = 1.6e-3, the bow coefficient 8.0e-4 and
     the fan slope 2.6e-3 from the truth (measured; a model error, not a recovery failure). Conditions that
     stop at the start are left out until the fit reaches values where they run, then taken back
-    (calibration.fit, Conditions that stop): none is left out at the end. Measured on 2 cores:
-    dutses_captive_nonlinear (8 conditions, 4 parameters; the A = 0.04 m one stops, the cushion pressure
-    below ambient) 11 minutes, relative errors 3e-9 - 4e-8 in 6 iterations; hydroses_free_nonlinear (12
-    conditions, 3 parameters, with the stern bag's length; kA 0.10 at 0.8 rad/s stops, taken back at
-    iteration 2) 16.6 minutes, 6e-9 - 6e-7 in 5."""
+    (calibration.fit, Conditions that stop): none is left out at the end. Measured on 2 cores: dutses_captive
+    (linear, 2 parameters) 9.8e-11 and 7.1e-10 in 9 iterations, 205 s; dutses_captive_nonlinear (8 conditions,
+    4 parameters; the A = 0.04 m, 2 rad/s one stops, the cushion pressure below ambient, and is taken back at
+    iteration 2) 8.4e-8 - 1.3e-6 in 5 iterations, 447 s alone; hydroses_free_nonlinear (12 conditions, 3
+    parameters, with the stern bag's length; kA 0.10 at 0.8 rad/s stops, taken back at iteration 2) 6e-9 -
+    6e-7 in 5, 16.6 minutes, measured before the gap smoothing's band (calibration/data/README.md)."""
     spec = DATASETS[name]
     data, vessel = synthesize(spec, noise=False)
     keep = np.isin(data.omega, spec.omega[::2])
