@@ -2,7 +2,8 @@
 errors consistent with the scatter of fits over independent noise draws?
 
     python -m calibration.coverage NAME [--draws 200] [--first-seed 1000] [--max-iter 40] [--starts 1]
-                                        [--levels L ...] [--start documented|truth]
+                                        [--levels L ...] [--start documented|truth] [--out FILE.json]
+    python -m calibration.coverage --merge FILE.json [FILE.json ...]
 
 For the data set NAME of `calibration.make_datasets.DATASETS` the exact model output at the true parameters
 is computed once (`synthesize(noise=False)`); then for each seed in first_seed ... first_seed + draws - 1 the
@@ -21,19 +22,32 @@ changing what is studied: --levels keeps the rows of the named amplitudes or ste
 is still drawn for the whole shipped matrix and then selected, so each draw's rows are those the shipped
 set would have at that seed), and --start truth starts each fit at the true values instead of the
 documented start (the fit's minimum is the same where it is unique; only the iterations to reach it fall).
+
+--out FILE.json keeps the study on disk: after the documented seed and after every draw the whole record so
+far (per draw: seed, deviations, chi^2/dof, fitted values, loss, iterations, convergence, seconds) is
+rewritten atomically (jaxses._files.write_text), so a study stopped part-way keeps its finished draws. Such
+a study can be split over processes by --first-seed and --draws, and `--merge` prints the summary of the
+draws of several files together (they must be of the same set, rows, parameters and starts; the documented
+seed is the first file's). Checked by tests/test_calibration_coverage.py.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 import warnings
 
 import numpy as np
 
-__all__ = ["draw_noise", "fit_with_errors", "coverage", "main"]
+__all__ = ["draw_noise", "fit_with_errors", "coverage", "save", "load", "merge", "summary", "main"]
+
+# the per-draw arrays of a coverage record (`coverage`), in the order of its draws
+_PER_DRAW = ("seeds", "deviation", "reduced_chi2", "iterations", "converged", "seconds", "values", "loss")
+# what must be the same for the draws of two records to be one study (`merge`)
+_STUDY = ("name", "params", "dof", "starts", "levels", "start", "by")
 
 
 def draw_noise(clean, seed, p):
@@ -66,12 +80,13 @@ def fit_with_errors(data, vessel, params, start, model, prepare, max_iter, start
 
 
 def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int = 40, verbose: bool = True,
-             starts: int = 1, levels=None, start: str = "documented"):
+             starts: int = 1, levels=None, start: str = "documented", out=None):
     """Fit `draws` independent noise draws of data set `name` (each by the best of `starts` LM starts);
-    returns a dict with the deviations [draws, p], chi2/dof [draws], iterations, convergence flags, wall
-    time per draw [s] and the documented seed's deviations and chi2. levels: keep only the rows at these
-    amplitudes [m] or steepnesses (the set's `by`; None: every row); start: "documented" (the sidecar's start
-    values) or "truth" (module docstring)."""
+    returns a dict with the seeds, deviations [draws, p], chi2/dof [draws], fitted values [draws, p] and
+    loss [draws] (sum of squared weighted residuals), iterations, convergence flags, wall time per draw [s]
+    and the documented seed's deviations and chi2. levels: keep only the rows at these amplitudes [m] or
+    steepnesses (the set's `by`; None: every row); start: "documented" (the sidecar's start values) or
+    "truth" (module docstring); out: a JSON file rewritten after every draw with the record so far (`save`)."""
     from jaxses import Settings
 
     from .make_datasets import DATASETS, synthesize
@@ -110,24 +125,78 @@ def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int 
     if verbose:
         print(f"documented seed {spec.seed}: {time.perf_counter() - t0:.1f} s (with the compile), deviations "
               f"{np.array2string(documented['deviation'], precision=2)}, chi2/dof {unc.chi2 / unc.dof:.3f}", flush=True)
-    devs, chi, its, conv, secs = [], [], [], [], []
+    record = {"name": name, "params": list(spec.params), "dof": unc.dof, "documented": documented,
+              "starts": starts, "levels": levels, "start": start, "by": spec.by, **{k: [] for k in _PER_DRAW}}
+    if out is not None:
+        save(out, record)
     t0 = time.perf_counter()
     for seed in range(first_seed, first_seed + draws):
         t1 = time.perf_counter()
         res, unc = fitted(seed)
-        devs.append(deviations(res, unc))
-        chi.append(unc.chi2 / unc.dof)
-        its.append(res.iterations)
-        conv.append(res.converged)
-        secs.append(time.perf_counter() - t1)
+        for key, value in (("seeds", seed), ("deviation", deviations(res, unc)), ("reduced_chi2", unc.chi2 / unc.dof),
+                           ("iterations", res.iterations), ("converged", res.converged),
+                           ("seconds", time.perf_counter() - t1), ("values", [float(res.values[n]) for n in spec.params]),
+                           ("loss", float(unc.chi2))):
+            record[key].append(value)
+        if out is not None:
+            save(out, record)
         if verbose and spec.model == "nonlinear":  # minutes a draw: say where the study is
-            print(f"seed {seed}: {secs[-1]:.1f} s, {res.iterations} iterations, deviations "
-                  f"{np.array2string(devs[-1], precision=2)}, chi2/dof {chi[-1]:.3f}", flush=True)
+            print(f"seed {seed}: {record['seconds'][-1]:.1f} s, {res.iterations} iterations, deviations "
+                  f"{np.array2string(record['deviation'][-1], precision=2)}, chi2/dof "
+                  f"{record['reduced_chi2'][-1]:.3f}", flush=True)
     if verbose:
         print(f"{draws} fits in {time.perf_counter() - t0:.1f} s", flush=True)
-    return {"name": name, "params": spec.params, "deviation": np.array(devs), "reduced_chi2": np.array(chi),
-            "iterations": np.array(its), "converged": np.array(conv), "dof": unc.dof, "documented": documented,
-            "starts": starts, "seconds": np.array(secs), "levels": levels, "start": start, "by": spec.by}
+    return _as_arrays(record)
+
+
+def _as_arrays(record: dict) -> dict:
+    """The record with its per-draw lists as NumPy arrays (deviation and values [draws, p])."""
+    out = dict(record)
+    p = len(record["params"])
+    for key in _PER_DRAW:
+        a = np.asarray(record[key])
+        out[key] = a.reshape(-1, p) if key in ("deviation", "values") else a
+    out["documented"] = dict(record["documented"], deviation=np.asarray(record["documented"]["deviation"]))
+    return out
+
+
+def save(path, record: dict) -> None:
+    """Write a coverage record (`coverage`) as JSON, atomically."""
+    from jaxses._files import write_text
+
+    def plain(x):
+        if isinstance(x, dict):
+            return {k: plain(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple, np.ndarray)):
+            return [plain(v) for v in x]
+        return x.item() if isinstance(x, np.generic) else x
+
+    write_text(path, json.dumps(plain(record), indent=1) + "\n")
+
+
+def load(path) -> dict:
+    """A coverage record written by `save`, with its per-draw arrays as NumPy arrays."""
+    with open(path) as f:
+        return _as_arrays(json.load(f))
+
+
+def merge(records) -> dict:
+    """One record of the draws of several records of the same study (set, parameters, rows, starts, start
+    point); the documented seed is the first record's. A ValueError names the first field that differs, or a
+    seed drawn twice."""
+    records = list(records)
+    first = records[0]
+    for r in records[1:]:
+        for key in _STUDY:
+            if r[key] != first[key]:
+                raise ValueError(f"merge: the records differ in {key!r}: {first[key]!r} and {r[key]!r}")
+    out = dict(first)
+    for key in _PER_DRAW:
+        out[key] = np.concatenate([np.asarray(r[key]) for r in records])
+    seeds, counts = np.unique(out["seeds"], return_counts=True)
+    if np.any(counts > 1):
+        raise ValueError(f"merge: seeds {seeds[counts > 1].tolist()} are in more than one record")
+    return out
 
 
 def summary(out) -> str:
@@ -153,7 +222,7 @@ def main(argv=None) -> int:
     from .make_datasets import DATASETS
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("name", choices=list(DATASETS))
+    ap.add_argument("name", nargs="?", choices=list(DATASETS))
     ap.add_argument("--draws", type=int, default=200)
     ap.add_argument("--first-seed", type=int, default=1000)
     ap.add_argument("--max-iter", type=int, default=40)
@@ -162,9 +231,17 @@ def main(argv=None) -> int:
                     "steepnesses only (the set's levels; default: every row)")
     ap.add_argument("--start", choices=("documented", "truth"), default="documented",
                     help="start each fit at the sidecar's start values (default) or at the truth")
+    ap.add_argument("--out", help="JSON file rewritten with the record after every draw")
+    ap.add_argument("--merge", nargs="+", metavar="FILE", help="print the summary of these records' draws together "
+                    "(no fit)")
     a = ap.parse_args(argv)
+    if a.merge:
+        print(summary(merge(load(f) for f in a.merge)))
+        return 0
+    if a.name is None:
+        ap.error("the data set NAME is required (unless --merge)")
     print(summary(coverage(a.name, a.draws, a.first_seed, a.max_iter, starts=a.starts, levels=a.levels,
-                           start=a.start)))
+                           start=a.start, out=a.out)))
     return 0
 
 

@@ -84,3 +84,26 @@ def test_coverage_of_some_levels_from_the_truth(toy_set):
         coverage.coverage(SPEC.name, draws=1, levels=[0.03], verbose=False)
     with pytest.raises(ValueError, match="start must be"):
         coverage.coverage(SPEC.name, draws=1, start="somewhere", verbose=False)
+
+
+def test_coverage_record_on_disk_splits_and_merges(toy_set, tmp_path):
+    """--out keeps the record of every finished draw (atomically rewritten JSON); a study split over two
+    processes by --first-seed and --draws and merged is the study run at once; records of different studies
+    or with a seed twice do not merge."""
+    whole = coverage.coverage(SPEC.name, draws=3, first_seed=100, verbose=False)
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    coverage.coverage(SPEC.name, draws=2, first_seed=100, verbose=False, out=a)
+    coverage.coverage(SPEC.name, draws=1, first_seed=102, verbose=False, out=b)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "b.json"]  # no temporary file left
+    merged = coverage.merge([coverage.load(a), coverage.load(b)])
+    np.testing.assert_array_equal(merged["seeds"], [100, 101, 102])
+    for key in ("deviation", "reduced_chi2", "values", "loss", "iterations"):
+        np.testing.assert_allclose(merged[key], whole[key], rtol=1e-12, err_msg=key)
+    assert merged["values"].shape == (3, 2) and np.all(merged["loss"] > 0)
+    assert coverage.summary(merged) == coverage.summary(whole)
+    with pytest.raises(ValueError, match="seeds \\[100, 101\\] are in more than one record"):
+        coverage.merge([coverage.load(a), coverage.load(a)])
+    other = coverage.coverage(SPEC.name, draws=1, first_seed=103, start="truth", verbose=False)
+    with pytest.raises(ValueError, match="differ in 'start'"):
+        coverage.merge([coverage.load(a), other])
+    assert coverage.main(["--merge", str(a), str(b)]) == 0
