@@ -11,16 +11,27 @@ times, warm and jit-compiled, each piece of one right-hand side of `jaxses.simul
     volumes_jac     the plenum volumes and their forward-mode derivatives through the seal solutions
                     (jaxses.dynamics.volumes_and_derivatives: 5 tangents through the implicit bag solve)
     rhs             the whole right-hand side (jaxses.dynamics.rhs_with_bag_guess)
-    rhs_rigid_seals the right-hand side with the seals' outputs frozen (the rest: radiation and water
-                    states, forces, fans, leakage, the 2 x 2 plenum solve) = rhs - volumes_jac, measured
+    rhs_rest        the rest of the right-hand side (radiation and water states, forces, fans, leakage,
+                    the 2 x 2 plenum solve) = rhs - volumes_jac
+    diagnostics     the recorded quantities at one output time (jaxses.dynamics.diagnostics: the seals
+                    again, the forces, the resistance terms), called at every output time of a run
 
-and, from a run of the same condition, the number of solver steps (accepted and rejected) per period,
-the right-hand sides per step (Tsit5: 6, first same as last) and the run's wall time against
-steps x 6 x rhs (the solver's own overhead is the rest). Each time is the median of `--repeat` calls of
-a jitted loop of `--inner` evaluations (inputs perturbed so nothing is hoisted). A dated record goes to
-benchmarks/results.jsonl (benchmarks/_record.py).
+and the two parts of a run that do not repeat per step (each timed alone, jitted):
 
-    python benchmarks/bench_step_cost.py [--vessel DUTSES] [--omega 3] [--amplitude 0.01]
+    warm_start      the run's initial state (jaxses.simulate.initial_state: the linear steady state)
+    continuation    the initial bag shape by continuation from the calm equilibrium
+                    (jaxses.simulate.initial_bag_solution), which the run's final status check repeats
+
+From two runs of the same condition, of --periods and --periods-long analysed periods, the number of solver
+steps (accepted and rejected) and the wall time: their difference gives the in-situ cost of one step
+(everything that repeats per step: the 6 right-hand sides of Tsit5, first same as last, the step control,
+the events' checks and the outputs falling in the step) and the intercept the per-run cost, against the
+pieces above (steps x 6 x rhs, outputs x diagnostics, warm start + 2 continuations). Each piece's time is
+the median of `--repeat` calls of a jitted loop of `--inner` evaluations (inputs perturbed so nothing is
+hoisted). A dated record goes to benchmarks/results.jsonl (benchmarks/_record.py).
+
+    python benchmarks/bench_step_cost.py [--vessel DUTSES] [--omega 3] [--amplitude 0.01] [--periods 6]
+                                         [--periods-long 18]
 """
 
 from __future__ import annotations
@@ -76,6 +87,7 @@ def main(argv=None):
     ap.add_argument("--omega", type=float, default=3.0, help="wave frequency [rad/s]")
     ap.add_argument("--amplitude", type=float, default=0.01, help="wave amplitude [m]")
     ap.add_argument("--periods", type=int, default=6)
+    ap.add_argument("--periods-long", type=int, default=18, help="analysed periods of the second run")
     ap.add_argument("--inner", type=int, default=200)
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
@@ -89,14 +101,20 @@ def main(argv=None):
     layout = dynamics.layout_of(vessel)
     T = 2 * np.pi / float(forcing.omega_e)
 
-    # the run: its steps, and a state on its trajectory
-    run_fn = jax.jit(lambda: jaxses.simulate(vessel, forcing, eq, settings))
-    t0 = time.perf_counter()
-    run = jax.block_until_ready(run_fn())
-    compile_and_run = time.perf_counter() - t0
-    run_s = timed(run_fn, repeat=max(1, args.repeat // 2))
+    # the runs: their steps and wall times, and a state on the first one's trajectory
+    def measured_run(periods):
+        st = jaxses.Settings(n_transient=2, n_periods=periods)
+        fn = jax.jit(lambda: jaxses.simulate(vessel, forcing, eq, st))
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(fn())
+        first = time.perf_counter() - t0
+        return out, first, timed(fn, repeat=max(1, args.repeat // 2)), st
+
+    run, compile_and_run, run_s, settings = measured_run(args.periods)
     n_steps = int(run.n_steps)
     total_periods = settings.n_transient + settings.n_periods
+    long_run, _, long_s, _ = measured_run(args.periods_long)
+    n_long = int(long_run.n_steps)
     # a state on the run: the warm-start state with the run's pressures (and motions) at its first output
     # time; the carried bag guess is the bag solution there (solved once from the equilibrium's)
     t_s = float(run.t[0])
@@ -111,7 +129,19 @@ def main(argv=None):
     wave = forcing.wave
     seal = vessel.stern_seal
     xs = vessel.stern_seal.x_front
-    guess = dynamics.seal_states(vessel, q, p, t_s, wave, eq.bag_solution, 16)[1].solution
+    # the water's own seal-line elevations there (dynamic water, hull-cushion coupling), as rhs_terms forms
+    # them, and the bag solution the right-hand side itself converges to at (t_s, y): pieces timed from an
+    # inconsistent guess would each run the bag's Newton iterations to their cap
+    coupled = None
+    if layout.n_coupling:
+        from jaxses.hull_cushion import coupling_response
+
+        coupled = coupling_response(vessel.cushion.hull_coupling, layout.coupling_states(y), q, p[0],
+                                    forcing.motion(t_s, y)[1], wave, t_s).elevation
+    mem = dynamics.water_line_memory(vessel, layout, y, forcing, t_s, coupled)
+    guess = eq.bag_solution
+    for _ in range(4):
+        guess = dynamics.rhs_with_bag_guess(t_s, y, (vessel, layout, forcing), guess, 16)[2]
     args3 = (vessel, layout, forcing)
     prm = stern_bag.solve_parameters(seal, q[0], q[1], p[0], p[1], wave.elevation(xs, t_s), wave.slope(xs, t_s))
     fun = lambda u: stern_bag.bag_residual(u, prm)  # noqa: E731
@@ -120,10 +150,19 @@ def main(argv=None):
     pieces = {
         "residual": lambda e: fun(u_s * (1 + e)),
         "newton_step": lambda e: stern_bag.newton_step(fun, u_s * (1 + e), fun(u_s * (1 + e)))[0],
-        "bag_warm": lambda e: dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16)[1].solution,
-        "seals": lambda e: jax.tree_util.tree_leaves(dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16)),
-        "volumes_jac": lambda e: dynamics.volumes_and_derivatives(vessel, q, p * (1 + e), t_s, wave, guess, 16)[:2],
+        "bag_warm": lambda e: dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16, mem)[1].solution,
+        "seals": lambda e: jax.tree_util.tree_leaves(dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16,
+                                                                          mem)),
+        "volumes_jac": lambda e: dynamics.volumes_and_derivatives(vessel, q, p * (1 + e), t_s, wave, guess, 16,
+                                                                  mem)[:2],
         "rhs": lambda e: dynamics.rhs_with_bag_guess(t_s + e, y * (1 + e), args3, guess, 16)[:2],
+        "diagnostics": lambda e: jax.tree_util.tree_leaves(dynamics.diagnostics(t_s + e, y * (1 + e), args3, guess, 16)),
+    }
+    from jaxses.simulate import initial_bag_solution
+
+    once = {
+        "warm_start": jax.jit(lambda: initial_state(vessel, forcing, eq, layout, True)),
+        "continuation": jax.jit(lambda: initial_bag_solution(vessel, forcing, eq, y, iterations=16)),
     }
     per_call = {}
     for name, f in pieces.items():
@@ -132,15 +171,37 @@ def main(argv=None):
         print(f"{name:>16}: {1e6 * per_call[name]:9.1f} us per call", flush=True)
     per_call["rhs_rest"] = max(per_call["rhs"] - per_call["volumes_jac"], 0.0)
     print(f"{'rhs - volumes_jac':>16}: {1e6 * per_call['rhs_rest']:9.1f} us (radiation, water, forces, fans, plenums)")
+    per_run = {name: timed(fn, repeat=args.repeat) for name, fn in once.items()}
+    for name, t in per_run.items():
+        print(f"{name:>16}: {1e3 * t:9.1f} ms per run", flush=True)
+    # in situ: run time = fixed + steps x per_step, from the two runs
+    per_step = (long_s - run_s) / (n_long - n_steps)
+    fixed = run_s - n_steps * per_step
+    spp = settings.samples_per_period
+    outputs_per_step = spp * (args.periods_long - args.periods) / (n_long - n_steps)
+    parts = {"6 rhs": 6 * per_call["rhs"], "outputs": outputs_per_step * per_call["diagnostics"],
+             "events": per_call["seals"]}
+    rest = per_step - sum(parts.values())
+    print(f"run: {n_steps} steps over {total_periods} periods ({n_steps / total_periods:.0f} per period of "
+          f"{T:.3f} s, accepted and rejected), {run_s:.3f} s warm (first call incl. compile "
+          f"{compile_and_run:.1f} s); {n_long} steps over {args.periods_long + settings.n_transient} periods, "
+          f"{long_s:.3f} s")
+    print(f"per step in situ {1e6 * per_step:.1f} us: " + ", ".join(f"{k} {1e6 * v:.1f} us" for k, v in parts.items())
+          + f" ({outputs_per_step:.2f} outputs per step); the rest (step control, stage combinations, the "
+          f"solver's loop) {1e6 * rest:.1f} us = {rest / per_step:.2f}")
+    expected_fixed = per_run["warm_start"] + 2 * per_run["continuation"]
+    print(f"per run {1e3 * fixed:.1f} ms, of which warm start + 2 continuations {1e3 * expected_fixed:.1f} ms")
     n_rhs = 6 * n_steps
     model_s = n_rhs * per_call["rhs"]
-    print(f"run: {n_steps} steps over {total_periods} periods ({n_steps / total_periods:.0f} per period of "
-          f"{T:.3f} s, accepted and rejected); run {run_s:.3f} s warm "
-          f"(first call incl. compile {compile_and_run:.1f} s); 6 x steps x rhs = {model_s:.3f} s "
-          f"= {model_s / run_s:.2f} of the run; solver overhead and outputs {max(run_s - model_s, 0):.3f} s")
+    print(f"6 x steps x rhs = {model_s:.3f} s = {model_s / run_s:.2f} of the short run")
     figures = {"per_call_us": {k: round(1e6 * v, 2) for k, v in per_call.items()},
+               "per_run_ms": {k: round(1e3 * v, 2) for k, v in per_run.items()},
                "steps": n_steps, "periods": total_periods, "steps_per_period": round(n_steps / total_periods, 1),
                "run_s": round(run_s, 4), "first_call_s": round(compile_and_run, 2),
+               "long_run": {"steps": n_long, "periods": args.periods_long + settings.n_transient,
+                            "run_s": round(long_s, 4)},
+               "per_step_us": round(1e6 * per_step, 2), "per_step_rest_us": round(1e6 * rest, 2),
+               "outputs_per_step": round(outputs_per_step, 3), "per_run_fixed_ms": round(1e3 * fixed, 2),
                "rhs_share_of_run": round(model_s / run_s, 3)}
     append_record("step_cost", args, figures, load0)
 
