@@ -153,8 +153,9 @@ def main(argv=None):
         "bag_warm": lambda e: dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16, mem)[1].solution,
         "seals": lambda e: jax.tree_util.tree_leaves(dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16,
                                                                           mem)),
+        # (the memory's rate only scales the time column: zero costs the same)
         "volumes_jac": lambda e: dynamics.volumes_and_derivatives(vessel, q, p * (1 + e), t_s, wave, guess, 16,
-                                                                  mem)[:2],
+                                                                  mem, jnp.zeros_like(mem))[:2],
         "rhs": lambda e: dynamics.rhs_with_bag_guess(t_s + e, y * (1 + e), args3, guess, 16)[:2],
         "diagnostics": lambda e: jax.tree_util.tree_leaves(dynamics.diagnostics(t_s + e, y * (1 + e), args3, guess, 16)),
     }
