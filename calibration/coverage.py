@@ -215,6 +215,10 @@ def summary(out) -> str:
                  f"{np.mean(c <= doc['chi2'] / doc['dof']):.3f})")
     lines.append(f"  draws with some |dev| > 2: {np.mean(np.any(np.abs(d) > 2, axis=1)):.3f} "
                  f"(independent N(0,1): {1 - 0.9545 ** d.shape[1]:.3f})")
+    if d.shape[0] > 2 and d.shape[1] > 1:  # to set beside the Gauss-Newton correlations of a fit's report
+        r = np.corrcoef(d.T)
+        pairs = [f"({i + 1},{j + 1}) {r[i, j]:+.2f}" for i in range(d.shape[1]) for j in range(i + 1, d.shape[1])]
+        lines.append("  sample correlations of the deviations, parameters numbered as listed: " + ", ".join(pairs))
     return "\n".join(lines)
 
 

@@ -107,3 +107,9 @@ def test_coverage_record_on_disk_splits_and_merges(toy_set, tmp_path):
     with pytest.raises(ValueError, match="differ in 'start'"):
         coverage.merge([coverage.load(a), other])
     assert coverage.main(["--merge", str(a), str(b)]) == 0
+
+
+def test_summary_gives_the_deviations_sample_correlations(toy_set):
+    out = coverage.coverage(SPEC.name, draws=40, first_seed=100, verbose=False)
+    r = np.corrcoef(out["deviation"].T)[0, 1]
+    assert f"(1,2) {r:+.2f}" in coverage.summary(out)
