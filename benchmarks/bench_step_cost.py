@@ -157,7 +157,8 @@ def main(argv=None):
         "volumes_jac": lambda e: dynamics.volumes_and_derivatives(vessel, q, p * (1 + e), t_s, wave, guess, 16,
                                                                   mem, jnp.zeros_like(mem))[:2],
         "rhs": lambda e: dynamics.rhs_with_bag_guess(t_s + e, y * (1 + e), args3, guess, 16)[:2],
-        "diagnostics": lambda e: jax.tree_util.tree_leaves(dynamics.diagnostics(t_s + e, y * (1 + e), args3, guess, 16)),
+        "diagnostics": lambda e: jax.tree_util.tree_leaves(dynamics.diagnostics(t_s + e, y * (1 + e), args3, guess,
+                                                                                16)),
     }
     from jaxses.simulate import initial_bag_solution
 

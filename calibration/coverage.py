@@ -133,11 +133,11 @@ def coverage(name: str, draws: int = 200, first_seed: int = 1000, max_iter: int 
     for seed in range(first_seed, first_seed + draws):
         t1 = time.perf_counter()
         res, unc = fitted(seed)
-        for key, value in (("seeds", seed), ("deviation", deviations(res, unc)), ("reduced_chi2", unc.chi2 / unc.dof),
-                           ("iterations", res.iterations), ("converged", res.converged),
-                           ("seconds", time.perf_counter() - t1), ("values", [float(res.values[n]) for n in spec.params]),
-                           ("loss", float(unc.chi2))):
-            record[key].append(value)
+        draw = {"seeds": seed, "deviation": deviations(res, unc), "reduced_chi2": unc.chi2 / unc.dof,
+                "iterations": res.iterations, "converged": res.converged, "seconds": time.perf_counter() - t1,
+                "values": [float(res.values[n]) for n in spec.params], "loss": float(unc.chi2)}
+        for key in _PER_DRAW:
+            record[key].append(draw[key])
         if out is not None:
             save(out, record)
         if verbose and spec.model == "nonlinear":  # minutes a draw: say where the study is

@@ -140,10 +140,10 @@ SIMULATOR_FTOL = 1e-9
 at the forward-mode tolerances (calibration.problem.FORWARD_MODE_RTOL), the adaptive steps of each run
 moving with the parameters, so at LINEAR_FTOL (1e-12, for models without such noise) LM would go on at a
 flat loss until its steps are negligible. Measured on the shipped nonlinear sets' fits: 1e-6 (DUTSES) and
-5e-6 (HYDROSES) of L: the outputs' integration noise (2-3 rtol relative at rtol <= 1e-8) through weights sigma
-of a few percent of the outputs, 2 sqrt(sum r_i^2 s_i^2) for output noises s_i in se (docs/design.md 3.12, docs/studies/nonlinear_loss_noise.py), so their fits
-end on the noise-floor test (se_tol, module docstring) before this one,
-every parameter within 1.7 se of the truth; the DUTSES noise-free twin (L -> 0, where the noise shrinks
+5e-6 (HYDROSES) of L: the outputs' integration noise (2-3 rtol relative at rtol <= 1e-8) through weights
+sigma of a few percent of the outputs, 2 sqrt(sum r_i^2 s_i^2) for output noises s_i in se (docs/design.md
+3.12, docs/studies/nonlinear_loss_noise.py), so their fits end on the noise-floor test (se_tol, module
+docstring) before this one, every parameter within 1.7 se of the truth; the DUTSES noise-free twin (L -> 0, where the noise shrinks
 with the residuals) stops on this one, at the truth to 1.3e-6 or better (calibration/data/README.md)."""
 
 
