@@ -64,7 +64,9 @@ chord = L sinc(kappa L / 2), the web condition, force balance at J (2), T kappa 
 through dp = 0 and through T = 0), two contact complementarities. Solved by a damped Newton method, with
 fixed iteration counts from scratch and stopping at max|residual| <= 1e-12 from a warm start (trust
 region per unknown, best of a few trial step lengths, tensions projected to T >= 0 so the unphysical
-compressive branch of T kappa = dp is never entered). Initial guess: a
+compressive branch of T kappa = dp is never entered); a warm start first runs chord iterations on the
+guess's Jacobian, which reach the tolerance alone from the simulator's guesses (docs/design.md 3.4.4).
+Initial guess from scratch: a
 geometric free-hanging guess for a water line lowered below the bag, followed by continuation of the
 water height back to its true value in 8 stages (this follows the contact branch from lift-off and
 works for p_c in 0..1.2 p_s, heave -2..+2 m at full scale and -0.025..+0.05 m at model scale with the
@@ -93,6 +95,7 @@ from typing import NamedTuple
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import jax.scipy.linalg
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
@@ -114,6 +117,10 @@ _N_STAGES = 8  # continuation stages in the water height
 _N_STAGE_ITERS = 8  # Newton iterations per stage
 _N_NEWTON_FINAL = 12
 _N_NEWTON_WARM = 10  # iterations from a warm start (``guess``), e.g. inside a time integration
+# A warm start first runs chord iterations on the guess's Jacobian (``_warm_solve``): at most _N_CHORD, while
+# each lowers max|residual| at least _CHORD_GAIN times.
+_N_CHORD = 10
+_CHORD_GAIN = 0.25
 # A warm-started solve stops once max|residual| <= _WARM_TOL (scaled units; the outputs are checked
 # against 1e-9, and one more quadratic Newton step from 1e-12 would only reach the rounding floor).
 _WARM_TOL = 1e-12
@@ -594,11 +601,10 @@ def newton_step(fun, u, r):
     return u_new, jnp.where(take, res[best], fun(fallback))
 
 
-def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL, tol=None):
+def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL, tol=None, r0=None):
     """Damped Newton (``newton_step``; no unrolled gradients). ``tol`` None: exactly ``iters``
     iterations (fori_loop). ``tol`` given: at most ``iters`` iterations, stopping as soon as
-    max|fun(u)| <= tol (lax.while_loop; used for warm starts, where the guess is usually within one
-    Newton iteration of the solution: the cost then follows the iterations actually needed)."""
+    max|fun(u)| <= tol (lax.while_loop: zero iterations from a converged u0). ``r0``: fun(u0) if known."""
     if tol is None:
         return jax.lax.fori_loop(0, iters, lambda _, u: newton_step(fun, u, fun(u))[0], u0)
 
@@ -610,7 +616,40 @@ def _newton_solve(fun, u0, iters=_N_NEWTON_FINAL, tol=None):
         i, u, r = carry
         return (i + 1, *newton_step(fun, u, r))
 
-    return jax.lax.while_loop(more, body, (jnp.asarray(0), u0, fun(u0)))[1]
+    return jax.lax.while_loop(more, body, (jnp.asarray(0), u0, fun(u0) if r0 is None else r0))[1]
+
+
+def _warm_solve(fun, u0, iters, tol):
+    """Solve fun(u) = 0 from a guess u0 near the root (a warm start): chord iterations
+    u <- u - J(u0)^-1 fun(u) with the Jacobian at u0, factorised once (one forward-mode Jacobian and one LU
+    for the whole phase, then a residual and two triangular solves per iteration), while each lowers max|r|
+    at least 1/_CHORD_GAIN = 4 times, at most _N_CHORD of them; a step that lowers max|r| less is still
+    taken, one that does not lower it is not. Then the damped Newton iterations of ``_newton_solve`` (at most ``iters``)
+    from where the chord stopped: none once max|r| <= tol. The chord contracts by about |J(u0)^-1 (J(u) -
+    J(u0))| ~ |u - u0| per iteration, so the simulator's warm starts (max|r| 1e-6 to 1e-3 at the stages of
+    a step) reach tol = 1e-12 in 2-8 chord iterations where damped Newton needs 2-4 Jacobians; a guess the
+    chord cannot improve costs one Jacobian, one LU and one residual more than Newton alone. The root and its
+    derivatives (custom_root, implicit function theorem at the root) do not depend on the path.
+    Checked by tests/test_seals_stern_bag.py::test_warm_solve_chord_alone_reaches_the_cold_root and
+    ::test_warm_solve_hands_a_stalled_chord_to_newton."""
+    r0 = fun(u0)
+    lu = jax.scipy.linalg.lu_factor(jax.jacfwd(fun)(u0))
+
+    def more(carry):
+        i, _, r, going = carry
+        return going & (i < _N_CHORD) & ~(jnp.max(jnp.abs(r)) <= tol)
+
+    def body(carry):
+        i, u, r, _ = carry
+        u_new = u - jax.scipy.linalg.lu_solve(lu, r)
+        u_new = u_new.at[4:6].set(jnp.maximum(u_new[4:6], _T_MIN))  # tensions >= 0, as in newton_step
+        r_new = fun(u_new)
+        size, size_new = jnp.max(jnp.abs(r)), jnp.max(jnp.abs(r_new))
+        better = size_new < size  # False for a non-finite step
+        return (i + 1, jnp.where(better, u_new, u), jnp.where(better, r_new, r), size_new <= _CHORD_GAIN * size)
+
+    _, u, r, _ = jax.lax.while_loop(more, body, (jnp.asarray(0), u0, r0, jnp.asarray(True)))
+    return _newton_solve(fun, u, iters, tol, r)
 
 
 def _tangent_solve(g, y):
@@ -654,16 +693,17 @@ def _continuation_guess(prm: _Params):
 
 def _solve(prm: _Params, guess=None, iterations=None):
     """Newton solve of the bag unknowns; from the continuation guess, or warm-started from `guess`
-    (scaled unknowns of a nearby solved state, e.g. the calm-water equilibrium) with `iterations`
-    (default _N_NEWTON_WARM) iterations. Either way the derivatives come from the implicit function
-    theorem (custom_root), so no derivative flows through the guess."""
+    (scaled unknowns of a nearby solved state, e.g. the calm-water equilibrium) by ``_warm_solve``, with at
+    most `iterations` (default _N_NEWTON_WARM) damped Newton iterations after its chord phase. Either way the
+    derivatives come from the implicit function theorem (custom_root), so no derivative flows through the
+    guess."""
     if guess is None:
         u0 = jax.lax.stop_gradient(_continuation_guess(prm))
         solve = _newton_solve
     else:
         u0 = jax.lax.stop_gradient(jnp.asarray(guess, dtype=jnp.float64))
         n = _N_NEWTON_WARM if iterations is None else int(iterations)
-        solve = lambda f, u: _newton_solve(f, u, n, _WARM_TOL)  # noqa: E731
+        solve = lambda f, u: _warm_solve(f, u, n, _WARM_TOL)  # noqa: E731
     return jax.lax.custom_root(lambda u: bag_residual(u, prm), u0, solve, _tangent_solve)
 
 
