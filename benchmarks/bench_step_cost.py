@@ -5,8 +5,10 @@ times, warm and jit-compiled, each piece of one right-hand side of `jaxses.simul
 
     residual        one evaluation of the stern bag's 9 residuals (jaxses.seals.stern_bag.bag_residual)
     newton_step     one damped Newton iteration (Jacobian by forward mode, solve, 5 trial step lengths)
-    bag_warm        the warm-started bag solve as the simulator calls it (stern_bag_response with the
-                    carried guess: a residual check, 0-2 Newton iterations)
+    bag_warm        the warm-started bag solve as the simulator calls it, from the converged guess
+                    (stern_bag_response with the carried guess: a residual check, the chord's Jacobian)
+    bag_stage       the same from a guess 1e-5 relative off (max|residual| ~1e-4, as at the stages of a
+                    step: chord iterations, jaxses.seals.stern_bag._warm_solve)
     seals           both seals (bow finger closed form + warm bag solve): jaxses.dynamics.seal_states
     volumes_jac     the plenum volumes and their forward-mode derivatives through the seal solutions
                     (jaxses.dynamics.volumes_and_derivatives: 5 tangents through the implicit bag solve)
@@ -26,7 +28,11 @@ From two runs of the same condition, of --periods and --periods-long analysed pe
 steps (accepted and rejected) and the wall time: their difference gives the in-situ cost of one step
 (everything that repeats per step: the 6 right-hand sides of Tsit5, first same as last, the step control,
 the events' checks and the outputs falling in the step) and the intercept the per-run cost, against the
-pieces above (steps x 6 x rhs, outputs x diagnostics, warm start + 2 continuations). Each piece's time is
+pieces above (steps x 6 x rhs, outputs x diagnostics, warm start + 2 continuations). Why the run takes
+that many steps: the eigenvalue of the right-hand side's Jacobian at the state that the solver's stability
+region bounds first (the region from the solver's Butcher tableau) against the run's mean step, and the
+steps of the same run at 100 times looser tolerances (an accuracy-bound step grows about 2.5 times, a
+stability-bound one does not). Each piece's time is
 the median of `--repeat` calls of a jitted loop of `--inner` evaluations (inputs perturbed so nothing is
 hoisted). A dated record goes to benchmarks/results.jsonl (benchmarks/_record.py).
 
@@ -65,6 +71,24 @@ def timed(fn, *args, repeat=5):
         jax.block_until_ready(fn(*args))
         ts.append(time.perf_counter() - t0)
     return statistics.median(ts)
+
+
+def stability_limit(tableau, direction):
+    """Where the stability region ends along the ray of `direction` (a complex number): the first r on a grid
+    of step 1e-3 up to 8 with |R(r e^{i theta})| > 1 (inf if none) [-], R(z) = 1 + z b^T (I - z A)^-1 1 the
+    explicit Runge-Kutta stability function of the diffrax tableau. Checked against closed forms by
+    tests/test_benchmarks.py::test_step_cost_stability_limit_against_closed_forms."""
+    n = len(tableau.b_sol)
+    a = np.zeros((n, n))
+    for i, row in enumerate(tableau.a_lower):
+        a[i + 1, :len(row)] = row
+    b = np.asarray(tableau.b_sol)
+    e = direction / abs(direction)
+    for r in np.linspace(1e-3, 8.0, 8000):
+        z = r * e
+        if abs(1 + z * b @ np.linalg.solve(np.eye(n) - z * a, np.ones(n))) > 1 + 1e-12:
+            return r
+    return np.inf
 
 
 def looped(f, inner):
@@ -118,7 +142,7 @@ def main(argv=None):
     # a state on the run: the warm-start state with the run's pressures (and motions) at its first output
     # time; the carried bag guess is the bag solution there (solved once from the equilibrium's)
     t_s = float(run.t[0])
-    from jaxses.simulate import initial_state
+    from jaxses.simulate import initial_state, state_scale
 
     y = initial_state(vessel, forcing, eq, layout, True)
     y = y.at[jnp.array([dynamics.I_PC, dynamics.I_PS])].set(run.d.p[0])
@@ -151,6 +175,8 @@ def main(argv=None):
         "residual": lambda e: fun(u_s * (1 + e)),
         "newton_step": lambda e: stern_bag.newton_step(fun, u_s * (1 + e), fun(u_s * (1 + e)))[0],
         "bag_warm": lambda e: dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16, mem)[1].solution,
+        "bag_stage": lambda e: dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess * (1 + 1e-5), 16,
+                                                    mem)[1].solution,
         "seals": lambda e: jax.tree_util.tree_leaves(dynamics.seal_states(vessel, q, p * (1 + e), t_s, wave, guess, 16,
                                                                           mem)),
         # (the memory's rate only scales the time column: zero costs the same)
@@ -166,6 +192,26 @@ def main(argv=None):
         "warm_start": jax.jit(lambda: initial_state(vessel, forcing, eq, layout, True)),
         "continuation": jax.jit(lambda: initial_bag_solution(vessel, forcing, eq, y, iterations=16)),
     }
+    # why this many steps: the eigenvalue of the right-hand side's Jacobian at (t_s, y) that the solver's
+    # stability region bounds first, against the run's mean step
+    jac = jax.jacfwd(lambda yy: dynamics.rhs_with_bag_guess(t_s, yy, args3, guess, 16)[0])(y)
+    eig, vecs = np.linalg.eig(np.asarray(jac))
+    solver = settings.solver
+    limits = np.array([stability_limit(type(solver).tableau, lam) / abs(lam) if abs(lam) > 0 else np.inf
+                       for lam in eig])
+    k = int(np.argmin(limits))
+    h_mean = total_periods * T / n_steps  # over the steps taken, accepted and rejected
+    vec = np.abs(vecs[:, k]) / np.asarray(state_scale(vessel, layout))
+    top = int(np.argmax(vec))
+    stiff_state = {dynamics.I_PC: "p_c", dynamics.I_PS: "p_s"}.get(top, f"state {top}")
+    # the same run at 100 times looser tolerances: a step bound by accuracy grows (by about 100^(1/5)), one
+    # bound by stability does not
+    loose = dataclasses.replace(settings, rtol=100 * settings.rtol, atol=100 * settings.atol)
+    n_loose = int(jax.jit(lambda: jaxses.simulate(vessel, forcing, eq, loose))().n_steps)
+    print(f"stiffest eigenvalue {eig[k]:.4g} 1/s (mode of {stiff_state}): step limit {limits[k]:.4g} s "
+          f"({type(solver).__name__} stability region), mean step {h_mean:.4g} s = {h_mean / limits[k]:.2f} of it; "
+          f"at rtol {loose.rtol:g} the run takes {n_loose} steps against {n_steps} "
+          f"({'stability' if n_loose > 0.8 * n_steps else 'accuracy'}-bound)")
     per_call = {}
     for name, f in pieces.items():
         fn = looped(f, args.inner)
@@ -204,7 +250,10 @@ def main(argv=None):
                             "run_s": round(long_s, 4)},
                "per_step_us": round(1e6 * per_step, 2), "per_step_rest_us": round(1e6 * rest, 2),
                "outputs_per_step": round(outputs_per_step, 3), "per_run_fixed_ms": round(1e3 * fixed, 2),
-               "rhs_share_of_run": round(model_s / run_s, 3)}
+               "rhs_share_of_run": round(model_s / run_s, 3),
+               "stiffest_eigenvalue": [round(float(eig[k].real), 4), round(float(eig[k].imag), 4)],
+               "stiff_mode": stiff_state, "step_limit_s": round(float(limits[k]), 6),
+               "mean_step_over_limit": round(float(h_mean / limits[k]), 3), "steps_at_100x_rtol": n_loose}
     append_record("step_cost", args, figures, load0)
 
 

@@ -58,3 +58,17 @@ def test_benchmark_parses_its_arguments(script, option):
                           cwd=root, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.startswith("usage:") and option in proc.stdout
+
+
+def test_step_cost_stability_limit_against_closed_forms():
+    """bench_step_cost.stability_limit, the explicit Runge-Kutta stability boundary along a ray: Heun's
+    method (R = 1 + z + z^2/2) reaches |R| = 1 at z = -2 on the real axis and Bosh3's solution (any
+    3-stage third-order method, R = 1 + z + z^2/2 + z^3/6) at z = -2.5127; on the imaginary axis Heun has
+    |R(iy)|^2 = 1 + y^4/4 > 1 at once, and the third-order methods reach |R(iy)| = 1 at y = sqrt(3)."""
+    import diffrax
+    from bench_step_cost import stability_limit
+
+    assert abs(stability_limit(diffrax.Heun.tableau, -1.0) - 2.0) < 2e-3
+    assert abs(stability_limit(diffrax.Bosh3.tableau, -1.0) - 2.5127) < 2e-3
+    assert stability_limit(diffrax.Heun.tableau, 1j) < 5e-3  # the grid's first points, within rounding
+    assert abs(stability_limit(diffrax.Bosh3.tableau, 1j) - np.sqrt(3)) < 2e-3
