@@ -119,8 +119,10 @@ _N_NEWTON_FINAL = 12
 _N_NEWTON_WARM = 10  # iterations from a warm start (``guess``), e.g. inside a time integration
 # A warm start first runs chord iterations on the guess's Jacobian (``_warm_solve``): at most _N_CHORD, while
 # each lowers max|residual| at least _CHORD_GAIN times.
+# A chord iterate more than _CHORD_REACH (relative, per unknown) from the guess is refused.
 _N_CHORD = 10
 _CHORD_GAIN = 0.25
+_CHORD_REACH = 1e-3
 # A warm-started solve stops once max|residual| <= _WARM_TOL (scaled units; the outputs are checked
 # against 1e-9, and one more quadratic Newton step from 1e-12 would only reach the rounding floor).
 _WARM_TOL = 1e-12
@@ -624,7 +626,8 @@ def _warm_solve(fun, u0, iters, tol):
     u <- u - J(u0)^-1 fun(u) with the Jacobian at u0, factorised once (one forward-mode Jacobian and one LU
     for the whole phase, then a residual and two triangular solves per iteration), while each lowers max|r|
     at least 1/_CHORD_GAIN = 4 times, at most _N_CHORD of them; a step that lowers max|r| less is still
-    taken, one that does not lower it is not. Then the damped Newton iterations of ``_newton_solve`` (at most ``iters``)
+    taken, one that does not lower it, or that lies more than _CHORD_REACH (relative, per unknown) from u0,
+    is not (the chord only refines a guess near its root). Then the damped Newton iterations of ``_newton_solve`` (at most ``iters``)
     from where the chord stopped: none once max|r| <= tol. The chord contracts by about |J(u0)^-1 (J(u) -
     J(u0))| ~ |u - u0| per iteration, so the simulator's warm starts (max|r| 1e-6 to 1e-3 at the stages of
     a step) reach tol = 1e-12 in 2-8 chord iterations where damped Newton needs 2-4 Jacobians; a guess the
@@ -645,8 +648,12 @@ def _warm_solve(fun, u0, iters, tol):
         u_new = u_new.at[4:6].set(jnp.maximum(u_new[4:6], _T_MIN))  # tensions >= 0, as in newton_step
         r_new = fun(u_new)
         size, size_new = jnp.max(jnp.abs(r)), jnp.max(jnp.abs(r_new))
-        better = size_new < size  # False for a non-finite step
-        return (i + 1, jnp.where(better, u_new, u), jnp.where(better, r_new, r), size_new <= _CHORD_GAIN * size)
+        # a refinement near the guess only: a chord that wanders off (a Jacobian near singular, as at a fold
+        # of the bag's shape) could land on another shape; the damped Newton iterations decide there
+        near = jnp.max(jnp.abs(u_new - u0) / (1.0 + jnp.abs(u0))) <= _CHORD_REACH
+        better = (size_new < size) & near  # False for a non-finite step
+        return (i + 1, jnp.where(better, u_new, u), jnp.where(better, r_new, r),
+                better & (size_new <= _CHORD_GAIN * size))
 
     _, u, r, _ = jax.lax.while_loop(more, body, (jnp.asarray(0), u0, r0, jnp.asarray(True)))
     return _newton_solve(fun, u, iters, tol, r)
