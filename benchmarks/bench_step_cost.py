@@ -83,12 +83,11 @@ def stability_limit(tableau, direction):
     for i, row in enumerate(tableau.a_lower):
         a[i + 1, :len(row)] = row
     b = np.asarray(tableau.b_sol)
-    e = direction / abs(direction)
-    for r in np.linspace(1e-3, 8.0, 8000):
-        z = r * e
-        if abs(1 + z * b @ np.linalg.solve(np.eye(n) - z * a, np.ones(n))) > 1 + 1e-12:
-            return r
-    return np.inf
+    r = np.linspace(1e-3, 8.0, 8000)
+    z = r * direction / abs(direction)
+    stage = np.linalg.solve(np.eye(n) - z[:, None, None] * a, np.ones((z.size, n, 1)))[..., 0]
+    outside = np.abs(1 + z * (stage @ b)) > 1 + 1e-12
+    return r[np.argmax(outside)] if outside.any() else np.inf
 
 
 def looped(f, inner):

@@ -143,8 +143,9 @@ flat loss until its steps are negligible. Measured on the shipped nonlinear sets
 5e-6 (HYDROSES) of L: the outputs' integration noise (2-3 rtol relative at rtol <= 1e-8) through weights
 sigma of a few percent of the outputs, 2 sqrt(sum r_i^2 s_i^2) for output noises s_i in se (docs/design.md
 3.12, docs/studies/nonlinear_loss_noise.py), so their fits end on the noise-floor test (se_tol, module
-docstring) before this one, every parameter within 1.7 se of the truth; the DUTSES noise-free twin (L -> 0, where the noise shrinks
-with the residuals) stops on this one, at the truth to 1.3e-6 or better (calibration/data/README.md)."""
+docstring) before this one, every parameter within 1.7 se of the truth; the DUTSES noise-free twin (L -> 0,
+where the noise shrinks with the residuals) stops on this one, at the truth to 1.3e-6 or better
+(calibration/data/README.md)."""
 
 
 def default_ftol(problem) -> float:

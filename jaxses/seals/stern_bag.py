@@ -118,8 +118,8 @@ _N_STAGE_ITERS = 8  # Newton iterations per stage
 _N_NEWTON_FINAL = 12
 _N_NEWTON_WARM = 10  # iterations from a warm start (``guess``), e.g. inside a time integration
 # A warm start first runs chord iterations on the guess's Jacobian (``_warm_solve``): at most _N_CHORD, while
-# each lowers max|residual| at least _CHORD_GAIN times.
-# A chord iterate more than _CHORD_REACH (relative, per unknown) from the guess is refused.
+# each multiplies max|residual| by at most _CHORD_GAIN; an iterate more than _CHORD_REACH (relative, per
+# unknown) from the guess is refused.
 _N_CHORD = 10
 _CHORD_GAIN = 0.25
 _CHORD_REACH = 1e-3
@@ -627,12 +627,13 @@ def _warm_solve(fun, u0, iters, tol):
     for the whole phase, then a residual and two triangular solves per iteration), while each lowers max|r|
     at least 1/_CHORD_GAIN = 4 times, at most _N_CHORD of them; a step that lowers max|r| less is still
     taken, one that does not lower it, or that lies more than _CHORD_REACH (relative, per unknown) from u0,
-    is not (the chord only refines a guess near its root). Then the damped Newton iterations of ``_newton_solve`` (at most ``iters``)
-    from where the chord stopped: none once max|r| <= tol. The chord contracts by about |J(u0)^-1 (J(u) -
-    J(u0))| ~ |u - u0| per iteration, so the simulator's warm starts (max|r| 1e-6 to 1e-3 at the stages of
-    a step) reach tol = 1e-12 in 2-8 chord iterations where damped Newton needs 2-4 Jacobians; a guess the
-    chord cannot improve costs one Jacobian, one LU and one residual more than Newton alone. The root and its
-    derivatives (custom_root, implicit function theorem at the root) do not depend on the path.
+    is not (the chord only refines a guess near its root). Then the damped Newton iterations of
+    ``_newton_solve`` (at most ``iters``) from where the chord stopped: none once max|r| <= tol. The chord
+    contracts by about |J(u0)^-1 (J(u) - J(u0))| ~ |u - u0| per iteration, so a guess within the reach
+    reaches tol = 1e-12 in 2-8 chord iterations where damped Newton needs 2-4 Jacobians (in a DUTSES run
+    9 in 10 of the stages' solves, docs/design.md 3.4.4); a guess the chord cannot improve costs one
+    Jacobian, one LU and one residual more than Newton alone. The root and its derivatives (custom_root,
+    implicit function theorem at the root) do not depend on the path.
     Checked by tests/test_seals_stern_bag.py::test_warm_solve_chord_alone_reaches_the_cold_root and
     ::test_warm_solve_hands_a_stalled_chord_to_newton."""
     r0 = fun(u0)
