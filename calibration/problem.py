@@ -80,7 +80,8 @@ jaxses default rtol 1e-5 the forward-mode Jacobian of DUTSES captive at omega = 
 times the central differences (1.2 against 105.7 in a bag-pressure row, every parameter's column wrong by
 0.7-10 relative), and a fit of the nonlinear set stopped on that; at 1e-8 / 1e-10 the columns agree to
 7e-6 - 2.3e-4 (h = 1e-3 and 3e-4 in z). tests/test_calibration_jaxses.py::
-test_nonlinear_jacobian_equals_central_differences."""
+test_nonlinear_jacobian_equals_central_differences; docs/design.md 3.9 (forward-mode accuracy) measures the
+tangents' error against rtol and with constant steps."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -110,7 +110,12 @@ class Settings(eqx.Module):
     forward run and the derivative of the same discrete solution; forward mode compiles far faster here
     (see benchmarks/bench_simulator.py) and costs about one tangent run per parameter. Any other solver or
     adjoint, a name such as "tsit5" included, is a ValueError naming the field and the allowed objects
-    (SOLVERS, ADJOINTS). `simulate_direct` uses neither: it takes fixed Kvaerno3 steps."""
+    (SOLVERS, ADJOINTS). steps_per_period: None (default) for adaptive steps under rtol / atol (diffrax
+    PIDController), or an integer n >= 1 for n constant steps per encounter period (rtol, atol then unused):
+    a fixed discrete map, smooth in the parameters, whose forward-mode derivative central differences
+    reproduce (tests/test_simulate.py::test_forward_mode_gradient_is_exact_along_fixed_steps); adaptive
+    steps follow the solution's error only, so the tangents' own discretisation error is not controlled
+    (docs/design.md 3.9). `simulate_direct` uses neither: it takes fixed Kvaerno3 steps."""
 
     n_transient: int = eqx.field(static=True, default=5)
     n_periods: int = eqx.field(static=True, default=30)
@@ -122,10 +127,21 @@ class Settings(eqx.Module):
     solver: diffrax.AbstractSolver = eqx.field(static=True, default=diffrax.Tsit5())
     bag_iterations: int = eqx.field(static=True, default=16)
     adjoint: diffrax.AbstractAdjoint = eqx.field(static=True, default=diffrax.RecursiveCheckpointAdjoint())
+    steps_per_period: int | None = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         _check_choice("solver", self.solver, SOLVERS)
         _check_choice("adjoint", self.adjoint, ADJOINTS)
+        n = self.steps_per_period
+        if n is not None:
+            if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+                raise ValueError(f"Settings.steps_per_period must be None (adaptive steps) or an integer >= 1, "
+                                 f"got {n!r}")
+            need = int(n) * (self.n_transient + self.n_periods)
+            if need > self.max_steps:
+                raise ValueError(f"Settings.steps_per_period = {n} needs {need} steps for n_transient + n_periods "
+                                 f"= {self.n_transient + self.n_periods} periods, more than max_steps = "
+                                 f"{self.max_steps}: raise max_steps to at least {need}")
 
 
 # Where a run's warm-started bag solve fails, a shape found by continuation from the calm equilibrium that
@@ -388,18 +404,23 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
 
 def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_bag_model):
     """diffrax.diffeqsolve of the scaled system dz/ds = f(s, z) in encounter periods s = t/T_e from 0 to s1
-    (`simulate`); s1, the first step (1/samples_per_period) and the output times s_out are Python/NumPy
-    numbers, so nothing in the solve's set-up is checked at run time."""
-    return diffrax.diffeqsolve(
-        diffrax.ODETerm(f), settings.solver, 0.0, s1, 1.0 / settings.samples_per_period, z0, args,
-        # the recorded outputs, and the final time and bag status
-        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=s_out, fn=save), diffrax.SubSaveAt(t1=True, fn=at_end)]),
+    (`simulate`); s1, the first step (1/samples_per_period, or every step: 1/steps_per_period) and the
+    output times s_out are Python/NumPy numbers, so nothing in the solve's set-up is checked at run time."""
+    if settings.steps_per_period is None:
+        dt0 = 1.0 / settings.samples_per_period
         # dtmin (1e-10 of a period, not forced): a run whose right-hand side stops being finite fails
         # fast with dt_min_reached instead of shrinking its step until max_steps; small enough for the steps
         # of 1e-6 s a HYDROSES run at rtol 1e-8 takes where the bag's front span meets the water in steep
         # waves (kA 0.15, omega 0.6 rad/s: at 1e-7 of a period it stopped there, short of the wet deck).
-        stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-10,
-                                                  force_dtmin=False),
+        controller = diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, dtmin=1e-10, force_dtmin=False)
+    else:
+        dt0 = 1.0 / settings.steps_per_period
+        controller = diffrax.ConstantStepSize()
+    return diffrax.diffeqsolve(
+        diffrax.ODETerm(f), settings.solver, 0.0, s1, dt0, z0, args,
+        # the recorded outputs, and the final time and bag status
+        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=s_out, fn=save), diffrax.SubSaveAt(t1=True, fn=at_end)]),
+        stepsize_controller=controller,
         max_steps=settings.max_steps, throw=False, event=diffrax.Event((left_physics, left_bag_model)),
         adjoint=settings.adjoint,
     )

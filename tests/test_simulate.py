@@ -1,6 +1,8 @@
 """Time-domain simulation (issue 2 items 8-12): consistency with the linear model at small amplitude,
 physics checks in words, vmap == loop, gradients of simulated RAOs == finite differences."""
 
+import dataclasses
+
 import diffrax
 import equinox as eqx
 import jax
@@ -142,32 +144,63 @@ def test_gradient_of_simulated_pressure_rao_matches_finite_differences(dutses, d
         assert g == pytest.approx(fd, rel=1e-5), (name, g, fd)
 
 
+_GRADIENT_NAMES = ["leakage.stern_coefficient", "fan_cushion.slope"]
+
+
+def _cushion_pressure_amplitude(vessel, settings, eq=None):
+    """x -> |first harmonic of p_c| [Pa] of DUTSES captive at omega = 4 rad/s, A = 0.005 m, as a function of
+    the parameters x (dict name -> value); the equilibrium re-solved for each x, or eq held."""
+    return lambda x: jnp.abs(response(set_parameters(vessel, x), 4.0, 0.005, settings, eq).cushion_pressure)
+
+
+def _central_differences(f, x0, name, relative_step):
+    h = relative_step * abs(float(x0[name]))
+    return (float(f({**x0, name: x0[name] + h})) - float(f({**x0, name: x0[name] - h}))) / (2 * h)
+
+
+@pytest.mark.slow
+def test_forward_mode_gradient_is_exact_along_fixed_steps(dutses, dutses_eq):
+    """With constant steps (Settings.steps_per_period = 256, 1536 steps) the run is one fixed discrete map of
+    the parameters, and jax.jacfwd (diffrax.ForwardMode) is its exact derivative: central differences of the
+    same map with a step of 1e-4 of each parameter agree within 1e-7 relative. The equilibrium is held (its
+    own derivative: tests/test_equilibrium.py::test_equilibrium_gradient_matches_finite_difference), so the
+    map has no solver-tolerance noise: measured 5.3e-9 for the stern leakage coefficient (5.4e-7 at a step of
+    1e-3, the differences' h^2 error) and 2.5e-10 for the fan slope; the bag solve's implicit derivative, the carried bag guess and the
+    water states are on the way. With the equilibrium re-solved for each x the same comparison gives 1.3e-6
+    (its solves' tolerance seen through steps of 1e-4)."""
+    x0 = {nm: get_parameter(dutses, nm) for nm in _GRADIENT_NAMES}
+    fixed = Settings(n_transient=2, n_periods=4, samples_per_period=32, steps_per_period=256)
+    forward = dataclasses.replace(fixed, adjoint=diffrax.ForwardMode())
+    g = jax.jit(jax.jacfwd(_cushion_pressure_amplitude(dutses, forward, dutses_eq)))(x0)
+    f = jax.jit(_cushion_pressure_amplitude(dutses, fixed, dutses_eq))
+    for name in _GRADIENT_NAMES:
+        fd = _central_differences(f, x0, name, 1e-4)
+        print(name, float(g[name]), fd, float(g[name]) / fd - 1)
+        assert float(g[name]) == pytest.approx(fd, rel=1e-7), (name, float(g[name]), fd)
+
+
 @pytest.mark.slow
 def test_forward_mode_gradient_matches_finite_differences(dutses):
-    """Settings(adjoint=diffrax.ForwardMode()) (what the benchmark's gradient uses): the same forward
-    run as the default adjoint, and jax.jacfwd over two parameters == central differences within 5e-5.
+    """Settings(adjoint=diffrax.ForwardMode()) (what the benchmark's gradient and the nonlinear fits use,
+    at calibration.problem.FORWARD_MODE_RTOL 1e-8): the same forward run as the default adjoint, and
+    jax.jacfwd over two parameters == central differences (step 1e-2 of each) within 1e-3.
 
-    The central differences step 1e-2 of each parameter. Their error is the adaptive solution's noise in
-    the parameters (its steps move with them) divided by the step, about 6e-8 / h relative, and falls as h
-    grows. Step study (jacfwd 5.225004 and 51754.47): relative differences 1.1e-5 and 1.6e-5 at h = 1e-2,
-    5.4e-5 and 5.1e-5 at 3e-3, 7.6e-5 and 5.2e-5 at 1e-3, 6.0e-4 and 7.6e-5 at 1e-4, 1.2e-2 and 4.5e-3 at
-    1e-5: no step reaches the 1e-5 the test asked with h = 1e-4 before the gap smoothing was narrowed to its
-    converged width (docs/design.md 3.3.1), which made the response less smooth in the parameters."""
-    names = ["leakage.stern_coefficient", "fan_cushion.slope"]
-    x0 = {nm: get_parameter(dutses, nm) for nm in names}
-    fwd_settings = Settings(n_transient=2, n_periods=4, samples_per_period=32, rtol=1e-8, atol=1e-10,
-                            adjoint=diffrax.ForwardMode())
-
-    def amp(x, settings):
-        return jnp.abs(response(set_parameters(dutses, x), 4.0, 0.005, settings).cushion_pressure)
-
-    f = jax.jit(lambda x: amp(x, SETTINGS))
-    assert float(jax.jit(lambda x: amp(x, fwd_settings))(x0)) == float(f(x0))
-    g = jax.jit(jax.jacfwd(lambda x: amp(x, fwd_settings)))(x0)
-    for name in names:
-        h = 1e-2 * abs(float(x0[name]))
-        fd = (float(f({**x0, name: x0[name] + h})) - float(f({**x0, name: x0[name] - h}))) / (2 * h)
-        assert float(g[name]) == pytest.approx(fd, rel=5e-5), (name, float(g[name]), fd)
+    The bound is the tangents' own discretisation error: diffrax's step control follows the solution alone
+    (the step size carries no derivative), and the sensitivity of p_c to the stern leakage coefficient varies
+    where the bag's gap crosses its smoothing band (docs/design.md 3.3.1), faster than the solution does.
+    Measured (one process each): central differences converge to 5.32756 for the stern coefficient (rtol
+    1e-10, steps 4e-2 ... 1e-3 of it within 1.5e-5); jax.jacfwd gives 5.32967 (+4.0e-4) at rtol 1e-8 and
+    5.32786 (+5.6e-5) at 1e-10, jax.jvp alone 5.32683 (-1.4e-4) at 1e-8; for the fan slope jacfwd is 4.5e-5
+    off at 1e-8 and 3e-7 at 1e-10. The derivative rules themselves are exact (the fixed-step test above)."""
+    x0 = {nm: get_parameter(dutses, nm) for nm in _GRADIENT_NAMES}
+    fwd_settings = dataclasses.replace(SETTINGS, adjoint=diffrax.ForwardMode())
+    f = jax.jit(_cushion_pressure_amplitude(dutses, SETTINGS))
+    assert float(jax.jit(_cushion_pressure_amplitude(dutses, fwd_settings))(x0)) == float(f(x0))
+    g = jax.jit(jax.jacfwd(_cushion_pressure_amplitude(dutses, fwd_settings)))(x0)
+    for name in _GRADIENT_NAMES:
+        fd = _central_differences(f, x0, name, 1e-2)
+        print(name, float(g[name]), fd, float(g[name]) / fd - 1)
+        assert float(g[name]) == pytest.approx(fd, rel=1e-3), (name, float(g[name]), fd)
 
 
 @pytest.mark.slow
@@ -316,7 +349,8 @@ def test_settings_are_typed_hashable_and_checked():
     """Settings.solver and Settings.adjoint are diffrax objects. Settings is a static argument of jitted
     functions: equal Settings hash equal and reuse the compiled function (jax.jit and equinox's filter_jit,
     which the sweep uses), different ones do not. A name in place of an object, or a solver or adjoint that
-    `simulate` does not support, is a ValueError naming the field and the allowed objects. Runs no simulation."""
+    `simulate` does not support, is a ValueError naming the field and the allowed objects; so is a
+    steps_per_period that is not a positive integer or needs more than max_steps. Runs no simulation."""
     a = Settings(solver=diffrax.Kvaerno5(), adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=8))
     b = Settings(solver=diffrax.Kvaerno5(), adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=8))
     assert a == b and hash(a) == hash(b)
@@ -345,6 +379,14 @@ def test_settings_are_typed_hashable_and_checked():
         Settings(adjoint="forward")
     with pytest.raises(ValueError, match="Settings.adjoint must be"):
         Settings(adjoint=diffrax.BacksolveAdjoint())
+    assert Settings(steps_per_period=64) != Settings() and Settings(steps_per_period=64).steps_per_period == 64
+    for bad in (0, -3, 2.5, True, "64"):
+        with pytest.raises(ValueError, match=r"Settings.steps_per_period must be None \(adaptive steps\) or an "
+                                             r"integer >= 1, got "):
+            Settings(steps_per_period=bad)
+    with pytest.raises(ValueError, match=r"Settings.steps_per_period = 2000 needs 70000 steps for n_transient \+ "
+                                         r"n_periods = 35 periods, more than max_steps = 40000: raise max_steps"):
+        Settings(steps_per_period=2000)
 
 
 @pytest.mark.slow
