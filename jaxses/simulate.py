@@ -113,7 +113,10 @@ class Settings(eqx.Module):
     (SOLVERS, ADJOINTS). steps_per_period: None (default) for adaptive steps under rtol / atol (diffrax
     PIDController), or an integer n >= 1 for n constant steps per encounter period (rtol, atol then unused):
     a fixed discrete map, smooth in the parameters, whose forward-mode derivative central differences
-    reproduce (tests/test_simulate.py::test_forward_mode_gradient_is_exact_along_fixed_steps); adaptive
+    reproduce (tests/test_simulate.py::test_forward_mode_gradient_is_exact_along_fixed_steps). n must keep
+    the step inside the solver's stability region for the stiffest mode (DUTSES: the bag's pressure mode,
+    about -250 1/s, needs h < 3.5/250 s, more than about 130 steps a period at omega = 2 rad/s); a run
+    beyond it blows up and stops on whatever it reaches first (p_c < 0, a non-finite state). Adaptive
     steps follow the solution's error only, so the tangents' own discretisation error is not controlled
     (docs/design.md 3.9). `simulate_direct` uses neither: it takes fixed Kvaerno3 steps."""
 

@@ -81,6 +81,34 @@ def test_hulls_of_different_lengths(speed):
     assert np.all(c[nx[ok], 0] > c[ok, 0])
 
 
+@pytest.mark.parametrize("speed", [0.0, 2.0])
+def test_hull_subdivision_splits_the_station_intervals(speed):
+    """free_surface_grid(hull_subdivision=3) on the catamaran of Wigley hulls: along the hulls the x
+    nodes are the stations and two more equally spaced in each interval (3x the panels there), the
+    panels still cover the rectangle minus the half waterplanes (the waterline between stations is the hull's own polygon, so the areas
+    agree to 1e-9 of the total), and the cushion strip's area is unchanged."""
+    m = H.catamaran(1.0, "wigley", length=2.0, beam=0.2, draft=0.125, nx=8, nz=2)
+    a = H.free_surface_grid(m, 4.0, speed=speed, cushion=(-0.8, 0.9, 0.3), **KW)
+    b = H.free_surface_grid(m, 4.0, speed=speed, cushion=(-0.8, 0.9, 0.3), hull_subdivision=3, **KW)
+    xa = np.unique(np.round(np.asarray(a.vertices)[:, :, 0], 12))
+    xb = np.unique(np.round(np.asarray(b.vertices)[:, :, 0], 12))
+    along = lambda x: x[(x >= -1.0 - 1e-12) & (x <= 1.0 + 1e-12)]  # noqa: E731
+    st = along(xa)                                  # the hull's 9 stations (cosine-spaced)
+    assert len(st) == 9
+    thirds = np.concatenate([st[:-1, None] + np.arange(3)[None, :] / 3 * np.diff(st)[:, None], st[-1:, None]],
+                            axis=None)
+    np.testing.assert_allclose(along(xb), thirds, atol=1e-12)
+    area = lambda fs: float(np.sum(np.asarray(fs.mesh.areas)))  # noqa: E731
+    ext = lambda fs: np.ptp(np.asarray(fs.vertices)[:, :, 0]) * np.max(np.asarray(fs.vertices)[:, :, 1])  # noqa: E731
+    assert abs((ext(a) - area(a)) - (ext(b) - area(b))) < 1e-9 * area(a)
+    cush = lambda fs: float(np.sum(np.asarray(fs.mesh.areas) * np.asarray(fs.cushion)))  # noqa: E731
+    assert cush(b) > 0 and abs(cush(b) - 1.7 * 0.3) < 0.2 * 1.7 * 0.3
+    with pytest.raises(ValueError, match="hull_subdivision must be an integer >= 1, got 0"):
+        H.free_surface_grid(m, 4.0, hull_subdivision=0, **KW)
+    with pytest.raises(ValueError, match="hull_subdivision must be an integer >= 1, got 1.5"):
+        H.free_surface_grid(m, 4.0, hull_subdivision=1.5, **KW)
+
+
 def test_cushion_between_needs_two_hulls():
     with pytest.raises(ValueError, match="cushion='between' needs two hulls"):
         H.free_surface_grid(H.Mesh.from_panels(box()), 4.0, cushion="between", **KW)

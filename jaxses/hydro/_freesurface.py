@@ -152,7 +152,7 @@ def free_surface_grid(hull: Mesh | None, omega: float, *, depth: float = math.in
                       growth: float = 1.15, cushion=None, first_spacing: float = 1.0,
                       speed: float = 0.0, lateral_extent: float | None = None,
                       waterline: str = "mesh", grid: str = "auto", patch_panels: int = 24,
-                      patch_edge_refinement: float = 1.0) -> FreeSurface:
+                      patch_edge_refinement: float = 1.0, hull_subdivision: int = 1) -> FreeSurface:
     """Build a conforming free-surface grid for ``hull`` at frequency ``omega`` [rad/s].
 
     ``hull`` = None: the open water around a pressure patch alone, ``cushion`` = (x_aft, x_fwd,
@@ -192,6 +192,11 @@ def free_surface_grid(hull: Mesh | None, omega: float, *, depth: float = math.in
     panels across, none wider than the y spacing. Waves shorter than these (the divergent
     Kelvin waves) are not resolved, as in any Rankine grid. speed = 0 gives the isotropic
     grid above unchanged.
+
+    ``hull_subdivision`` (strip grids): each interval between the waterline's stations is split into
+    this many free-surface intervals (default 1: the free surface's x nodes along the hull are the
+    hull's stations), the waterline taken linearly between the stations, so the waves inside a cushion
+    can be resolved finer than the hull's geometry needs (tests/test_hydro_fsgrid.py).
     """
     if not omega > 0:
         raise ValueError(f"omega must be > 0 rad/s, got {omega}")
@@ -201,6 +206,8 @@ def free_surface_grid(hull: Mesh | None, omega: float, *, depth: float = math.in
         raise ValueError(f"waterline must be 'mesh' or 'parametric', got {waterline!r}")
     if grid not in ("auto", "strips"):
         raise ValueError(f"grid must be 'auto' or 'strips', got {grid!r}")
+    if isinstance(hull_subdivision, bool) or not isinstance(hull_subdivision, int | np.integer) or hull_subdivision < 1:
+        raise ValueError(f"hull_subdivision must be an integer >= 1, got {hull_subdivision!r}")
     if hull is None:
         check_patch_box(cushion, "cushion (with no hull)")
     if isinstance(cushion, str) and cushion != "between" or (
@@ -257,6 +264,18 @@ def free_surface_grid(hull: Mesh | None, omega: float, *, depth: float = math.in
         lat = min_extent if lateral_extent is None else lateral_extent
         ext_x = max(n_wavelengths * lam_x, min_extent * Lh)
         ext_y = max(n_wavelengths * lam, lat * Lh)
+    # along the hull (strip grids): each waterline station interval split into hull_subdivision equal
+    # free-surface intervals, the waterline curves taken linearly between the stations (the hull's own
+    # waterline polygon), so the free surface's x spacing there can be finer than the hull's stations
+    if hull_subdivision > 1:
+        sub = int(hull_subdivision)
+        t = np.arange(sub) / sub
+        xh_fine = np.concatenate([xh[:-1, None] + t[None, :] * np.diff(xh)[:, None], xh[-1:, None]], axis=None)
+        curves = [np.interp(xh_fine, xh, c) for c in curves]
+        wp_ranges = tuple(None if r is None else (r[0] * sub, r[1] * sub) for r in wp.x_ranges)
+        xh = xh_fine
+    else:
+        wp_ranges = tuple(wp.x_ranges)
     hx_b = first_spacing * (xh[-1] - xh[-2])
     hx_s = first_spacing * (xh[1] - xh[0])
     hy0 = min(hx_b, hx_s)
@@ -282,12 +301,12 @@ def free_surface_grid(hull: Mesh | None, omega: float, *, depth: float = math.in
     ia, ib = len(xa), len(xa) + len(xh) - 1          # hull range X[ia..ib]
     inside = np.zeros(len(X), bool)
     inside[ia:ib + 1] = True
-    ranges = tuple(wp.x_ranges) + (None,) * (len(curves) + 1 - len(wp.x_ranges))
+    ranges = wp_ranges + (None,) * (len(curves) + 1 - len(wp_ranges))
 
     def inside_of(m):
         """X nodes within the x range of the hull bounding strip m (all hulls' range when the
         description gives none)."""
-        if not wp.x_ranges or ranges[m] is None:
+        if not wp_ranges or ranges[m] is None:
             return inside
         out = np.zeros(len(X), bool)
         out[ia + ranges[m][0]:ia + ranges[m][1] + 1] = True
@@ -320,7 +339,7 @@ def free_surface_grid(hull: Mesh | None, omega: float, *, depth: float = math.in
         if strip_solid[0] or len(curves) < 2:
             raise ValueError("cushion='between' needs two hulls side by side (a catamaran): this hull has"
                              " no water strip between the centreline and a hull")
-        r1 = ranges[1] if wp.x_ranges and ranges[1] is not None else (0, len(xh) - 1)
+        r1 = ranges[1] if wp_ranges and ranges[1] is not None else (0, len(xh) - 1)
         c_strip, c_x = 0, (xh[r1[0]], xh[r1[1]])
         c = None
     for m in range(len(bounds) - 1):
