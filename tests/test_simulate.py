@@ -186,8 +186,8 @@ def test_forward_mode_gradient_matches_finite_differences(dutses):
     jax.jacfwd over two parameters == central differences (step 1e-2 of each) within 1e-3.
 
     The bound is the tangents' own discretisation error: diffrax's step control follows the solution alone
-    (the step size carries no derivative), and the sensitivity of p_c to the stern leakage coefficient varies
-    where the bag's gap crosses its smoothing band (docs/design.md 3.3.1), faster than the solution does.
+    (the step size carries no derivative), and the sensitivity of p_c to the stern leakage coefficient is
+    less smooth in time than the solution (docs/design.md 3.9: with dynamic water; not the gap smoothing).
     Measured (one process each): central differences converge to 5.32756 for the stern coefficient (rtol
     1e-10, steps 4e-2 ... 1e-3 of it within 1.5e-5); jax.jacfwd gives 5.32967 (+4.0e-4) at rtol 1e-8 and
     5.32786 (+5.6e-5) at 1e-10, jax.jvp alone 5.32683 (-1.4e-4) at 1e-8; for the fan slope jacfwd is 4.5e-5

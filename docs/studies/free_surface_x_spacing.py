@@ -18,8 +18,8 @@ parts of the 40-station one: if the two agree, the hull's geometry is resolved a
 spacing is what converges). It prints each coefficient's relative change from the previous line.
 
 Run:  python docs/studies/free_surface_x_spacing.py [--omega 1 3] [--subdivisions 1 2 3 4] [--no-stations]
-(about 7 minutes on two cores for the defaults, 10 GB; the grids grow with omega_e: at 6.2 rad/s the
-unsplit grid has 11 960 panels, and 4 parts would not fit 24 GB). The figures are in docs/design.md 3.5.
+(about 7 minutes on two cores for the defaults, 10 GB; the grids grow with omega_e: `--omega 4.4
+--subdivisions 1 2 3 --no-stations` took 4 minutes; at 6.2 rad/s the unsplit grid has 11 960 panels). The figures are in docs/design.md 3.5.
 """
 
 from __future__ import annotations

@@ -22,7 +22,8 @@ omega_e [rad/s], e^{+i omega t}:
 The attribute ``grid_check`` (JSON) holds the relative change of |C|, |V_3|, |V_5|, |F_3c|, |F_5c| and |V_D|
 at the frequencies of `CHECKS` when the hull stations go from 40 to 60 and when the free surface has 8 instead
 of 6 panels per wavelength (tests/hydro/test_hydroses_cushion_table.py: within 1 % at 1 rad/s; at 3 rad/s
-2-11 %, the cushion's shorter waves wanting more hull stations). hydroses.toml names it as
+2-11 %: the free surface's x spacing along the hulls, which the stations set and `panels_per_wavelength`
+does not, docs/studies/free_surface_x_spacing.py and docs/design.md 3.5). hydroses.toml names it as
 cushion.hull_coupling: the simulator and the linear model carry its fitted states (jaxses.hull_cushion,
 docs/design.md 3.2.3); docs/studies/hull_cushion_coupling.py measures what the coupling does to the linear
 RAOs. About 20 minutes on two cores beside other jobs.

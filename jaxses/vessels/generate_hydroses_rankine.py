@@ -32,7 +32,10 @@ B55 within 0.2, 0.25, 0.4, 0.7 %; omega_e = 3 rad/s, 6 -> 8 panels per wavelengt
 B33 1.0 %, A55 0.5 %, B55 0.9 %, |X| 0.03 %; hull nx 30 -> 40: B33 0.25 %, A55 0.3 %, |X3| 0.6 %,
 |X5| 1.3 %; omega_e = 5 rad/s, 6 -> 8 per wavelength: A 0.2 %, B33 1.8 %, B55 2.0 %, |X| 0.1 %;
 omega_e = 0.3 rad/s, growth 1.15 -> 1.3: 0.2-0.33 %, but 0.5 instead of 1.5 wavelengths moves A33,
-A55 by 4-5 %. The table's own checks (`CHECKS`) are stored in the file's ``grid_check`` attribute.
+A55 by 4-5 %. The table's own checks (`CHECKS`) are stored in the file's ``grid_check`` attribute. Beside
+the hulls the free surface's x nodes are the hull's stations, which these checks do not refine: with the
+station intervals split into 4 (docs/studies/free_surface_x_spacing.py, docs/design.md 3.5) |X3| and |X5|
+at omega_e = 3 rad/s move by +10.5 % and -7.6 % from this grid, A and B by at most 0.3 %.
 
 Run:  python -m jaxses.vessels.generate_hydroses_rankine  [--nx 40 --nz 3 --ppw 6 --out PATH]
 """

@@ -37,8 +37,8 @@ def test_table_is_for_the_shipped_vessel(table):
 @pytest.mark.parametrize("index", [
     0, 2,
     pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
-        "omega_e = 3 rad/s, 40 -> 60 hull stations: C 2.1 %, V_5 5.3 %, F_5c 6.0 %, V_D 11.2 % (the cushion's "
-        "shorter waves want a finer hull-station grid than the hull coefficients do)"))),
+        "omega_e = 3 rad/s, 40 -> 60 hull stations: C 2.1 %, V_5 5.3 %, F_5c 6.0 %, V_D 11.2 % (the free "
+        "surface's x spacing along the hulls, which the stations set: docs/studies/free_surface_x_spacing.py)"))),
     pytest.param(3, marks=pytest.mark.xfail(strict=True, reason=(
         "omega_e = 3 rad/s, 6 -> 8 panels per wavelength: C 3.3 %, V_5 3.5 %, F_5c 2.3 %"))),
 ])
