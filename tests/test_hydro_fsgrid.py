@@ -85,8 +85,8 @@ def test_hulls_of_different_lengths(speed):
 def test_hull_subdivision_splits_the_station_intervals(speed):
     """free_surface_grid(hull_subdivision=3) on the catamaran of Wigley hulls: along the hulls the x
     nodes are the stations and two more equally spaced in each interval (3x the panels there), the
-    panels still cover the rectangle minus the half waterplanes (the waterline between stations is the hull's own polygon, so the areas
-    agree to 1e-9 of the total), and the cushion strip's area is unchanged."""
+    panels still cover the rectangle minus the half waterplanes (the waterline between stations is the
+    hull's own polygon, so the areas agree to 1e-9 of the total), and the cushion strip's area is unchanged."""
     m = H.catamaran(1.0, "wigley", length=2.0, beam=0.2, draft=0.125, nx=8, nz=2)
     a = H.free_surface_grid(m, 4.0, speed=speed, cushion=(-0.8, 0.9, 0.3), **KW)
     b = H.free_surface_grid(m, 4.0, speed=speed, cushion=(-0.8, 0.9, 0.3), hull_subdivision=3, **KW)

@@ -19,7 +19,8 @@ spacing is what converges). It prints each coefficient's relative change from th
 
 Run:  python docs/studies/free_surface_x_spacing.py [--omega 1 3] [--subdivisions 1 2 3 4] [--no-stations]
 (about 7 minutes on two cores for the defaults, 10 GB; the grids grow with omega_e: `--omega 4.4
---subdivisions 1 2 3 --no-stations` took 4 minutes; at 6.2 rad/s the unsplit grid has 11 960 panels). The figures are in docs/design.md 3.5.
+--subdivisions 1 2 3 --no-stations` took 4 minutes; at 6.2 rad/s the unsplit grid has 11 960 panels).
+The figures are in docs/design.md 3.5.
 """
 
 from __future__ import annotations
