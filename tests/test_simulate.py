@@ -166,8 +166,8 @@ def test_forward_mode_gradient_is_exact_along_fixed_steps(dutses, dutses_eq):
     own derivative: tests/test_equilibrium.py::test_equilibrium_gradient_matches_finite_difference), so the
     map has no solver-tolerance noise: measured 5.3e-9 for the stern leakage coefficient (5.4e-7 at a step of
     1e-3, the differences' h^2 error) and 2.5e-10 for the fan slope; the bag solve's implicit derivative,
-    the carried bag guess and the water states are on the way. With the equilibrium re-solved for each x the same comparison gives 1.3e-6
-    (its solves' tolerance seen through steps of 1e-4)."""
+    the carried bag guess and the water states are on the way. With the equilibrium re-solved for each x
+    the same comparison gives 1.3e-6 (its solves' tolerance seen through steps of 1e-4)."""
     x0 = {nm: get_parameter(dutses, nm) for nm in _GRADIENT_NAMES}
     fixed = Settings(n_transient=2, n_periods=4, samples_per_period=32, steps_per_period=256)
     forward = dataclasses.replace(fixed, adjoint=diffrax.ForwardMode())
