@@ -109,6 +109,20 @@ def test_hull_subdivision_splits_the_station_intervals(speed):
         H.free_surface_grid(m, 4.0, hull_subdivision=1.5, **KW)
 
 
+def test_solve_passes_hull_subdivision_to_its_grid():
+    """hydro.solve(..., hull_subdivision=2) solves on free_surface_grid(..., hull_subdivision=2) (the same
+    numbers as with that grid given), and the split grid gives other numbers than the stations' own."""
+    m = H.catamaran(1.0, "barge", length=2.0, beam=0.3, draft=0.2, nx=4, ny=2, nz=2)
+    kw = dict(panels_per_wavelength=4, n_wavelengths=1.0, beach_wavelengths=0.5)
+    a = H.solve(m, [4.0], wave_directions=("head",), hull_subdivision=2, **kw)
+    fs = H.free_surface_grid(m, 4.0, hull_subdivision=2, **kw)
+    b = H.solve(m, [4.0], wave_directions=("head",), free_surface=fs, **kw)
+    c = H.solve(m, [4.0], wave_directions=("head",), **kw)
+    for var in ("added_mass", "radiation_damping", "excitation_force"):
+        np.testing.assert_allclose(a[var].values, b[var].values, rtol=1e-12, atol=0)
+    assert abs(float(a.added_mass.values[0, 0, 0]) / float(c.added_mass.values[0, 0, 0]) - 1) > 1e-6
+
+
 def test_cushion_between_needs_two_hulls():
     with pytest.raises(ValueError, match="cushion='between' needs two hulls"):
         H.free_surface_grid(H.Mesh.from_panels(box()), 4.0, cushion="between", **KW)

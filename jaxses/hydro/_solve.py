@@ -497,13 +497,15 @@ def solve(mesh: Mesh | None, omega, speed: float = 0.0, depth: float = math.inf,
           n_wavelengths: float = 3.0, beach_wavelengths: float = 1.5, beach_strength: float = 1.0,
           cushion=None, wave_directions=("head", "following"), fs_scheme: str = "auto", first_spacing: float = 1.0, force_form: str = "tuck", beach_form: str = "kinematic",
           desingularise: float = 0.0, hull_lid: bool = True, far_ratio: float = FAR_RATIO,
-          patch_panels: int = 24, patch_edge_refinement: float = 1.0) -> xr.Dataset:
+          patch_panels: int = 24, patch_edge_refinement: float = 1.0, hull_subdivision: int = 1) -> xr.Dataset:
     """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
     problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
 
     Builds a free-surface grid per frequency (``free_surface_grid``, the waterline taken from
     the mesh, ``cushion`` passed on: None, (x_stern, x_bow, y_half) [m] or "between") unless
-    ``free_surface`` is given. ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson 1977), "central", or
+    ``free_surface`` is given; ``hull_subdivision`` splits the hull's station intervals on that grid
+    (`free_surface_grid`; docs/design.md 3.5: along the hulls its x spacing is the stations' otherwise,
+    whatever ``panels_per_wavelength``). ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson 1977), "central", or
     "auto" (upwind where tau = U omega/g > 1/4, central with the damping zone otherwise).
     ``force_form``: "tuck" (default) integrates F_k = rho int phi (i omega n_k - U m_k) dS,
     the form obtained with Tuck's theorem (Ogilvie & Tuck 1969) for which the Timman-Newman
@@ -585,7 +587,7 @@ def solve(mesh: Mesh | None, omega, speed: float = 0.0, depth: float = math.inf,
             fs = free_surface_grid(mesh, float(w), depth=depth, g=g,
                                    panels_per_wavelength=panels_per_wavelength,
                                    n_wavelengths=n_wavelengths, beach_wavelengths=beach_wavelengths,
-                                   cushion=cushion, first_spacing=first_spacing)
+                                   cushion=cushion, first_spacing=first_spacing, hull_subdivision=hull_subdivision)
         check_encloses(mesh, fs)
         tau = speed * w / g
         scheme = fs_scheme if fs_scheme != "auto" else ("upwind" if tau > 0.25 else "central")
