@@ -7,7 +7,8 @@ Python before anything is compiled; every error names the field and the allowed 
 
 The side hulls are either parametric (`[hulls] type` = wigley, plates or box, with length, beam, draft,
 x_center, count) or a hull mesh file (`[hulls] mesh = "file"`, a path relative to the vessel file, with
-the optional half, demihull_y, stations, omega_min, omega_max, n_omega and panels_per_wavelength; see
+the optional half, demihull_y, stations, omega_min, omega_max, n_omega, panels_per_wavelength and
+free_surface_subdivision; see
 `jaxses.vessel_mesh.HullMesh` and docs/design.md 3.5.1): the stations are then cut from the mesh and,
 with `vessel.hydro = "mesh"` (the default with a mesh), the hull coefficients are computed from it on
 first use and cached beside it.
@@ -113,7 +114,7 @@ TOP_KEYS = {"vessel", "environment", "body", "hulls", "cushion", "fan_cushion", 
             "bow_seal", "stern_seal"}
 META_KEYS = {
     "vessel": {"name", "description", "experiment", "hydro"},
-    "hulls": {"type", "count", "stations", "mesh", "half", "n_omega"},
+    "hulls": {"type", "count", "stations", "mesh", "half", "n_omega", "free_surface_subdivision"},
     "cushion": {"free_surface", "hull_coupling"},
     "fan_cushion": {"dynamic"},
     "fan_bag": {"dynamic"},
@@ -121,7 +122,8 @@ META_KEYS = {
 HULL_TYPES = ("wigley", "plates", "box")
 # [hulls] keys of a parametric hull only, and of a hull mesh only
 PARAMETRIC_HULL_KEYS = ("type", "count", "length", "beam", "draft", "x_center")
-MESH_HULL_KEYS = ("half", "demihull_y", "omega_min", "omega_max", "n_omega", "panels_per_wavelength")
+MESH_HULL_KEYS = ("half", "demihull_y", "omega_min", "omega_max", "n_omega", "panels_per_wavelength",
+                  "free_surface_subdivision")
 FREE_SURFACES = ("rigid", "static", "dynamic")
 
 
@@ -279,8 +281,13 @@ def _mesh_hulls(hull_meta: dict, v: dict, n_stations: int, where: str, base_dir)
     if isinstance(n_omega, bool) or not isinstance(n_omega, int) or not 5 <= n_omega <= 1000:
         raise VesselFileError(f"{where}: hulls.n_omega must be an integer in [5, 1000] (frequencies of the"
                               f" hull table; the retardation kernel needs at least 5), got {n_omega!r}")
+    sub = hull_meta.get("free_surface_subdivision", 1)
+    if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= 16:
+        raise VesselFileError(f"{where}: hulls.free_surface_subdivision must be an integer in [1, 16] (free-surface"
+                              f" intervals per station interval along the hulls), got {sub!r}")
     spec = HullMesh(path=str(path), half=half, demihull_y=v["hulls.demihull_y"], stations=n_stations,
-                    n_omega=n_omega, panels_per_wavelength=v["hulls.panels_per_wavelength"])
+                    n_omega=n_omega, panels_per_wavelength=v["hulls.panels_per_wavelength"],
+                    free_surface_subdivision=sub)
     fields = f"hulls.mesh = {name!r} ({path})"
     if half is not None:
         fields += f", hulls.half = {str(half).lower()}"

@@ -35,7 +35,10 @@ class HullMesh:
     mesh, `jaxses.hydro.hull_mesh`); demihull_y [m]: the file holds one demi-hull about its own centre
     plane, placed at y = +demihull_y and mirrored (None: the file holds the hulls in place);
     stations: number of strip stations; omega_min, omega_max [rad/s]: the wave frequencies (head seas)
-    the hull table must cover; n_omega: table frequencies; panels_per_wavelength: free-surface grid.
+    the hull table must cover; n_omega: table frequencies; panels_per_wavelength: free-surface grid;
+    free_surface_subdivision: free-surface x intervals per station interval along the hulls (the grid's
+    `hull_subdivision`; 1: the stations' own spacing, which panels_per_wavelength does not refine,
+    docs/design.md 3.5).
     """
 
     path: str
@@ -46,6 +49,7 @@ class HullMesh:
     omega_max: float = 1.4
     n_omega: int = 24
     panels_per_wavelength: float = 6.0
+    free_surface_subdivision: int = 1
 
     def read(self):
         """The solver-ready `jaxses.hydro.Mesh` (`read_hull`; ValueError with what is wrong)."""
@@ -88,7 +92,8 @@ def mesh_hull_coefficients(spec: HullMesh, speed: float, depth: float = math.inf
     Dataset (added_mass, radiation_damping, excitation_force, ... at the `table_frequencies` of the
     spec's wave range; head seas, and following seas too at U = 0; no cushion-pressure patch, as the
     shipped HYDROSES table), each frequency on free_surface_grid(speed = U, panels_per_wavelength,
-    `FORWARD_SPEED_GRID` at U > 0, the grid builder's defaults at U = 0). Computed once and cached
+    `FORWARD_SPEED_GRID` at U > 0, the grid builder's defaults at U = 0; hull_subdivision =
+    free_surface_subdivision). Computed once and cached
     (`jaxses.hydro.cached_solve`). Returns (Dataset, cache file, whether it was read from the cache)."""
     from .hydro import cached_solve
 
@@ -96,6 +101,8 @@ def mesh_hull_coefficients(spec: HullMesh, speed: float, depth: float = math.inf
     grid = dict(panels_per_wavelength=float(spec.panels_per_wavelength))
     if speed > 0:
         grid.update(FORWARD_SPEED_GRID)
+    if spec.free_surface_subdivision > 1:   # (absent at 1: the tables cached before the option keep their key)
+        grid["hull_subdivision"] = int(spec.free_surface_subdivision)
     directions = ("head",) if speed > 0 else ("head", "following")
     return cached_solve(spec.path, om, speed=float(speed), depth=float(depth), half=spec.half,
                         demihull_y=spec.demihull_y, rho=float(rho), g=float(g), grid=grid,

@@ -195,6 +195,33 @@ def test_cache_is_written_once_and_reused(fake_vessel, monkeypatch):
         load_vessel(path, hydro_options=KERNEL)
 
 
+def test_free_surface_subdivision_reaches_the_table_grids(fake_vessel, monkeypatch, hydroses_rankine_table):
+    """hulls.free_surface_subdivision = 2 (docs/design.md 3.5): each table frequency's free-surface grid
+    splits the station intervals along the hulls in two (21 stations: 41 x nodes there instead of 21), and
+    the table gets another cache key (a second file); without the key the grids are the stations' own."""
+    folder, path, calls = fake_vessel
+    grids = []
+    fake = _fake_solve(hydroses_rankine_table, calls)
+
+    def solve(mesh, omega, **kw):
+        grids.append(kw["free_surface"])
+        return fake(mesh, omega, **kw)
+
+    monkeypatch.setattr(H._solve, "solve", solve)
+    load_vessel(path, hydro_options=KERNEL)
+    d = read_vessel_dict(path)
+    d["hulls"]["free_surface_subdivision"] = 2
+    save_vessel_dict(d, path)
+    load_vessel(path, hydro_options=KERNEL)
+    assert len(grids) == 10 and len(list(folder.glob("hulls.hydro-*.nc"))) == 2
+
+    def along_hull(fs):
+        x = np.unique(np.round(np.asarray(fs.vertices)[:, :, 0], 9))
+        return int(np.sum(np.abs(x) <= L / 2 + 1e-6))
+
+    assert [along_hull(g) for g in grids] == [21] * 5 + [41] * 5
+
+
 def test_read_only_mesh_folder_uses_the_user_cache(fake_vessel, monkeypatch):
     """Where the mesh's folder cannot be written the table goes to $JAXSES_CACHE_DIR/hydro/ (os.access
     patched: the tests run as root, for whom a read-only folder is writable), and is found there next time."""
@@ -296,6 +323,9 @@ def box_folder(tmp_path_factory):
     (dict(mesh="cat.obj", demihull_y=1.0), r"hulls\.demihull_y = 1 m.*must exceed"),
     (dict(mesh="cat.obj", demihull_y=20.0, half=False), r"hulls\.half and hulls\.demihull_y cannot both"),
     (dict(mesh="cat.obj", n_omega=3), r"hulls\.n_omega must be an integer in \[5, 1000\]"),
+    (dict(mesh="cat.obj", free_surface_subdivision=0),
+     r"hulls\.free_surface_subdivision must be an integer in \[1, 16\]"),
+    (dict(mesh="cat.obj", free_surface_subdivision=2.5), r"hulls\.free_surface_subdivision must be an integer"),
     (dict(mesh="cat.obj", omega_min=1.0, omega_max=0.5), r"hulls\.omega_min \(1 rad/s\) must be below"),
     (dict(mesh="cat.obj", omega_max=-1.0), r"hulls\.omega_max = -1\.0 is outside the allowed range"),
     (dict(mesh="cat.obj", panels_per_wavelength=1.0), r"hulls\.panels_per_wavelength = 1\.0 is outside"),
