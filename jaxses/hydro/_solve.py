@@ -505,8 +505,9 @@ def solve(mesh: Mesh | None, omega, speed: float = 0.0, depth: float = math.inf,
     the mesh, ``cushion`` passed on: None, (x_stern, x_bow, y_half) [m] or "between") unless
     ``free_surface`` is given; ``hull_subdivision`` splits the hull's station intervals on that grid
     (`free_surface_grid`; docs/design.md 3.5: along the hulls its x spacing is the stations' otherwise,
-    whatever ``panels_per_wavelength``). ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson 1977), "central", or
-    "auto" (upwind where tau = U omega/g > 1/4, central with the damping zone otherwise).
+    whatever ``panels_per_wavelength``). ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson
+    1977), "central", or "auto" (upwind where tau = U omega/g > 1/4, central with the damping zone
+    otherwise).
     ``force_form``: "tuck" (default) integrates F_k = rho int phi (i omega n_k - U m_k) dS,
     the form obtained with Tuck's theorem (Ogilvie & Tuck 1969) for which the Timman-Newman
     relations A_jk(U) = A_kj(-U) hold; "direct" integrates the linear pressure
