@@ -124,7 +124,7 @@ def test_warm_solve_chord_alone_reaches_the_cold_root(case):
 
 def test_warm_solve_hands_a_stalled_chord_to_newton():
     """From a guess the chord cannot bring to the root (HYDROSES-like bag in deep contact, the guess the
-    solution at a heave 20 % of the bag's length higher: max|residual| 0.2 after the chord alone), the damped
+    solution at a heave 20 % of the bag's length higher: max|residual| 0.16 after the chord alone), the damped
     Newton iterations after it reach the cold solve's root."""
     geom, kw = CASES["full_down"]
     seal = SternBagSeal(**geom)

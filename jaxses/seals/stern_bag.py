@@ -65,7 +65,8 @@ through dp = 0 and through T = 0), two contact complementarities. Solved by a da
 fixed iteration counts from scratch and stopping at max|residual| <= 1e-12 from a warm start (trust
 region per unknown, best of a few trial step lengths, tensions projected to T >= 0 so the unphysical
 compressive branch of T kappa = dp is never entered); a warm start first runs chord iterations on the
-guess's Jacobian, which reach the tolerance alone from the simulator's guesses (docs/design.md 3.4.4).
+guess's Jacobian, which reach the tolerance alone in 9 of 10 of a DUTSES run's stage solves (docs/design.md
+3.4.4).
 Initial guess from scratch: a
 geometric free-hanging guess for a water line lowered below the bag, followed by continuation of the
 water height back to its true value in 8 stages (this follows the contact branch from lift-off and
@@ -579,6 +580,12 @@ def _initial_guess(prm: _Params):
                       tf / ts, ta / ts, tw / ts, l0 / prm.ls, jnp.zeros_like(l0)])
 
 
+def _keep_tensions(u):
+    """u (..., 9) with the membrane tensions (unknowns 4, 5) kept >= _T_MIN: the compressive branch T < 0
+    of T kappa = dp is unphysical, so no iterate (Newton trial, fallback or chord step) enters it."""
+    return u.at[..., 4:6].set(jnp.maximum(u[..., 4:6], _T_MIN))
+
+
 def newton_step(fun, u, r):
     """One damped Newton step from u (residual r = fun(u)): trust region per unknown, tensions kept
     >= 0, best of the trial step lengths _STEPS (a tiny fallback step if none decreases max|r|).
@@ -590,14 +597,12 @@ def newton_step(fun, u, r):
     caps = jnp.maximum(_CAPS, 0.5 * jnp.abs(u))
     big = jnp.max(jnp.abs(du) / caps)
     du = du * jnp.minimum(1.0, 1.0 / jnp.maximum(big, 1e-300))  # trust region, scaled units
-    cand = u[None, :] + steps[:, None] * du[None, :]
-    # Membrane tensions stay >= 0: the compressive branch T < 0 of T kappa = dp is unphysical.
-    cand = cand.at[:, 4:6].set(jnp.maximum(cand[:, 4:6], _T_MIN))
+    cand = _keep_tensions(u[None, :] + steps[:, None] * du[None, :])
     res = jax.vmap(fun)(cand)
     norms = jnp.max(jnp.abs(res), axis=1)
     norms = jnp.where(jnp.isfinite(norms), norms, jnp.inf)
     best = jnp.argmin(norms)
-    fallback = (u + 0.03 * du).at[4:6].set(jnp.maximum(u[4:6] + 0.03 * du[4:6], _T_MIN))
+    fallback = _keep_tensions(u + 0.03 * du)
     take = norms[best] < jnp.max(jnp.abs(r)) * (1 + 1e-12) + 1e-300
     u_new = jnp.where(take, cand[best], fallback)
     return u_new, jnp.where(take, res[best], fun(fallback))
@@ -632,11 +637,14 @@ def _warm_solve(fun, u0, iters, tol):
     contracts by about |J(u0)^-1 (J(u) - J(u0))| ~ |u - u0| per iteration, so a guess within the reach
     reaches tol = 1e-12 in 2-8 chord iterations where damped Newton needs 2-4 Jacobians (in a DUTSES run
     9 in 10 of the stages' solves, docs/design.md 3.4.4); a guess the chord cannot improve costs one
-    Jacobian, one LU and one residual more than Newton alone. The root and its derivatives (custom_root,
-    implicit function theorem at the root) do not depend on the path.
+    Jacobian, one LU and one residual more than Newton alone, a converged guess one Jacobian and one LU.
+    The root and its derivatives (custom_root, implicit function theorem at the root) do not depend on the
+    path.
     Checked by tests/test_seals_stern_bag.py::test_warm_solve_chord_alone_reaches_the_cold_root and
     ::test_warm_solve_hands_a_stalled_chord_to_newton."""
     r0 = fun(u0)
+    # (also from a converged guess: a lax.cond skipping it costs the unconverged stage solves more than it
+    # saves at the step ends' converged ones, docs/design.md 3.4.4)
     lu = jax.scipy.linalg.lu_factor(jax.jacfwd(fun)(u0))
 
     def more(carry):
@@ -645,8 +653,7 @@ def _warm_solve(fun, u0, iters, tol):
 
     def body(carry):
         i, u, r, _ = carry
-        u_new = u - jax.scipy.linalg.lu_solve(lu, r)
-        u_new = u_new.at[4:6].set(jnp.maximum(u_new[4:6], _T_MIN))  # tensions >= 0, as in newton_step
+        u_new = _keep_tensions(u - jax.scipy.linalg.lu_solve(lu, r))
         r_new = fun(u_new)
         size, size_new = jnp.max(jnp.abs(r)), jnp.max(jnp.abs(r_new))
         # a refinement near the guess only: a chord that wanders off (a Jacobian near singular, as at a fold
