@@ -39,7 +39,11 @@ from ._rankine import (
 )
 
 _DOFS = ("heave", "pitch")
-COND_LIMIT = 1e7
+# A condition estimate above COND_LIMIT warns: LU with partial pivoting then bounds the solution's
+# relative error by about cond x 2.2e-16 = 2e-6. Grids fine along the hulls reach 1e7-1e9 with results that
+# converge between grids (docs/design.md 3.5): the discrete free-surface operator's own growth, not a
+# singularity.
+COND_LIMIT = 1e10
 
 
 def _gen_normals(c, n, dofs):
@@ -501,9 +505,10 @@ def solve(mesh: Mesh | None, omega, speed: float = 0.0, depth: float = math.inf,
     """Radiation, diffraction and (when the grid has a cushion patch) cushion-pressure
     problems of ``mesh`` at encounter frequencies ``omega`` [rad/s], speed [m/s], depth [m].
 
-    Builds a free-surface grid per frequency (``free_surface_grid``, the waterline taken from
-    the mesh, ``cushion`` passed on: None, (x_stern, x_bow, y_half) [m] or "between") unless
-    ``free_surface`` is given; ``hull_subdivision`` splits the hull's station intervals on that grid
+    Builds a free-surface grid per frequency (``free_surface_grid`` sized as at U = 0, the waterline taken
+    from the mesh, ``cushion`` passed on: None, (x_stern, x_bow, y_half) [m] or "between") unless
+    ``free_surface`` is given (at U > 0 give `free_surface_grid(..., speed=U)`, sized by the waves
+    trailing the hull instead of the zero-speed wave); ``hull_subdivision`` splits the hull's station intervals on that grid
     (`free_surface_grid`; docs/design.md 3.5: along the hulls its x spacing is the stations' otherwise,
     whatever ``panels_per_wavelength``). ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson
     1977), "central", or "auto" (upwind where tau = U omega/g > 1/4, central with the damping zone
@@ -617,8 +622,8 @@ def solve(mesh: Mesh | None, omega, speed: float = 0.0, depth: float = math.inf,
         if c > COND_LIMIT or not np.isfinite(c):
             warnings.warn(
                 f"omega = {w:.4g} rad/s: the panel system is near-singular (condition estimate"
-                f" {c:.3g}); this is probably an irregular frequency of the hull, results there"
-                " are unreliable", RuntimeWarning, stacklevel=2)
+                f" {c:.3g} > {COND_LIMIT:.0e}: the solution may have lost 10 of its 16 digits or more); results"
+                " there are unreliable", RuntimeWarning, stacklevel=2)
     return _to_dataset(om, res, dofs, headings, speed, depth, rho, g, fs_used)
 
 

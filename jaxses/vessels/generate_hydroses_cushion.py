@@ -19,14 +19,19 @@ omega_e [rad/s], e^{+i omega t}:
   cushion_seal_elevation_diffraction: the beam-averaged elevation on the patch's fore and aft edges per
   unit mode [m/m, m/rad, m/Pa] and per unit wave amplitude [m/m].
 
-The attribute ``grid_check`` (JSON) holds the relative change of |C|, |V_3|, |V_5|, |F_3c|, |F_5c| and |V_D|
-at the frequencies of `CHECKS` when the hull stations go from 40 to 60 and when the free surface has 8 instead
-of 6 panels per wavelength (tests/hydro/test_hydroses_cushion_table.py: within 1 % at 1 rad/s; at 3 rad/s
-2-11 %: the free surface's x spacing along the hulls, which the stations set and `panels_per_wavelength`
-does not, docs/studies/free_surface_x_spacing.py and docs/design.md 3.5). hydroses.toml names it as
+Each frequency's grid is the hull table's (`generate_hydroses_rankine.hull_subdivision`: the hull station
+intervals split into 1-4 parts for about 20 free-surface panels per trailing wavelength along the hulls,
+within 12 000 panels) with the cushion patch's panels marked. The attribute ``grid_check`` (JSON) holds the
+relative change of |C|, |V_3|, |V_5|, |F_3c|, |F_5c| and |V_D| at the frequencies of `CHECKS` when the hull
+stations go from 40 to 60, when the free surface has 8 instead of 6 panels per wavelength and when the
+station intervals get one part more (tests/hydro/test_hydroses_cushion_table.py: within 1 % at 1 and 3 rad/s
+but for 8 panels per wavelength at 3 rad/s, |C| 5.1 %: the y spacing across the cushion). Against the
+stations-only grids before (docs/studies/free_surface_x_spacing.py, docs/design.md 3.5) the terms moved by
+up to 2.2 % below omega_e = 1.5 rad/s, |V_5| and |F_5c| by up to 14 % and |V_D| by 21 % at 1.5-3 rad/s,
+more above. hydroses.toml names it as
 cushion.hull_coupling: the simulator and the linear model carry its fitted states (jaxses.hull_cushion,
 docs/design.md 3.2.3); docs/studies/hull_cushion_coupling.py measures what the coupling does to the linear
-RAOs. About 20 minutes on two cores beside other jobs.
+RAOs. About 25 minutes on two cores (20 of them the frequencies above 3.4 rad/s and the checks).
 
 Run:  python -m jaxses.vessels.generate_hydroses_cushion  [--omega W ...] [--no-checks] [--out PATH]
 """
@@ -42,11 +47,13 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxses.vessels.generate_hydroses_rankine import GRID, OMEGA, SPEED, hydroses_hulls
+from jaxses.vessels.generate_hydroses_rankine import GRID, OMEGA, SPEED, hull_subdivision, hydroses_hulls
 
 OUT = Path(__file__).with_name("hydroses_cushion_rankine.nc")
+# (omega_e, what is changed); "hull_subdivision": +1 is one more part, nx the hull stations (the free
+# surface's x nodes along the hulls follow them)
 CHECKS = ((1.0, dict(nx=60)), (3.0, dict(nx=60)), (1.0, dict(panels_per_wavelength=8.0)),
-          (3.0, dict(panels_per_wavelength=8.0)))
+          (3.0, dict(panels_per_wavelength=8.0)), (1.0, dict(hull_subdivision=+1)), (3.0, dict(hull_subdivision=+1)))
 _VARS = ("cushion_volume", "cushion_volume_diffraction", "cushion_force", "cushion_seal_elevation",
          "cushion_seal_elevation_diffraction")
 
@@ -62,7 +69,8 @@ def cushion_box(name: str = "HYDROSES") -> tuple[float, float, float]:
 
 
 def solve_one(omega_e: float, box, nx: int = 40, grid: dict = GRID):
-    """The cushion variables at one encounter frequency and the number of free-surface panels."""
+    """The cushion variables at one encounter frequency and the number of free-surface panels; ``grid``
+    holds free_surface_grid keywords (its hull_subdivision included)."""
     import jaxses.hydro as H
 
     mesh = hydroses_hulls(nx, 3)
@@ -84,24 +92,29 @@ def generate(omega=OMEGA, out: Path = OUT, checks=CHECKS, verbose: bool = True):
     from jaxses.hydro import save
 
     box = cushion_box()
+    mesh = hydroses_hulls(40, 3)
     t0 = time.time()
-    parts, n_fs = [], []
+    parts, n_fs, subs = [], [], []
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # a near-singular system must stop the generation
         for w in np.asarray(omega, float):
             t1 = time.time()
-            ds, n = solve_one(w, box)
+            subs.append(hull_subdivision(mesh, w, GRID))   # the hull table's grids, with the cushion patch
+            ds, n = solve_one(w, box, 40, {**GRID, "hull_subdivision": subs[-1]})
             parts.append(ds)
             n_fs.append(n)
             if verbose:
-                print(f"omega_e = {w:5.2f} rad/s: {n:6d} free-surface panels, {time.time() - t1:6.1f} s", flush=True)
+                print(f"omega_e = {w:5.2f} rad/s: hull_subdivision {subs[-1]}, {n:6d} free-surface panels, "
+                      f"{time.time() - t1:6.1f} s", flush=True)
         done = []
         for w, change in checks:
-            base, _ = solve_one(w, box)
+            sub = hull_subdivision(mesh, w, GRID)
+            base, _ = solve_one(w, box, 40, {**GRID, "hull_subdivision": sub})
             nx = change.get("nx", 40)
-            other, _ = solve_one(w, box, nx, {**GRID, **{k: v for k, v in change.items() if k != "nx"}})
+            other, _ = solve_one(w, box, nx, {**GRID, **{k: v for k, v in change.items() if k != "nx"},
+                                              "hull_subdivision": sub + change.get("hull_subdivision", 0)})
             a, b = _magnitudes(base), _magnitudes(other)
-            done.append({"omega_e": w, "change": change,
+            done.append({"omega_e": w, "hull_subdivision": sub, "change": change,
                          "relative_change": {k: round(abs(b[k] / a[k] - 1.0), 5) for k in a}})
             if verbose:
                 print(f"grid check omega_e = {w}, {change}: {done[-1]['relative_change']}", flush=True)
@@ -114,6 +127,7 @@ def generate(omega=OMEGA, out: Path = OUT, checks=CHECKS, verbose: bool = True):
         cushion_box=f"x_aft = {box[0]:g} m, x_fwd = {box[1]:g} m, half_beam = {box[2]:g} m (hydroses.toml)",
         hull_mesh="hydroses_hulls(40, 3): the shipped hull table's mesh",
         free_surface_panels=np.asarray(n_fs, np.int64),
+        free_surface_subdivision=np.asarray(subs, np.int64),
         grid_check=json.dumps(done),
         generated_by="python -m jaxses.vessels.generate_hydroses_cushion",
         date=datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),

@@ -32,12 +32,21 @@ B55 within 0.2, 0.25, 0.4, 0.7 %; omega_e = 3 rad/s, 6 -> 8 panels per wavelengt
 B33 1.0 %, A55 0.5 %, B55 0.9 %, |X| 0.03 %; hull nx 30 -> 40: B33 0.25 %, A55 0.3 %, |X3| 0.6 %,
 |X5| 1.3 %; omega_e = 5 rad/s, 6 -> 8 per wavelength: A 0.2 %, B33 1.8 %, B55 2.0 %, |X| 0.1 %;
 omega_e = 0.3 rad/s, growth 1.15 -> 1.3: 0.2-0.33 %, but 0.5 instead of 1.5 wavelengths moves A33,
-A55 by 4-5 %. The table's own checks (`CHECKS`) are stored in the file's ``grid_check`` attribute. Beside
-the hulls the free surface's x nodes are the hull's stations, which these checks do not refine: with the
-station intervals split into 4 (docs/studies/free_surface_x_spacing.py, docs/design.md 3.5) |X3| and |X5|
-at omega_e = 3 rad/s move by +10.5 % and -7.6 % from this grid, A and B by at most 0.3 %.
+A55 by 4-5 %.
+
+Beside the hulls the free surface's x nodes are the hull's stations (cosine-spaced, 6.0 m apart
+amidships), which `panels_per_wavelength` does not refine; each frequency's grid splits every station
+interval into `hull_subdivision(omega_e)` parts: the fewest giving PANELS_PER_TRAILING_WAVE (20) panels per
+trailing wavelength lambda_x amidships, within MAX_PANELS (12 000) free-surface panels
+(docs/studies/free_surface_x_spacing.py: with the stations alone |X3| and |X5| at omega_e = 3 rad/s were
+9.5 % and 8.3 % off the 4-part grid, A and B 0.3 %). That gives 1 part below omega_e = 0.5 rad/s, 2 to
+1.4, 3 to 2.3 and 4 to 4.0 rad/s; above 3.4 rad/s the panel budget caps it (fewer than 20 per lambda_x:
+the attribute ``panels_per_trailing_wave``; 3 per lambda_x at 5.6-6.2 rad/s, as before). The table's own
+checks (`CHECKS`, one more part at 1 and 3 rad/s among them) are stored in the file's ``grid_check``
+attribute.
 
 Run:  python -m jaxses.vessels.generate_hydroses_rankine  [--nx 40 --nz 3 --ppw 6 --out PATH]
+(27 minutes on two cores, 11 GB; 20 of them the frequencies above 3.4 rad/s and the checks)
 """
 
 from __future__ import annotations
@@ -45,6 +54,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import math
 import time
 import warnings
 from pathlib import Path
@@ -70,9 +80,20 @@ OMEGA = np.round(np.concatenate([np.arange(0.2, 1.0, 0.05), np.arange(1.0, 3.0, 
 # by 1.3 from the hull's end stations.
 GRID = dict(panels_per_wavelength=6.0, n_wavelengths=1.5, beach_wavelengths=1.0, min_extent=0.5,
             lateral_extent=0.1, growth=1.3)
-# Grid checks stored in the file: (omega_e, what is changed)
+# Along the hulls the free surface's x nodes are the stations split into `hull_subdivision(omega_e)`
+# parts: about PANELS_PER_TRAILING_WAVE panels per trailing wavelength lambda_x where the stations are
+# farthest apart, as long as the grid keeps to MAX_PANELS (docs/studies/free_surface_x_spacing.py: at
+# omega_e = 3 rad/s 20 per lambda_x change the next split by <= 1.2 %; 12 000 panels is about 90 s and 11 GB
+# for one solve on two cores).
+PANELS_PER_TRAILING_WAVE = 20.0
+MAX_PANELS = 12_000
+# Grid checks stored in the file: (omega_e, what is changed); "hull_subdivision": +1 is one more part;
+# "base_subdivision": both grids of the check split that way instead of `hull_subdivision(omega_e)` (at
+# 5.2 rad/s the wider grid with the table's split would have 17 856 panels, more than this machine holds)
 CHECKS = ((1.0, dict(panels_per_wavelength=8.0)), (3.0, dict(panels_per_wavelength=8.0)),
-          (3.0, dict(lateral_extent=0.2)), (0.3, dict(growth=1.15)), (5.2, dict(lateral_extent=0.2)))
+          (3.0, dict(lateral_extent=0.2)), (0.3, dict(growth=1.15)),
+          (5.2, dict(lateral_extent=0.2, base_subdivision=1)),
+          (1.0, dict(hull_subdivision=+1)), (3.0, dict(hull_subdivision=+1)))
 _VARS = ("added_mass", "radiation_damping", "excitation_force", "Froude_Krylov_force", "diffraction_force")
 
 
@@ -83,8 +104,38 @@ def hydroses_hulls(nx: int = 40, nz: int = 3):
     return H.catamaran(2 * HULL_Y, "wigley", length=LENGTH, beam=BEAM, draft=DRAFT, nx=nx, nz=nz)
 
 
+def trailing_wavelength(omega_e: float, speed: float = SPEED, g: float = 9.81) -> float:
+    """lambda_x = 2 pi / k_2 [m], k_2 = g (1 + 2 tau + sqrt(1 + 4 tau)) / (2 U^2), tau = U omega_e / g: the
+    shorter wave trailing the hulls at encounter frequency omega_e [rad/s] (deep water; docs/design.md 3.5)."""
+    tau = speed * omega_e / g
+    return 2 * math.pi * 2 * speed**2 / (g * (1 + 2 * tau + math.sqrt(1 + 4 * tau)))
+
+
+def hull_subdivision(mesh, omega_e: float, grid: dict = GRID, cushion=None, speed: float = SPEED,
+                     per_wave: float = PANELS_PER_TRAILING_WAVE, max_panels: int = MAX_PANELS) -> int:
+    """The free-surface grid's `hull_subdivision` at omega_e [rad/s]: the smallest n with at least
+    ``per_wave`` panels per trailing wavelength (`trailing_wavelength`) along the hulls where their stations
+    are farthest apart, lowered while the grid (with ``cushion``, as the cushion table builds it) has more
+    than ``max_panels`` panels (then the table's attribute ``panels_per_trailing_wave`` says what it got).
+    Checked by tests/hydro/test_hydroses_table.py against the tables' stored subdivisions."""
+    import jaxses.hydro as H
+
+    n = max(1, math.ceil(per_wave * largest_station_gap(mesh) / trailing_wavelength(omega_e, speed)))
+    while n > 1 and H.free_surface_grid(mesh, float(omega_e), speed=speed, cushion=cushion, hull_subdivision=n,
+                                        **grid).n_panels > max_panels:
+        n -= 1
+    return n
+
+
+def largest_station_gap(mesh) -> float:
+    """The largest x distance between neighbouring hull stations [m] (amidships on cosine spacing)."""
+    x = np.unique(np.round(np.asarray(mesh.vertices)[:, :, 0], 9))
+    return float(np.max(np.diff(x)))
+
+
 def solve_one(mesh, omega_e: float, grid: dict, speed: float = SPEED, rho: float = 1025.0, g: float = 9.81):
-    """Rankine solution at one encounter frequency (head seas) and the number of free-surface panels."""
+    """Rankine solution at one encounter frequency (head seas) and the number of free-surface panels;
+    ``grid`` holds free_surface_grid keywords (its hull_subdivision included)."""
     import jaxses.hydro as H
 
     fs = H.free_surface_grid(mesh, float(omega_e), speed=speed, g=g, **grid)
@@ -119,23 +170,31 @@ def generate(nx: int = 40, nz: int = 3, grid: dict = GRID, omega=OMEGA, out: Pat
 
     mesh = hydroses_hulls(nx, nz)
     t0 = time.time()
-    parts, n_fs = [], []
+    parts, n_fs, subs = [], [], []
+    sub_at = {}
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # a near-singular system must stop the generation
         for w in np.asarray(omega, float):
             t1 = time.time()
-            ds, n = solve_one(mesh, w, grid)
+            sub_at[float(w)] = hull_subdivision(mesh, w, grid)
+            ds, n = solve_one(mesh, w, {**grid, "hull_subdivision": sub_at[float(w)]})
             parts.append(ds[list(_VARS)])
             n_fs.append(n)
+            subs.append(sub_at[float(w)])
             if verbose:
-                print(f"omega_e = {w:5.2f} rad/s: {n:6d} free-surface panels, {time.time() - t1:6.1f} s", flush=True)
+                print(f"omega_e = {w:5.2f} rad/s: hull_subdivision {subs[-1]}, {n:6d} free-surface panels, "
+                      f"{time.time() - t1:6.1f} s", flush=True)
         done = []
         for w, change in checks:
+            table_sub = sub_at.get(float(w)) or hull_subdivision(mesh, w, grid)
+            sub = change.get("base_subdivision", table_sub)
+            base = {**grid, "hull_subdivision": sub}
             a = parts[int(np.argmin(np.abs(np.asarray(omega) - w)))]
-            if abs(float(a.omega[0]) - w) > 1e-9:
-                a, _ = solve_one(mesh, w, grid)
-            b, _ = solve_one(mesh, w, {**grid, **change})
-            done.append({"omega_e": w, "change": change,
+            if abs(float(a.omega[0]) - w) > 1e-9 or sub != table_sub:
+                a, _ = solve_one(mesh, w, base)
+            changed = {k: v for k, v in change.items() if k != "base_subdivision"}
+            b, _ = solve_one(mesh, w, {**base, **changed, "hull_subdivision": sub + change.get("hull_subdivision", 0)})
+            done.append({"omega_e": w, "hull_subdivision": sub, "change": change,
                          "relative_change": {k: round(v, 5) for k, v in _diag_change(a, b).items()}})
             if verbose:
                 print(f"grid check omega_e = {w}, {change}: {done[-1]['relative_change']}", flush=True)
@@ -148,10 +207,13 @@ def generate(nx: int = 40, nz: int = 3, grid: dict = GRID, omega=OMEGA, out: Pat
         geometry=GEOMETRY,
         mesh=(f"{int(mesh.n_panels)} hull panels ({nx} cosine-spaced stations x {nz} over the draft x 2 sides "
               "x 2 hulls); free surface per frequency: jaxses.hydro.free_surface_grid(speed = U, "
-              f"{', '.join(f'{k} = {v:g}' for k, v in grid.items())}), "
-              f"{min(n_fs)}..{max(n_fs)} panels on the y >= 0 half"),
+              f"{', '.join(f'{k} = {v:g}' for k, v in grid.items())}, hull_subdivision per frequency: "
+              f"free_surface_subdivision), {min(n_fs)}..{max(n_fs)} panels on the y >= 0 half"),
         panel_count=int(mesh.n_panels),
         free_surface_panels=np.asarray(n_fs, np.int64),
+        free_surface_subdivision=np.asarray(subs, np.int64),
+        panels_per_trailing_wave=np.round(np.asarray(
+            [trailing_wavelength(w) * s / largest_station_gap(mesh) for w, s in zip(np.asarray(omega, float), subs)]), 2),
         grid_check=json.dumps(done),
         rotation_center="(0, 0, 0): pitch about the origin on the calm water",
         wave_directions="head seas only (tau = U omega_e / g > 1/4: no following-sea wave has these frequencies)",

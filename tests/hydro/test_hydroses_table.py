@@ -52,6 +52,44 @@ def test_grid_checks_stored_in_the_file(table):
     assert worst < 0.03
 
 
+def _panels_per_trailing_wave(omega_e, sub, gap):
+    return gen.trailing_wavelength(omega_e) * sub / gap
+
+
+def test_free_surface_split_along_the_hulls(table):
+    """Each frequency's free surface splits the hull station intervals into the stored
+    free_surface_subdivision (gen.hull_subdivision): the fewest parts with >= gen.PANELS_PER_TRAILING_WAVE
+    panels per trailing wavelength where the stations are farthest apart, within gen.MAX_PANELS free-surface
+    panels; the stored panels per trailing wave are that spacing's. Where a frequency gets fewer (the
+    panel cap: omega_e >= 3.6 rad/s), the slow test below checks the cap is why."""
+    mesh = gen.hydroses_hulls()
+    gap = gen.largest_station_gap(mesh)
+    subs, ppw = table.attrs["free_surface_subdivision"], table.attrs["panels_per_trailing_wave"]
+    n_fs = table.attrs["free_surface_panels"]
+    assert len(subs) == len(ppw) == len(n_fs) == table.sizes["omega"]
+    capped = []
+    for w, s, p, n in zip(table.omega.values, subs, ppw, n_fs):
+        assert p == pytest.approx(_panels_per_trailing_wave(w, s, gap), abs=0.01)
+        assert 1 <= s and n <= gen.MAX_PANELS
+        assert s == 1 or _panels_per_trailing_wave(w, s - 1, gap) < gen.PANELS_PER_TRAILING_WAVE  # the fewest
+        if p < gen.PANELS_PER_TRAILING_WAVE:
+            capped.append(float(w))
+    print("capped by the panel budget at omega_e =", capped)
+    assert min(capped) > 3.4          # the paper's HYDROSES range (omega_e <= 3.0 rad/s) gets the full split
+
+
+@pytest.mark.slow
+def test_free_surface_split_is_capped_by_the_panel_budget(table):
+    """Where a frequency has fewer than gen.PANELS_PER_TRAILING_WAVE panels per trailing wave, one more part
+    would exceed gen.MAX_PANELS free-surface panels (building the grids: about 30 s)."""
+    mesh = gen.hydroses_hulls()
+    for w, s, p in zip(table.omega.values, table.attrs["free_surface_subdivision"],
+                       table.attrs["panels_per_trailing_wave"]):
+        if p < gen.PANELS_PER_TRAILING_WAVE:
+            fs = H.free_surface_grid(mesh, float(w), speed=gen.SPEED, hull_subdivision=int(s) + 1, **gen.GRID)
+            assert fs.n_panels > gen.MAX_PANELS, (w, s, fs.n_panels)
+
+
 @pytest.fixture(scope="module")
 def model(hydroses_rankine_model):
     return hydroses_rankine_model      # built with the self-checks (A, B, state-space fit) as errors
