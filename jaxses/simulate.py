@@ -40,11 +40,13 @@ bag leaves its model (e.g. the wet deck at the bag reaching the water, `Run.left
 test_bag_stop_names_the_reason). Where the bag's warm-started solve fails at the stop, the bag is solved once
 more there by continuation from the calm equilibrium's shape: a shape away from the run's is another branch
 of the quasi-static membrane, so the shape the run followed has folded (`STATUS_FOLD`: the bag would snap
-through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4). A run whose wet deck
-at the bag's forward attachment comes within 1 % of the membrane length of the water is stopped there, the
-wet deck reaching it (status 4), whether the bag solve still converges (the front span then lies flat on the
-water nearly to the deck, the bag's compliance vanishes and its pressure climbs steeply: without the stop
-the step size collapses) or fails a step early.
+through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4); where the step size
+collapses first (the shape's rate grows without bound near the fold) with the run's solve converging and the
+second solve finding another shape, the failed integration is reported as one where the shape folds. A run
+whose wet deck at the bag's forward attachment comes within 1 % of the membrane length of the water is
+stopped there, the wet deck reaching it (status 4), whether the bag solve still converges (the front span
+then lies flat on the water nearly to the deck, the bag's compliance vanishes and its pressure climbs
+steeply: without the stop the step size collapses) or fails a step early.
 
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start",
 jaxses.linear.linear_state), so the transient is small; `n_transient` periods are discarded and `n_periods`
@@ -159,15 +161,16 @@ _WET_DECK_MARGIN = 0.01
 
 class Run(eqx.Module):
     """A simulation: t (n,) [s] output times (whole periods after the transient); d: Diagnostics with a
-    leading time axis; omega_e [rad/s]; status flags: solver_ok (the solver finished), finite (no NaN/inf),
-    min_pc [Pa] and t_min_pc [s] (lowest cushion pressure), bag_ok (the bag solve converged throughout),
-    left_physics (the run was stopped by the terminating event: p_c < 0 or a non-finite state; then
-    t_min_pc is the time it was stopped), left_bag_model (stopped because the stern bag left its model,
-    e.g. the wet deck at the bag reached the water; t_min_pc is again the stop time), bag_status (why:
-    an index into jaxses.seals.STATUS_MESSAGES, the bag's status at the stop, STATUS_FOLD where the shape
-    the run followed has ended and another exists; 0 otherwise); bow_deck_wet (stopped by the first event
-    because the wet deck at the bow seal's attachment reached the water: the bow ploughs in); t_stop [s]:
-    where the integration ended (t1, an event, or a solver failure)."""
+    leading time axis; omega_e [rad/s]; status flags: solver_ok (the solver finished), finite (no NaN/inf in
+    the outputs up to t_stop), min_pc [Pa] and t_min_pc [s] (lowest cushion pressure), bag_ok (the bag solve
+    converged throughout), left_physics (the run was stopped by the terminating event: p_c < 0 or a
+    non-finite state; then t_min_pc is the time it was stopped), left_bag_model (stopped because the stern
+    bag left its model, e.g. the wet deck at the bag reached the water; t_min_pc is again the stop time),
+    bag_status (why: an index into jaxses.seals.STATUS_MESSAGES, the bag's status at the stop, STATUS_FOLD
+    where the shape the run followed has ended and another exists, also with solver_ok false where the step
+    size collapsed as the shape neared its fold; 0 otherwise); bow_deck_wet (stopped by the
+    first event because the wet deck at the bow seal's attachment reached the water: the bow ploughs in);
+    t_stop [s]: where the integration ended (t1, an event, or a solver failure)."""
 
     t: jax.Array
     d: Diagnostics
@@ -387,7 +390,11 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         deck = wet_deck_height(bag)
         status = jnp.where((bag.status == 1) & alt_ok & away, STATUS_FOLD, bag.status)
         status = jnp.where((bag.status <= 1) & (deck < bag_margin), 4, status)
-        return s * T, status.astype(jnp.float64), bow_deck_at(s * T, z)
+        # Where the integration fails (the step size collapses) with the bag's solve still converging, the
+        # same second solve finding another shape says the run's shape is about to fold: its rate du*/dt
+        # grows without bound at the fold, which no step size follows (reported with the failure).
+        near_fold = (bag.status == 0) & alt_ok & away
+        return s * T, status.astype(jnp.float64), bow_deck_at(s * T, z), near_fold.astype(jnp.float64)
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
     with warnings.catch_warnings():
@@ -400,8 +407,12 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     ok = sol.result == diffrax.RESULTS.successful
     bag_event = event & sol.event_mask[1]
     physics_event = event & sol.event_mask[0]
+    # the bag's status: of the event that stopped the run, or STATUS_FOLD where the integration failed
+    # approaching a fold of the bag's shape (at_end), else 0
+    failed_at_fold = ~(ok | event) & (sol.ys[1][3][0] > 0.5)
+    bag_status = jnp.where(bag_event, sol.ys[1][1][0], jnp.where(failed_at_fold, STATUS_FOLD, 0.0))
     return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], physics_event,
-                     bag_event, sol.ys[1][0][0], jnp.where(bag_event, sol.ys[1][1][0], 0.0).astype(jnp.int32),
+                     bag_event, sol.ys[1][0][0], bag_status.astype(jnp.int32),
                      physics_event & (sol.ys[1][2][0] < bow_margin))
 
 
@@ -431,16 +442,19 @@ def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_ba
 
 def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None, bag_status=0,
               bow_deck_wet=False) -> Run:
-    leaves = jax.tree_util.tree_leaves(d)
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves if jnp.issubdtype(x.dtype, jnp.floating)]))
     pc = d.p[..., 0]
-    # After a terminating event the outputs beyond the stop time are not filled (inf): they are skipped,
-    # and the time reported is the stop time t_end (a fixed-step run ends at the last output).
+    t_end = jnp.asarray(ts[-1] if t_end is None else t_end)
+    # After a terminating event or a failed integration the outputs beyond the stop time t_end are not
+    # filled (diffrax writes inf there): they are not recorded signals, so they neither count as a divergence
+    # nor enter the minimum pressure, and the time reported is t_end (a fixed-step run ends at the last output).
+    recorded = ts <= t_end * (1 + 1e-12)
+    floats = [x for x in jax.tree_util.tree_leaves(d) if jnp.issubdtype(x.dtype, jnp.floating)]
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x) | ~recorded.reshape(recorded.shape + (1,) * (x.ndim - 1)))
+                                for x in floats]))
     valid = jnp.isfinite(pc)
     i_min = jnp.argmin(jnp.where(valid, pc, jnp.inf))
     min_pc = jnp.where(event, jnp.minimum(pc[i_min], -0.0) - 1e-12, pc[i_min])
     stopped = event | bag_event
-    t_end = jnp.asarray(ts[-1] if t_end is None else t_end)
     return Run(t=ts, d=d, omega_e=w, solver_ok=ok, finite=finite | stopped, min_pc=min_pc,
                t_min_pc=jnp.where(stopped, t_end, ts[i_min]),
                bag_ok=jnp.all(d.bag_converged | ~valid) & ~bag_event, n_steps=n_steps,
@@ -546,7 +560,11 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
         tag = f"{label}[{i}]" if flat.solver_ok.shape[0] > 1 else label
         if not flat.solver_ok[i]:
             msgs.append(f"{tag}: the time integration failed at t = {flat.t_stop[i]:.4g} s (step-size collapse "
-                        f"or step budget exhausted after {int(flat.n_steps[i])} steps)")
+                        f"or step budget exhausted after {int(flat.n_steps[i])} steps)"
+                        + (" where the bag's shape folds: another shape exists there, away from the one the run "
+                           "followed, which changes ever faster as it nears its end (the bag would snap through to "
+                           "the other, driven by the membrane's inertia, which the quasi-static bag model "
+                           "neglects)" if flat.bag_status[i] == STATUS_FOLD else ""))
         if not flat.finite[i]:
             msgs.append(f"{tag}: the solution diverged (NaN or inf in the recorded signals)")
         if flat.left_bag_model[i]:

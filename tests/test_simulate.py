@@ -94,6 +94,23 @@ def test_large_waves_leave_physics_in_words(run_one, dutses):
         jaxses.check_run(r, "A=0.2 m")
 
 
+def test_a_failed_integration_is_said_as_such_not_as_a_divergence(dutses, dutses_eq):
+    """A run whose integration fails (here its step budget, 40 steps, runs out within the first period of
+    6) ends at the last accepted step: describe_failures says the integration failed and when, and does
+    not call the outputs diffrax leaves unfilled beyond that time (inf) a divergence of the solution."""
+    from jaxses.linear import equilibrium_forcing
+    from jaxses.simulate import simulate, valid
+
+    settings = dataclasses.replace(SETTINGS, max_steps=40)
+    forcing = equilibrium_forcing(dutses, dutses_eq, 4.0, 0.01)
+    r = jax.jit(lambda f: simulate(dutses, f, dutses_eq, settings))(forcing)
+    assert not bool(r.solver_ok) and not bool(valid(r))
+    assert bool(r.finite) and float(r.t_stop) < float(r.t[-1])
+    msgs = describe_failures(r, "short budget")
+    assert any("the time integration failed at t = " in m and "after 40 steps" in m for m in msgs), msgs
+    assert not any("diverged" in m for m in msgs), msgs
+
+
 def test_bag_stop_names_the_reason(run_one):
     """A run stopped by the stern-bag event says why in words (jaxses.seals.STATUS_MESSAGES), with the time."""
     r = run_one(4.0, 2e-4)
@@ -449,21 +466,31 @@ def test_the_wet_deck_reaching_the_water_stops_a_run_in_words():
 
 @pytest.mark.slow
 def test_a_fold_of_the_bag_s_shape_is_named():
-    """HYDROSES free at kA 0.15, omega 0.371 rad/s (default Settings, a condition of the README run) stops at
-    0.39 s where the bag's shape folds (docs/design.md 3.4.4 and tests/test_seals_stern_bag.py::
-    test_the_bag_has_two_shapes_and_the_run_s_shape_folds): the stop is reported as STATUS_FOLD, in words, not
-    as a failed solve. (The run this test used to take, kA 0.05 at 0.61 rad/s, folded at 5.5-6.5 s; at 0.6 rad/s
-    such a run now stops at 1.8 s where the bow ploughs into the wave, before the fold.)"""
+    """HYDROSES free at the hydroses_free_nonlinear set's truth (calibration/make_datasets.py), kA 0.15,
+    omega 0.3 rad/s, that set's settings: the run's step size collapses at 0.371 s with its bag solve still
+    converging, where a second solve by continuation from the calm shape finds another shape: the bag's
+    shape is folding (docs/design.md 3.4.4 and tests/test_seals_stern_bag.py::
+    test_the_bag_has_two_shapes_and_the_run_s_shape_folds). The failure is reported as such (Run.bag_status
+    STATUS_FOLD with solver_ok false), in words, and not as a divergence (the outputs diffrax leaves unfilled
+    after the failure). Slow: about 100 s on 2 cores, most of it the compile of a HYDROSES run at rtol 1e-8.
+    (With the hull tables before the free surface was split along the hulls, docs/design.md 3.5, the same run
+    stopped at 0.376 s by the bag event, its solve failing there, and a run at the vessel file's values, kA 0.15
+    at 0.371 rad/s, folded at 0.39 s; that one now stops at 0.387 s with the cushion pressure below ambient.)"""
+    from calibration.make_datasets import DATASETS, true_values
     from jaxses.linear import equilibrium_forcing
     from jaxses.seals import STATUS_FOLD
-    from jaxses.simulate import simulate
+    from jaxses.simulate import simulate, valid
     from jaxses.waves import wavenumber
 
+    spec = DATASETS["hydroses_free_nonlinear"]
     v = load_vessel("HYDROSES")
+    v = set_parameters(v, true_values(spec, v))
     eq = equilibrium(v)
-    k = float(wavenumber(0.371429, float(v.environment.depth), float(v.environment.g)))
-    run = simulate(v, equilibrium_forcing(v, eq, 0.371429, 0.15 / k), eq, Settings())
-    assert bool(run.left_bag_model) and int(run.bag_status) == STATUS_FOLD
-    assert 0.3 < float(run.t_stop) < 0.5
+    k = float(wavenumber(0.3, float(v.environment.depth), float(v.environment.g)))
+    run = simulate(v, equilibrium_forcing(v, eq, 0.3, 0.15 / k), eq, Settings(**spec.settings))
+    assert not bool(run.solver_ok) and not bool(run.left_bag_model) and not bool(valid(run))
+    assert int(run.bag_status) == STATUS_FOLD and bool(run.finite)
+    assert 0.3 < float(run.t_stop) < 0.45
     msgs = describe_failures(run, "HYDROSES")
-    assert any("the bag's shape folded" in m for m in msgs), msgs
+    assert any("the time integration failed" in m and "where the bag's shape folds" in m for m in msgs), msgs
+    assert not any("diverged" in m for m in msgs), msgs
