@@ -94,10 +94,13 @@ def test_large_waves_leave_physics_in_words(run_one, dutses):
         jaxses.check_run(r, "A=0.2 m")
 
 
+@pytest.mark.slow
 def test_a_failed_integration_is_said_as_such_not_as_a_divergence(dutses, dutses_eq):
     """A run whose integration fails (here its step budget, 40 steps, runs out within the first period of
     6) ends at the last accepted step: describe_failures says the integration failed and when, and does
-    not call the outputs diffrax leaves unfilled beyond that time (inf) a divergence of the solution."""
+    not call the outputs diffrax leaves unfilled beyond that time (inf) a divergence of the solution.
+    Slow: 50 s on 2 cores, a compile of its own (max_steps is static); the default run's 14 minutes are near
+    their 15-minute limit."""
     from jaxses.linear import equilibrium_forcing
     from jaxses.simulate import simulate, valid
 
