@@ -508,9 +508,9 @@ def solve(mesh: Mesh | None, omega, speed: float = 0.0, depth: float = math.inf,
     Builds a free-surface grid per frequency (``free_surface_grid`` sized as at U = 0, the waterline taken
     from the mesh, ``cushion`` passed on: None, (x_stern, x_bow, y_half) [m] or "between") unless
     ``free_surface`` is given (at U > 0 give `free_surface_grid(..., speed=U)`, sized by the waves
-    trailing the hull instead of the zero-speed wave); ``hull_subdivision`` splits the hull's station intervals on that grid
-    (`free_surface_grid`; docs/design.md 3.5: along the hulls its x spacing is the stations' otherwise,
-    whatever ``panels_per_wavelength``). ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson
+    trailing the hull instead of the zero-speed wave); ``hull_subdivision`` splits the hull's station
+    intervals on that grid (`free_surface_grid`; docs/design.md 3.5: along the hulls its x spacing is the
+    stations' otherwise, whatever ``panels_per_wavelength``). ``fs_scheme``: free-surface x-derivative, "upwind" (Dawson
     1977), "central", or "auto" (upwind where tau = U omega/g > 1/4, central with the damping zone
     otherwise).
     ``force_form``: "tuck" (default) integrates F_k = rho int phi (i omega n_k - U m_k) dS,

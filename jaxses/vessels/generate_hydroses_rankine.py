@@ -212,8 +212,8 @@ def generate(nx: int = 40, nz: int = 3, grid: dict = GRID, omega=OMEGA, out: Pat
         panel_count=int(mesh.n_panels),
         free_surface_panels=np.asarray(n_fs, np.int64),
         free_surface_subdivision=np.asarray(subs, np.int64),
-        panels_per_trailing_wave=np.round(np.asarray(
-            [trailing_wavelength(w) * s / largest_station_gap(mesh) for w, s in zip(np.asarray(omega, float), subs)]), 2),
+        panels_per_trailing_wave=np.round(np.asarray([trailing_wavelength(w) * s / largest_station_gap(mesh)
+                                                      for w, s in zip(np.asarray(omega, float), subs)]), 2),
         grid_check=json.dumps(done),
         rotation_center="(0, 0, 0): pitch about the origin on the calm water",
         wave_directions="head seas only (tau = U omega_e / g > 1/4: no following-sea wave has these frequencies)",

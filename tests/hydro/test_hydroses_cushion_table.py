@@ -68,7 +68,8 @@ def test_reciprocity_along_the_table(table):
     median 6.4 %, heave 2.9 %). The shipped box is 2 m off centre (x = -70..74 m on hulls centred at 0), but
     that is not what the mismatch is: with the box centred (-72..72 m) it is 3.8, 12.1, 11.4 % of |V_5| at
     omega_e = 1, 2, 3 rad/s against 1.9, 18.7, 2.9 % (4 free-surface parts; centred, within 1.2 % of that
-    with 1 or 2), so it is the forward-speed discretisation's, and it does not shrink with the x spacing along the hulls."""
+    with 1 or 2), so it is the forward-speed discretisation's, and it does not shrink with the x spacing
+    along the hulls."""
     F, V = table.cushion_force.values, table.cushion_volume.values
     heave = np.abs(F[:, 0] + V[:, 0]) / np.abs(V[:, 0]).max()
     pitch = np.abs(F[:, 1] - V[:, 1]) / np.abs(V[:, 1]).max()
