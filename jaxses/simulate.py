@@ -30,23 +30,23 @@ off, and where the pocket under the web junction closes as the web goes slack (t
 pocket length then vary as the square root of the distance to the closure, and Newton's steps shrink);
 tests/test_seals_stern_bag.py::test_warm_solves_cross_the_pocket_closure_within_the_simulators_cap checks
 that the default cap converges there (the measurements behind it: benchmarks/README.md).
-A terminating event stops a run whose cushion pressure falls below zero, whose wet deck at the bow seal's
-attachment comes within 1 % of the finger length of the water (the bow ploughs into the wave; the finger
-seal model needs its attachment above the water, and beyond it the run's step size collapsed:
-`Run.bow_deck_wet`) or whose state stops being finite (`Run.left_physics`), a second one a run whose stern
-bag leaves its model (e.g. the wet deck at the bag reaching the water, `Run.left_bag_model`);
-`describe_failures` names the reason
-(jaxses.seals.STATUS_MESSAGES) and the time (tests/test_simulate.py::test_large_waves_leave_physics_in_words,
-test_bag_stop_names_the_reason). Where the bag's warm-started solve fails at the stop, the bag is solved once
-more there by continuation from the calm equilibrium's shape: a shape away from the run's is another branch
-of the quasi-static membrane, so the shape the run followed has folded (`STATUS_FOLD`: the bag would snap
-through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4); where the step size
-collapses first (the shape's rate grows without bound near the fold) with the run's solve converging and the
-second solve finding another shape, the failed integration is reported as one where the shape folds. A run
-whose wet deck at the bag's forward attachment comes within 1 % of the membrane length of the water is
-stopped there, the wet deck reaching it (status 4), whether the bag solve still converges (the front span
-then lies flat on the water nearly to the deck, the bag's compliance vanishes and its pressure climbs
-steeply: without the stop the step size collapses) or fails a step early.
+A terminating event stops a run whose cushion pressure falls below zero (gauge: below ambient,
+`Run.pressure_below_ambient`), whose wet deck at the bow seal's attachment comes within 1 % of the finger
+length of the water (the bow ploughs into the wave; the finger seal model needs its attachment above the
+water, and beyond it the run's step size collapsed: `Run.bow_deck_wet`) or whose state stops being finite
+(`Run.left_physics` alone), a second one a run whose stern bag leaves its model (e.g. the wet deck at the bag
+reaching the water, `Run.left_bag_model`); `describe_failures` names the reason (jaxses.seals.STATUS_MESSAGES)
+and the time (tests/test_simulate.py::test_large_waves_leave_physics_in_words, test_bag_stop_names_the_reason,
+test_pressure_and_divergence_stops_are_told_apart). Where the bag's warm-started solve fails at the stop, the
+bag is solved once more there by continuation from the calm equilibrium's shape: a shape away from the run's
+is another branch of the quasi-static membrane, so the shape the run followed has folded (`STATUS_FOLD`: the
+bag would snap through, which a model without membrane inertia cannot follow; docs/design.md 3.4.4); where the
+step size collapses first (the shape's rate grows without bound near the fold) with the run's solve converging
+and the second solve finding another shape, the failed integration is reported as one where the shape folds. A
+run whose wet deck at the bag's forward attachment comes within 1 % of the membrane length of the water is
+stopped there, the wet deck reaching it (status 4), whether the bag solve still converges (the front span then
+lies flat on the water nearly to the deck, the bag's compliance vanishes and its pressure climbs steeply:
+without the stop the step size collapses) or fails a step early.
 
 Runs start from the calm-water equilibrium plus the linear model's steady state at t = 0 ("warm start",
 jaxses.linear.linear_state), so the transient is small; `n_transient` periods are discarded and `n_periods`
@@ -170,7 +170,9 @@ class Run(eqx.Module):
     where the shape the run followed has ended and another exists, also with solver_ok false where the step
     size collapsed as the shape neared its fold; 0 otherwise); bow_deck_wet (stopped by the
     first event because the wet deck at the bow seal's attachment reached the water: the bow ploughs in);
-    t_stop [s]: where the integration ended (t1, an event, or a solver failure)."""
+    pressure_below_ambient (stopped by the first event with the cushion pressure below ambient; left_physics
+    without this or bow_deck_wet is a state that stopped being finite); t_stop [s]: where the integration
+    ended (t1, an event, or a solver failure)."""
 
     t: jax.Array
     d: Diagnostics
@@ -186,6 +188,7 @@ class Run(eqx.Module):
     t_stop: jax.Array
     bag_status: jax.Array
     bow_deck_wet: jax.Array
+    pressure_below_ambient: jax.Array
 
 
 def state_scale(vessel, layout):
@@ -374,8 +377,9 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its, mem)[1]
 
     def at_end(s, z, args):
-        # the final time [s] (the event time when a terminating event fires) and the bag's status there (as
-        # a float: diffrax fills its output buffers with inf before the save, which an integer cannot hold).
+        # the final time [s] (the event time when a terminating event fires) and there: the bag's status (as
+        # a float: diffrax fills its output buffers with inf before the save, which an integer cannot hold),
+        # the bow attachment's height above its water line [m], the near-fold flag below and p_c [Pa].
         # Where the warm-started solve fails, a solve by continuation from the calm equilibrium's shape
         # (initial_bag_solution at the stop) tells why: if it finds a shape away from the one the run
         # followed, that shape's branch has ended (a fold of the quasi-static membrane: STATUS_FOLD);
@@ -394,7 +398,8 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         # same second solve finding another shape says the run's shape is about to fold: its rate du*/dt
         # grows without bound at the fold, which no step size follows (reported with the failure).
         near_fold = (bag.status == 0) & alt_ok & away
-        return s * T, status.astype(jnp.float64), bow_deck_at(s * T, z), near_fold.astype(jnp.float64)
+        return (s * T, status.astype(jnp.float64), bow_deck_at(s * T, z), near_fold.astype(jnp.float64),
+                y[I_PC])
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
     with warnings.catch_warnings():
@@ -413,7 +418,7 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     bag_status = jnp.where(bag_event, sol.ys[1][1][0], jnp.where(failed_at_fold, STATUS_FOLD, 0.0))
     return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], physics_event,
                      bag_event, sol.ys[1][0][0], bag_status.astype(jnp.int32),
-                     physics_event & (sol.ys[1][2][0] < bow_margin))
+                     physics_event & (sol.ys[1][2][0] < bow_margin), physics_event & (sol.ys[1][4][0] < 0.0))
 
 
 def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_bag_model):
@@ -441,7 +446,7 @@ def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_ba
 
 
 def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, t_end=None, bag_status=0,
-              bow_deck_wet=False) -> Run:
+              bow_deck_wet=False, pressure_below_ambient=False) -> Run:
     pc = d.p[..., 0]
     t_end = jnp.asarray(ts[-1] if t_end is None else t_end)
     # After a terminating event or a failed integration the outputs beyond the stop time t_end are not
@@ -459,7 +464,8 @@ def _make_run(ts, d: Diagnostics, w, ok, n_steps, event=False, bag_event=False, 
                t_min_pc=jnp.where(stopped, t_end, ts[i_min]),
                bag_ok=jnp.all(d.bag_converged | ~valid) & ~bag_event, n_steps=n_steps,
                left_physics=jnp.asarray(event), left_bag_model=jnp.asarray(bag_event), t_stop=t_end,
-               bag_status=jnp.asarray(bag_status, dtype=jnp.int32), bow_deck_wet=jnp.asarray(bow_deck_wet))
+               bag_status=jnp.asarray(bag_status, dtype=jnp.int32), bow_deck_wet=jnp.asarray(bow_deck_wet),
+               pressure_below_ambient=jnp.asarray(pressure_below_ambient))
 
 
 def simulate_direct(vessel, forcing, eq: Equilibrium | None = None, settings: Settings = Settings(),
@@ -574,10 +580,12 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
             msgs.append(f"{tag}: the wet deck at the bow seal's attachment reached the water at t = "
                         f"{flat.t_min_pc[i]:.4g} s (the bow ploughs into the wave, outside the finger seal "
                         "model); the run was stopped there")
+        elif flat.left_physics[i] and flat.pressure_below_ambient[i]:
+            msgs.append(f"{tag}: the cushion pressure fell below ambient at t = {flat.t_min_pc[i]:.4g} s (the seals "
+                        "collapse, outside the model's physical range); the run was stopped there")
         elif flat.left_physics[i]:
-            msgs.append(f"{tag}: the run left the model's physical range at t = {flat.t_min_pc[i]:.4g} s "
-                        "(cushion pressure fell below ambient, so the seals collapse, or the state diverged); "
-                        "it was stopped there")
+            msgs.append(f"{tag}: the state stopped being finite at t = {flat.t_min_pc[i]:.4g} s (the solution "
+                        "diverged); the run was stopped there")
         elif flat.min_pc[i] <= 0:
             msgs.append(f"{tag}: cushion pressure fell to {flat.min_pc[i]:.4g} Pa at t = {flat.t_min_pc[i]:.4g} s: "
                         "below ambient the seals collapse and the model leaves its physical range")

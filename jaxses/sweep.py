@@ -71,8 +71,8 @@ class Response(eqx.Module):
     motion minus the calm equilibrium), mean_cushion_pressure [Pa]. omega, omega_e [rad/s], k [rad/m],
     amplitude [m]. steady_state_change [-]: relative change of the heave/pressure first harmonic between
     the first and last analysed period. Status: solver_ok, finite, bag_ok, min_pc [Pa], t_min_pc [s],
-    n_steps (solver steps taken), left_physics, left_bag_model, t_stop, bag_status, bow_deck_wet (see
-    jaxses.simulate.Run).
+    n_steps (solver steps taken), left_physics, left_bag_model, t_stop, bag_status, bow_deck_wet,
+    pressure_below_ambient (see jaxses.simulate.Run).
     """
 
     omega: jax.Array
@@ -108,6 +108,7 @@ class Response(eqx.Module):
     t_stop: jax.Array
     bag_status: jax.Array
     bow_deck_wet: jax.Array
+    pressure_below_ambient: jax.Array
 
 
 def calm_diagnostics(vessel, eq: Equilibrium, heading="head"):
@@ -142,6 +143,7 @@ def analyse(run: Run, forcing, eq: Equilibrium, calm, settings: Settings) -> Res
         solver_ok=run.solver_ok, finite=run.finite, bag_ok=run.bag_ok, min_pc=run.min_pc, t_min_pc=run.t_min_pc,
         n_steps=run.n_steps, left_physics=run.left_physics, left_bag_model=run.left_bag_model,
         t_stop=run.t_stop, bag_status=run.bag_status, bow_deck_wet=run.bow_deck_wet,
+        pressure_below_ambient=run.pressure_below_ambient,
     )
 
 

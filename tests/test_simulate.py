@@ -86,6 +86,7 @@ def test_captive_added_resistance_is_second_order(run_one):
 def test_large_waves_leave_physics_in_words(run_one, dutses):
     r = run_one(4.0, 0.2)  # far beyond the model's range: the cushion pressure goes below ambient
     msgs = describe_failures(r, "A=0.2 m")
+    assert bool(r.left_physics) and bool(r.pressure_below_ambient)  # at t = 0.03 s (measured)
     reasons = ("cushion pressure fell", "diverged", "integration failed", "left the model's physical range",
                "left the bag model's range")
     assert msgs and any(any(r in m for r in reasons) for m in msgs)
@@ -136,6 +137,22 @@ def test_bow_stop_names_the_reason(run_one):
     assert msgs == ["case: the wet deck at the bow seal's attachment reached the water at t = 0.75 s (the bow "
                     "ploughs into the wave, outside the finger seal model); the run was stopped there"], msgs
     assert not bool(valid(stopped)) and bool(valid(r)) and not bool(r.bow_deck_wet)
+
+
+def test_pressure_and_divergence_stops_are_told_apart(run_one):
+    """The first event stops a run where the cushion pressure falls below ambient or the state stops being
+    finite (besides the bow's wet deck): Run.pressure_below_ambient says which, and the words name that one
+    alone, with the time."""
+    r = run_one(4.0, 2e-4)
+    below = eqx.tree_at(lambda x: (x.left_physics, x.pressure_below_ambient, x.t_min_pc), r,
+                        (jnp.asarray(True), jnp.asarray(True), jnp.asarray(0.5)))
+    assert describe_failures(below, "case") == [
+        "case: the cushion pressure fell below ambient at t = 0.5 s (the seals collapse, outside the model's "
+        "physical range); the run was stopped there"]
+    diverged = eqx.tree_at(lambda x: (x.left_physics, x.t_min_pc), r, (jnp.asarray(True), jnp.asarray(0.5)))
+    assert describe_failures(diverged, "case") == [
+        "case: the state stopped being finite at t = 0.5 s (the solution diverged); the run was stopped there"]
+    assert not bool(r.pressure_below_ambient)
 
 
 def test_raos_refuses_bad_arguments(dutses):
