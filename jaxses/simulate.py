@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import NamedTuple
 
 import diffrax
 import equinox as eqx
@@ -377,13 +378,14 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         return seal_states(vessel, q, y[jnp.array([I_PC, I_PS])], t, forcing.wave, z[n:] * u_scale, its, mem)[1]
 
     def at_end(s, z, args):
-        # the final time [s] (the event time when a terminating event fires) and there: the bag's status (as
-        # a float: diffrax fills its output buffers with inf before the save, which an integer cannot hold),
-        # the bow attachment's height above its water line [m], the near-fold flag below and p_c [Pa].
+        # The state at the final time (the event time when a terminating event fires): _EndState.
         # Where the warm-started solve fails, a solve by continuation from the calm equilibrium's shape
         # (initial_bag_solution at the stop) tells why: if it finds a shape away from the one the run
         # followed, that shape's branch has ended (a fold of the quasi-static membrane: STATUS_FOLD);
-        # otherwise the solve itself failed (status 1).
+        # otherwise the solve itself failed (status 1). Where the solve still converges and that second
+        # solve finds another shape, the run's shape is about to fold (its rate du*/dt grows without bound
+        # at the fold, which no step size follows): STATUS_FOLD too, which `simulate` reports only where the
+        # integration failed (a converged run's end has no status).
         # The wet deck at A within _WET_DECK_MARGIN of the water, with a converged or a failed solve, is the
         # wet deck reaching it (status 4): the bag's contact has run forward onto A (a failed solve: a step
         # early).
@@ -392,14 +394,10 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
         u_alt, alt_ok = initial_bag_solution(vessel, forcing, eq, y, iterations=its, t=s * T)
         away = jnp.max(jnp.abs(u_alt - z[n:] * u_scale)) > _FOLD_DISTANCE
         deck = wet_deck_height(bag)
-        status = jnp.where((bag.status == 1) & alt_ok & away, STATUS_FOLD, bag.status)
+        status = jnp.where((bag.status <= 1) & alt_ok & away, STATUS_FOLD, bag.status)
         status = jnp.where((bag.status <= 1) & (deck < bag_margin), 4, status)
-        # Where the integration fails (the step size collapses) with the bag's solve still converging, the
-        # same second solve finding another shape says the run's shape is about to fold: its rate du*/dt
-        # grows without bound at the fold, which no step size follows (reported with the failure).
-        near_fold = (bag.status == 0) & alt_ok & away
-        return (s * T, status.astype(jnp.float64), bow_deck_at(s * T, z), near_fold.astype(jnp.float64),
-                y[I_PC])
+        return _EndState(t=s * T, bag_status=status.astype(jnp.float64), bow_deck=bow_deck_at(s * T, z),
+                         p_c=y[I_PC])
 
     z0 = jnp.concatenate([y0 / scale, u0 / u_scale])
     with warnings.catch_warnings():
@@ -412,13 +410,25 @@ def simulate(vessel, forcing, eq: Equilibrium | None = None, settings: Settings 
     ok = sol.result == diffrax.RESULTS.successful
     bag_event = event & sol.event_mask[1]
     physics_event = event & sol.event_mask[0]
+    end = jax.tree_util.tree_map(lambda x: x[0], sol.ys[1])
     # the bag's status: of the event that stopped the run, or STATUS_FOLD where the integration failed
     # approaching a fold of the bag's shape (at_end), else 0
-    failed_at_fold = ~(ok | event) & (sol.ys[1][3][0] > 0.5)
-    bag_status = jnp.where(bag_event, sol.ys[1][1][0], jnp.where(failed_at_fold, STATUS_FOLD, 0.0))
+    failed_at_fold = ~(ok | event) & (end.bag_status == STATUS_FOLD)
+    bag_status = jnp.where(bag_event | failed_at_fold, end.bag_status, 0.0)
     return _make_run(ts, sol.ys[0], w, ok | event, sol.stats["num_steps"], physics_event,
-                     bag_event, sol.ys[1][0][0], bag_status.astype(jnp.int32),
-                     physics_event & (sol.ys[1][2][0] < bow_margin), physics_event & (sol.ys[1][4][0] < 0.0))
+                     bag_event, end.t, bag_status.astype(jnp.int32),
+                     physics_event & (end.bow_deck < bow_margin), physics_event & (end.p_c < 0.0))
+
+
+class _EndState(NamedTuple):
+    """`simulate`'s record of the state where the integration ended: t [s]; bag_status (a float: diffrax
+    fills its output buffers with inf before the save, which an integer cannot hold); bow_deck [m], the bow
+    seal attachment's height above its water line; p_c [Pa]."""
+
+    t: jax.Array
+    bag_status: jax.Array
+    bow_deck: jax.Array
+    p_c: jax.Array
 
 
 def _solve(f, settings, s1, z0, args, s_out, save, at_end, left_physics, left_bag_model):
@@ -565,12 +575,12 @@ def describe_failures(run: Run, label: str = "") -> list[str]:
     for i in range(flat.solver_ok.shape[0]):
         tag = f"{label}[{i}]" if flat.solver_ok.shape[0] > 1 else label
         if not flat.solver_ok[i]:
+            where = (" where the bag's shape folds: another shape exists there, away from the one the run "
+                     "followed, which changes ever faster as it nears its end (the bag would snap through to the "
+                     "other, driven by the membrane's inertia, which the quasi-static bag model neglects)"
+                     if flat.bag_status[i] == STATUS_FOLD else "")
             msgs.append(f"{tag}: the time integration failed at t = {flat.t_stop[i]:.4g} s (step-size collapse "
-                        f"or step budget exhausted after {int(flat.n_steps[i])} steps)"
-                        + (" where the bag's shape folds: another shape exists there, away from the one the run "
-                           "followed, which changes ever faster as it nears its end (the bag would snap through to "
-                           "the other, driven by the membrane's inertia, which the quasi-static bag model "
-                           "neglects)" if flat.bag_status[i] == STATUS_FOLD else ""))
+                        f"or step budget exhausted after {int(flat.n_steps[i])} steps){where}")
         if not flat.finite[i]:
             msgs.append(f"{tag}: the solution diverged (NaN or inf in the recorded signals)")
         if flat.left_bag_model[i]:

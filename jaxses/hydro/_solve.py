@@ -40,7 +40,7 @@ from ._rankine import (
 
 _DOFS = ("heave", "pitch")
 # A condition estimate above COND_LIMIT warns: LU with partial pivoting then bounds the solution's
-# relative error by about cond x 2.2e-16 = 2e-6. Grids fine along the hulls reach 1e7-1e9 with results that
+# relative error by about cond x 2.2e-16 = 2e-6. Grids fine along the hulls reach 1e7-2e8 with results that
 # converge between grids (docs/design.md 3.5): the discrete free-surface operator's own growth, not a
 # singularity.
 COND_LIMIT = 1e10

@@ -111,17 +111,18 @@ def trailing_wavelength(omega_e: float, speed: float = SPEED, g: float = 9.81) -
     return 2 * math.pi * 2 * speed**2 / (g * (1 + 2 * tau + math.sqrt(1 + 4 * tau)))
 
 
-def hull_subdivision(mesh, omega_e: float, grid: dict = GRID, cushion=None, speed: float = SPEED,
+def hull_subdivision(mesh, omega_e: float, grid: dict = GRID, speed: float = SPEED,
                      per_wave: float = PANELS_PER_TRAILING_WAVE, max_panels: int = MAX_PANELS) -> int:
     """The free-surface grid's `hull_subdivision` at omega_e [rad/s]: the smallest n with at least
     ``per_wave`` panels per trailing wavelength (`trailing_wavelength`) along the hulls where their stations
-    are farthest apart, lowered while the grid (with ``cushion``, as the cushion table builds it) has more
-    than ``max_panels`` panels (then the table's attribute ``panels_per_trailing_wave`` says what it got).
-    Checked by tests/hydro/test_hydroses_table.py against the tables' stored subdivisions."""
+    are farthest apart, lowered while the grid has more than ``max_panels`` panels (then the table's attribute
+    ``panels_per_trailing_wave`` says what it got; the cushion table's grids, the same with the patch's
+    panels marked, have the same count). Checked by tests/hydro/test_hydroses_table.py against the tables'
+    stored subdivisions."""
     import jaxses.hydro as H
 
     n = max(1, math.ceil(per_wave * largest_station_gap(mesh) / trailing_wavelength(omega_e, speed)))
-    while n > 1 and H.free_surface_grid(mesh, float(omega_e), speed=speed, cushion=cushion, hull_subdivision=n,
+    while n > 1 and H.free_surface_grid(mesh, float(omega_e), speed=speed, hull_subdivision=n,
                                         **grid).n_panels > max_panels:
         n -= 1
     return n
@@ -170,7 +171,7 @@ def generate(nx: int = 40, nz: int = 3, grid: dict = GRID, omega=OMEGA, out: Pat
 
     mesh = hydroses_hulls(nx, nz)
     t0 = time.time()
-    parts, n_fs, subs = [], [], []
+    parts, n_fs = [], []
     sub_at = {}
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # a near-singular system must stop the generation
@@ -180,10 +181,10 @@ def generate(nx: int = 40, nz: int = 3, grid: dict = GRID, omega=OMEGA, out: Pat
             ds, n = solve_one(mesh, w, {**grid, "hull_subdivision": sub_at[float(w)]})
             parts.append(ds[list(_VARS)])
             n_fs.append(n)
-            subs.append(sub_at[float(w)])
             if verbose:
-                print(f"omega_e = {w:5.2f} rad/s: hull_subdivision {subs[-1]}, {n:6d} free-surface panels, "
+                print(f"omega_e = {w:5.2f} rad/s: hull_subdivision {sub_at[float(w)]}, {n:6d} free-surface panels, "
                       f"{time.time() - t1:6.1f} s", flush=True)
+        subs = [sub_at[float(w)] for w in np.asarray(omega, float)]
         done = []
         for w, change in checks:
             table_sub = sub_at.get(float(w)) or hull_subdivision(mesh, w, grid)
